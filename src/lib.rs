@@ -1,0 +1,48 @@
+//! # rotormix
+//!
+//! Thrust mixing, prioritizing motor saturation and LQR body-rate control for aggressive
+//! multirotors, after Faessler, Falanga & Scaramuzza, *Thrust Mixing, Saturation, and Body-Rate
+//! Control for Accurate Aggressive Quadrotor Flight*, IEEE RA-L 2017. Equation numbers in these docs
+//! are the paper's.
+//!
+//! ## Conventions (everywhere in this crate)
+//! * SI units: N, N m, kg, kg m², s, rad, rad/s, m/s². Motor commands are dimensionless in the
+//!   model's `[u_min, u_max]` (the paper's normalized ESC input `[-1, 1]`).
+//! * Body frame x forward, y left, z up (the paper's Fig. 2); world frame z up, gravity
+//!   (0, 0, −9.81) m/s².
+//! * Rotors numbered 1..4 (indices 0..3) and signed as in eq. (1).
+//!
+//! ## Layers
+//! The core modules below are `no_std` (without the default `std` feature) and never allocate:
+//!
+//! | module | paper | holds |
+//! |---|---|---|
+//! | [`rotor`] | eqs. 3–5, Figs. 3–4 | thrust/torque polynomials, u(f), κ(f), rotor fitness, limits, thrust-stand fit |
+//! | [`airframe`] | eqs. 1–2 | rotor positions and drag-torque signs, allocation as a function of κ_i |
+//! | [`mixer`] | eq. 13, Table II | one-shot and iterative thrust mixers, achieved wrench |
+//! | [`saturation`] | Alg. 1, Fig. 9 | yaw-torque and collective-thrust saturation, clipping, assured yaw torque |
+//! | [`lqr`] | eqs. 9–11 | continuous and discrete Riccati solvers, body-rate gain synthesis |
+//! | [`rate_control`] | eqs. 6–8, 12 | LQR and proportional body-rate controllers, torque estimator |
+//! | [`pipeline`] | sections II–V | one control tick: rates in, motor commands out, with status |
+//!
+//! [`reference`] holds the paper's vehicle. The std-only layers (simulator, diagnosis, command-line
+//! tool) build on the core, never the other way round.
+#![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
+
+pub mod airframe;
+pub mod error;
+pub mod lqr;
+pub mod mixer;
+pub mod pipeline;
+pub mod rate_control;
+pub mod reference;
+pub mod rotor;
+pub mod saturation;
+pub mod scalar;
+
+pub use error::Error;
+pub use scalar::Real;
+
+/// Standard gravity, m/s² (the spec's world-frame gravity is (0, 0, −GRAVITY)).
+pub const GRAVITY: f64 = 9.81;

@@ -1,0 +1,4 @@
+//! The `rotormix` command-line tool.
+fn main() {
+    println!("rotormix: see README.md");
+}

@@ -1,0 +1,253 @@
+//! Thrust mixing: the rotor thrusts that achieve the desired body torques and collective thrust
+//! (the *mixer inputs*), by solving eqs. (1)–(2) for f_i.
+//!
+//! * [`OneShotMixer`]: constant κ, one precomputed 4×4 inverse, as in the earlier literature.
+//! * [`IterativeMixer`]: section IV. κ depends on thrust (eq. 5), so it starts from equal thrusts
+//!   f_i = m c / 4 (eq. 13) and alternates i) κ_i = κ(f_i) and ii) the solve of (1)–(2).
+//!
+//! The solve uses the split of [`crate::airframe`]: the roll, pitch and thrust rows do not involve
+//! κ, so their particular solution f_p is computed once per call, and each iteration only sets the
+//! multiple λ of the null vector from the yaw row: λ = (η_z − Σ s_i κ_i f_p,i) / Σ s_i κ_i n_i.
+
+use crate::airframe::{Airframe, Wrench};
+use crate::error::{check_finite, Error};
+use crate::rotor::{RotorSet, ROTORS};
+use crate::Real;
+use nalgebra::{Matrix4, Vector4};
+
+/// Largest accepted iteration count of the iterative mixer.
+pub const MAX_ITERATIONS: u8 = 16;
+
+/// Default iteration count: after the third iteration the yaw-torque error is negligible
+/// (section VI-C).
+pub const DEFAULT_ITERATIONS: u8 = 3;
+
+/// Rotor thrusts that solve eqs. (1)–(2), in the form Algorithm 1 continues from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mix<T: Real> {
+    /// Rotor thrusts f_i, N (may lie outside the rotor limits: saturation comes next).
+    pub thrusts: [T; ROTORS],
+    /// The κ_i (m) used in the last solve.
+    pub kappa: [T; ROTORS],
+    /// Particular solution f_p of the roll, pitch and thrust rows, N.
+    pub particular: [T; ROTORS],
+    /// Iterations run (1 for the one-shot mixer).
+    pub iterations: u8,
+}
+
+/// A mix and the wrench its thrusts actually achieve, with κ evaluated at those thrusts (eq. 5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MixerOutput<T: Real> {
+    /// The mix.
+    pub mix: Mix<T>,
+    /// The wrench of eqs. (1)–(2) at the mixed thrusts with κ_i = κ(f_i).
+    pub achieved: Wrench<T>,
+}
+
+/// The thrusts on the line f_p + λ n whose yaw torque with coefficients κ is `yaw` (N m).
+#[inline(always)]
+pub(crate) fn thrusts_for_yaw<T: Real>(frame: &Airframe<T>, fp: &[T; ROTORS], kappa: &[T; ROTORS], yaw: T) -> [T; ROTORS] {
+    let (c0, d) = frame.yaw_line(fp, kappa);
+    along_null(frame, fp, (yaw - c0) / d)
+}
+
+/// f_p + λ n.
+#[inline(always)]
+pub(crate) fn along_null<T: Real>(frame: &Airframe<T>, fp: &[T; ROTORS], lambda: T) -> [T; ROTORS] {
+    let n = frame.null();
+    core::array::from_fn(|i| fp[i] + lambda * n[i])
+}
+
+fn achieved<T: Real>(frame: &Airframe<T>, rotors: &RotorSet<T>, mix: Mix<T>) -> MixerOutput<T> {
+    MixerOutput { mix, achieved: frame.wrench(&mix.thrusts, &rotors.kappa(&mix.thrusts)) }
+}
+
+/// The one-shot mixer: κ constant for all rotors, the inverse of A(κ) of eqs. (1)–(2) precomputed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OneShotMixer<T: Real> {
+    inverse: Matrix4<T>,
+    kappa: T,
+}
+
+impl<T: Real> OneShotMixer<T> {
+    /// Precomputes A(κ)⁻¹ for a constant κ (m), e.g. κ at hover thrust.
+    pub fn new(frame: &Airframe<T>, kappa: T) -> Result<Self, Error> {
+        check_finite(&[kappa])?;
+        if kappa <= T::zero() {
+            return Err(Error::InvalidDragTorque);
+        }
+        let inverse = frame.allocation(&[kappa; ROTORS]).try_inverse().ok_or(Error::Singular)?;
+        Ok(Self { inverse, kappa })
+    }
+
+    /// The constant κ, m.
+    pub fn kappa(&self) -> T {
+        self.kappa
+    }
+
+    /// Rotor thrusts f = A(κ)⁻¹ [η; F], N.
+    #[inline(always)]
+    pub fn thrusts(&self, w: &Wrench<T>) -> [T; ROTORS] {
+        let v = self.inverse * Vector4::new(w.torque.x, w.torque.y, w.torque.z, w.collective_thrust);
+        [v[0], v[1], v[2], v[3]]
+    }
+
+    /// The mix in the form Algorithm 1 continues from.
+    #[inline(always)]
+    pub fn solve(&self, frame: &Airframe<T>, w: &Wrench<T>) -> Mix<T> {
+        Mix { thrusts: self.thrusts(w), kappa: [self.kappa; ROTORS], particular: frame.particular(w), iterations: 1 }
+    }
+
+    /// The mix and the wrench it actually achieves with the rotors' true κ(f).
+    pub fn mix(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, w: &Wrench<T>) -> MixerOutput<T> {
+        achieved(frame, rotors, self.solve(frame, w))
+    }
+}
+
+/// The iterative mixer of section IV (eq. 13 and the κ/solve alternation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IterativeMixer {
+    iterations: u8,
+    stop_when_saturated: bool,
+}
+
+impl Default for IterativeMixer {
+    fn default() -> Self {
+        Self { iterations: DEFAULT_ITERATIONS, stop_when_saturated: true }
+    }
+}
+
+impl IterativeMixer {
+    /// A mixer running `iterations` (1 to [`MAX_ITERATIONS`]) κ/solve steps.
+    ///
+    /// As in the paper (section V-A), it stops iterating as soon as a solution violates a rotor's
+    /// thrust limits: Algorithm 1 will then give up the desired yaw torque anyway, so refining κ
+    /// for it is wasted time. [`IterativeMixer::always_iterate`] turns that off.
+    pub fn new(iterations: u8) -> Result<Self, Error> {
+        if iterations == 0 || iterations > MAX_ITERATIONS {
+            return Err(Error::InvalidIterations);
+        }
+        Ok(Self { iterations, stop_when_saturated: true })
+    }
+
+    /// The same mixer, but running all iterations even when a solution saturates.
+    pub fn always_iterate(self) -> Self {
+        Self { stop_when_saturated: false, ..self }
+    }
+
+    /// The configured iteration count.
+    pub fn iterations(&self) -> u8 {
+        self.iterations
+    }
+
+    /// Solves (1)–(2) iteratively for the desired wrench `w` (torque N m, collective thrust N).
+    #[inline]
+    pub fn solve<T: Real>(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, w: &Wrench<T>) -> Mix<T> {
+        let fp = frame.particular(w);
+        // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
+        let mut thrusts = [w.collective_thrust * T::lit(0.25); ROTORS];
+        let mut kappa = [T::zero(); ROTORS];
+        let mut done = 0;
+        while done < self.iterations {
+            kappa = rotors.kappa(&thrusts);
+            thrusts = thrusts_for_yaw(frame, &fp, &kappa, w.torque.z);
+            done += 1;
+            if self.stop_when_saturated && rotors.saturated(&thrusts) {
+                break;
+            }
+        }
+        Mix { thrusts, kappa, particular: fp, iterations: done }
+    }
+
+    /// The mix and the wrench it actually achieves with κ evaluated at the final thrusts.
+    pub fn mix<T: Real>(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, w: &Wrench<T>) -> MixerOutput<T> {
+        achieved(frame, rotors, self.solve(frame, rotors, w))
+    }
+}
+
+/// Which mixer a pipeline uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MixerKind<T: Real> {
+    /// Constant κ (m): [`OneShotMixer`].
+    OneShot(OneShotMixer<T>),
+    /// [`IterativeMixer`].
+    Iterative(IterativeMixer),
+}
+
+impl<T: Real> MixerKind<T> {
+    /// Solves (1)–(2) with this mixer.
+    #[inline(always)]
+    pub fn solve(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, w: &Wrench<T>) -> Mix<T> {
+        match self {
+            MixerKind::OneShot(m) => m.solve(frame, w),
+            MixerKind::Iterative(m) => m.solve(frame, rotors, w),
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::reference;
+    use approx::assert_relative_eq;
+    use nalgebra::Vector3;
+
+    fn rel_err(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn unsaturated_mix_reproduces_eq_1_and_2() {
+        let v = reference::paper_quadrotor::<f64>().unwrap();
+        let w = Wrench::new(Vector3::new(0.05, -0.03, 0.004), 5.2);
+        let out = IterativeMixer::new(8).unwrap().mix(&v.airframe, &v.rotors, &w);
+        assert!(!v.rotors.saturated(&out.mix.thrusts));
+        assert_relative_eq!(out.achieved.torque.x, w.torque.x, max_relative = 1e-5);
+        assert_relative_eq!(out.achieved.torque.y, w.torque.y, max_relative = 1e-5);
+        assert_relative_eq!(out.achieved.torque.z, w.torque.z, max_relative = 1e-5);
+        assert_relative_eq!(out.achieved.collective_thrust, w.collective_thrust, max_relative = 1e-5);
+    }
+
+    #[test]
+    fn one_shot_inverse_solves_the_constant_kappa_system() {
+        let v = reference::paper_quadrotor::<f64>().unwrap();
+        let k = 0.0163;
+        let m = OneShotMixer::new(&v.airframe, k).unwrap();
+        let w = Wrench::new(Vector3::new(0.02, 0.01, -0.003), 4.9);
+        let f = m.thrusts(&w);
+        let back = v.airframe.wrench(&f, &[k; 4]);
+        assert_relative_eq!(back.torque.z, w.torque.z, max_relative = 1e-12);
+        assert_relative_eq!(back.torque.x, w.torque.x, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn iterative_mixer_meets_yaw_where_one_shot_errs() {
+        let v = reference::paper_quadrotor::<f64>().unwrap();
+        let hover_kappa = v.rotors.model().kappa(v.hover_thrust_per_rotor());
+        let one_shot = OneShotMixer::new(&v.airframe, hover_kappa).unwrap();
+        let iterative = IterativeMixer::default();
+        // Strongly differing rotor thrusts: large roll and pitch torques, moderate yaw torque.
+        for (tx, ty, tz) in [(0.12, 0.0, 0.01), (0.1, -0.08, -0.008), (0.0, 0.15, 0.012)] {
+            let w = Wrench::new(Vector3::new(tx, ty, tz), 5.0);
+            let it = iterative.mix(&v.airframe, &v.rotors, &w);
+            let os = one_shot.mix(&v.airframe, &v.rotors, &w);
+            assert!(!v.rotors.saturated(&it.mix.thrusts), "case must stay unsaturated");
+            let e_it = rel_err(it.achieved.torque.z, tz);
+            let e_os = rel_err(os.achieved.torque.z, tz);
+            println!("yaw torque error: iterative (3 it.) {:.4} %, one-shot {:.4} %", 100.0 * e_it, 100.0 * e_os);
+            assert!(e_it < 0.01, "iterative yaw error {e_it}");
+            assert!(e_os > 2.0 * e_it, "one-shot {e_os} should err more than iterative {e_it}");
+        }
+    }
+
+    #[test]
+    fn iterations_are_validated_and_stop_on_saturation() {
+        assert_eq!(IterativeMixer::new(0), Err(Error::InvalidIterations));
+        assert_eq!(IterativeMixer::new(MAX_ITERATIONS + 1), Err(Error::InvalidIterations));
+        let v = reference::paper_quadrotor::<f64>().unwrap();
+        let w = Wrench::new(Vector3::new(0.0, 0.0, 0.5), 5.0);
+        let m = IterativeMixer::new(5).unwrap();
+        assert_eq!(m.solve(&v.airframe, &v.rotors, &w).iterations, 1);
+        assert_eq!(m.always_iterate().solve(&v.airframe, &v.rotors, &w).iterations, 5);
+    }
+}

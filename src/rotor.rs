@@ -1,0 +1,591 @@
+//! Rotor model: thrust and drag-torque polynomials (eqs. 3–4), the drag-torque coefficient κ(f)
+//! (eq. 5), rotor fitness factors γ_i, thrust limits, and the least-squares fit of the polynomials
+//! from thrust-stand samples (the paper's Figs. 3–4).
+//!
+//! Units: motor command `u` dimensionless in `[u_min, u_max]` (the paper's normalized ESC input,
+//! `[-1, 1]` there); thrust `f` in N along body +z; drag torque `τ` in N m (magnitude; its sign about
+//! body z is the rotor's direction in eq. (1)); κ in m (τ = κ f).
+
+use crate::error::{check_finite, Error};
+use crate::scalar::{clamp, finite, max};
+use crate::Real;
+use nalgebra::{Matrix3, Vector3};
+
+/// A quadratic polynomial `p(u) = k2 u² + k1 u + k0`: the thrust map f(u) of eq. (3) in N, or the
+/// drag-torque map τ(u) of eq. (4) in N m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quadratic<T> {
+    /// Coefficient of u².
+    pub k2: T,
+    /// Coefficient of u.
+    pub k1: T,
+    /// Constant term.
+    pub k0: T,
+}
+
+impl<T: Real> Quadratic<T> {
+    /// `k2 u² + k1 u + k0`.
+    pub const fn new(k2: T, k1: T, k0: T) -> Self {
+        Self { k2, k1, k0 }
+    }
+
+    /// From `[k2, k1, k0]`, the order the model file uses (`thrust = [k2, k1, k0]`).
+    pub const fn from_array(k: [T; 3]) -> Self {
+        Self::new(k[0], k[1], k[2])
+    }
+
+    /// `[k2, k1, k0]`.
+    pub const fn to_array(self) -> [T; 3] {
+        [self.k2, self.k1, self.k0]
+    }
+
+    /// p(u).
+    #[inline(always)]
+    pub fn eval(&self, u: T) -> T {
+        (self.k2 * u + self.k1) * u + self.k0
+    }
+
+    /// dp/du at `u`.
+    #[inline(always)]
+    pub fn slope(&self, u: T) -> T {
+        (self.k2 + self.k2) * u + self.k1
+    }
+
+    /// The smallest value of p on `[lo, hi]` (endpoints and, if inside, the vertex).
+    pub fn min_on(&self, lo: T, hi: T) -> T {
+        let mut m = crate::scalar::min(self.eval(lo), self.eval(hi));
+        if self.k2 > T::zero() {
+            let vertex = -self.k1 / (self.k2 + self.k2);
+            if vertex > lo && vertex < hi {
+                m = crate::scalar::min(m, self.eval(vertex));
+            }
+        }
+        m
+    }
+
+    /// The increasing root of `p(u) = y`: the `u` with `p(u) = y` and `p'(u) > 0`.
+    ///
+    /// Numerically robust when `k2 → 0` (it uses the conjugate form `u = -2c / (k1 + √D)` whenever
+    /// `k1 ≥ 0`, so it tends to the linear solution `(y - k0)/k1`). A negative discriminant (a `y`
+    /// below the vertex) is treated as zero. The caller clamps the result to the command range.
+    #[inline(always)]
+    pub fn increasing_root(&self, y: T) -> T {
+        let c = self.k0 - y;
+        let disc = max(self.k1 * self.k1 - T::lit(4.0) * self.k2 * c, T::zero());
+        let sq = disc.sqrt();
+        if self.k1 >= T::zero() {
+            // -2c / (k1 + sqrt(D)); k1 + sqrt(D) > 0 unless k1 = D = 0 (then p is flat: no root).
+            let den = self.k1 + sq;
+            if den > T::zero() {
+                -(c + c) / den
+            } else {
+                T::zero()
+            }
+        } else {
+            // k1 < 0 on a strictly increasing range implies k2 > 0 and bounded away from 0 there.
+            (sq - self.k1) / (self.k2 + self.k2)
+        }
+    }
+}
+
+/// How the drag torque of a rotor depends on its command: the polynomial of eq. (4) (κ varies with
+/// thrust, Fig. 4), or the constant-κ model of the earlier literature (τ = κ f).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DragTorqueMap<T> {
+    /// τ(u) = k2 u² + k1 u + k0 in N m (eq. 4).
+    Polynomial(Quadratic<T>),
+    /// τ = κ f(u), with κ in m.
+    ConstantKappa(T),
+}
+
+/// The thrust and drag-torque model of one motor with propeller, as identified on a load cell
+/// (eqs. 3–5), with its command range and the resulting thrust limits.
+///
+/// The thrust limits are `f_min = max(f(u_min), 0)` and `f_max = f(u_max)` unless narrowed with
+/// [`RotorModel::with_thrust_limits`] (as the paper does for Fig. 9: 0.8 N and 1.6 N).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorModel<T> {
+    thrust: Quadratic<T>,
+    torque: DragTorqueMap<T>,
+    u_min: T,
+    u_max: T,
+    f_min: T,
+    f_max: T,
+    /// κ is evaluated at `max(f, kappa_floor)`: below it eq. (5) divides by a vanishing thrust.
+    kappa_floor: T,
+}
+
+/// Fraction of `f_max` below which κ(f) is held constant (see [`RotorModel::kappa`]).
+const KAPPA_FLOOR_FRACTION: f64 = 0.02;
+
+impl<T: Real> RotorModel<T> {
+    /// Builds and validates a rotor model.
+    ///
+    /// Rejected: non-finite coefficients ([`Error::NonFiniteParameter`]); `u_min >= u_max`
+    /// ([`Error::InvalidCommandRange`]); a thrust map that is not strictly increasing on
+    /// `[u_min, u_max]` ([`Error::ThrustNotMonotonic`]); no positive thrust at `u_max`
+    /// ([`Error::InvalidThrustRange`]); a drag torque that is not strictly positive wherever the
+    /// thrust is, or a κ that is not positive ([`Error::InvalidDragTorque`]).
+    pub fn new(thrust: Quadratic<T>, torque: DragTorqueMap<T>, u_min: T, u_max: T) -> Result<Self, Error> {
+        check_finite(&[thrust.k2, thrust.k1, thrust.k0, u_min, u_max])?;
+        match torque {
+            DragTorqueMap::Polynomial(p) => check_finite(&[p.k2, p.k1, p.k0])?,
+            DragTorqueMap::ConstantKappa(k) => check_finite(&[k])?,
+        }
+        if u_min >= u_max {
+            return Err(Error::InvalidCommandRange);
+        }
+        // f'(u) is linear in u, so positive at both ends means positive on the whole range.
+        if thrust.slope(u_min) <= T::zero() || thrust.slope(u_max) <= T::zero() {
+            return Err(Error::ThrustNotMonotonic);
+        }
+        let f_max = thrust.eval(u_max);
+        if f_max <= T::zero() {
+            return Err(Error::InvalidThrustRange);
+        }
+        let f_min = max(thrust.eval(u_min), T::zero());
+        let kappa_floor = max(f_min, f_max * T::lit(KAPPA_FLOOR_FRACTION));
+        let model = Self { thrust, torque, u_min, u_max, f_min, f_max, kappa_floor };
+        model.check_drag_torque()?;
+        Ok(model)
+    }
+
+    /// The drag torque must be strictly positive wherever κ is evaluated: on `[u(kappa_floor), u_max]`.
+    fn check_drag_torque(&self) -> Result<(), Error> {
+        let ok = match self.torque {
+            DragTorqueMap::ConstantKappa(k) => k > T::zero(),
+            DragTorqueMap::Polynomial(p) => p.min_on(self.command(self.kappa_floor), self.u_max) > T::zero(),
+        };
+        if ok && finite(self.kappa(self.kappa_floor)) && finite(self.kappa(self.f_max)) {
+            Ok(())
+        } else {
+            Err(Error::InvalidDragTorque)
+        }
+    }
+
+    /// The same rotor with its usable thrust narrowed to `[f_min, f_max]` N (e.g. the paper's Fig. 9
+    /// experiment: 0.8 N and 1.6 N). The limits must lie within what the rotor can produce.
+    pub fn with_thrust_limits(mut self, f_min: T, f_max: T) -> Result<Self, Error> {
+        check_finite(&[f_min, f_max])?;
+        let lo = max(self.thrust.eval(self.u_min), T::zero());
+        if f_min < lo || f_max > self.thrust.eval(self.u_max) || f_min >= f_max {
+            return Err(Error::InvalidThrustRange);
+        }
+        self.f_min = f_min;
+        self.f_max = f_max;
+        Ok(self)
+    }
+
+    /// Thrust f(u) of eq. (3), N, for a command `u` (not clamped).
+    #[inline(always)]
+    pub fn thrust(&self, u: T) -> T {
+        self.thrust.eval(u)
+    }
+
+    /// Drag torque τ(u) of eq. (4), N m, for a command `u` (not clamped). For the constant-κ model
+    /// it is κ f(u).
+    #[inline(always)]
+    pub fn drag_torque(&self, u: T) -> T {
+        match self.torque {
+            DragTorqueMap::Polynomial(p) => p.eval(u),
+            DragTorqueMap::ConstantKappa(k) => k * self.thrust.eval(u),
+        }
+    }
+
+    /// The command `u(f)` that produces thrust `f` N: the increasing root of eq. (3), clamped to
+    /// `[u_min, u_max]`. A NaN thrust gives `u_min`.
+    #[inline(always)]
+    pub fn command(&self, f: T) -> T {
+        clamp(self.thrust.increasing_root(f), self.u_min, self.u_max)
+    }
+
+    /// The drag-torque coefficient κ(f) of eq. (5), in m: τ(u(f)) / f.
+    ///
+    /// Below `kappa_floor` = max(f_min, 2 % of f_max) eq. (5) divides by a vanishing thrust, so κ is
+    /// held at its value there (its torque contribution κ f still goes to zero with f).
+    /// For the constant-κ model it returns κ.
+    #[inline(always)]
+    pub fn kappa(&self, f: T) -> T {
+        match self.torque {
+            DragTorqueMap::ConstantKappa(k) => k,
+            DragTorqueMap::Polynomial(p) => {
+                let f = clamp(f, self.kappa_floor, self.f_max);
+                p.eval(self.command(f)) / f
+            }
+        }
+    }
+
+    /// The thrust map of eq. (3).
+    pub fn thrust_map(&self) -> Quadratic<T> {
+        self.thrust
+    }
+
+    /// The drag-torque map of eq. (4) or the constant κ.
+    pub fn drag_torque_map(&self) -> DragTorqueMap<T> {
+        self.torque
+    }
+
+    /// Lower thrust limit f_min, N (γ = 1).
+    pub fn thrust_min(&self) -> T {
+        self.f_min
+    }
+
+    /// Upper thrust limit f_max, N (γ = 1).
+    pub fn thrust_max(&self) -> T {
+        self.f_max
+    }
+
+    /// The command range `(u_min, u_max)`.
+    pub fn command_range(&self) -> (T, T) {
+        (self.u_min, self.u_max)
+    }
+}
+
+/// Number of rotors of a quadrotor; the mixers solve eqs. (1)–(2) for exactly four thrusts.
+pub const ROTORS: usize = 4;
+
+/// The four rotors of a quadrotor: one [`RotorModel`] (all rotors share the motor type) and a rotor
+/// fitness factor γ_i per rotor, relating the true thrust to the load-cell thrust, f_i = γ_i f̃(u_i)
+/// (section II). A less fit rotor is modelled as the load-cell rotor scaled by γ_i in thrust and in
+/// drag torque, so κ_i(f) = κ(f / γ_i) and its limits are `[γ_i f_min, γ_i f_max]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorSet<T> {
+    model: RotorModel<T>,
+    fitness: [T; ROTORS],
+    inv_fitness: [T; ROTORS],
+    lower: [T; ROTORS],
+    upper: [T; ROTORS],
+}
+
+impl<T: Real> RotorSet<T> {
+    /// Four rotors of `model` with fitness factors γ_i, each in (0, 2] ([`Error::InvalidFitness`]).
+    pub fn new(model: RotorModel<T>, fitness: [T; ROTORS]) -> Result<Self, Error> {
+        check_finite(&fitness)?;
+        if fitness.iter().any(|&g| g <= T::zero() || g > T::lit(2.0)) {
+            return Err(Error::InvalidFitness);
+        }
+        Ok(Self {
+            model,
+            fitness,
+            inv_fitness: fitness.map(|g| T::one() / g),
+            lower: fitness.map(|g| g * model.thrust_min()),
+            upper: fitness.map(|g| g * model.thrust_max()),
+        })
+    }
+
+    /// Four identical rotors (γ_i = 1).
+    pub fn uniform(model: RotorModel<T>) -> Self {
+        let one = [T::one(); ROTORS];
+        Self { model, fitness: one, inv_fitness: one, lower: [model.thrust_min(); ROTORS], upper: [model.thrust_max(); ROTORS] }
+    }
+
+    /// The shared motor model.
+    pub fn model(&self) -> &RotorModel<T> {
+        &self.model
+    }
+
+    /// The fitness factors γ_i.
+    pub fn fitness(&self) -> [T; ROTORS] {
+        self.fitness
+    }
+
+    /// Lower thrust limits γ_i f_min, N.
+    #[inline(always)]
+    pub fn lower(&self) -> &[T; ROTORS] {
+        &self.lower
+    }
+
+    /// Upper thrust limits γ_i f_max, N.
+    #[inline(always)]
+    pub fn upper(&self) -> &[T; ROTORS] {
+        &self.upper
+    }
+
+    /// κ_i(f_i) = κ(f_i / γ_i) for every rotor (eq. 5), m.
+    #[inline(always)]
+    pub fn kappa(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        core::array::from_fn(|i| self.model.kappa(thrusts[i] * self.inv_fitness[i]))
+    }
+
+    /// Motor commands u_i = u(f_i / γ_i), each clamped to the command range.
+    #[inline(always)]
+    pub fn commands(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        core::array::from_fn(|i| self.model.command(thrusts[i] * self.inv_fitness[i]))
+    }
+
+    /// True thrusts f_i = γ_i f(u_i), N, for motor commands u_i.
+    pub fn thrusts(&self, commands: &[T; ROTORS]) -> [T; ROTORS] {
+        core::array::from_fn(|i| self.fitness[i] * self.model.thrust(commands[i]))
+    }
+
+    /// `true` when any thrust lies outside its rotor's `[γ_i f_min, γ_i f_max]`.
+    #[inline(always)]
+    pub fn saturated(&self, thrusts: &[T; ROTORS]) -> bool {
+        (0..ROTORS).any(|i| thrusts[i] > self.upper[i] || thrusts[i] < self.lower[i])
+    }
+}
+
+/// One thrust-stand measurement: a command and the thrust and drag torque it produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StandSample<T> {
+    /// Motor command u.
+    pub command: T,
+    /// Measured thrust, N.
+    pub thrust: T,
+    /// Measured drag torque magnitude, N m.
+    pub torque: T,
+}
+
+/// A least-squares polynomial fit and its residuals (measured minus fitted).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PolynomialFit<T> {
+    /// The fitted polynomial.
+    pub poly: Quadratic<T>,
+    /// Root-mean-square residual, in the measured quantity's unit.
+    pub rms: T,
+    /// Largest absolute residual.
+    pub max_abs: T,
+    /// Number of samples used.
+    pub samples: usize,
+}
+
+/// The fit of both rotor polynomials, eqs. (3) and (4), from thrust-stand samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorFit<T> {
+    /// f(u) of eq. (3), N.
+    pub thrust: PolynomialFit<T>,
+    /// τ(u) of eq. (4), N m.
+    pub torque: PolynomialFit<T>,
+}
+
+impl<T: Real> RotorFit<T> {
+    /// The rotor model these fits define over the command range `[u_min, u_max]`, validated as by
+    /// [`RotorModel::new`].
+    pub fn model(&self, u_min: T, u_max: T) -> Result<RotorModel<T>, Error> {
+        RotorModel::new(self.thrust.poly, DragTorqueMap::Polynomial(self.torque.poly), u_min, u_max)
+    }
+}
+
+/// Fits f(u) (eq. 3) and τ(u) (eq. 4) to thrust-stand samples by linear least squares, as the
+/// paper does from its load-cell data (Figs. 3–4). Needs at least three distinct commands.
+pub fn fit_rotor<T: Real>(samples: &[StandSample<T>]) -> Result<RotorFit<T>, Error> {
+    let thrust = fit_quadratic(samples.iter().map(|s| (s.command, s.thrust)))?;
+    let torque = fit_quadratic(samples.iter().map(|s| (s.command, s.torque)))?;
+    Ok(RotorFit { thrust, torque })
+}
+
+/// Least-squares fit of `y = k2 u² + k1 u + k0` to `(u, y)` points (normal equations in a centred
+/// and scaled variable, for conditioning). Needs three distinct `u`; non-finite points are refused.
+pub fn fit_quadratic<T: Real, I>(points: I) -> Result<PolynomialFit<T>, Error>
+where
+    I: Iterator<Item = (T, T)> + Clone,
+{
+    let (n, mean, scale) = centre_and_scale(points.clone())?;
+    let mut normal = Matrix3::<T>::zeros();
+    let mut rhs = Vector3::<T>::zeros();
+    for (u, y) in points.clone() {
+        let x = (u - mean) / scale;
+        let basis = Vector3::new(x * x, x, T::one());
+        normal += basis * basis.transpose();
+        rhs += basis * y;
+    }
+    let a = normal.try_inverse().ok_or(Error::NotEnoughSamples)? * rhs;
+    // p(u) = a0 x² + a1 x + a2 with x = (u - mean)/scale, expanded in u.
+    let s2 = scale * scale;
+    let poly = Quadratic::new(
+        a[0] / s2,
+        a[1] / scale - (a[0] + a[0]) * mean / s2,
+        a[0] * mean * mean / s2 - a[1] * mean / scale + a[2],
+    );
+    finish_fit(poly, points, n)
+}
+
+/// Least-squares fit of the purely quadratic map `y = k2 u²` of the earlier literature (the paper's
+/// Fig. 3 comparison).
+pub fn fit_pure_quadratic<T: Real, I>(points: I) -> Result<PolynomialFit<T>, Error>
+where
+    I: Iterator<Item = (T, T)> + Clone,
+{
+    let (n, _, _) = centre_and_scale(points.clone())?;
+    let (mut suu, mut suy) = (T::zero(), T::zero());
+    for (u, y) in points.clone() {
+        let u2 = u * u;
+        suu += u2 * u2;
+        suy += u2 * y;
+    }
+    if suu <= T::zero() {
+        return Err(Error::NotEnoughSamples);
+    }
+    finish_fit(Quadratic::new(suy / suu, T::zero(), T::zero()), points, n)
+}
+
+/// Count, mean and spread of the `u` values; refuses non-finite points and fewer than three
+/// distinct commands.
+fn centre_and_scale<T: Real, I: Iterator<Item = (T, T)>>(points: I) -> Result<(usize, T, T), Error> {
+    let (mut n, mut sum, mut lo, mut hi) = (0usize, T::zero(), T::zero(), T::zero());
+    for (u, y) in points {
+        if !finite(u) || !finite(y) {
+            return Err(Error::NonFiniteParameter);
+        }
+        if n == 0 {
+            lo = u;
+            hi = u;
+        }
+        lo = crate::scalar::min(lo, u);
+        hi = max(hi, u);
+        sum += u;
+        n += 1;
+    }
+    if n < 3 || hi <= lo {
+        return Err(Error::NotEnoughSamples);
+    }
+    Ok((n, sum / T::lit(n as f64), (hi - lo) * T::lit(0.5)))
+}
+
+/// Residual statistics of `poly` on the points.
+fn finish_fit<T: Real, I: Iterator<Item = (T, T)>>(poly: Quadratic<T>, points: I, n: usize) -> Result<PolynomialFit<T>, Error> {
+    let (mut ss, mut max_abs) = (T::zero(), T::zero());
+    for (u, y) in points {
+        let r = y - poly.eval(u);
+        ss += r * r;
+        max_abs = max(max_abs, r.abs());
+    }
+    let rms = (ss / T::lit(n as f64)).sqrt();
+    check_finite(&[poly.k2, poly.k1, poly.k0, rms])?;
+    Ok(PolynomialFit { poly, rms, max_abs, samples: n })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// An AR.Drone-like rotor: 503 g vehicle, hover 1.23 N per rotor near u = 0, κ varying ~10 %.
+    pub(crate) fn ardrone() -> RotorModel<f64> {
+        RotorModel::new(
+            Quadratic::new(0.5, 1.1, 1.2),
+            DragTorqueMap::Polynomial(Quadratic::new(0.00903, 0.01929, 0.01956)),
+            -1.0,
+            1.0,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn inverse_undoes_the_thrust_map_over_the_range() {
+        let m = ardrone();
+        for k in 0..=100 {
+            let u = -1.0 + 2.0 * k as f64 / 100.0;
+            assert_relative_eq!(m.command(m.thrust(u)), u, epsilon = 1e-12);
+        }
+    }
+
+    #[test]
+    fn inverse_is_clamped_and_nan_safe() {
+        let m = ardrone();
+        assert_eq!(m.command(100.0), 1.0);
+        assert_eq!(m.command(-5.0), -1.0);
+        assert_eq!(m.command(f64::NAN), -1.0);
+    }
+
+    #[test]
+    fn inverse_is_robust_as_k2_vanishes() {
+        for k2 in [1e-3, 1e-9, 1e-15, 0.0] {
+            let m = RotorModel::new(Quadratic::new(k2, 2.0, 1.0), DragTorqueMap::ConstantKappa(0.01), 0.0, 1.0).unwrap();
+            let u = m.command(2.0);
+            assert_relative_eq!(m.thrust(u), 2.0, epsilon = 1e-9);
+        }
+        // k1 < 0 but increasing on the range (a real brushed Crazyflie fit).
+        let m = RotorModel::new(Quadratic::new(0.22725, -0.08345, 0.03429), DragTorqueMap::ConstantKappa(0.006), 0.3, 1.0).unwrap();
+        assert_relative_eq!(m.thrust(m.command(0.1)), 0.1, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn kappa_is_torque_over_thrust_as_in_eq_5() {
+        let m = ardrone();
+        for u in [-0.8, -0.2, 0.0, 0.5, 1.0] {
+            let f = m.thrust(u);
+            // Eq. (5) literally: u = (-k1 + sqrt(k1² - 4 k2 (k0 - f))) / (2 k2).
+            let t = m.thrust_map();
+            let u5 = (-t.k1 + (t.k1 * t.k1 - 4.0 * t.k2 * (t.k0 - f)).sqrt()) / (2.0 * t.k2);
+            assert_relative_eq!(m.kappa(f), m.drag_torque(u5) / f, max_relative = 1e-12);
+        }
+        // Varies by about 10 % over the range, as Fig. 4.
+        let (lo, hi) = (m.kappa(m.thrust_min()), m.kappa(m.thrust_max()));
+        let variation = (hi - lo).abs() / hi.max(lo);
+        assert!(variation > 0.05 && variation < 0.2, "kappa variation {variation}");
+    }
+
+    #[test]
+    fn constant_kappa_is_a_special_case() {
+        let m = RotorModel::new(Quadratic::new(0.4, 1.0, 1.0), DragTorqueMap::ConstantKappa(0.016), -1.0, 1.0).unwrap();
+        assert_eq!(m.kappa(0.7), 0.016);
+        assert_relative_eq!(m.drag_torque(0.3), 0.016 * m.thrust(0.3));
+    }
+
+    #[test]
+    fn unusable_models_are_rejected_with_the_reason() {
+        let kappa = DragTorqueMap::ConstantKappa(0.01);
+        let q = Quadratic::new;
+        assert_eq!(RotorModel::new(q(-1.0, 0.5, 1.0), kappa, -1.0, 1.0), Err(Error::ThrustNotMonotonic));
+        assert_eq!(RotorModel::new(q(1.0, 0.0, 0.0), kappa, -1.0, 1.0), Err(Error::ThrustNotMonotonic));
+        assert_eq!(RotorModel::new(q(0.0, 1.0, -2.0), kappa, 0.0, 1.0), Err(Error::InvalidThrustRange));
+        assert_eq!(RotorModel::new(q(0.5, 1.0, 1.0), kappa, 1.0, 1.0), Err(Error::InvalidCommandRange));
+        assert_eq!(RotorModel::new(q(f64::NAN, 1.0, 1.0), kappa, 0.0, 1.0), Err(Error::NonFiniteParameter));
+        assert_eq!(RotorModel::new(q(0.5, 1.0, 1.0), DragTorqueMap::ConstantKappa(-0.01), 0.0, 1.0), Err(Error::InvalidDragTorque));
+        assert_eq!(
+            RotorModel::new(q(0.5, 1.0, 1.0), DragTorqueMap::Polynomial(q(0.0, -0.02, 0.01)), 0.0, 1.0),
+            Err(Error::InvalidDragTorque)
+        );
+        let m = ardrone();
+        assert_eq!(m.with_thrust_limits(1.6, 0.8), Err(Error::InvalidThrustRange));
+        assert_eq!(m.with_thrust_limits(0.0, 100.0), Err(Error::InvalidThrustRange));
+        assert!(m.with_thrust_limits(0.8, 1.6).is_ok());
+        assert_eq!(RotorSet::new(m, [1.0, 0.0, 1.0, 1.0]), Err(Error::InvalidFitness));
+    }
+
+    #[test]
+    fn fitness_scales_limits_commands_and_kappa() {
+        let m = ardrone();
+        let set = RotorSet::new(m, [1.0, 0.9, 1.0, 1.1]).unwrap();
+        assert_relative_eq!(set.upper()[1], 0.9 * m.thrust_max());
+        assert_relative_eq!(set.lower()[3], 1.1 * m.thrust_min());
+        let f = [1.2, 0.9 * 1.2, 1.2, 1.1 * 1.2];
+        let u = set.commands(&f);
+        assert_relative_eq!(u[1], u[0], epsilon = 1e-12);
+        assert_relative_eq!(set.thrusts(&u)[3], f[3], epsilon = 1e-12);
+        let k = set.kappa(&f);
+        assert_relative_eq!(k[1], k[0], epsilon = 1e-12);
+    }
+
+    #[test]
+    fn fit_recovers_known_polynomials() {
+        let t = Quadratic::new(0.5, 1.1, 1.2);
+        let d = Quadratic::new(0.00903, 0.01929, 0.01956);
+        let samples: [StandSample<f64>; 21] = core::array::from_fn(|k| {
+            let u = -1.0 + 0.1 * k as f64;
+            // Deterministic ±1 mN / ±0.02 mN m "noise" with zero mean over the set.
+            let e = if k % 2 == 0 { 1.0 } else { -1.0 } * if k == 20 { 0.0 } else { 1.0 };
+            StandSample { command: u, thrust: t.eval(u) + 1e-3 * e, torque: d.eval(u) + 2e-5 * e }
+        });
+        let fit = fit_rotor(&samples).unwrap();
+        assert_relative_eq!(fit.thrust.poly.k2, t.k2, epsilon = 5e-3);
+        assert_relative_eq!(fit.thrust.poly.k1, t.k1, epsilon = 5e-3);
+        assert_relative_eq!(fit.thrust.poly.k0, t.k0, epsilon = 5e-3);
+        assert!(fit.thrust.rms <= 1.0e-3 + 1e-12 && fit.thrust.rms > 5e-4, "rms {}", fit.thrust.rms);
+        assert!(fit.torque.max_abs <= 2.5e-5);
+        let pure = fit_pure_quadratic(samples.iter().map(|s| (s.command, s.thrust))).unwrap();
+        assert!(pure.rms > 10.0 * fit.thrust.rms, "the full polynomial must fit better (Fig. 3)");
+        assert!(fit.model(-1.0, 1.0).is_ok());
+    }
+
+    #[test]
+    fn fit_refuses_degenerate_data() {
+        let same = [(0.5_f64, 1.0), (0.5, 1.1), (0.5, 0.9)];
+        assert_eq!(fit_quadratic(same.iter().copied()).unwrap_err(), Error::NotEnoughSamples);
+        let two = [(0.1_f64, 1.0), (0.5, 1.1)];
+        assert_eq!(fit_quadratic(two.iter().copied()).unwrap_err(), Error::NotEnoughSamples);
+        let nan = [(0.1_f64, 1.0), (0.5, f64::NAN), (0.7, 1.0)];
+        assert_eq!(fit_quadratic(nan.iter().copied()).unwrap_err(), Error::NonFiniteParameter);
+    }
+}

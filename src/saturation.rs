@@ -1,0 +1,185 @@
+//! Rotor-thrust saturation with input priorities: Algorithm 1 of section V.
+//!
+//! When a mixed thrust leaves its rotor's range `[γ_i f_min, γ_i f_max]`, the mixer inputs give way
+//! in order of their importance for stabilization and tracking: first the yaw torque (down to the
+//! optional *assured yaw torque* η_z,assured), then the collective thrust, and only as the last
+//! resort are the thrusts clipped, which gives up roll and pitch torque too.
+//!
+//! 1. **Yaw-torque saturation** (V-A): if a rotor is saturated and |η_z,des| > η_z,assured, the rotor
+//!    j that violates its limits the most is set to γ_j f_limit and (1)–(2) are solved for the other
+//!    three thrusts and η_z. If sign(η_z,des) η_z < η_z,assured, η_z is set to
+//!    sign(η_z,des) η_z,assured and (1)–(2) are solved for all four thrusts.
+//! 2. **Collective-thrust saturation** (V-B): if a rotor is still saturated and not both an upper and
+//!    a lower limit are violated, all thrusts are shifted equally so that the most violating rotor
+//!    sits at its limit (for a general geometry: along the direction that changes collective thrust
+//!    with roll and pitch kept, which is the equal shift for the symmetric quad X).
+//! 3. **Thrust clipping** (V-C).
+//!
+//! As in the paper, the saturated stages use the κ_i of the mix they start from (the iterative
+//! mixer is not rerun once saturation is active), and every rotor's individual range, including its
+//! fitness factor, is used in full.
+
+use crate::airframe::{Airframe, Wrench};
+use crate::error::{check_finite, Error};
+use crate::mixer::{along_null, thrusts_for_yaw, Mix};
+use crate::rotor::{RotorSet, ROTORS};
+use crate::scalar::{clamp, sign};
+use crate::Real;
+
+/// Which stages of Algorithm 1 acted on a mix, as bit flags (stable values, shared with the C ABI).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
+pub struct Stages(pub u8);
+
+impl Stages {
+    /// The yaw torque gave way (stage 1).
+    pub const YAW: u8 = 1;
+    /// Within stage 1, the yaw torque was raised to the assured yaw torque.
+    pub const ASSURED_YAW: u8 = 2;
+    /// The collective thrust gave way (stage 2).
+    pub const COLLECTIVE_THRUST: u8 = 4;
+    /// Thrusts were clipped (stage 3): roll and pitch are not met exactly.
+    pub const CLIPPING: u8 = 8;
+
+    /// `true` when no stage acted (the mix was feasible).
+    pub fn none(self) -> bool {
+        self.0 == 0
+    }
+
+    /// `true` when the given flag is set.
+    pub fn has(self, flag: u8) -> bool {
+        self.0 & flag != 0
+    }
+}
+
+/// The thrusts after Algorithm 1, which stages acted, and the wrench the thrusts achieve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SaturationOutput<T: Real> {
+    /// Rotor thrusts, N, each inside its rotor's `[γ_i f_min, γ_i f_max]`.
+    pub thrusts: [T; ROTORS],
+    /// The stages that acted.
+    pub stages: Stages,
+    /// The wrench of eqs. (1)–(2) at `thrusts`, with the κ_i of the mix (N m, N).
+    pub achieved: Wrench<T>,
+}
+
+/// How rotor thrusts are brought inside their limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Saturation<T: Real> {
+    /// Algorithm 1 with the assured yaw torque η_z,assured (N m, ≥ 0; 0 lets yaw give way entirely).
+    Prioritizing {
+        /// η_z,assured, N m.
+        assured_yaw_torque: T,
+    },
+    /// Plain thrust clipping (the paper's comparison in Fig. 9).
+    Clipping,
+}
+
+impl<T: Real> Saturation<T> {
+    /// Algorithm 1 with the assured yaw torque `assured_yaw_torque` N m
+    /// ([`Error::InvalidAssuredYawTorque`] if negative).
+    pub fn prioritizing(assured_yaw_torque: T) -> Result<Self, Error> {
+        check_finite(&[assured_yaw_torque])?;
+        if assured_yaw_torque < T::zero() {
+            return Err(Error::InvalidAssuredYawTorque);
+        }
+        Ok(Saturation::Prioritizing { assured_yaw_torque })
+    }
+
+    /// Brings the mix inside the rotor limits; `desired` is the wrench the mix was solved for.
+    #[inline]
+    pub fn apply(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, desired: &Wrench<T>, mix: &Mix<T>) -> SaturationOutput<T> {
+        let mut thrusts = mix.thrusts;
+        let mut stages = 0u8;
+        if let Saturation::Prioritizing { assured_yaw_torque } = *self {
+            if let Some((f, assured)) = yaw_torque_saturation(frame, rotors, desired.torque.z, assured_yaw_torque, mix) {
+                thrusts = f;
+                stages |= Stages::YAW | if assured { Stages::ASSURED_YAW } else { 0 };
+            }
+            if let Some(f) = collective_thrust_saturation(frame, rotors, &thrusts) {
+                thrusts = f;
+                stages |= Stages::COLLECTIVE_THRUST;
+            }
+        }
+        if let Some(f) = thrust_clipping(rotors, &thrusts) {
+            thrusts = f;
+            stages |= Stages::CLIPPING;
+        }
+        SaturationOutput { thrusts, stages: Stages(stages), achieved: frame.wrench(&thrusts, &mix.kappa) }
+    }
+}
+
+/// The rotor that violates its thrust limits the most, and the limit it violates (N); `None` when
+/// every thrust is inside its limits.
+#[inline(always)]
+pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<(usize, T)> {
+    let (lo, hi) = (rotors.lower(), rotors.upper());
+    let mut worst: Option<(usize, T)> = None;
+    let mut worst_violation = T::zero();
+    for i in 0..ROTORS {
+        let (violation, limit) = if thrusts[i] > hi[i] { (thrusts[i] - hi[i], hi[i]) } else { (lo[i] - thrusts[i], lo[i]) };
+        if violation > worst_violation {
+            worst_violation = violation;
+            worst = Some((i, limit));
+        }
+    }
+    worst
+}
+
+/// Stage 1, yaw-torque saturation (section V-A). Returns the new thrusts and whether the assured yaw
+/// torque was imposed, or `None` when the stage does not act (no saturation, or |η_z,des| ≤
+/// η_z,assured).
+#[inline]
+pub fn yaw_torque_saturation<T: Real>(
+    frame: &Airframe<T>,
+    rotors: &RotorSet<T>,
+    desired_yaw_torque: T,
+    assured_yaw_torque: T,
+    mix: &Mix<T>,
+) -> Option<([T; ROTORS], bool)> {
+    if desired_yaw_torque.abs() <= assured_yaw_torque {
+        return None;
+    }
+    let (j, limit) = most_violating(rotors, &mix.thrusts)?;
+    let fp = &mix.particular;
+    // f_j = f_p,j + λ n_j = γ_j f_limit fixes λ; the yaw row then gives η_z.
+    let lambda = (limit - fp[j]) / frame.null()[j];
+    let (c0, d) = frame.yaw_line(fp, &mix.kappa);
+    let yaw = c0 + lambda * d;
+    let s = sign(desired_yaw_torque);
+    if s * yaw < assured_yaw_torque {
+        Some((thrusts_for_yaw(frame, fp, &mix.kappa, s * assured_yaw_torque), true))
+    } else {
+        Some((along_null(frame, fp, lambda), false))
+    }
+}
+
+/// Stage 2, collective-thrust saturation (section V-B): `None` when no rotor is saturated or when
+/// upper and lower limits are both violated.
+#[inline]
+pub fn collective_thrust_saturation<T: Real>(frame: &Airframe<T>, rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<[T; ROTORS]> {
+    let (lo, hi) = (rotors.lower(), rotors.upper());
+    let upper = (0..ROTORS).any(|i| thrusts[i] > hi[i]);
+    let lower = (0..ROTORS).any(|i| thrusts[i] < lo[i]);
+    if upper && lower {
+        return None;
+    }
+    let (j, limit) = most_violating(rotors, thrusts)?;
+    let shift = (limit - thrusts[j]) / frame.thrust_direction(j);
+    Some(core::array::from_fn(|i| thrusts[i] + shift * frame.thrust_direction(i)))
+}
+
+/// Stage 3, thrust clipping (section V-C): `None` when nothing needed clipping. A NaN thrust is
+/// clipped to the rotor's lower limit.
+#[inline]
+pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<[T; ROTORS]> {
+    let (lo, hi) = (rotors.lower(), rotors.upper());
+    let clipped: [T; ROTORS] = core::array::from_fn(|i| clamp(thrusts[i], lo[i], hi[i]));
+    if clipped == *thrusts {
+        None
+    } else {
+        Some(clipped)
+    }
+}
+
+#[cfg(test)]
+mod tests;

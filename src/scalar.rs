@@ -1,0 +1,113 @@
+//! The scalar type the core computes in: `f32` (what the Cortex-M4F's FPU does) or `f64` (analysis).
+//!
+//! Every numeric item of the core is generic over [`Real`]. The helpers here never panic, not even on
+//! NaN (unlike `f32::clamp`, which panics when its bounds are NaN), so that they are safe on the
+//! firmware's hot path.
+
+use nalgebra::RealField;
+
+/// A floating-point scalar the core can compute in: implemented for `f32` and `f64`.
+pub trait Real: RealField + Copy {
+    /// Converts a literal constant (written in `f64`) to this type, rounding as `as` does.
+    fn lit(x: f64) -> Self;
+    /// Converts this value to `f64` exactly (`f32` widens losslessly).
+    fn to_f64(self) -> f64;
+}
+
+impl Real for f32 {
+    #[inline(always)]
+    fn lit(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn lit(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+/// `true` when `x` is neither NaN nor ±∞.
+#[inline(always)]
+pub fn finite<T: Real>(x: T) -> bool {
+    // `x - x` is 0 for finite x and NaN for NaN and ±∞; comparing with 0 needs no libm.
+    (x - x) == T::zero()
+}
+
+/// `true` when every element is finite.
+#[inline(always)]
+pub fn all_finite<T: Real>(xs: &[T]) -> bool {
+    xs.iter().all(|&x| finite(x))
+}
+
+/// The larger of `a` and `b`; `b` when they are unordered (NaN). Never panics.
+#[inline(always)]
+pub fn max<T: Real>(a: T, b: T) -> T {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The smaller of `a` and `b`; `b` when they are unordered (NaN). Never panics.
+#[inline(always)]
+pub fn min<T: Real>(a: T, b: T) -> T {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `x` limited to `[lo, hi]` (callers guarantee `lo <= hi`). Returns `lo` for a NaN `x`, so a NaN
+/// never passes through a clamp. Never panics.
+#[inline(always)]
+pub fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
+    if x > hi {
+        hi
+    } else if x >= lo {
+        x
+    } else {
+        lo
+    }
+}
+
+/// Sign of `x` as ±1 (`+1` for `+0`, `-1` for `-0` is not distinguished: returns `+1` for 0).
+#[inline(always)]
+pub fn sign<T: Real>(x: T) -> T {
+    if x < T::zero() {
+        -T::one()
+    } else {
+        T::one()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn helpers_handle_nan_without_panicking() {
+        assert!(!finite(f32::NAN));
+        assert!(!finite(f64::INFINITY));
+        assert!(finite(1.0e30_f32));
+        assert_eq!(clamp(f32::NAN, 0.0, 1.0), 0.0);
+        assert_eq!(clamp(2.0_f64, 0.0, 1.0), 1.0);
+        assert_eq!(clamp(-2.0_f64, 0.0, 1.0), 0.0);
+        assert_eq!(clamp(0.5_f64, 0.0, 1.0), 0.5);
+        assert_eq!(max(f64::NAN, 1.0), 1.0);
+        assert_eq!(min(1.0_f32, 2.0), 1.0);
+        assert_eq!(sign(-3.0_f64), -1.0);
+        assert_eq!(sign(0.0_f64), 1.0);
+    }
+}
