@@ -55,12 +55,8 @@ impl Error {
         match self {
             Error::NonFiniteParameter => "a configuration value is NaN or infinite",
             Error::InvalidMass => "mass must be strictly positive (kg)",
-            Error::InvalidInertia => {
-                "inertia must be strictly positive (kg m^2) and satisfy the triangle inequality"
-            }
-            Error::InvalidTimeConstant => {
-                "motor time constants alpha_up and alpha_down must be strictly positive (s)"
-            }
+            Error::InvalidInertia => "inertia must be strictly positive (kg m^2) and satisfy the triangle inequality",
+            Error::InvalidTimeConstant => "motor time constants alpha_up and alpha_down must be strictly positive (s)",
             Error::InvalidSampleTime => "sample time must be strictly positive (s)",
             Error::InvalidCommandRange => "motor command range is empty (u_min >= u_max)",
             Error::ThrustNotMonotonic => {
@@ -82,9 +78,7 @@ impl Error {
             Error::InvalidGain => "proportional body-rate gains must be strictly positive (1/s)",
             Error::NotEnoughSamples => "too few distinct samples for the least-squares fit",
             Error::Singular => "a matrix that must be invertible is singular",
-            Error::RiccatiNoConvergence => {
-                "the Riccati iteration did not converge to a stabilizing solution"
-            }
+            Error::RiccatiNoConvergence => "the Riccati iteration did not converge to a stabilizing solution",
             Error::NonFiniteInput => "an input is NaN or infinite",
         }
     }

@@ -41,6 +41,13 @@ pub mod rotor;
 pub mod saturation;
 pub mod scalar;
 
+#[cfg(feature = "tool")]
+pub mod model;
+#[cfg(feature = "tool")]
+pub mod physics;
+#[cfg(feature = "tool")]
+pub mod recording;
+
 pub use error::Error;
 pub use scalar::Real;
 

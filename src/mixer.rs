@@ -46,7 +46,12 @@ pub struct MixerOutput<T: Real> {
 
 /// The thrusts on the line f_p + λ n whose yaw torque with coefficients κ is `yaw` (N m).
 #[inline(always)]
-pub(crate) fn thrusts_for_yaw<T: Real>(frame: &Airframe<T>, fp: &[T; ROTORS], kappa: &[T; ROTORS], yaw: T) -> [T; ROTORS] {
+pub(crate) fn thrusts_for_yaw<T: Real>(
+    frame: &Airframe<T>,
+    fp: &[T; ROTORS],
+    kappa: &[T; ROTORS],
+    yaw: T,
+) -> [T; ROTORS] {
     let (c0, d) = frame.yaw_line(fp, kappa);
     along_null(frame, fp, (yaw - c0) / d)
 }

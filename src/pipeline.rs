@@ -119,7 +119,18 @@ impl<T: Real> Pipeline<T> {
     #[inline]
     pub fn step(&mut self, input: &PipelineInput<T>) -> Result<PipelineOutput<T>, Fault<T>> {
         let sp = &input.setpoint;
-        let values = [sp.rate.x, sp.rate.y, sp.rate.z, sp.rate_derivative.x, sp.rate_derivative.y, sp.rate_derivative.z, input.collective_thrust, input.rate.x, input.rate.y, input.rate.z];
+        let values = [
+            sp.rate.x,
+            sp.rate.y,
+            sp.rate.z,
+            sp.rate_derivative.x,
+            sp.rate_derivative.y,
+            sp.rate_derivative.z,
+            input.collective_thrust,
+            input.rate.x,
+            input.rate.y,
+            input.rate.z,
+        ];
         if !all_finite(&values) {
             return Err(self.fault(Error::NonFiniteInput));
         }
@@ -135,7 +146,14 @@ impl<T: Real> Pipeline<T> {
         }
         self.estimator.step(&sat.thrusts);
         self.safe = commands;
-        Ok(PipelineOutput { commands, thrusts: sat.thrusts, desired, achieved: sat.achieved, stages: sat.stages, iterations: mix.iterations })
+        Ok(PipelineOutput {
+            commands,
+            thrusts: sat.thrusts,
+            desired,
+            achieved: sat.achieved,
+            stages: sat.stages,
+            iterations: mix.iterations,
+        })
     }
 
     fn fault(&self, error: Error) -> Fault<T> {

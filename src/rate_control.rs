@@ -69,7 +69,11 @@ impl<T: Real> TorqueEstimator<T> {
         if ts <= T::zero() {
             return Err(Error::InvalidSampleTime);
         }
-        Ok(Self { thrusts: initial, decay_up: (-ts / motor.alpha_up).exp(), decay_down: (-ts / motor.alpha_down).exp() })
+        Ok(Self {
+            thrusts: initial,
+            decay_up: (-ts / motor.alpha_up).exp(),
+            decay_down: (-ts / motor.alpha_down).exp(),
+        })
     }
 
     /// Restarts the estimate from the given thrusts (N).
@@ -136,7 +140,12 @@ pub struct LqrRateController<T: Real> {
 impl<T: Real> LqrRateController<T> {
     /// Synthesizes K_lqr from J (diagonal, kg m²), the motor time constants (α = their mean, eq. 8)
     /// and the weights of the cost (10).
-    pub fn new(inertia: Vector3<T>, motor: &MotorTimeConstants<T>, weights: &LqrWeights<T>, synthesis: GainSynthesis<T>) -> Result<Self, Error> {
+    pub fn new(
+        inertia: Vector3<T>,
+        motor: &MotorTimeConstants<T>,
+        weights: &LqrWeights<T>,
+        synthesis: GainSynthesis<T>,
+    ) -> Result<Self, Error> {
         validate_inertia(&inertia)?;
         let gain = match synthesis {
             GainSynthesis::Continuous => body_rate_gain_continuous(&inertia, motor.mean(), weights)?,
@@ -269,7 +278,11 @@ mod tests {
     #[test]
     fn lqr_controller_feeds_forward_and_linearizes() {
         let j = Vector3::new(2.5e-3, 2.5e-3, 4.0e-3);
-        let weights = LqrWeights { q_rate: Vector3::new(4e-3, 4e-3, 1e-3), q_torque: Vector3::new(1e-6, 1e-6, 1e-6), r: Vector3::new(1.0, 1.0, 1.0) };
+        let weights = LqrWeights {
+            q_rate: Vector3::new(4e-3, 4e-3, 1e-3),
+            q_torque: Vector3::new(1e-6, 1e-6, 1e-6),
+            r: Vector3::new(1.0, 1.0, 1.0),
+        };
         let c = LqrRateController::new(j, &motor(), &weights, GainSynthesis::Continuous).unwrap();
         // On the reference (ω̂ = ω_des, η̂ = η_ref) the output is η_ref itself.
         let sp = RateSetpoint { rate: Vector3::new(0.5, -1.0, 2.0), rate_derivative: Vector3::new(3.0, 1.0, -2.0) };

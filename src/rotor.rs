@@ -276,7 +276,13 @@ impl<T: Real> RotorSet<T> {
     /// Four identical rotors (γ_i = 1).
     pub fn uniform(model: RotorModel<T>) -> Self {
         let one = [T::one(); ROTORS];
-        Self { model, fitness: one, inv_fitness: one, lower: [model.thrust_min(); ROTORS], upper: [model.thrust_max(); ROTORS] }
+        Self {
+            model,
+            fitness: one,
+            inv_fitness: one,
+            lower: [model.thrust_min(); ROTORS],
+            upper: [model.thrust_max(); ROTORS],
+        }
     }
 
     /// The shared motor model.
@@ -443,7 +449,11 @@ fn centre_and_scale<T: Real, I: Iterator<Item = (T, T)>>(points: I) -> Result<(u
 }
 
 /// Residual statistics of `poly` on the points.
-fn finish_fit<T: Real, I: Iterator<Item = (T, T)>>(poly: Quadratic<T>, points: I, n: usize) -> Result<PolynomialFit<T>, Error> {
+fn finish_fit<T: Real, I: Iterator<Item = (T, T)>>(
+    poly: Quadratic<T>,
+    points: I,
+    n: usize,
+) -> Result<PolynomialFit<T>, Error> {
     let (mut ss, mut max_abs) = (T::zero(), T::zero());
     for (u, y) in points {
         let r = y - poly.eval(u);
@@ -491,12 +501,15 @@ mod tests {
     #[test]
     fn inverse_is_robust_as_k2_vanishes() {
         for k2 in [1e-3, 1e-9, 1e-15, 0.0] {
-            let m = RotorModel::new(Quadratic::new(k2, 2.0, 1.0), DragTorqueMap::ConstantKappa(0.01), 0.0, 1.0).unwrap();
+            let m =
+                RotorModel::new(Quadratic::new(k2, 2.0, 1.0), DragTorqueMap::ConstantKappa(0.01), 0.0, 1.0).unwrap();
             let u = m.command(2.0);
             assert_relative_eq!(m.thrust(u), 2.0, epsilon = 1e-9);
         }
         // k1 < 0 but increasing on the range (a real brushed Crazyflie fit).
-        let m = RotorModel::new(Quadratic::new(0.22725, -0.08345, 0.03429), DragTorqueMap::ConstantKappa(0.006), 0.3, 1.0).unwrap();
+        let m =
+            RotorModel::new(Quadratic::new(0.22725, -0.08345, 0.03429), DragTorqueMap::ConstantKappa(0.006), 0.3, 1.0)
+                .unwrap();
         assert_relative_eq!(m.thrust(m.command(0.1)), 0.1, epsilon = 1e-12);
     }
 
@@ -532,7 +545,10 @@ mod tests {
         assert_eq!(RotorModel::new(q(0.0, 1.0, -2.0), kappa, 0.0, 1.0), Err(Error::InvalidThrustRange));
         assert_eq!(RotorModel::new(q(0.5, 1.0, 1.0), kappa, 1.0, 1.0), Err(Error::InvalidCommandRange));
         assert_eq!(RotorModel::new(q(f64::NAN, 1.0, 1.0), kappa, 0.0, 1.0), Err(Error::NonFiniteParameter));
-        assert_eq!(RotorModel::new(q(0.5, 1.0, 1.0), DragTorqueMap::ConstantKappa(-0.01), 0.0, 1.0), Err(Error::InvalidDragTorque));
+        assert_eq!(
+            RotorModel::new(q(0.5, 1.0, 1.0), DragTorqueMap::ConstantKappa(-0.01), 0.0, 1.0),
+            Err(Error::InvalidDragTorque)
+        );
         assert_eq!(
             RotorModel::new(q(0.5, 1.0, 1.0), DragTorqueMap::Polynomial(q(0.0, -0.02, 0.01)), 0.0, 1.0),
             Err(Error::InvalidDragTorque)

@@ -87,11 +87,18 @@ impl<T: Real> Saturation<T> {
 
     /// Brings the mix inside the rotor limits; `desired` is the wrench the mix was solved for.
     #[inline]
-    pub fn apply(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, desired: &Wrench<T>, mix: &Mix<T>) -> SaturationOutput<T> {
+    pub fn apply(
+        &self,
+        frame: &Airframe<T>,
+        rotors: &RotorSet<T>,
+        desired: &Wrench<T>,
+        mix: &Mix<T>,
+    ) -> SaturationOutput<T> {
         let mut thrusts = mix.thrusts;
         let mut stages = 0u8;
         if let Saturation::Prioritizing { assured_yaw_torque } = *self {
-            if let Some((f, assured)) = yaw_torque_saturation(frame, rotors, desired.torque.z, assured_yaw_torque, mix) {
+            if let Some((f, assured)) = yaw_torque_saturation(frame, rotors, desired.torque.z, assured_yaw_torque, mix)
+            {
                 thrusts = f;
                 stages |= Stages::YAW | if assured { Stages::ASSURED_YAW } else { 0 };
             }
@@ -116,7 +123,8 @@ pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> O
     let mut worst: Option<(usize, T)> = None;
     let mut worst_violation = T::zero();
     for i in 0..ROTORS {
-        let (violation, limit) = if thrusts[i] > hi[i] { (thrusts[i] - hi[i], hi[i]) } else { (lo[i] - thrusts[i], lo[i]) };
+        let (violation, limit) =
+            if thrusts[i] > hi[i] { (thrusts[i] - hi[i], hi[i]) } else { (lo[i] - thrusts[i], lo[i]) };
         if violation > worst_violation {
             worst_violation = violation;
             worst = Some((i, limit));
@@ -156,7 +164,11 @@ pub fn yaw_torque_saturation<T: Real>(
 /// Stage 2, collective-thrust saturation (section V-B): `None` when no rotor is saturated or when
 /// upper and lower limits are both violated.
 #[inline]
-pub fn collective_thrust_saturation<T: Real>(frame: &Airframe<T>, rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<[T; ROTORS]> {
+pub fn collective_thrust_saturation<T: Real>(
+    frame: &Airframe<T>,
+    rotors: &RotorSet<T>,
+    thrusts: &[T; ROTORS],
+) -> Option<[T; ROTORS]> {
     let (lo, hi) = (rotors.lower(), rotors.upper());
     let upper = (0..ROTORS).any(|i| thrusts[i] > hi[i]);
     let lower = (0..ROTORS).any(|i| thrusts[i] < lo[i]);

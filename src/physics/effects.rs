@@ -1,0 +1,675 @@
+//! The catalogue of physical effects that simulations leave out (`../shared/spec/formats.md`
+//! section 4, `../shared/physics/effects.md`): one definition of each, with its spec id, its
+//! parameters and what it does to forces, torques, rotor thrusts, motor dynamics and sensors.
+//!
+//! The simulator applies these definitions and the diagnosis fits them, so a corrected model means
+//! exactly the same thing to both. Frames: body x forward, y left, z up; world z up. SI units.
+//!
+//! How each effect acts (the hook that implements it):
+//!
+//! | id | kind | hook |
+//! |---|---|---|
+//! | `rotor_drag` | force | [`Effect::force_world`]: −m R diag(dx, dy, dz) Rᵀ v |
+//! | `body_drag` | force | [`Effect::force_world`]: −cd \|v\| v |
+//! | `external_force` | force | [`Effect::force_world`]: F within its windows |
+//! | `com_offset` | torque | [`Effect::torque_body`]: −r_c × (Σ f_i) e_z |
+//! | `rotor_inertia` | torque | [`Effect::torque_body`]: −J_r Σ s_i Ω_i (ω × e_z) − J_r Σ s_i Ω̇_i e_z |
+//! | `battery_sag` | rotor scale | [`Effect::rotor_scale`]: thrust and torque × (vbat / v_ref)^n |
+//! | `ground_effect` | rotor scale | [`Effect::rotor_scale`]: thrust × 1 / (1 − (R / 4z)²) |
+//! | `rotor_fault` | rotor scale | [`Effect::rotor_scale`]: thrust and torque of one rotor × γ from `onset` |
+//! | `thrust_curve`, `drag_torque_curve`, `motor_asymmetry`, `rotor_fitness`, `mass`, `inertia` | model | [`Effect::apply_to_model`]: replace the model's value |
+//! | `motor_delay` | motor | [`Effect::motor_delay`]: commands act `delay` s late |
+//! | `gyro_bias`, `acc_bias` | sensor | [`Effect::gyro_offset`], [`Effect::acc_offset`] |
+
+use nalgebra::{UnitQuaternion, Vector3};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// The effect ids of the spec, section 4, in its order.
+pub const EFFECT_IDS: [&str; 17] = [
+    "rotor_drag",
+    "body_drag",
+    "drag_torque_curve",
+    "thrust_curve",
+    "motor_asymmetry",
+    "motor_delay",
+    "rotor_fitness",
+    "rotor_fault",
+    "battery_sag",
+    "ground_effect",
+    "com_offset",
+    "external_force",
+    "mass",
+    "inertia",
+    "gyro_bias",
+    "acc_bias",
+    "rotor_inertia",
+];
+
+/// Heights below this multiple of the rotor radius use the ground-effect factor at this height
+/// (the Cheeseman–Bennett formula diverges at z = R/4). At z = R/2 the factor is 4/3.
+pub const GROUND_EFFECT_MIN_HEIGHT_RADII: f64 = 0.5;
+
+/// A time interval [start, end] in s.
+pub type Window = [f64; 2];
+
+/// One effect of the catalogue with its parameters (names and units as in the spec).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Effect {
+    /// Rotor drag, a = −R diag(dx, dy, dz) Rᵀ v; dx, dy, dz in 1/s.
+    RotorDrag {
+        /// 1/s
+        dx: f64,
+        /// 1/s
+        dy: f64,
+        /// 1/s
+        dz: f64,
+    },
+    /// Quadratic body drag F = −cd |v| v; cd in kg/m.
+    BodyDrag {
+        /// kg/m
+        cd: f64,
+    },
+    /// The drag torque map τ(u) = [k2, k1, k0] (N m) differs from the model's.
+    DragTorqueCurve {
+        /// [k2, k1, k0], N m
+        torque: [f64; 3],
+    },
+    /// The thrust map f(u) = [k2, k1, k0] (N) differs from the model's.
+    ThrustCurve {
+        /// [k2, k1, k0], N
+        thrust: [f64; 3],
+    },
+    /// Spin-up and spin-down time constants (s) of eq. (7) differ from the model's.
+    MotorAsymmetry {
+        /// s
+        alpha_up: f64,
+        /// s
+        alpha_down: f64,
+    },
+    /// Pure transport delay between command and rotor, s.
+    MotorDelay {
+        /// s
+        delay: f64,
+    },
+    /// True rotor fitness factors γ_i.
+    RotorFitness {
+        /// γ_1 … γ_N
+        fitness: Vec<f64>,
+    },
+    /// Rotor `rotor` (1-based) loses thrust to `gamma` × f from `onset` (s) on.
+    RotorFault {
+        /// 1-based rotor number
+        rotor: usize,
+        /// s
+        onset: f64,
+        /// remaining thrust fraction
+        gamma: f64,
+    },
+    /// Thrust at a fixed command scales as (vbat / v_ref)^exponent.
+    BatterySag {
+        /// V
+        v_ref: f64,
+        /// dimensionless, ≈ 1.7
+        exponent: f64,
+    },
+    /// Cheeseman–Bennett ground effect with rotor radius R (m).
+    GroundEffect {
+        /// m
+        rotor_radius: f64,
+    },
+    /// Centre of mass displaced by (x, y) m from where the rotor positions assume it.
+    ComOffset {
+        /// m, body x
+        x: f64,
+        /// m, body y
+        y: f64,
+    },
+    /// A force fixed in the world frame (N), within `windows` or throughout when `None`.
+    ExternalForce {
+        /// [Fx, Fy, Fz], N, world
+        force: [f64; 3],
+        /// intervals where it acts; `None` = always
+        windows: Option<Vec<Window>>,
+    },
+    /// The true mass, kg.
+    Mass {
+        /// kg
+        mass: f64,
+    },
+    /// The true diagonal inertia, kg m².
+    Inertia {
+        /// [Jxx, Jyy, Jzz], kg m²
+        inertia: [f64; 3],
+    },
+    /// Constant gyro offset, rad/s (body).
+    GyroBias {
+        /// rad/s
+        bias: [f64; 3],
+    },
+    /// Constant accelerometer offset, m/s² (body).
+    AccBias {
+        /// m/s²
+        bias: [f64; 3],
+    },
+    /// Rotor inertia J_r (kg m²): reaction and gyroscopic torques of the rotors.
+    RotorInertia {
+        /// kg m²
+        j_rotor: f64,
+    },
+}
+
+/// A parameter value as it appears in a model's `[effects.<id>]` table or a report's `parameters`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamValue {
+    /// A number.
+    Number(f64),
+    /// An array of numbers.
+    Array(Vec<f64>),
+    /// A list of [start, end] windows.
+    Windows(Vec<Window>),
+}
+
+/// Why an effect table could not be read.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EffectError {
+    /// Not an id of the catalogue.
+    UnknownEffect(String),
+    /// A required parameter is missing.
+    Missing {
+        /// effect id
+        effect: &'static str,
+        /// parameter name
+        parameter: &'static str,
+    },
+    /// A parameter has the wrong shape or an impossible value.
+    Invalid {
+        /// effect id
+        effect: &'static str,
+        /// parameter name
+        parameter: String,
+        /// why
+        reason: String,
+    },
+}
+
+impl fmt::Display for EffectError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EffectError::UnknownEffect(id) => write!(f, "unknown effect `{id}` (known: {})", EFFECT_IDS.join(", ")),
+            EffectError::Missing { effect, parameter } => {
+                write!(f, "effects.{effect}: missing parameter `{parameter}`")
+            }
+            EffectError::Invalid { effect, parameter, reason } => write!(f, "effects.{effect}.{parameter}: {reason}"),
+        }
+    }
+}
+
+impl std::error::Error for EffectError {}
+
+/// The state an effect's force, torque and rotor-scale hooks may depend on.
+#[derive(Clone, Copy, Debug)]
+pub struct EffectState<'a> {
+    /// Time, s.
+    pub t: f64,
+    /// Attitude, rotating body into world.
+    pub attitude: UnitQuaternion<f64>,
+    /// Velocity, m/s, world.
+    pub velocity: Vector3<f64>,
+    /// Body rates, rad/s, body.
+    pub rate: Vector3<f64>,
+    /// Height above the ground plane z = 0, m.
+    pub height: f64,
+    /// Battery voltage under load, V, if known.
+    pub vbat: Option<f64>,
+    /// Vehicle mass, kg (the true one in a simulation, the model's in a prediction).
+    pub mass: f64,
+    /// Rotor thrusts f_i, N (after rotor scales).
+    pub thrusts: &'a [f64],
+    /// Rotor speeds Ω_i, rad/s (for `rotor_inertia`; empty when unknown).
+    pub rotor_speeds: &'a [f64],
+    /// Rotor accelerations Ω̇_i, rad/s² (for `rotor_inertia`; empty when unknown).
+    pub rotor_accelerations: &'a [f64],
+    /// Drag-torque directions s_i of eq. (1).
+    pub directions: &'a [f64],
+}
+
+/// Per-rotor multipliers an effect applies at a fixed command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorScale {
+    /// Thrust multiplier.
+    pub thrust: f64,
+    /// Drag-torque multiplier.
+    pub torque: f64,
+}
+
+impl RotorScale {
+    /// No change.
+    pub const ONE: RotorScale = RotorScale { thrust: 1.0, torque: 1.0 };
+}
+
+fn in_windows(t: f64, windows: &Option<Vec<Window>>) -> bool {
+    windows.as_ref().is_none_or(|ws| ws.iter().any(|w| t >= w[0] && t <= w[1]))
+}
+
+/// The Cheeseman–Bennett factor 1 / (1 − (R / 4z)²), with z floored at
+/// [`GROUND_EFFECT_MIN_HEIGHT_RADII`] R.
+pub fn ground_effect_factor(rotor_radius: f64, height: f64) -> f64 {
+    let z = height.max(GROUND_EFFECT_MIN_HEIGHT_RADII * rotor_radius);
+    let r = rotor_radius / (4.0 * z);
+    1.0 / (1.0 - r * r)
+}
+
+impl Effect {
+    /// The spec id.
+    pub fn id(&self) -> &'static str {
+        match self {
+            Effect::RotorDrag { .. } => "rotor_drag",
+            Effect::BodyDrag { .. } => "body_drag",
+            Effect::DragTorqueCurve { .. } => "drag_torque_curve",
+            Effect::ThrustCurve { .. } => "thrust_curve",
+            Effect::MotorAsymmetry { .. } => "motor_asymmetry",
+            Effect::MotorDelay { .. } => "motor_delay",
+            Effect::RotorFitness { .. } => "rotor_fitness",
+            Effect::RotorFault { .. } => "rotor_fault",
+            Effect::BatterySag { .. } => "battery_sag",
+            Effect::GroundEffect { .. } => "ground_effect",
+            Effect::ComOffset { .. } => "com_offset",
+            Effect::ExternalForce { .. } => "external_force",
+            Effect::Mass { .. } => "mass",
+            Effect::Inertia { .. } => "inertia",
+            Effect::GyroBias { .. } => "gyro_bias",
+            Effect::AccBias { .. } => "acc_bias",
+            Effect::RotorInertia { .. } => "rotor_inertia",
+        }
+    }
+
+    /// The parameters with their spec names (a model's `[effects.<id>]` table, a report's
+    /// `parameters`). Windows of `external_force` appear as `windows`.
+    pub fn parameters(&self) -> BTreeMap<&'static str, ParamValue> {
+        use ParamValue::{Array, Number};
+        let mut p = BTreeMap::new();
+        let arr = |a: &[f64]| Array(a.to_vec());
+        match self {
+            Effect::RotorDrag { dx, dy, dz } => {
+                p.insert("dx", Number(*dx));
+                p.insert("dy", Number(*dy));
+                p.insert("dz", Number(*dz));
+            }
+            Effect::BodyDrag { cd } => {
+                p.insert("cd", Number(*cd));
+            }
+            Effect::DragTorqueCurve { torque } => {
+                p.insert("torque", arr(torque));
+            }
+            Effect::ThrustCurve { thrust } => {
+                p.insert("thrust", arr(thrust));
+            }
+            Effect::MotorAsymmetry { alpha_up, alpha_down } => {
+                p.insert("alpha_up", Number(*alpha_up));
+                p.insert("alpha_down", Number(*alpha_down));
+            }
+            Effect::MotorDelay { delay } => {
+                p.insert("delay", Number(*delay));
+            }
+            Effect::RotorFitness { fitness } => {
+                p.insert("fitness", arr(fitness));
+            }
+            Effect::RotorFault { rotor, onset, gamma } => {
+                p.insert("rotor", Number(*rotor as f64));
+                p.insert("onset", Number(*onset));
+                p.insert("gamma", Number(*gamma));
+            }
+            Effect::BatterySag { v_ref, exponent } => {
+                p.insert("v_ref", Number(*v_ref));
+                p.insert("exponent", Number(*exponent));
+            }
+            Effect::GroundEffect { rotor_radius } => {
+                p.insert("rotor_radius", Number(*rotor_radius));
+            }
+            Effect::ComOffset { x, y } => {
+                p.insert("x", Number(*x));
+                p.insert("y", Number(*y));
+            }
+            Effect::ExternalForce { force, windows } => {
+                p.insert("force", arr(force));
+                if let Some(w) = windows {
+                    p.insert("windows", ParamValue::Windows(w.clone()));
+                }
+            }
+            Effect::Mass { mass } => {
+                p.insert("mass", Number(*mass));
+            }
+            Effect::Inertia { inertia } => {
+                p.insert("inertia", arr(inertia));
+            }
+            Effect::GyroBias { bias } | Effect::AccBias { bias } => {
+                p.insert("bias", arr(bias));
+            }
+            Effect::RotorInertia { j_rotor } => {
+                p.insert("j_rotor", Number(*j_rotor));
+            }
+        }
+        p
+    }
+
+    /// Reads an effect from its id and parameter table, checking names, shapes and physical
+    /// plausibility of signs (`rotors` is the model's rotor count, for `rotor_fitness` and
+    /// `rotor_fault`). Unknown parameters are refused so that a typo is not silently ignored.
+    pub fn from_parameters(
+        id: &str,
+        params: &BTreeMap<String, ParamValue>,
+        rotors: usize,
+    ) -> Result<Effect, EffectError> {
+        let Some(&eid) = EFFECT_IDS.iter().find(|&&k| k == id) else {
+            return Err(EffectError::UnknownEffect(id.to_string()));
+        };
+        let r = ParamReader { effect: eid, params };
+        let e = match eid {
+            "rotor_drag" => {
+                Effect::RotorDrag { dx: r.non_negative("dx")?, dy: r.non_negative("dy")?, dz: r.non_negative("dz")? }
+            }
+            "body_drag" => Effect::BodyDrag { cd: r.non_negative("cd")? },
+            "drag_torque_curve" => Effect::DragTorqueCurve { torque: r.array3("torque")? },
+            "thrust_curve" => Effect::ThrustCurve { thrust: r.array3("thrust")? },
+            "motor_asymmetry" => {
+                Effect::MotorAsymmetry { alpha_up: r.positive("alpha_up")?, alpha_down: r.positive("alpha_down")? }
+            }
+            "motor_delay" => Effect::MotorDelay { delay: r.non_negative("delay")? },
+            "rotor_fitness" => {
+                let fitness = r.array("fitness")?;
+                if fitness.len() != rotors || fitness.iter().any(|&g| g <= 0.0 || g > 2.0) {
+                    return Err(r.invalid("fitness", format!("needs {rotors} values in (0, 2]")));
+                }
+                Effect::RotorFitness { fitness }
+            }
+            "rotor_fault" => {
+                let rotor = r.number("rotor")?;
+                if rotor.fract() != 0.0 || rotor < 1.0 || rotor > rotors as f64 {
+                    return Err(r.invalid("rotor", format!("must be a rotor number 1..{rotors}")));
+                }
+                let gamma = r.number("gamma")?;
+                if !(0.0..=2.0).contains(&gamma) {
+                    return Err(r.invalid("gamma", "must lie in [0, 2]".into()));
+                }
+                Effect::RotorFault { rotor: rotor as usize, onset: r.number("onset")?, gamma }
+            }
+            "battery_sag" => Effect::BatterySag { v_ref: r.positive("v_ref")?, exponent: r.number("exponent")? },
+            "ground_effect" => Effect::GroundEffect { rotor_radius: r.positive("rotor_radius")? },
+            "com_offset" => Effect::ComOffset { x: r.number("x")?, y: r.number("y")? },
+            "external_force" => Effect::ExternalForce { force: r.array3("force")?, windows: r.windows("windows")? },
+            "mass" => Effect::Mass { mass: r.positive("mass")? },
+            "inertia" => {
+                let inertia = r.array3("inertia")?;
+                if inertia.iter().any(|&j| j <= 0.0) {
+                    return Err(r.invalid("inertia", "every entry must be > 0".into()));
+                }
+                Effect::Inertia { inertia }
+            }
+            "gyro_bias" => Effect::GyroBias { bias: r.array3("bias")? },
+            "acc_bias" => Effect::AccBias { bias: r.array3("bias")? },
+            _ => Effect::RotorInertia { j_rotor: r.non_negative("j_rotor")? },
+        };
+        let known = e.parameters();
+        if let Some(extra) = params.keys().find(|k| !known.contains_key(k.as_str()) && k.as_str() != "windows") {
+            return Err(r.invalid(extra, "unknown parameter".into()));
+        }
+        Ok(e)
+    }
+
+    /// Force on the vehicle in the world frame, N (rotor drag, body drag, external force).
+    pub fn force_world(&self, s: &EffectState<'_>) -> Vector3<f64> {
+        match self {
+            Effect::RotorDrag { dx, dy, dz } => {
+                let v_body = s.attitude.inverse_transform_vector(&s.velocity);
+                let a_body = -Vector3::new(dx * v_body.x, dy * v_body.y, dz * v_body.z);
+                s.attitude.transform_vector(&a_body) * s.mass
+            }
+            Effect::BodyDrag { cd } => -s.velocity * (cd * s.velocity.norm()),
+            Effect::ExternalForce { force, windows } if in_windows(s.t, windows) => Vector3::from(*force),
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// Torque about the centre of mass in the body frame, N m (com offset, rotor inertia).
+    pub fn torque_body(&self, s: &EffectState<'_>) -> Vector3<f64> {
+        match self {
+            Effect::ComOffset { x, y } => {
+                let thrust: f64 = s.thrusts.iter().sum();
+                // Rotor arms shrink by r_c: Σ (p_i − r_c) × f_i e_z − Σ p_i × f_i e_z = −r_c × F e_z.
+                Vector3::new(-y * thrust, x * thrust, 0.0)
+            }
+            Effect::RotorInertia { j_rotor } if !s.rotor_speeds.is_empty() => {
+                let dot = |v: &[f64]| v.iter().zip(s.directions).map(|(a, d)| a * d).sum::<f64>();
+                let spin = dot(s.rotor_speeds);
+                let spin_rate = if s.rotor_accelerations.is_empty() { 0.0 } else { dot(s.rotor_accelerations) };
+                let gyro = s.rate.cross(&Vector3::z()) * (-j_rotor * spin);
+                gyro - Vector3::z() * (j_rotor * spin_rate)
+            }
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// Multipliers on rotor `i`'s (0-based) thrust and drag torque at a fixed command.
+    pub fn rotor_scale(&self, s: &EffectState<'_>, i: usize) -> RotorScale {
+        match self {
+            Effect::BatterySag { v_ref, exponent } => match s.vbat {
+                Some(v) if v > 0.0 => {
+                    let k = (v / v_ref).powf(*exponent);
+                    RotorScale { thrust: k, torque: k }
+                }
+                _ => RotorScale::ONE,
+            },
+            Effect::GroundEffect { rotor_radius } => {
+                RotorScale { thrust: ground_effect_factor(*rotor_radius, s.height), torque: 1.0 }
+            }
+            Effect::RotorFault { rotor, onset, gamma } if i + 1 == *rotor && s.t >= *onset => {
+                RotorScale { thrust: *gamma, torque: *gamma }
+            }
+            _ => RotorScale::ONE,
+        }
+    }
+
+    /// The motor transport delay, s (`motor_delay`), else 0.
+    pub fn motor_delay(&self) -> f64 {
+        match self {
+            Effect::MotorDelay { delay } => *delay,
+            _ => 0.0,
+        }
+    }
+
+    /// Offset added to the true body rates by the gyro, rad/s.
+    pub fn gyro_offset(&self) -> Vector3<f64> {
+        match self {
+            Effect::GyroBias { bias } => Vector3::from(*bias),
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// Offset added to the true specific force by the accelerometer, m/s².
+    pub fn acc_offset(&self) -> Vector3<f64> {
+        match self {
+            Effect::AccBias { bias } => Vector3::from(*bias),
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// Replaces the model parameter this effect overrides (thrust or torque map, time constants,
+    /// fitness, mass, inertia). Other effects leave the model unchanged.
+    pub fn apply_to_model(&self, m: &mut crate::model::VehicleModel) {
+        match self {
+            Effect::ThrustCurve { thrust } => m.motor.thrust = *thrust,
+            Effect::DragTorqueCurve { torque } => m.motor.drag = crate::model::DragSpec::Torque(*torque),
+            Effect::MotorAsymmetry { alpha_up, alpha_down } => {
+                m.motor.alpha_up = *alpha_up;
+                m.motor.alpha_down = *alpha_down;
+            }
+            Effect::RotorFitness { fitness } => m.motor.fitness = Some(fitness.clone()),
+            Effect::Mass { mass } => m.mass = *mass,
+            Effect::Inertia { inertia } => m.inertia = *inertia,
+            _ => {}
+        }
+    }
+}
+
+struct ParamReader<'a> {
+    effect: &'static str,
+    params: &'a BTreeMap<String, ParamValue>,
+}
+
+impl ParamReader<'_> {
+    fn invalid(&self, parameter: &str, reason: String) -> EffectError {
+        EffectError::Invalid { effect: self.effect, parameter: parameter.to_string(), reason }
+    }
+
+    fn get(&self, name: &'static str) -> Result<&ParamValue, EffectError> {
+        self.params.get(name).ok_or(EffectError::Missing { effect: self.effect, parameter: name })
+    }
+
+    fn number(&self, name: &'static str) -> Result<f64, EffectError> {
+        match self.get(name)? {
+            ParamValue::Number(x) if x.is_finite() => Ok(*x),
+            _ => Err(self.invalid(name, "must be a finite number".into())),
+        }
+    }
+
+    fn positive(&self, name: &'static str) -> Result<f64, EffectError> {
+        let x = self.number(name)?;
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            Err(self.invalid(name, format!("must be > 0, got {x}")))
+        }
+    }
+
+    fn non_negative(&self, name: &'static str) -> Result<f64, EffectError> {
+        let x = self.number(name)?;
+        if x >= 0.0 {
+            Ok(x)
+        } else {
+            Err(self.invalid(name, format!("must be >= 0, got {x}")))
+        }
+    }
+
+    fn array(&self, name: &'static str) -> Result<Vec<f64>, EffectError> {
+        match self.get(name)? {
+            ParamValue::Array(v) if v.iter().all(|x| x.is_finite()) => Ok(v.clone()),
+            _ => Err(self.invalid(name, "must be an array of finite numbers".into())),
+        }
+    }
+
+    fn array3(&self, name: &'static str) -> Result<[f64; 3], EffectError> {
+        let v = self.array(name)?;
+        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| self.invalid(name, format!("needs 3 values, got {}", v.len())))
+    }
+
+    fn windows(&self, name: &'static str) -> Result<Option<Vec<Window>>, EffectError> {
+        match self.params.get(name) {
+            None => Ok(None),
+            Some(ParamValue::Windows(w)) if w.iter().all(|w| w[0].is_finite() && w[1].is_finite() && w[0] <= w[1]) => {
+                Ok(Some(w.clone()))
+            }
+            Some(_) => Err(self.invalid(name, "must be a list of [start, end] pairs with start <= end".into())),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn state<'a>(thrusts: &'a [f64], speeds: &'a [f64], dirs: &'a [f64]) -> EffectState<'a> {
+        EffectState {
+            t: 5.0,
+            attitude: UnitQuaternion::from_euler_angles(0.0, 0.0, core::f64::consts::FRAC_PI_2),
+            velocity: Vector3::new(2.0, 0.0, 0.0),
+            rate: Vector3::new(0.0, 0.0, 0.0),
+            height: 1.0,
+            vbat: Some(14.0),
+            mass: 1.0,
+            thrusts,
+            rotor_speeds: speeds,
+            rotor_accelerations: &[],
+            directions: dirs,
+        }
+    }
+
+    #[test]
+    fn every_effect_round_trips_through_its_parameters() {
+        let all = [
+            Effect::RotorDrag { dx: 0.4, dy: 0.35, dz: 0.0 },
+            Effect::BodyDrag { cd: 0.007 },
+            Effect::DragTorqueCurve { torque: [0.01, 0.02, 0.02] },
+            Effect::ThrustCurve { thrust: [0.5, 1.1, 1.2] },
+            Effect::MotorAsymmetry { alpha_up: 0.011, alpha_down: 0.027 },
+            Effect::MotorDelay { delay: 0.01 },
+            Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.0] },
+            Effect::RotorFault { rotor: 2, onset: 3.0, gamma: 0.8 },
+            Effect::BatterySag { v_ref: 16.8, exponent: 1.7 },
+            Effect::GroundEffect { rotor_radius: 0.1 },
+            Effect::ComOffset { x: 0.005, y: -0.003 },
+            Effect::ExternalForce { force: [0.5, 0.0, 0.0], windows: Some(vec![[1.0, 2.0]]) },
+            Effect::Mass { mass: 0.55 },
+            Effect::Inertia { inertia: [3e-3, 3e-3, 5e-3] },
+            Effect::GyroBias { bias: [0.01, 0.0, -0.01] },
+            Effect::AccBias { bias: [0.1, 0.0, 0.0] },
+            Effect::RotorInertia { j_rotor: 2e-5 },
+        ];
+        assert_eq!(all.len(), EFFECT_IDS.len());
+        for (e, id) in all.iter().zip(EFFECT_IDS) {
+            assert_eq!(e.id(), id);
+            let params: BTreeMap<String, ParamValue> =
+                e.parameters().into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+            assert_eq!(&Effect::from_parameters(id, &params, 4).unwrap(), e);
+        }
+    }
+
+    #[test]
+    fn bad_tables_say_what_is_wrong() {
+        let mut p = BTreeMap::new();
+        assert_eq!(Effect::from_parameters("wind", &p, 4), Err(EffectError::UnknownEffect("wind".into())));
+        assert_eq!(
+            Effect::from_parameters("body_drag", &p, 4),
+            Err(EffectError::Missing { effect: "body_drag", parameter: "cd" })
+        );
+        p.insert("cd".to_string(), ParamValue::Number(-1.0));
+        assert!(Effect::from_parameters("body_drag", &p, 4).unwrap_err().to_string().contains("effects.body_drag.cd"));
+        p.insert("cd".to_string(), ParamValue::Number(0.01));
+        p.insert("cdd".to_string(), ParamValue::Number(0.01));
+        assert!(Effect::from_parameters("body_drag", &p, 4).unwrap_err().to_string().contains("unknown parameter"));
+        let mut f = BTreeMap::new();
+        f.insert("fitness".to_string(), ParamValue::Array(vec![1.0, 1.0]));
+        assert!(Effect::from_parameters("rotor_fitness", &f, 4).is_err());
+    }
+
+    #[test]
+    fn forces_and_torques_follow_their_formulas() {
+        let dirs = [1.0, -1.0, 1.0, -1.0];
+        let thrusts = [2.0; 4];
+        let s = state(&thrusts, &[], &dirs);
+        // Yawed 90°: world x velocity is body -y velocity, so only dy acts, along world -x.
+        let f = Effect::RotorDrag { dx: 0.4, dy: 0.3, dz: 0.0 }.force_world(&s);
+        assert_relative_eq!(f, Vector3::new(-0.6, 0.0, 0.0), epsilon = 1e-12);
+        let f = Effect::BodyDrag { cd: 0.01 }.force_world(&s);
+        assert_relative_eq!(f.x, -0.04, epsilon = 1e-12);
+        let out = Effect::ExternalForce { force: [1.0, 0.0, 0.0], windows: Some(vec![[0.0, 1.0]]) };
+        assert_eq!(out.force_world(&s), Vector3::zeros());
+        let t = Effect::ComOffset { x: 0.01, y: 0.0 }.torque_body(&s);
+        assert_relative_eq!(t, Vector3::new(0.0, 0.08, 0.0), epsilon = 1e-12);
+        assert_relative_eq!(ground_effect_factor(0.1, 0.1), 1.0 / (1.0 - 1.0 / 16.0));
+        assert_relative_eq!(ground_effect_factor(0.1, 0.0), 4.0 / 3.0);
+        let sag = Effect::BatterySag { v_ref: 16.8, exponent: 1.7 }.rotor_scale(&s, 0);
+        assert_relative_eq!(sag.thrust, (14.0_f64 / 16.8).powf(1.7));
+        let fault = Effect::RotorFault { rotor: 2, onset: 4.0, gamma: 0.8 };
+        assert_eq!(fault.rotor_scale(&s, 1).thrust, 0.8);
+        assert_eq!(fault.rotor_scale(&s, 0), RotorScale::ONE);
+        let mut spinning = s;
+        spinning.rate = Vector3::new(1.0, 0.0, 0.0);
+        let speeds = [1000.0, 900.0, 1000.0, 900.0];
+        spinning.rotor_speeds = &speeds;
+        let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&spinning);
+        // Σ s_i Ω_i = 200; ω × e_z = (0, -1, 0); τ = -J_r 200 (0, -1, 0).
+        assert_relative_eq!(t, Vector3::new(0.0, 2e-3, 0.0), epsilon = 1e-12);
+    }
+}

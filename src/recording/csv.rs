@@ -1,0 +1,1 @@
+//! Reading recordings from CSV (spec section 1). (Being written.)
