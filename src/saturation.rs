@@ -23,7 +23,7 @@ use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
 use crate::mixer::{along_null, thrusts_for_yaw, Mix};
 use crate::rotor::{RotorSet, ROTORS};
-use crate::scalar::{clamp, sign};
+use crate::scalar::{clamp, finite, sign};
 use crate::Real;
 
 /// Which stages of Algorithm 1 acted on a mix, as bit flags (stable values, shared with the C ABI).
@@ -107,16 +107,21 @@ impl<T: Real> Saturation<T> {
                 stages |= Stages::COLLECTIVE_THRUST;
             }
         }
-        if let Some(f) = thrust_clipping(rotors, &thrusts) {
-            thrusts = f;
+        let (clipped, acted) = thrust_clipping(rotors, &thrusts);
+        thrusts = clipped;
+        if acted {
             stages |= Stages::CLIPPING;
         }
         SaturationOutput { thrusts, stages: Stages(stages), achieved: frame.wrench(&thrusts, &mix.kappa) }
     }
 }
 
+/// Violations up to this fraction of a rotor's upper limit count as rounding, not saturation: they
+/// are removed by the final clamp without flagging a stage (1 µN on a 1 N rotor).
+const ROUNDING: f64 = 1e-6;
+
 /// The rotor that violates its thrust limits the most, and the limit it violates (N); `None` when
-/// every thrust is inside its limits.
+/// every thrust is inside its limits (up to rounding).
 #[inline(always)]
 pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<(usize, T)> {
     let (lo, hi) = (rotors.lower(), rotors.upper());
@@ -125,7 +130,7 @@ pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> O
     for i in 0..ROTORS {
         let (violation, limit) =
             if thrusts[i] > hi[i] { (thrusts[i] - hi[i], hi[i]) } else { (lo[i] - thrusts[i], lo[i]) };
-        if violation > worst_violation {
+        if violation > worst_violation && violation > hi[i] * T::lit(ROUNDING) {
             worst_violation = violation;
             worst = Some((i, limit));
         }
@@ -157,7 +162,9 @@ pub fn yaw_torque_saturation<T: Real>(
     if s * yaw < assured_yaw_torque {
         Some((thrusts_for_yaw(frame, fp, &mix.kappa, s * assured_yaw_torque), true))
     } else {
-        Some((along_null(frame, fp, lambda), false))
+        let mut f = along_null(frame, fp, lambda);
+        f[j] = limit; // exactly, not up to rounding
+        Some((f, false))
     }
 }
 
@@ -170,27 +177,28 @@ pub fn collective_thrust_saturation<T: Real>(
     thrusts: &[T; ROTORS],
 ) -> Option<[T; ROTORS]> {
     let (lo, hi) = (rotors.lower(), rotors.upper());
-    let upper = (0..ROTORS).any(|i| thrusts[i] > hi[i]);
-    let lower = (0..ROTORS).any(|i| thrusts[i] < lo[i]);
+    let slack = |i: usize| hi[i] * T::lit(ROUNDING);
+    let upper = (0..ROTORS).any(|i| thrusts[i] > hi[i] + slack(i));
+    let lower = (0..ROTORS).any(|i| thrusts[i] < lo[i] - slack(i));
     if upper && lower {
         return None;
     }
     let (j, limit) = most_violating(rotors, thrusts)?;
     let shift = (limit - thrusts[j]) / frame.thrust_direction(j);
-    Some(core::array::from_fn(|i| thrusts[i] + shift * frame.thrust_direction(i)))
+    let mut f: [T; ROTORS] = core::array::from_fn(|i| thrusts[i] + shift * frame.thrust_direction(i));
+    f[j] = limit; // exactly, not up to rounding
+    Some(f)
 }
 
-/// Stage 3, thrust clipping (section V-C): `None` when nothing needed clipping. A NaN thrust is
-/// clipped to the rotor's lower limit.
+/// Stage 3, thrust clipping (section V-C). Returns the clipped thrusts and whether the clipping
+/// was more than rounding (only then does it count as the stage acting). A NaN thrust is clipped
+/// to the rotor's lower limit.
 #[inline]
-pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<[T; ROTORS]> {
+pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> ([T; ROTORS], bool) {
     let (lo, hi) = (rotors.lower(), rotors.upper());
     let clipped: [T; ROTORS] = core::array::from_fn(|i| clamp(thrusts[i], lo[i], hi[i]));
-    if clipped == *thrusts {
-        None
-    } else {
-        Some(clipped)
-    }
+    let acted = (0..ROTORS).any(|i| !finite(thrusts[i]) || (clipped[i] - thrusts[i]).abs() > hi[i] * T::lit(ROUNDING));
+    (clipped, acted)
 }
 
 #[cfg(test)]

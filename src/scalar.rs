@@ -38,6 +38,7 @@ impl Real for f64 {
 
 /// `true` when `x` is neither NaN nor ±∞.
 #[inline(always)]
+#[allow(clippy::eq_op)] // x - x is the NaN/∞ test itself
 pub fn finite<T: Real>(x: T) -> bool {
     // `x - x` is 0 for finite x and NaN for NaN and ±∞; comparing with 0 needs no libm.
     (x - x) == T::zero()
