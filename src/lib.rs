@@ -30,6 +30,11 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+// The test harness always has std; the no_std core's tests use its println!, Vec and friends.
+#[cfg(all(test, not(feature = "std")))]
+#[macro_use]
+extern crate std;
+
 pub mod airframe;
 pub mod error;
 pub mod lqr;
@@ -47,6 +52,11 @@ pub mod model;
 pub mod physics;
 #[cfg(feature = "tool")]
 pub mod recording;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
 
 pub use error::Error;
 pub use scalar::Real;

@@ -658,7 +658,7 @@ mod tests {
 
     fn assert_schur<const N: usize>(ac: &SMatrix<f64, N, N>) {
         for l in nalgebra::DMatrix::from_column_slice(N, N, ac.as_slice()).complex_eigenvalues().iter() {
-            assert!(l.norm() < 1.0, "closed-loop eigenvalue {l} not inside the unit disk");
+            assert!(l.re.hypot(l.im) < 1.0, "closed-loop eigenvalue {l} not inside the unit disk");
         }
     }
 

@@ -194,6 +194,7 @@ impl<T: Real> MixerKind<T> {
 pub(crate) mod tests {
     use super::*;
     use crate::reference;
+    use crate::rotor::RotorSet;
     use approx::assert_relative_eq;
     use nalgebra::Vector3;
 
@@ -242,6 +243,27 @@ pub(crate) mod tests {
             println!("yaw torque error: iterative (3 it.) {:.4} %, one-shot {:.4} %", 100.0 * e_it, 100.0 * e_os);
             assert!(e_it < 0.01, "iterative yaw error {e_it}");
             assert!(e_os > 2.0 * e_it, "one-shot {e_os} should err more than iterative {e_it}");
+        }
+    }
+
+    proptest::proptest! {
+        /// The iterative mixer inverts eqs. (1)–(2): unsaturated mixes achieve the requested wrench
+        /// with κ evaluated at the mixed thrusts, for any fitness factors.
+        #[test]
+        fn iterative_mixer_inverts_eq_1_and_2(
+            gamma in proptest::array::uniform4(0.85f64..1.1),
+            tx in -0.15f64..0.15, ty in -0.15f64..0.15, tz in -0.02f64..0.02, thrust in 3.0f64..8.0,
+        ) {
+            let v = reference::paper_quadrotor::<f64>().unwrap();
+            let rotors = RotorSet::new(*v.rotors.model(), gamma).unwrap();
+            let w = Wrench::new(Vector3::new(tx, ty, tz), thrust);
+            let out = IterativeMixer::new(8).unwrap().mix(&v.airframe, &rotors, &w);
+            proptest::prop_assume!(!rotors.saturated(&out.mix.thrusts));
+            let a = out.achieved;
+            let tol = |x: f64| 1e-5 * x.abs().max(1e-3);
+            proptest::prop_assert!((a.torque.x - tx).abs() <= tol(tx) && (a.torque.y - ty).abs() <= tol(ty));
+            proptest::prop_assert!((a.torque.z - tz).abs() <= tol(tz), "yaw {} vs {}", a.torque.z, tz);
+            proptest::prop_assert!((a.collective_thrust - thrust).abs() <= tol(thrust));
         }
     }
 
