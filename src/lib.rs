@@ -42,11 +42,15 @@ pub mod saturation;
 pub mod scalar;
 
 #[cfg(feature = "tool")]
+pub mod io;
+#[cfg(feature = "tool")]
 pub mod model;
 #[cfg(feature = "tool")]
 pub mod physics;
 #[cfg(feature = "tool")]
 pub mod recording;
+#[cfg(feature = "tool")]
+pub mod report;
 
 pub use error::Error;
 pub use scalar::Real;

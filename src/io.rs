@@ -1,0 +1,200 @@
+//! File I/O shared by the interchange formats (`../shared/spec/formats.md`): the one error type of
+//! the readers and writers, reading a text file, and writing a file atomically.
+//!
+//! Every writer goes through [`write_atomic`]: the bytes go to a temporary file in the target's
+//! directory, which is flushed to disk and then renamed over the target, so a reader (or a crash)
+//! never sees a half-written file. [`check_not_input`] lets a command refuse an output path that
+//! names one of its inputs, so inputs are never modified.
+
+use std::fmt;
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// What part of a file an error points at, besides its line and column.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Field {
+    /// A CSV column, by its header name.
+    Column(String),
+    /// A TOML or JSON key path such as `motor.alpha_up`.
+    Key(String),
+}
+
+/// Why a recording, model or report could not be read or written: the file, where in it (1-based
+/// line and column where known; the column is the CSV column index or the TOML/JSON character
+/// column), the column name or key path, and what is wrong.
+///
+/// Displayed like `flight.csv:1234:5 (column acc_z): not a number: "abc"` or
+/// `nominal.toml:14:12: motor.alpha_up: must be > 0, got -0.01`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FormatError {
+    /// The file as the caller named it.
+    pub file: String,
+    /// 1-based line number in the file, if the error has one.
+    pub line: Option<usize>,
+    /// 1-based column, if the error has one.
+    pub column: Option<usize>,
+    /// The column name or key path, if the error has one.
+    pub field: Option<Field>,
+    /// What is wrong, in words.
+    pub message: String,
+}
+
+impl FormatError {
+    /// An error about the file as a whole.
+    pub fn file(file: &str, message: impl Into<String>) -> FormatError {
+        FormatError { file: file.to_string(), line: None, column: None, field: None, message: message.into() }
+    }
+
+    /// Adds a 1-based line number.
+    pub fn at_line(mut self, line: usize) -> FormatError {
+        self.line = Some(line);
+        self
+    }
+
+    /// Adds a 1-based column.
+    pub fn at_column(mut self, column: usize) -> FormatError {
+        self.column = Some(column);
+        self
+    }
+
+    /// Adds the line and column of a byte offset into `text`, the file's contents.
+    pub fn at_offset(self, text: &str, offset: usize) -> FormatError {
+        let (line, column) = line_column(text, offset);
+        self.at_line(line).at_column(column)
+    }
+
+    /// Adds a field (column name or key path).
+    pub fn with_field(mut self, field: Field) -> FormatError {
+        self.field = Some(field);
+        self
+    }
+
+    /// Adds a key path.
+    pub fn with_key(self, key: impl Into<String>) -> FormatError {
+        self.with_field(Field::Key(key.into()))
+    }
+}
+
+impl fmt::Display for FormatError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.file)?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+        }
+        if let Some(column) = self.column {
+            write!(f, ":{column}")?;
+        }
+        match &self.field {
+            Some(Field::Column(name)) => write!(f, " (column {name})")?,
+            Some(Field::Key(key)) => write!(f, ": {key}")?,
+            None => {}
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for FormatError {}
+
+/// 1-based (line, character column) of a byte offset into `text` (clamped to its length).
+pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (before.matches('\n').count() + 1, before[line_start..].chars().count() + 1)
+}
+
+/// Reads a UTF-8 text file; an I/O failure or invalid UTF-8 becomes a [`FormatError`] naming the
+/// file (and, for invalid UTF-8, the line and column of the first bad byte).
+pub fn read_text(path: &Path) -> Result<String, FormatError> {
+    let name = path.display().to_string();
+    let bytes = fs::read(path).map_err(|e| FormatError::file(&name, format!("cannot read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let text = String::from_utf8_lossy(&e.as_bytes()[..valid]).into_owned();
+        FormatError::file(&name, "not UTF-8 text").at_offset(&text, valid)
+    })
+}
+
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Writes `bytes` to `path` atomically: into a new temporary file in the same directory, flushed to
+/// disk, then renamed over `path`. On any failure the temporary file is removed and `path` is left
+/// as it was (absent or with its old contents).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FormatError> {
+    let name = path.display().to_string();
+    let fail = |what: &str, e: std::io::Error| FormatError::file(&name, format!("cannot write ({what}): {e}"));
+    let temp = temp_path(path).ok_or_else(|| FormatError::file(&name, "cannot write: not a file path"))?;
+    let result = (|| {
+        let mut file = fs::OpenOptions::new().write(true).create_new(true).open(&temp).map_err(|e| fail("create", e))?;
+        file.write_all(bytes).map_err(|e| fail("write", e))?;
+        file.sync_all().map_err(|e| fail("sync", e))?;
+        fs::rename(&temp, path).map_err(|e| fail("rename", e))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&temp);
+        return result;
+    }
+    // Make the rename itself durable; not every platform can open a directory, so best effort.
+    if let Some(dir) = fs::File::open(parent_dir(path)).ok() {
+        let _ = dir.sync_all();
+    }
+    Ok(())
+}
+
+fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// A fresh temporary file name next to `path`: `.<name>.tmp-<pid>-<n>`.
+fn temp_path(path: &Path) -> Option<PathBuf> {
+    let file_name = path.file_name()?.to_string_lossy();
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    Some(parent_dir(path).join(format!(".{file_name}.tmp-{}-{n}", std::process::id())))
+}
+
+/// Refuses an output path that names one of the inputs (the same file, also through another path
+/// or a link), so that a command never modifies its inputs.
+pub fn check_not_input(output: &Path, inputs: &[&Path]) -> Result<(), FormatError> {
+    let Some(out) = canonical(output) else { return Ok(()) };
+    match inputs.iter().find(|i| canonical(i).as_ref() == Some(&out)) {
+        Some(input) => Err(FormatError::file(
+            &output.display().to_string(),
+            format!("refusing to write over the input {}", input.display()),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// The canonical path of an existing file, or of a not-yet-existing file in an existing directory.
+fn canonical(path: &Path) -> Option<PathBuf> {
+    fs::canonicalize(path).ok().or_else(|| Some(fs::canonicalize(parent_dir(path)).ok()?.join(path.file_name()?)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_column_counts_from_one() {
+        let text = "ab\ncdé\nf";
+        assert_eq!(line_column(text, 0), (1, 1));
+        assert_eq!(line_column(text, 3), (2, 1));
+        assert_eq!(line_column(text, text.find('f').unwrap()), (3, 1));
+        assert_eq!(line_column(text, 7), (2, 3));
+    }
+
+    #[test]
+    fn display_names_file_line_column_and_field() {
+        let e = FormatError::file("f.csv", "bad").at_line(3).at_column(5).with_field(Field::Column("acc_z".into()));
+        assert_eq!(e.to_string(), "f.csv:3:5 (column acc_z): bad");
+        assert_eq!(FormatError::file("m.toml", "missing").with_key("motor.u_min").to_string(), "m.toml: motor.u_min: missing");
+    }
+}
