@@ -134,3 +134,15 @@ fn written_models_read_back_equal() {
     assert_eq!(parse(&to_toml_string(&all), "all.toml").unwrap(), all);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_thrust_fit_that_dips_only_near_idle_is_accepted() {
+    // The real Crazyflie fits: f decreases below u* = 0.18 (idle), increases above.
+    let text = paper_text()
+        .replace("thrust = [0.5, 1.1, 1.2]", "thrust = [0.227247, -0.0834473, 0.0342869]")
+        .replace("u_min = -1.0", "u_min = 0.0");
+    assert!(parse(&text, "cf.toml").is_ok());
+    // Falling at u_max too: refused.
+    let e = parse(&text.replace("0.227247, -0.0834473", "0.227247, -0.6"), "cf.toml").unwrap_err().to_string();
+    assert!(e.contains("motor.thrust: physically impossible"), "{e}");
+}

@@ -310,6 +310,32 @@ fn effect_replacing(key: &str) -> Option<&'static str> {
     })
 }
 
+/// A command just above the vertex u* = −k1 / (2 k2) of a thrust parabola that opens upwards, if
+/// the vertex lies inside the command range (the fit dips below it, as real fits do near idle).
+fn above_thrust_vertex(m: &MotorSpec) -> Option<f64> {
+    let [k2, k1, _] = m.thrust;
+    let vertex = -k1 / (2.0 * k2);
+    (k2 > 0.0 && vertex > m.u_min && vertex < m.u_max).then(|| vertex + THRUST_VERTEX_MARGIN * (m.u_max - m.u_min))
+}
+
+/// Margin above the thrust vertex (fraction of the command range) at which the model is checked.
+const THRUST_VERTEX_MARGIN: f64 = 1e-6;
+
+/// The core's physical validation ([`VehicleModel::vehicle`]), except that a thrust map which
+/// decreases only below its vertex inside `[u_min, u_max]` is accepted when the model is valid on
+/// `[u*, u_max]` (real thrust-stand fits dip near idle; see `docs/formats.md`).
+fn physically_valid(model: &VehicleModel) -> Result<(), crate::Error> {
+    match model.vehicle() {
+        Err(crate::Error::ThrustNotMonotonic) => {
+            let u = above_thrust_vertex(&model.motor).ok_or(crate::Error::ThrustNotMonotonic)?;
+            let mut narrowed = model.clone();
+            narrowed.motor.u_min = u;
+            narrowed.vehicle().map(drop)
+        }
+        other => other.map(drop),
+    }
+}
+
 fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), FormatError> {
     let at = |key: &str, message: String| {
         let mut parts = key.split('.');
@@ -320,11 +346,11 @@ fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), F
         });
         root.file.error(key, &span, message)
     };
-    if let Err(e) = model.vehicle() {
+    if let Err(e) = physically_valid(model) {
         return Err(at(key_of(e, model), format!("physically impossible: {}", e.describe())));
     }
     let effective = model.effective();
-    if let Err(e) = effective.vehicle() {
+    if let Err(e) = physically_valid(&effective) {
         let key = key_of(e, &effective);
         let key = effect_replacing(key).map_or("effects".to_string(), |id| format!("effects.{id}"));
         return Err(at(&key, format!("physically impossible with the effects applied: {}", e.describe())));
