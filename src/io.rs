@@ -130,7 +130,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FormatError> {
     let fail = |what: &str, e: std::io::Error| FormatError::file(&name, format!("cannot write ({what}): {e}"));
     let temp = temp_path(path).ok_or_else(|| FormatError::file(&name, "cannot write: not a file path"))?;
     let result = (|| {
-        let mut file = fs::OpenOptions::new().write(true).create_new(true).open(&temp).map_err(|e| fail("create", e))?;
+        let mut file =
+            fs::OpenOptions::new().write(true).create_new(true).open(&temp).map_err(|e| fail("create", e))?;
         file.write_all(bytes).map_err(|e| fail("write", e))?;
         file.sync_all().map_err(|e| fail("sync", e))?;
         fs::rename(&temp, path).map_err(|e| fail("rename", e))
@@ -140,7 +141,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FormatError> {
         return result;
     }
     // Make the rename itself durable; not every platform can open a directory, so best effort.
-    if let Some(dir) = fs::File::open(parent_dir(path)).ok() {
+    if let Ok(dir) = fs::File::open(parent_dir(path)) {
         let _ = dir.sync_all();
     }
     Ok(())
@@ -188,13 +189,17 @@ mod tests {
         assert_eq!(line_column(text, 0), (1, 1));
         assert_eq!(line_column(text, 3), (2, 1));
         assert_eq!(line_column(text, text.find('f').unwrap()), (3, 1));
-        assert_eq!(line_column(text, 7), (2, 3));
+        assert_eq!(line_column(text, 6), (2, 3)); // inside é: its start
+        assert_eq!(line_column(text, 7), (2, 4));
     }
 
     #[test]
     fn display_names_file_line_column_and_field() {
         let e = FormatError::file("f.csv", "bad").at_line(3).at_column(5).with_field(Field::Column("acc_z".into()));
         assert_eq!(e.to_string(), "f.csv:3:5 (column acc_z): bad");
-        assert_eq!(FormatError::file("m.toml", "missing").with_key("motor.u_min").to_string(), "m.toml: motor.u_min: missing");
+        assert_eq!(
+            FormatError::file("m.toml", "missing").with_key("motor.u_min").to_string(),
+            "m.toml: motor.u_min: missing"
+        );
     }
 }

@@ -130,7 +130,9 @@ fn commands_must_lie_in_the_model_range() {
 #[test]
 fn quaternions_must_be_unit() {
     let row = row_with(20, 11, "0.9");
-    assert!(error_at(23, &row).starts_with("flight.csv:23:12 (column q_w): quaternion (q_w, q_x, q_y, q_z) has norm 0.9"));
+    assert!(
+        error_at(23, &row).starts_with("flight.csv:23:12 (column q_w): quaternion (q_w, q_x, q_y, q_z) has norm 0.9")
+    );
     let mut l = lines(300, 100.0);
     l[22] = row_with(20, 11, "1.001");
     let r = read(&l).unwrap();
@@ -144,10 +146,10 @@ fn too_little_data_is_refused() {
     assert_eq!(e, format!("flight.csv: too few rows to say anything: {} (at least {MIN_ROWS} needed)", MIN_ROWS - 1));
     let e = read(&lines(1000, 1000.0)).unwrap_err();
     assert!(e.starts_with("flight.csv: too short to say anything: 0.999 s"), "{e}");
-    assert!(MIN_DURATION > 0.999);
+    const { assert!(MIN_DURATION > 0.999) };
     let e = read(&lines(300, 20.0)).unwrap_err();
     assert!(e.starts_with("flight.csv: too sparse to say anything: median rate 20.0 Hz"), "{e}");
-    assert!(MIN_MEDIAN_RATE > 20.0);
+    const { assert!(MIN_MEDIAN_RATE > 20.0) };
 }
 
 #[test]

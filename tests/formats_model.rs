@@ -34,7 +34,10 @@ fn fixtures_parse() {
     // Effects in file order, windows as windows, integers as numbers.
     let ids: Vec<_> = m.effects.iter().map(Effect::id).collect();
     assert_eq!(ids, ["rotor_drag", "external_force", "battery_sag"]);
-    assert_eq!(m.effects[1], Effect::ExternalForce { force: [0.5, 0.0, 0.0], windows: Some(vec![[1.0, 2.5], [4.0, 5.0]]) });
+    assert_eq!(
+        m.effects[1],
+        Effect::ExternalForce { force: [0.5, 0.0, 0.0], windows: Some(vec![[1.0, 2.5], [4.0, 5.0]]) }
+    );
 }
 
 #[test]
@@ -48,11 +51,20 @@ fn missing_keys_are_named() {
 
 #[test]
 fn wrong_values_give_line_column_and_key() {
-    assert_eq!(error_with("alpha_up = 0.011", "alpha_up = \"fast\""), "nominal.toml:9:12: motor.alpha_up: must be a number, got string");
-    assert_eq!(error_with("inertia = [2.5e-3, 2.5e-3, 4.0e-3]", "inertia = [1, 2]"), "nominal.toml:3:11: inertia: needs 3 values, got 2");
+    assert_eq!(
+        error_with("alpha_up = 0.011", "alpha_up = \"fast\""),
+        "nominal.toml:9:12: motor.alpha_up: must be a number, got string"
+    );
+    assert_eq!(
+        error_with("inertia = [2.5e-3, 2.5e-3, 4.0e-3]", "inertia = [1, 2]"),
+        "nominal.toml:3:11: inertia: needs 3 values, got 2"
+    );
     assert!(error_with("mass = 0.503", "mass = inf").starts_with("nominal.toml:2:8: mass: must be a finite number"));
-    assert!(error_with("u_max = 1.0", "u_max = 1.0\nv_reff = 3").contains("nominal.toml:13:1: motor.v_reff: unknown key"));
-    assert!(error_with("u_min = -1.0", "u_min = -1.0\nkappa = 0.01").contains("motor.kappa: give exactly one of `torque` and `kappa`"));
+    assert!(
+        error_with("u_max = 1.0", "u_max = 1.0\nv_reff = 3").contains("nominal.toml:13:1: motor.v_reff: unknown key")
+    );
+    assert!(error_with("u_min = -1.0", "u_min = -1.0\nkappa = 0.01")
+        .contains("motor.kappa: give exactly one of `torque` and `kappa`"));
     assert!(error_with("arm_length = 0.17", "arm_length = 0.17\n[[rotor]]\nposition = [0.1, 0.1]\ndirection = 1")
         .contains("give exactly one of `arm_length` and [[rotor]]"));
 }
@@ -71,7 +83,10 @@ fn physically_impossible_models_are_refused_with_the_reason() {
     let e = error_with("mass = 0.503", "mass = -0.5");
     assert_eq!(e, "nominal.toml:2:8: mass: physically impossible: mass must be strictly positive (kg)");
     let e = error_with("thrust = [0.5, 1.1, 1.2]", "thrust = [-0.5, 0.0, 1.2]");
-    assert!(e.contains("motor.thrust: physically impossible: thrust polynomial f(u) (eq. 3) is not strictly increasing"), "{e}");
+    assert!(
+        e.contains("motor.thrust: physically impossible: thrust polynomial f(u) (eq. 3) is not strictly increasing"),
+        "{e}"
+    );
     let e = error_with("inertia = [2.5e-3, 2.5e-3, 4.0e-3]", "inertia = [1e-3, 1e-3, 4.0e-3]");
     assert!(e.contains("inertia: physically impossible: inertia must be strictly positive"), "{e}");
     let e = error_with("alpha_down = 0.027", "alpha_down = 0");
@@ -91,8 +106,12 @@ fn effect_tables_are_checked() {
     let e = error_with("u_max = 1.0", "u_max = 1.0\n[effects.mass]\nmass = 0.5\nextra = 1");
     assert!(e.contains("effects.mass.extra: unknown parameter"), "{e}");
     let e = error_with("u_max = 1.0", "u_max = 1.0\n[effects.thrust_curve]\nthrust = [-0.5, 0.0, 1.2]");
-    assert!(e.contains("effects.thrust_curve: physically impossible with the effects applied: thrust polynomial"), "{e}");
-    let e = error_with("u_max = 1.0", "u_max = 1.0\n[effects.external_force]\nforce = [1, 0, 0]\nwindows = [[1, 2, 3]]");
+    assert!(
+        e.contains("effects.thrust_curve: physically impossible with the effects applied: thrust polynomial"),
+        "{e}"
+    );
+    let e =
+        error_with("u_max = 1.0", "u_max = 1.0\n[effects.external_force]\nforce = [1, 0, 0]\nwindows = [[1, 2, 3]]");
     assert!(e.contains("effects.external_force.windows: must be a number or an array"), "{e}");
 }
 

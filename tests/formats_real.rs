@@ -20,7 +20,8 @@ fn real_recordings_and_models_parse() {
         eprintln!("NOTICE: shared/data/real not found beside the crate; real-data format test skipped");
         return;
     };
-    let mut cases: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
+    let mut cases: Vec<PathBuf> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.is_dir()).collect();
     cases.sort();
     assert!(!cases.is_empty(), "no cases in {}", dir.display());
     for case in cases {

@@ -18,7 +18,8 @@ use toml::de::{DeTable, DeValue};
 use toml::Spanned;
 
 const TOP_KEYS: [&str; 6] = ["mass", "inertia", "motor", "arm_length", "rotor", "effects"];
-const MOTOR_KEYS: [&str; 9] = ["thrust", "torque", "kappa", "alpha_up", "alpha_down", "u_min", "u_max", "fitness", "v_ref"];
+const MOTOR_KEYS: [&str; 9] =
+    ["thrust", "torque", "kappa", "alpha_up", "alpha_down", "u_min", "u_max", "fitness", "v_ref"];
 const ROTOR_KEYS: [&str; 2] = ["position", "direction"];
 
 /// Reads a vehicle model from a TOML file. See [`parse`].
@@ -129,7 +130,8 @@ impl<'f, 't, 'i> Table<'f, 't, 'i> {
 
     fn opt_number(&self, k: &str) -> Result<Option<f64>, FormatError> {
         let Some(v) = self.get(k) else { return Ok(None) };
-        let x = number_of(v.get_ref()).ok_or_else(|| self.error(k, format!("must be a number, got {}", v.get_ref().type_str())))?;
+        let x = number_of(v.get_ref())
+            .ok_or_else(|| self.error(k, format!("must be a number, got {}", v.get_ref().type_str())))?;
         self.finite(k, x).map(Some)
     }
 
@@ -176,7 +178,9 @@ fn read_model(root: &Table<'_, '_, '_>) -> Result<VehicleModel, FormatError> {
         Geometry::Rotors(r) => r.len(),
     };
     if rotors != ROTORS {
-        return Err(root.error("rotor", format!("{rotors} [[rotor]] tables: the core supports quadrotors only (4 rotors)")));
+        return Err(
+            root.error("rotor", format!("{rotors} [[rotor]] tables: the core supports quadrotors only (4 rotors)"))
+        );
     }
     let motor = read_motor(&root.table("motor")?, rotors)?;
     let effects = match root.get("effects") {
@@ -210,7 +214,9 @@ fn read_geometry(root: &Table<'_, '_, '_>) -> Result<Geometry, FormatError> {
     match (root.opt_number("arm_length")?, root.get("rotor")) {
         (Some(l), None) => Ok(Geometry::ArmLength(l)),
         (None, Some(v)) => read_rotors(root, v).map(Geometry::Rotors),
-        (Some(_), Some(_)) => Err(root.error("arm_length", "give exactly one of `arm_length` and [[rotor]] tables, not both")),
+        (Some(_), Some(_)) => {
+            Err(root.error("arm_length", "give exactly one of `arm_length` and [[rotor]] tables, not both"))
+        }
         (None, None) => Err(root.error("arm_length", "missing (give `arm_length` or one [[rotor]] table per rotor)")),
     }
 }
@@ -255,7 +261,8 @@ fn read_effects(effects: &Table<'_, '_, '_>, rotors: usize) -> Result<Vec<Effect
             .iter()
             .map(|(k, v)| Ok((k.get_ref().to_string(), param_value(&t, k.get_ref(), v.get_ref())?)))
             .collect::<Result<BTreeMap<_, _>, FormatError>>()?;
-        let effect = Effect::from_parameters(id.get_ref(), &params, rotors).map_err(|e| effect_error(effects, &t, e))?;
+        let effect =
+            Effect::from_parameters(id.get_ref(), &params, rotors).map_err(|e| effect_error(effects, &t, e))?;
         found.push((id.span().start, effect));
     }
     // The TOML map is ordered by key; keep the file's order.
@@ -315,7 +322,7 @@ fn effect_replacing(key: &str) -> Option<&'static str> {
 fn above_thrust_vertex(m: &MotorSpec) -> Option<f64> {
     let [k2, k1, _] = m.thrust;
     let vertex = -k1 / (2.0 * k2);
-    (k2 > 0.0 && vertex > m.u_min && vertex < m.u_max).then(|| vertex + THRUST_VERTEX_MARGIN * (m.u_max - m.u_min))
+    (k2 > 0.0 && vertex > m.u_min && vertex < m.u_max).then_some(vertex + THRUST_VERTEX_MARGIN * (m.u_max - m.u_min))
 }
 
 /// Margin above the thrust vertex (fraction of the command range) at which the model is checked.

@@ -171,7 +171,8 @@ impl Columns<'_> {
         }
         if count != n {
             let found = if count > n { row.split(',').count() } else { count };
-            let e = self.header.column_error(self.file, line, count.min(n), format!("expected {n} cells, found {found}"));
+            let e =
+                self.header.column_error(self.file, line, count.min(n), format!("expected {n} cells, found {found}"));
             return Err(e);
         }
         self.lines.push(line);
@@ -315,7 +316,9 @@ fn check_sufficient(name: &str, rec: &Recording) -> Result<(), FormatError> {
     }
     let rate = 1.0 / median_interval(&rec.t);
     if rate < MIN_MEDIAN_RATE {
-        return too(format!("too sparse to say anything: median rate {rate:.1} Hz (at least {MIN_MEDIAN_RATE} Hz needed)"));
+        return too(format!(
+            "too sparse to say anything: median rate {rate:.1} Hz (at least {MIN_MEDIAN_RATE} Hz needed)"
+        ));
     }
     Ok(())
 }
