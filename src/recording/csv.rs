@@ -4,8 +4,8 @@
 //! violation is a [`FormatError`] naming the file, the 1-based line and the column (header name and
 //! 1-based index), e.g. `flight.csv:1234:5 (column acc_z): not a number: "abc"`.
 //!
-//! Parsing is hand-written (`split(',')` and `str::parse::<f64>`): 150 000 rows of 26 columns read
-//! in about 0.1 s in a release build.
+//! Parsing is hand-written (`split(',')` and `str::parse::<f64>`): 150 000 rows of 26 columns (37 MB)
+//! read in 0.3–0.4 s in a release build on a loaded 2-core machine (see `docs/formats.md`).
 
 use super::Recording;
 use crate::io::{self, Field, FormatError};
