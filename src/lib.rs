@@ -25,7 +25,7 @@
 //! | [`rate_control`] | eqs. 6–8, 12 | LQR and proportional body-rate controllers, torque estimator |
 //! | [`pipeline`] | sections II–V | one control tick: rates in, motor commands out, with status |
 //!
-//! [`reference`] holds the paper's vehicle. The std-only layers (simulator, diagnosis, command-line
+//! [`mod@reference`] holds the paper's vehicle. The std-only layers (simulator, diagnosis, command-line
 //! tool) build on the core, never the other way round.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]

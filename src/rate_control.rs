@@ -179,7 +179,7 @@ impl<T: Real> LqrRateController<T> {
     }
 }
 
-/// The proportional body-rate controller of the paper's refs. [3], [4] (its cases (a) and (b)):
+/// The proportional body-rate controller of the paper's refs. \[3\], \[4\] (its cases (a) and (b)):
 /// η_des = J (K_p (ω_des − ω̂)) + ω̂ × Jω̂ + J ω̇_des, with diagonal K_p in 1/s.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProportionalRateController<T: Real> {

@@ -144,10 +144,33 @@ impl<T: Real> RotorModel<T> {
             return Err(Error::InvalidThrustRange);
         }
         let f_min = max(thrust.eval(u_min), T::zero());
+        if f_min >= f_max {
+            // Possible only through rounding of extreme coefficients (found by fuzzing in f32).
+            return Err(Error::InvalidThrustRange);
+        }
         let kappa_floor = max(f_min, f_max * T::lit(KAPPA_FLOOR_FRACTION));
         let model = Self { thrust, torque, u_min, u_max, f_min, f_max, kappa_floor };
         model.check_drag_torque()?;
         Ok(model)
+    }
+
+    /// Like [`RotorModel::new`], but a thrust map that decreases only below its vertex
+    /// u* = −k1 / (2 k2) inside `[u_min, u_max]` (as real thrust-stand fits do near idle) is
+    /// accepted on its increasing part: the command range becomes `[u* + 10⁻⁶ (u_max − u_min),
+    /// u_max]`, so the mixer never commands the falling branch. Any other failure is returned as by
+    /// [`RotorModel::new`].
+    pub fn on_increasing_part(thrust: Quadratic<T>, torque: DragTorqueMap<T>, u_min: T, u_max: T) -> Result<Self, Error> {
+        match Self::new(thrust, torque, u_min, u_max) {
+            Err(Error::ThrustNotMonotonic) if thrust.k2 > T::zero() => {
+                let vertex = -thrust.k1 / (thrust.k2 + thrust.k2);
+                if vertex > u_min && vertex < u_max {
+                    Self::new(thrust, torque, vertex + (u_max - u_min) * T::lit(1e-6), u_max)
+                } else {
+                    Err(Error::ThrustNotMonotonic)
+                }
+            }
+            other => other,
+        }
     }
 
     /// The drag torque must be strictly positive wherever κ is evaluated: on `[u(kappa_floor), u_max]`.
@@ -558,6 +581,21 @@ mod tests {
         assert_eq!(m.with_thrust_limits(0.0, 100.0), Err(Error::InvalidThrustRange));
         assert!(m.with_thrust_limits(0.8, 1.6).is_ok());
         assert_eq!(RotorSet::new(m, [1.0, 0.0, 1.0, 1.0]), Err(Error::InvalidFitness));
+    }
+
+    #[test]
+    fn a_fit_that_dips_near_idle_is_used_on_its_increasing_part() {
+        // The brushed Crazyflie fit of the shared data: vertex at u = 0.0834 / (2 * 0.22725) = 0.184.
+        let t = Quadratic::new(0.22725_f64, -0.08345, 0.03429);
+        let k = DragTorqueMap::ConstantKappa(0.006);
+        assert_eq!(RotorModel::new(t, k, 0.0, 1.0).unwrap_err(), Error::ThrustNotMonotonic);
+        let m = RotorModel::on_increasing_part(t, k, 0.0, 1.0).unwrap();
+        let (lo, hi) = m.command_range();
+        assert!((lo - 0.08345 / (2.0 * 0.22725)).abs() < 1e-5 && hi == 1.0);
+        assert_relative_eq!(m.thrust(m.command(0.05)), 0.05, epsilon = 1e-12);
+        // A map falling at the top of the range is still refused.
+        let falling = Quadratic::new(-1.0, 1.0, 0.5);
+        assert_eq!(RotorModel::on_increasing_part(falling, k, 0.0, 1.0).unwrap_err(), Error::ThrustNotMonotonic);
     }
 
     #[test]

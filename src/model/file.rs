@@ -317,30 +317,10 @@ fn effect_replacing(key: &str) -> Option<&'static str> {
     })
 }
 
-/// A command just above the vertex u* = −k1 / (2 k2) of a thrust parabola that opens upwards, if
-/// the vertex lies inside the command range (the fit dips below it, as real fits do near idle).
-fn above_thrust_vertex(m: &MotorSpec) -> Option<f64> {
-    let [k2, k1, _] = m.thrust;
-    let vertex = -k1 / (2.0 * k2);
-    (k2 > 0.0 && vertex > m.u_min && vertex < m.u_max).then_some(vertex + THRUST_VERTEX_MARGIN * (m.u_max - m.u_min))
-}
-
-/// Margin above the thrust vertex (fraction of the command range) at which the model is checked.
-const THRUST_VERTEX_MARGIN: f64 = 1e-6;
-
-/// The core's physical validation ([`VehicleModel::vehicle`]), except that a thrust map which
-/// decreases only below its vertex inside `[u_min, u_max]` is accepted when the model is valid on
-/// `[u*, u_max]` (real thrust-stand fits dip near idle; see `docs/formats.md`).
+/// The core's physical validation ([`VehicleModel::vehicle`]; a thrust fit that dips below its
+/// vertex near idle is used on its increasing part, see `docs/formats.md`).
 fn physically_valid(model: &VehicleModel) -> Result<(), crate::Error> {
-    match model.vehicle() {
-        Err(crate::Error::ThrustNotMonotonic) => {
-            let u = above_thrust_vertex(&model.motor).ok_or(crate::Error::ThrustNotMonotonic)?;
-            let mut narrowed = model.clone();
-            narrowed.motor.u_min = u;
-            narrowed.vehicle().map(drop)
-        }
-        other => other.map(drop),
-    }
+    model.vehicle().map(drop)
 }
 
 fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), FormatError> {

@@ -1,5 +1,5 @@
 //! The vehicle model of `../shared/spec/formats.md` section 2 as plain data, and its conversion to
-//! the core's validated types. Reading and writing the TOML file lives in [`file`].
+//! the core's validated types. Reading and writing the TOML file lives in [`mod@file`].
 
 pub mod file;
 
@@ -103,14 +103,15 @@ impl VehicleModel {
         self.effects.iter().find(|e| e.id() == id)
     }
 
-    /// The core's rotor model (eqs. 3–5) of the `[motor]` table.
+    /// The core's rotor model (eqs. 3–5) of the `[motor]` table. A thrust fit that dips below its
+    /// vertex near idle is used on its increasing part ([`RotorModel::on_increasing_part`]).
     pub fn rotor_model(&self) -> Result<RotorModel<f64>, crate::Error> {
         let m = &self.motor;
         let drag = match m.drag {
             DragSpec::Torque(t) => DragTorqueMap::Polynomial(Quadratic::from_array(t)),
             DragSpec::Kappa(k) => DragTorqueMap::ConstantKappa(k),
         };
-        RotorModel::new(Quadratic::from_array(m.thrust), drag, m.u_min, m.u_max)
+        RotorModel::on_increasing_part(Quadratic::from_array(m.thrust), drag, m.u_min, m.u_max)
     }
 
     /// The core's airframe (eqs. 1–2). Only quadrotors are supported by the core mixers.
