@@ -32,6 +32,8 @@
 
 pub mod airframe;
 pub mod error;
+#[cfg(feature = "ffi")]
+pub mod ffi;
 pub mod lqr;
 pub mod mixer;
 pub mod pipeline;

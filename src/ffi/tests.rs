@@ -1,0 +1,381 @@
+//! Rust-side tests of the C layer (`cargo test --features ffi`): the C functions called from Rust
+//! and compared with the core API. The C and C++ programs in `tests/c/` test the same functions
+//! through the generated header.
+use super::status::CORE_ERRORS;
+use super::*;
+use crate::reference;
+use core::ffi::CStr;
+use core::mem::MaybeUninit;
+use core::ptr::{null, null_mut};
+
+fn name(code: u32) -> &'static str {
+    unsafe { CStr::from_ptr(rotormix_status_name(code)) }
+        .to_str()
+        .unwrap()
+}
+
+fn describe(code: u32) -> &'static str {
+    unsafe { CStr::from_ptr(rotormix_status_describe(code)) }
+        .to_str()
+        .unwrap()
+}
+
+#[test]
+fn status_codes_map_one_to_one_onto_core_errors() {
+    for (i, e) in CORE_ERRORS.iter().enumerate() {
+        let code = Status::from(*e) as u32;
+        assert_eq!(code, i as u32 + 1, "{e:?}");
+        assert_eq!(describe(code), e.describe());
+        assert!(
+            name(code).starts_with("ROTORMIX_STATUS_") && name(code) != "ROTORMIX_STATUS_UNKNOWN"
+        );
+    }
+    assert_eq!(Status::Ok as u32, 0);
+    assert_eq!(name(0), "ROTORMIX_STATUS_OK");
+    assert_eq!(name(19), "ROTORMIX_STATUS_NON_FINITE_INPUT");
+    assert_eq!(
+        (
+            Status::NullPointer as u32,
+            Status::InvalidArgument as u32,
+            Status::NotInitialized as u32
+        ),
+        (100, 101, 102)
+    );
+    assert_eq!(name(102), "ROTORMIX_STATUS_NOT_INITIALIZED");
+    assert_eq!(name(20), "ROTORMIX_STATUS_UNKNOWN");
+    assert_eq!(describe(99), "unknown status code");
+}
+
+#[test]
+fn published_sizes_are_pinned() {
+    // The ABI: changing one of these is a breaking change of the C interface.
+    assert_eq!(size_of::<RotorModel>(), 72);
+    assert_eq!(size_of::<RotorSet>(), 152);
+    assert_eq!(size_of::<Airframe>(), 168);
+    assert_eq!(size_of::<Mixer>(), 104);
+    assert_eq!(size_of::<RateController>(), 120);
+    assert_eq!(size_of::<TorqueEstimator>(), 48);
+    assert_eq!(size_of::<Pipeline>(), 648);
+    assert_eq!(size_of::<PipelineConfig>(), 584);
+    assert_eq!(align_of::<Pipeline>(), 8);
+    assert_eq!(size_of::<Status>(), 4);
+}
+
+fn paper_params() -> RotorParams {
+    RotorParams {
+        thrust: Quadratic {
+            k2: 0.5,
+            k1: 1.1,
+            k0: 1.2,
+        },
+        torque_model: TorqueModel::Polynomial as u32,
+        torque: Quadratic {
+            k2: 0.00903,
+            k1: 0.01929,
+            k0: 0.01956,
+        },
+        kappa: 0.0,
+        u_min: -1.0,
+        u_max: 1.0,
+    }
+}
+
+unsafe fn uninit<T>() -> T {
+    MaybeUninit::<T>::zeroed().assume_init()
+}
+
+/// The reference pipeline configuration built through the C functions.
+unsafe fn reference_config() -> PipelineConfig {
+    let mut model: RotorModel = uninit();
+    assert_eq!(
+        rotormix_rotor_model_init(&mut model, &paper_params()),
+        Status::Ok
+    );
+    let mut c: PipelineConfig = uninit();
+    c.mass = 0.503;
+    c.inertia = [2.5e-3, 2.5e-3, 4.0e-3];
+    assert_eq!(
+        rotormix_airframe_init_quad_x(&mut c.airframe, 0.17),
+        Status::Ok
+    );
+    assert_eq!(
+        rotormix_rotor_set_init_uniform(&mut c.rotors, &model),
+        Status::Ok
+    );
+    c.motor = MotorTimeConstants {
+        alpha_up: 0.011,
+        alpha_down: 0.027,
+    };
+    c.sample_time = 0.001;
+    let w: crate::lqr::LqrWeights<f32> = reference::paper_lqr_weights();
+    let weights = LqrWeights {
+        q_rate: arr3(&w.q_rate),
+        q_torque: arr3(&w.q_torque),
+        r: arr3(&w.r),
+    };
+    let s = rotormix_rate_controller_init_lqr(
+        &mut c.controller,
+        c.inertia.as_ptr(),
+        &c.motor,
+        &weights,
+        0,
+        0.0,
+    );
+    assert_eq!(s, Status::Ok);
+    assert_eq!(
+        rotormix_mixer_init_iterative(&mut c.mixer, 3, false),
+        Status::Ok
+    );
+    c.saturation = SaturationConfig {
+        scheme: SaturationScheme::Prioritizing as u32,
+        assured_yaw_torque: 0.01,
+    };
+    c
+}
+
+#[test]
+fn rotor_functions_match_the_core_and_check_their_arguments() {
+    unsafe {
+        let core_model = reference::paper_rotor_model::<f32>().unwrap();
+        let mut m: RotorModel = uninit();
+        assert_eq!(
+            rotormix_rotor_model_init(&mut m, &paper_params()),
+            Status::Ok
+        );
+        let mut x = 0.0_f32;
+        assert_eq!(rotormix_rotor_thrust(&m, 0.3, &mut x), Status::Ok);
+        assert_eq!(x, core_model.thrust(0.3));
+        assert_eq!(rotormix_rotor_command(&m, 1.4, &mut x), Status::Ok);
+        assert_eq!(x, core_model.command(1.4));
+        assert_eq!(rotormix_rotor_kappa(&m, 1.4, &mut x), Status::Ok);
+        assert_eq!(x, core_model.kappa(1.4));
+        assert_eq!(rotormix_rotor_drag_torque(&m, 0.3, &mut x), Status::Ok);
+        assert_eq!(x, core_model.drag_torque(0.3));
+        x = 7.0;
+        assert_eq!(
+            rotormix_rotor_thrust(&m, f32::NAN, &mut x),
+            Status::NonFiniteInput
+        );
+        assert_eq!(x, 7.0, "outputs are not written on error");
+        assert_eq!(
+            rotormix_rotor_thrust(null(), 0.3, &mut x),
+            Status::NullPointer
+        );
+        assert_eq!(
+            rotormix_rotor_thrust(&m, 0.3, null_mut()),
+            Status::NullPointer
+        );
+        let zero: RotorModel = uninit();
+        assert_eq!(
+            rotormix_rotor_thrust(&zero, 0.3, &mut x),
+            Status::NotInitialized
+        );
+        // A failed init marks the object uninitialized and names the reason.
+        let mut p = paper_params();
+        p.u_max = -1.0;
+        assert_eq!(
+            rotormix_rotor_model_init(&mut m, &p),
+            Status::InvalidCommandRange
+        );
+        assert_eq!(
+            rotormix_rotor_thrust(&m, 0.3, &mut x),
+            Status::NotInitialized
+        );
+        p.torque_model = 5;
+        assert_eq!(
+            rotormix_rotor_model_init(&mut m, &p),
+            Status::InvalidArgument
+        );
+        assert_eq!(
+            rotormix_rotor_model_init(null_mut(), &p),
+            Status::NullPointer
+        );
+        assert_eq!(
+            rotormix_rotor_model_init(&mut m, null()),
+            Status::NullPointer
+        );
+    }
+}
+
+#[test]
+fn pipeline_step_matches_the_core_pipeline_and_faults_safely() {
+    unsafe {
+        let c = reference_config();
+        let mut p: Pipeline = uninit();
+        assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::Ok);
+        let mut core =
+            crate::pipeline::Pipeline::new(reference::paper_pipeline_config::<f32>(0.001).unwrap())
+                .unwrap();
+        let mut out = PipelineOutput::default();
+        for k in 0..30 {
+            let yaw = if (5..15).contains(&k) { 40.0 } else { 0.3 };
+            let input = PipelineInput {
+                setpoint: RateSetpoint {
+                    rate: [0.1, -0.2, yaw],
+                    rate_derivative: [0.0, 1.0, 0.0],
+                },
+                collective_thrust: 9.81 + 0.1 * k as f32,
+                rate: [0.01 * k as f32, 0.0, 0.1],
+            };
+            let expected = core
+                .step(&crate::pipeline::PipelineInput {
+                    setpoint: to_core_setpoint(&input.setpoint),
+                    collective_thrust: input.collective_thrust,
+                    rate: vec3(input.rate),
+                })
+                .unwrap();
+            assert_eq!(rotormix_pipeline_step(&mut p, &input, &mut out), Status::Ok);
+            assert_eq!(out.commands, expected.commands);
+            assert_eq!(out.thrusts, expected.thrusts);
+            assert_eq!(out.stages, expected.stages.0);
+            assert_eq!(out.iterations, expected.iterations);
+        }
+        let good = out.commands;
+        let mut bad = PipelineInput {
+            collective_thrust: f32::NAN,
+            ..PipelineInput::default()
+        };
+        assert_eq!(
+            rotormix_pipeline_step(&mut p, &bad, &mut out),
+            Status::NonFiniteInput
+        );
+        assert_eq!(out.commands, good);
+        assert_eq!((out.stages, out.thrusts), (0, [0.0; 4]));
+        bad.collective_thrust = 9.81;
+        bad.rate[2] = f32::INFINITY;
+        assert_eq!(
+            rotormix_pipeline_step(&mut p, &bad, &mut out),
+            Status::NonFiniteInput
+        );
+        assert_eq!(
+            rotormix_pipeline_step(&mut p, null(), &mut out),
+            Status::NullPointer
+        );
+        assert_eq!(
+            out.commands, good,
+            "a NULL input still yields the safe commands"
+        );
+        assert_eq!(
+            rotormix_pipeline_step(&mut p, &bad, null_mut()),
+            Status::NullPointer
+        );
+        assert_eq!(
+            rotormix_pipeline_step(null_mut(), &bad, &mut out),
+            Status::NullPointer
+        );
+        let mut est = [0.0_f32; 4];
+        assert_eq!(
+            rotormix_pipeline_estimated_thrusts(&p, est.as_mut_ptr()),
+            Status::Ok
+        );
+        assert_eq!(
+            est,
+            *core.estimator().thrusts(),
+            "faults leave the estimator untouched"
+        );
+    }
+}
+
+#[test]
+fn pipeline_init_reports_the_reason_for_invalid_configuration() {
+    unsafe {
+        let good = reference_config();
+        let mut p: Pipeline = uninit();
+        let mut c = reference_config();
+        c.mass = -1.0;
+        assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::InvalidMass);
+        c = reference_config();
+        c.sample_time = 0.0;
+        assert_eq!(
+            rotormix_pipeline_init(&mut p, &c),
+            Status::InvalidSampleTime
+        );
+        c = reference_config();
+        c.mixer = uninit();
+        assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::NotInitialized);
+        c = reference_config();
+        c.saturation.scheme = 2;
+        assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::InvalidArgument);
+        let mut out = PipelineOutput::default();
+        assert_eq!(
+            rotormix_pipeline_step(&mut p, &PipelineInput::default(), &mut out),
+            Status::NotInitialized
+        );
+        assert_eq!(rotormix_pipeline_init(&mut p, &good), Status::Ok);
+        assert_eq!(
+            rotormix_pipeline_init(null_mut(), &good),
+            Status::NullPointer
+        );
+        assert_eq!(rotormix_pipeline_init(&mut p, null()), Status::NullPointer);
+    }
+}
+
+#[test]
+fn mixing_saturation_and_gains_match_the_core() {
+    unsafe {
+        let v = reference::paper_quadrotor::<f32>().unwrap();
+        let c = reference_config();
+        let w = Wrench {
+            torque: [0.1, 0.05, 0.2],
+            collective_thrust: 6.0,
+        };
+        let mut mix = Mix::default();
+        assert_eq!(
+            rotormix_mixer_solve(&c.mixer, &c.airframe, &c.rotors, &w, &mut mix),
+            Status::Ok
+        );
+        let core_w = to_core_wrench(&w);
+        let core_mix =
+            crate::mixer::IterativeMixer::default().solve(&v.airframe, &v.rotors, &core_w);
+        assert_eq!(mix.thrusts, core_mix.thrusts);
+        let mut so = SaturationOutput::default();
+        assert_eq!(
+            rotormix_saturate(&c.saturation, &c.airframe, &c.rotors, &w, &mix, &mut so),
+            Status::Ok
+        );
+        let core_sat = crate::saturation::Saturation::prioritizing(0.01)
+            .unwrap()
+            .apply(&v.airframe, &v.rotors, &core_w, &core_mix);
+        assert_eq!(so.thrusts, core_sat.thrusts);
+        assert_eq!(so.stages, core_sat.stages.0);
+        assert!(so.stages & STAGE_YAW != 0);
+        let w_nan = Wrench {
+            collective_thrust: f32::NAN,
+            ..w
+        };
+        assert_eq!(
+            rotormix_mixer_solve(&c.mixer, &c.airframe, &c.rotors, &w_nan, &mut mix),
+            Status::NonFiniteInput
+        );
+
+        let weights: crate::lqr::LqrWeights<f32> = reference::paper_lqr_weights();
+        let cw = LqrWeights {
+            q_rate: arr3(&weights.q_rate),
+            q_torque: arr3(&weights.q_torque),
+            r: arr3(&weights.r),
+        };
+        let mut g = LqrGain::default();
+        let j = [2.5e-3_f32, 2.5e-3, 4.0e-3];
+        assert_eq!(
+            rotormix_lqr_gain_continuous(j.as_ptr(), 0.019, &cw, &mut g),
+            Status::Ok
+        );
+        let k = crate::lqr::body_rate_gain_continuous(&vec3(j), 0.019, &weights).unwrap();
+        assert_eq!(g, from_core_gain(&k));
+        assert_eq!(
+            rotormix_lqr_gain_discrete(j.as_ptr(), 0.019, &cw, 0.001, null_mut()),
+            Status::NullPointer
+        );
+        let bad_j = [1.0_f32, 1e-3, 1e-3];
+        assert_eq!(
+            rotormix_lqr_gain_continuous(bad_j.as_ptr(), 0.019, &cw, &mut g),
+            Status::InvalidInertia
+        );
+        let mut gain = LqrGain::default();
+        assert_eq!(
+            rotormix_rate_controller_gain(&c.controller, &mut gain),
+            Status::Ok
+        );
+        assert_eq!(gain, g);
+    }
+}
