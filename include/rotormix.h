@@ -667,7 +667,8 @@ extern "C" {
  *
  * Errors: NULL_POINTER; INVALID_ARGUMENT (unknown torque_model); NON_FINITE_PARAMETER;
  * INVALID_COMMAND_RANGE (u_min >= u_max); THRUST_NOT_MONOTONIC (f(u) not strictly increasing on
- * [u_min, u_max], eq. 3); INVALID_THRUST_RANGE (f(u_max) <= 0); INVALID_DRAG_TORQUE (tau or kappa
+ * [u_min, u_max], eq. 3); INVALID_THRUST_RANGE (f(u_max) <= 0, or f_min >= f_max after
+ * rounding); INVALID_DRAG_TORQUE (tau or kappa
  * not positive where the thrust is, eqs. 4-5).
  */
 rotormix_status rotormix_rotor_model_init(struct rotormix_rotor_model *model,

@@ -10,7 +10,7 @@
 #   5. thumbv7em-none-eabihf build + rust-lld link + code size
 #   6. C99 and C++14 tests   against Rust-computed expectations; C test under valgrind and ASan/UBSan
 #   7. PX4 sketch            compiled against stand-in headers, linked and started
-#   8. fuzz target build     only where nightly and cargo-fuzz are installed
+#   8. fuzz target build     opt-in (ROTORMIX_FUZZ_BUILD=1 / ROTORMIX_FUZZ_SECONDS=N), needs nightly + cargo-fuzz
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -123,7 +123,11 @@ g++ -std=c++14 -Wall -Wextra -Werror -I"$PX4/stubs" -Iinclude "$PX4/RotormixRate
 "$TMP/px4_smoke" || fail "PX4 sketch smoke run"
 
 step "8. fuzz target build"
-if cargo +nightly --version >/dev/null 2>&1 && cargo +nightly fuzz --version >/dev/null 2>&1; then
+# A cold build of the fuzz target takes minutes (sanitizer-instrumented dependencies), so it is
+# opt-in: ROTORMIX_FUZZ_BUILD=1 builds it, ROTORMIX_FUZZ_SECONDS=N also runs it for N seconds.
+if [ -z "${ROTORMIX_FUZZ_BUILD:-}${ROTORMIX_FUZZ_SECONDS:-}" ]; then
+    echo "NOTICE: fuzz build SKIPPED (set ROTORMIX_FUZZ_BUILD=1 or ROTORMIX_FUZZ_SECONDS=30)"
+elif cargo +nightly --version >/dev/null 2>&1 && cargo +nightly fuzz --version >/dev/null 2>&1; then
     (cd fuzz && cargo +nightly fuzz build pipeline)
     if [ -n "${ROTORMIX_FUZZ_SECONDS:-}" ]; then
         (cd fuzz && cargo +nightly fuzz run pipeline -- -max_total_time="$ROTORMIX_FUZZ_SECONDS")

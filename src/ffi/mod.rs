@@ -630,7 +630,8 @@ fn from_core_quadratic(q: ro::Quadratic<f32>) -> Quadratic {
 ///
 /// Errors: NULL_POINTER; INVALID_ARGUMENT (unknown torque_model); NON_FINITE_PARAMETER;
 /// INVALID_COMMAND_RANGE (u_min >= u_max); THRUST_NOT_MONOTONIC (f(u) not strictly increasing on
-/// [u_min, u_max], eq. 3); INVALID_THRUST_RANGE (f(u_max) <= 0); INVALID_DRAG_TORQUE (tau or kappa
+/// [u_min, u_max], eq. 3); INVALID_THRUST_RANGE (f(u_max) <= 0, or f_min >= f_max after
+/// rounding); INVALID_DRAG_TORQUE (tau or kappa
 /// not positive where the thrust is, eqs. 4-5).
 #[no_mangle]
 pub unsafe extern "C" fn rotormix_rotor_model_init(
@@ -647,7 +648,15 @@ pub unsafe extern "C" fn rotormix_rotor_model_init(
             1 => ro::DragTorqueMap::ConstantKappa(p.kappa),
             _ => return Err(Status::InvalidArgument),
         };
-        ro::RotorModel::new(q(&p.thrust), torque, p.u_min, p.u_max).map_err(core_err)
+        let model =
+            ro::RotorModel::new(q(&p.thrust), torque, p.u_min, p.u_max).map_err(core_err)?;
+        // Guard against an empty thrust range that f32 rounding of huge coefficients can produce
+        // (f(u_min) >= f(u_max) although f is increasing): found by the fuzz target; the core's
+        // `RotorModel::new` does not refuse it yet (reported), `with_thrust_limits` does.
+        if model.thrust_min() >= model.thrust_max() {
+            return Err(Status::InvalidThrustRange);
+        }
+        Ok(model)
     })
 }
 

@@ -186,6 +186,21 @@ fn rotor_functions_match_the_core_and_check_their_arguments() {
             rotormix_rotor_model_init(&mut m, &p),
             Status::InvalidArgument
         );
+        // f(u) = 1e-30 u + 1e30 is increasing, but f(u_min) == f(u_max) in f32: an empty range.
+        let flat = RotorParams {
+            thrust: Quadratic {
+                k2: 0.0,
+                k1: 1e-30,
+                k0: 1e30,
+            },
+            torque_model: TorqueModel::ConstantKappa as u32,
+            kappa: 0.01,
+            ..paper_params()
+        };
+        assert_eq!(
+            rotormix_rotor_model_init(&mut m, &flat),
+            Status::InvalidThrustRange
+        );
         assert_eq!(
             rotormix_rotor_model_init(null_mut(), &p),
             Status::NullPointer

@@ -217,6 +217,14 @@ static void test_rotor(void) {
     p = paper_params();
     p.thrust.k1 = NAN;
     CHECK_STATUS(rotormix_rotor_model_init(&narrow, &p), ROTORMIX_STATUS_NON_FINITE_PARAMETER);
+    /* Increasing, but f(u_min) == f(u_max) after f32 rounding: refused by the C layer. */
+    p = paper_params();
+    p.thrust.k2 = 0.0f;
+    p.thrust.k1 = 1e-30f;
+    p.thrust.k0 = 1e30f;
+    p.torque_model = ROTORMIX_TORQUE_MODEL_CONSTANT_KAPPA;
+    p.kappa = 0.01f;
+    CHECK_STATUS(rotormix_rotor_model_init(&narrow, &p), ROTORMIX_STATUS_INVALID_THRUST_RANGE);
     p = paper_params();
     p.torque_model = 7;
     CHECK_STATUS(rotormix_rotor_model_init(&narrow, &p), ROTORMIX_STATUS_INVALID_ARGUMENT);
