@@ -37,6 +37,8 @@ extern crate std;
 
 pub mod airframe;
 pub mod error;
+#[cfg(feature = "ffi")]
+pub mod ffi;
 pub mod lqr;
 pub mod mixer;
 pub mod pipeline;
