@@ -159,7 +159,12 @@ impl<T: Real> RotorModel<T> {
     /// accepted on its increasing part: the command range becomes `[u* + 10⁻⁶ (u_max − u_min),
     /// u_max]`, so the mixer never commands the falling branch. Any other failure is returned as by
     /// [`RotorModel::new`].
-    pub fn on_increasing_part(thrust: Quadratic<T>, torque: DragTorqueMap<T>, u_min: T, u_max: T) -> Result<Self, Error> {
+    pub fn on_increasing_part(
+        thrust: Quadratic<T>,
+        torque: DragTorqueMap<T>,
+        u_min: T,
+        u_max: T,
+    ) -> Result<Self, Error> {
         match Self::new(thrust, torque, u_min, u_max) {
             Err(Error::ThrustNotMonotonic) if thrust.k2 > T::zero() => {
                 let vertex = -thrust.k1 / (thrust.k2 + thrust.k2);

@@ -411,9 +411,7 @@ macro_rules! opaque {
             const MAGIC: u64 = $magic;
         }
         const _: () = assert!(
-            size_of::<$inner>() <= size_of::<$outer>() - 8
-                && align_of::<$inner>() <= 8
-                && align_of::<$outer>() == 8,
+            size_of::<$inner>() <= size_of::<$outer>() - 8 && align_of::<$inner>() <= 8 && align_of::<$outer>() == 8,
             "opaque storage too small for the core type: enlarge it (this changes the C ABI)"
         );
     };
@@ -423,16 +421,8 @@ opaque!(RotorModel, ro::RotorModel<f32>, 0x524d_524f_544f_5201);
 opaque!(RotorSet, ro::RotorSet<f32>, 0x524d_5345_5452_5302);
 opaque!(Airframe, af::Airframe<f32>, 0x524d_4149_5246_5203);
 opaque!(Mixer, mx::MixerKind<f32>, 0x524d_4d49_5845_5204);
-opaque!(
-    RateController,
-    rc::RateController<f32>,
-    0x524d_5241_5445_4305
-);
-opaque!(
-    TorqueEstimator,
-    rc::TorqueEstimator<f32>,
-    0x524d_4553_5449_4d06
-);
+opaque!(RateController, rc::RateController<f32>, 0x524d_5241_5445_4305);
+opaque!(TorqueEstimator, rc::TorqueEstimator<f32>, 0x524d_4553_5449_4d06);
 opaque!(Pipeline, pl::Pipeline<f32>, 0x524d_5049_5045_4c07);
 
 /// The initialized core value in `p`.
@@ -534,10 +524,7 @@ fn to_core_wrench(w: &Wrench) -> af::Wrench<f32> {
 }
 
 fn from_core_wrench(w: &af::Wrench<f32>) -> Wrench {
-    Wrench {
-        torque: arr3(&w.torque),
-        collective_thrust: w.collective_thrust,
-    }
+    Wrench { torque: arr3(&w.torque), collective_thrust: w.collective_thrust }
 }
 
 fn wrench_finite(w: &Wrench) -> Result<(), Status> {
@@ -545,51 +532,24 @@ fn wrench_finite(w: &Wrench) -> Result<(), Status> {
 }
 
 fn to_core_mix(m: &Mix) -> mx::Mix<f32> {
-    mx::Mix {
-        thrusts: m.thrusts,
-        kappa: m.kappa,
-        particular: m.particular,
-        iterations: m.iterations,
-    }
+    mx::Mix { thrusts: m.thrusts, kappa: m.kappa, particular: m.particular, iterations: m.iterations }
 }
 
 fn from_core_mix(m: &mx::Mix<f32>) -> Mix {
-    Mix {
-        thrusts: m.thrusts,
-        kappa: m.kappa,
-        particular: m.particular,
-        iterations: m.iterations,
-    }
+    Mix { thrusts: m.thrusts, kappa: m.kappa, particular: m.particular, iterations: m.iterations }
 }
 
 fn to_core_setpoint(sp: &RateSetpoint) -> rc::RateSetpoint<f32> {
-    rc::RateSetpoint {
-        rate: vec3(sp.rate),
-        rate_derivative: vec3(sp.rate_derivative),
-    }
+    rc::RateSetpoint { rate: vec3(sp.rate), rate_derivative: vec3(sp.rate_derivative) }
 }
 
 fn setpoint_values(sp: &RateSetpoint) -> [f32; 6] {
-    [
-        sp.rate[0],
-        sp.rate[1],
-        sp.rate[2],
-        sp.rate_derivative[0],
-        sp.rate_derivative[1],
-        sp.rate_derivative[2],
-    ]
+    [sp.rate[0], sp.rate[1], sp.rate[2], sp.rate_derivative[0], sp.rate_derivative[1], sp.rate_derivative[2]]
 }
 
 fn to_core_weights(w: &LqrWeights) -> Result<lq::LqrWeights<f32>, Status> {
-    check_finite(&w.q_rate)
-        .and(check_finite(&w.q_torque))
-        .and(check_finite(&w.r))
-        .map_err(core_err)?;
-    Ok(lq::LqrWeights {
-        q_rate: vec3(w.q_rate),
-        q_torque: vec3(w.q_torque),
-        r: vec3(w.r),
-    })
+    check_finite(&w.q_rate).and(check_finite(&w.q_torque)).and(check_finite(&w.r)).map_err(core_err)?;
+    Ok(lq::LqrWeights { q_rate: vec3(w.q_rate), q_torque: vec3(w.q_torque), r: vec3(w.r) })
 }
 
 fn to_core_motor(m: &MotorTimeConstants) -> Result<rc::MotorTimeConstants<f32>, Status> {
@@ -605,9 +565,7 @@ fn to_core_saturation(c: &SaturationConfig) -> Result<sa::Saturation<f32>, Statu
 }
 
 fn from_core_gain(k: &SMatrix<f32, 3, 6>) -> LqrGain {
-    LqrGain {
-        k: core::array::from_fn(|r| core::array::from_fn(|c| k[(r, c)])),
-    }
+    LqrGain { k: core::array::from_fn(|r| core::array::from_fn(|c| k[(r, c)])) }
 }
 
 fn to_core_gain(g: &LqrGain) -> SMatrix<f32, 3, 6> {
@@ -615,11 +573,7 @@ fn to_core_gain(g: &LqrGain) -> SMatrix<f32, 3, 6> {
 }
 
 fn from_core_quadratic(q: ro::Quadratic<f32>) -> Quadratic {
-    Quadratic {
-        k2: q.k2,
-        k1: q.k1,
-        k0: q.k0,
-    }
+    Quadratic { k2: q.k2, k1: q.k1, k0: q.k0 }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -634,10 +588,7 @@ fn from_core_quadratic(q: ro::Quadratic<f32>) -> Quadratic {
 /// rounding); INVALID_DRAG_TORQUE (tau or kappa
 /// not positive where the thrust is, eqs. 4-5).
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_model_init(
-    model: *mut RotorModel,
-    params: *const RotorParams,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_model_init(model: *mut RotorModel, params: *const RotorParams) -> Status {
     let Ok(p) = read(params) else {
         return Status::NullPointer;
     };
@@ -648,8 +599,7 @@ pub unsafe extern "C" fn rotormix_rotor_model_init(
             1 => ro::DragTorqueMap::ConstantKappa(p.kappa),
             _ => return Err(Status::InvalidArgument),
         };
-        let model =
-            ro::RotorModel::new(q(&p.thrust), torque, p.u_min, p.u_max).map_err(core_err)?;
+        let model = ro::RotorModel::new(q(&p.thrust), torque, p.u_min, p.u_max).map_err(core_err)?;
         // Guard against an empty thrust range that f32 rounding of huge coefficients can produce
         // (f(u_min) >= f(u_max) although f is increasing): found by the fuzz target; the core's
         // `RotorModel::new` does not refuse it yet (reported), `with_thrust_limits` does.
@@ -682,19 +632,11 @@ pub unsafe extern "C" fn rotormix_rotor_model_set_thrust_limits(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_model_limits(
-    model: *const RotorModel,
-    limits: *mut RotorLimits,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_model_limits(model: *const RotorModel, limits: *mut RotorLimits) -> Status {
     run(|| {
         let m = get(model)?;
         let (u_min, u_max) = m.command_range();
-        out(limits)?.write(RotorLimits {
-            u_min,
-            u_max,
-            f_min: m.thrust_min(),
-            f_max: m.thrust_max(),
-        });
+        out(limits)?.write(RotorLimits { u_min, u_max, f_min: m.thrust_min(), f_max: m.thrust_max() });
         Ok(())
     })
 }
@@ -704,36 +646,20 @@ pub unsafe extern "C" fn rotormix_rotor_model_limits(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_model_params(
-    model: *const RotorModel,
-    params: *mut RotorParams,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_model_params(model: *const RotorModel, params: *mut RotorParams) -> Status {
     run(|| {
         let m = get(model)?;
         let thrust = from_core_quadratic(m.thrust_map());
         let (u_min, u_max) = m.command_range();
         let (torque_model, torque, kappa) = match m.drag_torque_map() {
-            ro::DragTorqueMap::Polynomial(p) => {
-                (TorqueModel::Polynomial as u32, from_core_quadratic(p), 0.0)
-            }
+            ro::DragTorqueMap::Polynomial(p) => (TorqueModel::Polynomial as u32, from_core_quadratic(p), 0.0),
             ro::DragTorqueMap::ConstantKappa(k) => (
                 TorqueModel::ConstantKappa as u32,
-                Quadratic {
-                    k2: k * thrust.k2,
-                    k1: k * thrust.k1,
-                    k0: k * thrust.k0,
-                },
+                Quadratic { k2: k * thrust.k2, k1: k * thrust.k1, k0: k * thrust.k0 },
                 k,
             ),
         };
-        out(params)?.write(RotorParams {
-            thrust,
-            torque_model,
-            torque,
-            kappa,
-            u_min,
-            u_max,
-        });
+        out(params)?.write(RotorParams { thrust, torque_model, torque, kappa, u_min, u_max });
         Ok(())
     })
 }
@@ -742,11 +668,7 @@ pub unsafe extern "C" fn rotormix_rotor_model_params(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (u is NaN or infinite).
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_thrust(
-    model: *const RotorModel,
-    u: f32,
-    thrust: *mut f32,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_thrust(model: *const RotorModel, u: f32, thrust: *mut f32) -> Status {
     run(|| {
         let m = get(model)?;
         let o = out(thrust)?;
@@ -760,11 +682,7 @@ pub unsafe extern "C" fn rotormix_rotor_thrust(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_drag_torque(
-    model: *const RotorModel,
-    u: f32,
-    torque: *mut f32,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_drag_torque(model: *const RotorModel, u: f32, torque: *mut f32) -> Status {
     run(|| {
         let m = get(model)?;
         let o = out(torque)?;
@@ -778,11 +696,7 @@ pub unsafe extern "C" fn rotormix_rotor_drag_torque(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_command(
-    model: *const RotorModel,
-    f: f32,
-    u: *mut f32,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_command(model: *const RotorModel, f: f32, u: *mut f32) -> Status {
     run(|| {
         let m = get(model)?;
         let o = out(u)?;
@@ -796,11 +710,7 @@ pub unsafe extern "C" fn rotormix_rotor_command(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_kappa(
-    model: *const RotorModel,
-    f: f32,
-    kappa: *mut f32,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_kappa(model: *const RotorModel, f: f32, kappa: *mut f32) -> Status {
     run(|| {
         let m = get(model)?;
         let o = out(kappa)?;
@@ -816,11 +726,7 @@ pub unsafe extern "C" fn rotormix_rotor_kappa(
 /// Errors: NULL_POINTER; NOT_ENOUGH_SAMPLES (fewer than three distinct commands, or count = 0);
 /// NON_FINITE_PARAMETER (a sample is NaN or infinite).
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_fit_rotor(
-    samples: *const StandSample,
-    count: u32,
-    fit: *mut RotorFit,
-) -> Status {
+pub unsafe extern "C" fn rotormix_fit_rotor(samples: *const StandSample, count: u32, fit: *mut RotorFit) -> Status {
     run(|| {
         let s = nonnull(samples)?;
         let o = out(fit)?;
@@ -828,25 +734,17 @@ pub unsafe extern "C" fn rotormix_fit_rotor(
             return Err(Status::NotEnoughSamples);
         }
         let samples = core::slice::from_raw_parts(s, count as usize);
-        let core_samples = samples.iter().map(|s| ro::StandSample {
-            command: s.command,
-            thrust: s.thrust,
-            torque: s.torque,
-        });
-        let thrust = ro::fit_quadratic(core_samples.clone().map(|s| (s.command, s.thrust)))
-            .map_err(core_err)?;
-        let torque =
-            ro::fit_quadratic(core_samples.map(|s| (s.command, s.torque))).map_err(core_err)?;
+        let core_samples =
+            samples.iter().map(|s| ro::StandSample { command: s.command, thrust: s.thrust, torque: s.torque });
+        let thrust = ro::fit_quadratic(core_samples.clone().map(|s| (s.command, s.thrust))).map_err(core_err)?;
+        let torque = ro::fit_quadratic(core_samples.map(|s| (s.command, s.torque))).map_err(core_err)?;
         let conv = |p: ro::PolynomialFit<f32>| PolynomialFit {
             poly: from_core_quadratic(p.poly),
             rms: p.rms,
             max_abs: p.max_abs,
             samples: p.samples as u32,
         };
-        o.write(RotorFit {
-            thrust: conv(thrust),
-            torque: conv(torque),
-        });
+        o.write(RotorFit { thrust: conv(thrust), torque: conv(torque) });
         Ok(())
     })
 }
@@ -868,19 +766,14 @@ pub unsafe extern "C" fn rotormix_rotor_set_init(
     if fitness.is_null() {
         return Status::NullPointer;
     }
-    init(set, || {
-        ro::RotorSet::new(*get(model)?, read_array(fitness)?).map_err(core_err)
-    })
+    init(set, || ro::RotorSet::new(*get(model)?, read_array(fitness)?).map_err(core_err))
 }
 
 /// Four identical rotors of `model` (gamma_i = 1).
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED (model).
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_set_init_uniform(
-    set: *mut RotorSet,
-    model: *const RotorModel,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_set_init_uniform(set: *mut RotorSet, model: *const RotorModel) -> Status {
     init(set, || Ok(ro::RotorSet::uniform(*get(model)?)))
 }
 
@@ -888,11 +781,7 @@ pub unsafe extern "C" fn rotormix_rotor_set_init_uniform(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_rotor_set_limits(
-    set: *const RotorSet,
-    lower: *mut f32,
-    upper: *mut f32,
-) -> Status {
+pub unsafe extern "C" fn rotormix_rotor_set_limits(set: *const RotorSet, lower: *mut f32, upper: *mut f32) -> Status {
     run(|| {
         let s = get(set)?;
         let (lo, hi) = (out(lower)?, out(upper)?);
@@ -968,13 +857,8 @@ pub unsafe extern "C" fn rotormix_rotor_set_kappa(
 ///
 /// Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_GEOMETRY (arm_length <= 0).
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_airframe_init_quad_x(
-    airframe: *mut Airframe,
-    arm_length: f32,
-) -> Status {
-    init(airframe, || {
-        af::Airframe::quad_x(arm_length).map_err(core_err)
-    })
+pub unsafe extern "C" fn rotormix_airframe_init_quad_x(airframe: *mut Airframe, arm_length: f32) -> Status {
+    init(airframe, || af::Airframe::quad_x(arm_length).map_err(core_err))
 }
 
 /// Any quadrotor: rotor positions x_i, y_i (4 values each, m, body frame relative to the centre of
@@ -1036,8 +920,7 @@ pub unsafe extern "C" fn rotormix_airframe_allocation(
         let o = out(matrix)?;
         input_finite(&k)?;
         let m = a.allocation(&k);
-        o.cast::<[f32; 16]>()
-            .write(core::array::from_fn(|i| m[(i / 4, i % 4)]));
+        o.cast::<[f32; 16]>().write(core::array::from_fn(|i| m[(i / 4, i % 4)]));
         Ok(())
     })
 }
@@ -1056,11 +939,7 @@ pub unsafe extern "C" fn rotormix_mixer_init_one_shot(
     airframe: *const Airframe,
     kappa: f32,
 ) -> Status {
-    init(mixer, || {
-        Ok(mx::MixerKind::OneShot(
-            mx::OneShotMixer::new(get(airframe)?, kappa).map_err(core_err)?,
-        ))
-    })
+    init(mixer, || Ok(mx::MixerKind::OneShot(mx::OneShotMixer::new(get(airframe)?, kappa).map_err(core_err)?)))
 }
 
 /// The iterative mixer of section IV: `iterations` (1 to ROTORMIX_MAX_ITERATIONS; the paper uses 3)
@@ -1076,11 +955,7 @@ pub unsafe extern "C" fn rotormix_mixer_init_iterative(
 ) -> Status {
     init(mixer, || {
         let m = mx::IterativeMixer::new(iterations).map_err(core_err)?;
-        Ok(mx::MixerKind::Iterative(if always_iterate {
-            m.always_iterate()
-        } else {
-            m
-        }))
+        Ok(mx::MixerKind::Iterative(if always_iterate { m.always_iterate() } else { m }))
     })
 }
 
@@ -1125,10 +1000,7 @@ pub unsafe extern "C" fn rotormix_mixer_mix(
             mx::MixerKind::OneShot(m) => m.mix(a, s, &w),
             mx::MixerKind::Iterative(m) => m.mix(a, s, &w),
         };
-        o.write(MixerOutput {
-            mix: from_core_mix(&r.mix),
-            achieved: from_core_wrench(&r.achieved),
-        });
+        o.write(MixerOutput { mix: from_core_mix(&r.mix), achieved: from_core_wrench(&r.achieved) });
         Ok(())
     })
 }
@@ -1162,11 +1034,7 @@ pub unsafe extern "C" fn rotormix_saturate(
         input_finite(&m.kappa)?;
         input_finite(&m.particular)?;
         let r = sat.apply(a, s, &to_core_wrench(w), &to_core_mix(m));
-        o.write(SaturationOutput {
-            thrusts: r.thrusts,
-            achieved: from_core_wrench(&r.achieved),
-            stages: r.stages.0,
-        });
+        o.write(SaturationOutput { thrusts: r.thrusts, achieved: from_core_wrench(&r.achieved), stages: r.stages.0 });
         Ok(())
     })
 }
@@ -1217,8 +1085,7 @@ pub unsafe extern "C" fn rotormix_lqr_gain_discrete(
         let o = out(gain)?;
         rc::validate_inertia(&j).map_err(core_err)?;
         check_finite(&[alpha, sample_time]).map_err(core_err)?;
-        let k = lq::body_rate_gain_discrete(&j, alpha, &to_core_weights(w)?, sample_time)
-            .map_err(core_err)?;
+        let k = lq::body_rate_gain_discrete(&j, alpha, &to_core_weights(w)?, sample_time).map_err(core_err)?;
         o.write(from_core_gain(&k));
         Ok(())
     })
@@ -1256,9 +1123,7 @@ pub unsafe extern "C" fn rotormix_rate_controller_init_lqr(
             1 => rc::GainSynthesis::Discrete(sample_time),
             _ => return Err(Status::InvalidArgument),
         };
-        Ok(rc::RateController::Lqr(
-            rc::LqrRateController::new(j, &m, &w, synthesis).map_err(core_err)?,
-        ))
+        Ok(rc::RateController::Lqr(rc::LqrRateController::new(j, &m, &w, synthesis).map_err(core_err)?))
     })
 }
 
@@ -1275,8 +1140,7 @@ pub unsafe extern "C" fn rotormix_rate_controller_init_lqr_gain(
         return Status::NullPointer;
     }
     init(controller, || {
-        let c =
-            rc::LqrRateController::from_gain(vec3(read_array(inertia)?), to_core_gain(read(gain)?));
+        let c = rc::LqrRateController::from_gain(vec3(read_array(inertia)?), to_core_gain(read(gain)?));
         Ok(rc::RateController::Lqr(c.map_err(core_err)?))
     })
 }
@@ -1296,10 +1160,7 @@ pub unsafe extern "C" fn rotormix_rate_controller_init_proportional(
         return Status::NullPointer;
     }
     init(controller, || {
-        let c = rc::ProportionalRateController::new(
-            vec3(read_array(inertia)?),
-            vec3(read_array(gains)?),
-        );
+        let c = rc::ProportionalRateController::new(vec3(read_array(inertia)?), vec3(read_array(gains)?));
         Ok(rc::RateController::Proportional(c.map_err(core_err)?))
     })
 }
@@ -1344,8 +1205,7 @@ pub unsafe extern "C" fn rotormix_rate_controller_torque(
         input_finite(&setpoint_values(sp))?;
         input_finite(&w)?;
         input_finite(&t)?;
-        o.cast::<[f32; 3]>()
-            .write(arr3(&c.torque(&to_core_setpoint(sp), &vec3(w), &vec3(t))));
+        o.cast::<[f32; 3]>().write(arr3(&c.torque(&to_core_setpoint(sp), &vec3(w), &vec3(t))));
         Ok(())
     })
 }
@@ -1448,10 +1308,7 @@ pub unsafe extern "C" fn rotormix_torque_estimator_torque(
 /// saturation scheme); NON_FINITE_PARAMETER; INVALID_MASS; INVALID_INERTIA;
 /// INVALID_TIME_CONSTANT; INVALID_SAMPLE_TIME; INVALID_ASSURED_YAW_TORQUE.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_pipeline_init(
-    pipeline: *mut Pipeline,
-    config: *const PipelineConfig,
-) -> Status {
+pub unsafe extern "C" fn rotormix_pipeline_init(pipeline: *mut Pipeline, config: *const PipelineConfig) -> Status {
     let Ok(c) = read(config) else {
         return Status::NullPointer;
     };
@@ -1493,13 +1350,7 @@ pub unsafe extern "C" fn rotormix_pipeline_step(
         let (i, null_input) = match read(input) {
             Ok(i) => (*i, false),
             // A NaN input takes the core's fault path: the safe commands, the state untouched.
-            Err(_) => (
-                PipelineInput {
-                    collective_thrust: f32::NAN,
-                    ..PipelineInput::default()
-                },
-                true,
-            ),
+            Err(_) => (PipelineInput { collective_thrust: f32::NAN, ..PipelineInput::default() }, true),
         };
         let core_input = pl::PipelineInput {
             setpoint: to_core_setpoint(&i.setpoint),
@@ -1519,15 +1370,8 @@ pub unsafe extern "C" fn rotormix_pipeline_step(
                 Ok(())
             }
             Err(fault) => {
-                o.write(PipelineOutput {
-                    commands: fault.commands,
-                    ..PipelineOutput::default()
-                });
-                Err(if null_input {
-                    Status::NullPointer
-                } else {
-                    fault.error.into()
-                })
+                o.write(PipelineOutput { commands: fault.commands, ..PipelineOutput::default() });
+                Err(if null_input { Status::NullPointer } else { fault.error.into() })
             }
         }
     })
@@ -1537,10 +1381,7 @@ pub unsafe extern "C" fn rotormix_pipeline_step(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_pipeline_reset(
-    pipeline: *mut Pipeline,
-    thrusts: *const f32,
-) -> Status {
+pub unsafe extern "C" fn rotormix_pipeline_reset(pipeline: *mut Pipeline, thrusts: *const f32) -> Status {
     run(|| {
         let p = get_mut(pipeline)?;
         let f = read_array::<4>(thrusts)?;
@@ -1554,15 +1395,10 @@ pub unsafe extern "C" fn rotormix_pipeline_reset(
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED.
 #[no_mangle]
-pub unsafe extern "C" fn rotormix_pipeline_estimated_thrusts(
-    pipeline: *const Pipeline,
-    thrusts: *mut f32,
-) -> Status {
+pub unsafe extern "C" fn rotormix_pipeline_estimated_thrusts(pipeline: *const Pipeline, thrusts: *mut f32) -> Status {
     run(|| {
         let p = get(pipeline)?;
-        out(thrusts)?
-            .cast::<[f32; 4]>()
-            .write(*p.estimator().thrusts());
+        out(thrusts)?.cast::<[f32; 4]>().write(*p.estimator().thrusts());
         Ok(())
     })
 }

@@ -193,10 +193,8 @@ pub extern "C" fn rotormix_status_describe(status: u32) -> *const c_char {
         18 => describe_c!(Error::RiccatiNoConvergence),
         19 => describe_c!(Error::NonFiniteInput),
         100 => c"a pointer argument is NULL".as_ptr(),
-        101 => c"an enumeration or kind value is out of range, or the object is of the wrong kind"
-            .as_ptr(),
-        102 => c"the object was not initialized by its _init function (or its last _init failed)"
-            .as_ptr(),
+        101 => c"an enumeration or kind value is out of range, or the object is of the wrong kind".as_ptr(),
+        102 => c"the object was not initialized by its _init function (or its last _init failed)".as_ptr(),
         _ => c"unknown status code".as_ptr(),
     }
 }

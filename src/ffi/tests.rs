@@ -9,15 +9,11 @@ use core::mem::MaybeUninit;
 use core::ptr::{null, null_mut};
 
 fn name(code: u32) -> &'static str {
-    unsafe { CStr::from_ptr(rotormix_status_name(code)) }
-        .to_str()
-        .unwrap()
+    unsafe { CStr::from_ptr(rotormix_status_name(code)) }.to_str().unwrap()
 }
 
 fn describe(code: u32) -> &'static str {
-    unsafe { CStr::from_ptr(rotormix_status_describe(code)) }
-        .to_str()
-        .unwrap()
+    unsafe { CStr::from_ptr(rotormix_status_describe(code)) }.to_str().unwrap()
 }
 
 #[test]
@@ -26,19 +22,13 @@ fn status_codes_map_one_to_one_onto_core_errors() {
         let code = Status::from(*e) as u32;
         assert_eq!(code, i as u32 + 1, "{e:?}");
         assert_eq!(describe(code), e.describe());
-        assert!(
-            name(code).starts_with("ROTORMIX_STATUS_") && name(code) != "ROTORMIX_STATUS_UNKNOWN"
-        );
+        assert!(name(code).starts_with("ROTORMIX_STATUS_") && name(code) != "ROTORMIX_STATUS_UNKNOWN");
     }
     assert_eq!(Status::Ok as u32, 0);
     assert_eq!(name(0), "ROTORMIX_STATUS_OK");
     assert_eq!(name(19), "ROTORMIX_STATUS_NON_FINITE_INPUT");
     assert_eq!(
-        (
-            Status::NullPointer as u32,
-            Status::InvalidArgument as u32,
-            Status::NotInitialized as u32
-        ),
+        (Status::NullPointer as u32, Status::InvalidArgument as u32, Status::NotInitialized as u32),
         (100, 101, 102)
     );
     assert_eq!(name(102), "ROTORMIX_STATUS_NOT_INITIALIZED");
@@ -63,17 +53,9 @@ fn published_sizes_are_pinned() {
 
 fn paper_params() -> RotorParams {
     RotorParams {
-        thrust: Quadratic {
-            k2: 0.5,
-            k1: 1.1,
-            k0: 1.2,
-        },
+        thrust: Quadratic { k2: 0.5, k1: 1.1, k0: 1.2 },
         torque_model: TorqueModel::Polynomial as u32,
-        torque: Quadratic {
-            k2: 0.00903,
-            k1: 0.01929,
-            k0: 0.01956,
-        },
+        torque: Quadratic { k2: 0.00903, k1: 0.01929, k0: 0.01956 },
         kappa: 0.0,
         u_min: -1.0,
         u_max: 1.0,
@@ -87,49 +69,20 @@ unsafe fn uninit<T>() -> T {
 /// The reference pipeline configuration built through the C functions.
 unsafe fn reference_config() -> PipelineConfig {
     let mut model: RotorModel = uninit();
-    assert_eq!(
-        rotormix_rotor_model_init(&mut model, &paper_params()),
-        Status::Ok
-    );
+    assert_eq!(rotormix_rotor_model_init(&mut model, &paper_params()), Status::Ok);
     let mut c: PipelineConfig = uninit();
     c.mass = 0.503;
     c.inertia = [2.5e-3, 2.5e-3, 4.0e-3];
-    assert_eq!(
-        rotormix_airframe_init_quad_x(&mut c.airframe, 0.17),
-        Status::Ok
-    );
-    assert_eq!(
-        rotormix_rotor_set_init_uniform(&mut c.rotors, &model),
-        Status::Ok
-    );
-    c.motor = MotorTimeConstants {
-        alpha_up: 0.011,
-        alpha_down: 0.027,
-    };
+    assert_eq!(rotormix_airframe_init_quad_x(&mut c.airframe, 0.17), Status::Ok);
+    assert_eq!(rotormix_rotor_set_init_uniform(&mut c.rotors, &model), Status::Ok);
+    c.motor = MotorTimeConstants { alpha_up: 0.011, alpha_down: 0.027 };
     c.sample_time = 0.001;
     let w: crate::lqr::LqrWeights<f32> = reference::paper_lqr_weights();
-    let weights = LqrWeights {
-        q_rate: arr3(&w.q_rate),
-        q_torque: arr3(&w.q_torque),
-        r: arr3(&w.r),
-    };
-    let s = rotormix_rate_controller_init_lqr(
-        &mut c.controller,
-        c.inertia.as_ptr(),
-        &c.motor,
-        &weights,
-        0,
-        0.0,
-    );
+    let weights = LqrWeights { q_rate: arr3(&w.q_rate), q_torque: arr3(&w.q_torque), r: arr3(&w.r) };
+    let s = rotormix_rate_controller_init_lqr(&mut c.controller, c.inertia.as_ptr(), &c.motor, &weights, 0, 0.0);
     assert_eq!(s, Status::Ok);
-    assert_eq!(
-        rotormix_mixer_init_iterative(&mut c.mixer, 3, false),
-        Status::Ok
-    );
-    c.saturation = SaturationConfig {
-        scheme: SaturationScheme::Prioritizing as u32,
-        assured_yaw_torque: 0.01,
-    };
+    assert_eq!(rotormix_mixer_init_iterative(&mut c.mixer, 3, false), Status::Ok);
+    c.saturation = SaturationConfig { scheme: SaturationScheme::Prioritizing as u32, assured_yaw_torque: 0.01 };
     c
 }
 
@@ -138,10 +91,7 @@ fn rotor_functions_match_the_core_and_check_their_arguments() {
     unsafe {
         let core_model = reference::paper_rotor_model::<f32>().unwrap();
         let mut m: RotorModel = uninit();
-        assert_eq!(
-            rotormix_rotor_model_init(&mut m, &paper_params()),
-            Status::Ok
-        );
+        assert_eq!(rotormix_rotor_model_init(&mut m, &paper_params()), Status::Ok);
         let mut x = 0.0_f32;
         assert_eq!(rotormix_rotor_thrust(&m, 0.3, &mut x), Status::Ok);
         assert_eq!(x, core_model.thrust(0.3));
@@ -152,63 +102,29 @@ fn rotor_functions_match_the_core_and_check_their_arguments() {
         assert_eq!(rotormix_rotor_drag_torque(&m, 0.3, &mut x), Status::Ok);
         assert_eq!(x, core_model.drag_torque(0.3));
         x = 7.0;
-        assert_eq!(
-            rotormix_rotor_thrust(&m, f32::NAN, &mut x),
-            Status::NonFiniteInput
-        );
+        assert_eq!(rotormix_rotor_thrust(&m, f32::NAN, &mut x), Status::NonFiniteInput);
         assert_eq!(x, 7.0, "outputs are not written on error");
-        assert_eq!(
-            rotormix_rotor_thrust(null(), 0.3, &mut x),
-            Status::NullPointer
-        );
-        assert_eq!(
-            rotormix_rotor_thrust(&m, 0.3, null_mut()),
-            Status::NullPointer
-        );
+        assert_eq!(rotormix_rotor_thrust(null(), 0.3, &mut x), Status::NullPointer);
+        assert_eq!(rotormix_rotor_thrust(&m, 0.3, null_mut()), Status::NullPointer);
         let zero: RotorModel = uninit();
-        assert_eq!(
-            rotormix_rotor_thrust(&zero, 0.3, &mut x),
-            Status::NotInitialized
-        );
+        assert_eq!(rotormix_rotor_thrust(&zero, 0.3, &mut x), Status::NotInitialized);
         // A failed init marks the object uninitialized and names the reason.
         let mut p = paper_params();
         p.u_max = -1.0;
-        assert_eq!(
-            rotormix_rotor_model_init(&mut m, &p),
-            Status::InvalidCommandRange
-        );
-        assert_eq!(
-            rotormix_rotor_thrust(&m, 0.3, &mut x),
-            Status::NotInitialized
-        );
+        assert_eq!(rotormix_rotor_model_init(&mut m, &p), Status::InvalidCommandRange);
+        assert_eq!(rotormix_rotor_thrust(&m, 0.3, &mut x), Status::NotInitialized);
         p.torque_model = 5;
-        assert_eq!(
-            rotormix_rotor_model_init(&mut m, &p),
-            Status::InvalidArgument
-        );
+        assert_eq!(rotormix_rotor_model_init(&mut m, &p), Status::InvalidArgument);
         // f(u) = 1e-30 u + 1e30 is increasing, but f(u_min) == f(u_max) in f32: an empty range.
         let flat = RotorParams {
-            thrust: Quadratic {
-                k2: 0.0,
-                k1: 1e-30,
-                k0: 1e30,
-            },
+            thrust: Quadratic { k2: 0.0, k1: 1e-30, k0: 1e30 },
             torque_model: TorqueModel::ConstantKappa as u32,
             kappa: 0.01,
             ..paper_params()
         };
-        assert_eq!(
-            rotormix_rotor_model_init(&mut m, &flat),
-            Status::InvalidThrustRange
-        );
-        assert_eq!(
-            rotormix_rotor_model_init(null_mut(), &p),
-            Status::NullPointer
-        );
-        assert_eq!(
-            rotormix_rotor_model_init(&mut m, null()),
-            Status::NullPointer
-        );
+        assert_eq!(rotormix_rotor_model_init(&mut m, &flat), Status::InvalidThrustRange);
+        assert_eq!(rotormix_rotor_model_init(null_mut(), &p), Status::NullPointer);
+        assert_eq!(rotormix_rotor_model_init(&mut m, null()), Status::NullPointer);
     }
 }
 
@@ -218,17 +134,12 @@ fn pipeline_step_matches_the_core_pipeline_and_faults_safely() {
         let c = reference_config();
         let mut p: Pipeline = uninit();
         assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::Ok);
-        let mut core =
-            crate::pipeline::Pipeline::new(reference::paper_pipeline_config::<f32>(0.001).unwrap())
-                .unwrap();
+        let mut core = crate::pipeline::Pipeline::new(reference::paper_pipeline_config::<f32>(0.001).unwrap()).unwrap();
         let mut out = PipelineOutput::default();
         for k in 0..30 {
             let yaw = if (5..15).contains(&k) { 40.0 } else { 0.3 };
             let input = PipelineInput {
-                setpoint: RateSetpoint {
-                    rate: [0.1, -0.2, yaw],
-                    rate_derivative: [0.0, 1.0, 0.0],
-                },
+                setpoint: RateSetpoint { rate: [0.1, -0.2, yaw], rate_derivative: [0.0, 1.0, 0.0] },
                 collective_thrust: 9.81 + 0.1 * k as f32,
                 rate: [0.01 * k as f32, 0.0, 0.1],
             };
@@ -246,48 +157,20 @@ fn pipeline_step_matches_the_core_pipeline_and_faults_safely() {
             assert_eq!(out.iterations, expected.iterations);
         }
         let good = out.commands;
-        let mut bad = PipelineInput {
-            collective_thrust: f32::NAN,
-            ..PipelineInput::default()
-        };
-        assert_eq!(
-            rotormix_pipeline_step(&mut p, &bad, &mut out),
-            Status::NonFiniteInput
-        );
+        let mut bad = PipelineInput { collective_thrust: f32::NAN, ..PipelineInput::default() };
+        assert_eq!(rotormix_pipeline_step(&mut p, &bad, &mut out), Status::NonFiniteInput);
         assert_eq!(out.commands, good);
         assert_eq!((out.stages, out.thrusts), (0, [0.0; 4]));
         bad.collective_thrust = 9.81;
         bad.rate[2] = f32::INFINITY;
-        assert_eq!(
-            rotormix_pipeline_step(&mut p, &bad, &mut out),
-            Status::NonFiniteInput
-        );
-        assert_eq!(
-            rotormix_pipeline_step(&mut p, null(), &mut out),
-            Status::NullPointer
-        );
-        assert_eq!(
-            out.commands, good,
-            "a NULL input still yields the safe commands"
-        );
-        assert_eq!(
-            rotormix_pipeline_step(&mut p, &bad, null_mut()),
-            Status::NullPointer
-        );
-        assert_eq!(
-            rotormix_pipeline_step(null_mut(), &bad, &mut out),
-            Status::NullPointer
-        );
+        assert_eq!(rotormix_pipeline_step(&mut p, &bad, &mut out), Status::NonFiniteInput);
+        assert_eq!(rotormix_pipeline_step(&mut p, null(), &mut out), Status::NullPointer);
+        assert_eq!(out.commands, good, "a NULL input still yields the safe commands");
+        assert_eq!(rotormix_pipeline_step(&mut p, &bad, null_mut()), Status::NullPointer);
+        assert_eq!(rotormix_pipeline_step(null_mut(), &bad, &mut out), Status::NullPointer);
         let mut est = [0.0_f32; 4];
-        assert_eq!(
-            rotormix_pipeline_estimated_thrusts(&p, est.as_mut_ptr()),
-            Status::Ok
-        );
-        assert_eq!(
-            est,
-            *core.estimator().thrusts(),
-            "faults leave the estimator untouched"
-        );
+        assert_eq!(rotormix_pipeline_estimated_thrusts(&p, est.as_mut_ptr()), Status::Ok);
+        assert_eq!(est, *core.estimator().thrusts(), "faults leave the estimator untouched");
     }
 }
 
@@ -301,10 +184,7 @@ fn pipeline_init_reports_the_reason_for_invalid_configuration() {
         assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::InvalidMass);
         c = reference_config();
         c.sample_time = 0.0;
-        assert_eq!(
-            rotormix_pipeline_init(&mut p, &c),
-            Status::InvalidSampleTime
-        );
+        assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::InvalidSampleTime);
         c = reference_config();
         c.mixer = uninit();
         assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::NotInitialized);
@@ -312,15 +192,9 @@ fn pipeline_init_reports_the_reason_for_invalid_configuration() {
         c.saturation.scheme = 2;
         assert_eq!(rotormix_pipeline_init(&mut p, &c), Status::InvalidArgument);
         let mut out = PipelineOutput::default();
-        assert_eq!(
-            rotormix_pipeline_step(&mut p, &PipelineInput::default(), &mut out),
-            Status::NotInitialized
-        );
+        assert_eq!(rotormix_pipeline_step(&mut p, &PipelineInput::default(), &mut out), Status::NotInitialized);
         assert_eq!(rotormix_pipeline_init(&mut p, &good), Status::Ok);
-        assert_eq!(
-            rotormix_pipeline_init(null_mut(), &good),
-            Status::NullPointer
-        );
+        assert_eq!(rotormix_pipeline_init(null_mut(), &good), Status::NullPointer);
         assert_eq!(rotormix_pipeline_init(&mut p, null()), Status::NullPointer);
     }
 }
@@ -330,67 +204,38 @@ fn mixing_saturation_and_gains_match_the_core() {
     unsafe {
         let v = reference::paper_quadrotor::<f32>().unwrap();
         let c = reference_config();
-        let w = Wrench {
-            torque: [0.1, 0.05, 0.2],
-            collective_thrust: 6.0,
-        };
+        let w = Wrench { torque: [0.1, 0.05, 0.2], collective_thrust: 6.0 };
         let mut mix = Mix::default();
-        assert_eq!(
-            rotormix_mixer_solve(&c.mixer, &c.airframe, &c.rotors, &w, &mut mix),
-            Status::Ok
-        );
+        assert_eq!(rotormix_mixer_solve(&c.mixer, &c.airframe, &c.rotors, &w, &mut mix), Status::Ok);
         let core_w = to_core_wrench(&w);
-        let core_mix =
-            crate::mixer::IterativeMixer::default().solve(&v.airframe, &v.rotors, &core_w);
+        let core_mix = crate::mixer::IterativeMixer::default().solve(&v.airframe, &v.rotors, &core_w);
         assert_eq!(mix.thrusts, core_mix.thrusts);
         let mut so = SaturationOutput::default();
-        assert_eq!(
-            rotormix_saturate(&c.saturation, &c.airframe, &c.rotors, &w, &mix, &mut so),
-            Status::Ok
+        assert_eq!(rotormix_saturate(&c.saturation, &c.airframe, &c.rotors, &w, &mix, &mut so), Status::Ok);
+        let core_sat = crate::saturation::Saturation::prioritizing(0.01).unwrap().apply(
+            &v.airframe,
+            &v.rotors,
+            &core_w,
+            &core_mix,
         );
-        let core_sat = crate::saturation::Saturation::prioritizing(0.01)
-            .unwrap()
-            .apply(&v.airframe, &v.rotors, &core_w, &core_mix);
         assert_eq!(so.thrusts, core_sat.thrusts);
         assert_eq!(so.stages, core_sat.stages.0);
         assert!(so.stages & STAGE_YAW != 0);
-        let w_nan = Wrench {
-            collective_thrust: f32::NAN,
-            ..w
-        };
-        assert_eq!(
-            rotormix_mixer_solve(&c.mixer, &c.airframe, &c.rotors, &w_nan, &mut mix),
-            Status::NonFiniteInput
-        );
+        let w_nan = Wrench { collective_thrust: f32::NAN, ..w };
+        assert_eq!(rotormix_mixer_solve(&c.mixer, &c.airframe, &c.rotors, &w_nan, &mut mix), Status::NonFiniteInput);
 
         let weights: crate::lqr::LqrWeights<f32> = reference::paper_lqr_weights();
-        let cw = LqrWeights {
-            q_rate: arr3(&weights.q_rate),
-            q_torque: arr3(&weights.q_torque),
-            r: arr3(&weights.r),
-        };
+        let cw = LqrWeights { q_rate: arr3(&weights.q_rate), q_torque: arr3(&weights.q_torque), r: arr3(&weights.r) };
         let mut g = LqrGain::default();
         let j = [2.5e-3_f32, 2.5e-3, 4.0e-3];
-        assert_eq!(
-            rotormix_lqr_gain_continuous(j.as_ptr(), 0.019, &cw, &mut g),
-            Status::Ok
-        );
+        assert_eq!(rotormix_lqr_gain_continuous(j.as_ptr(), 0.019, &cw, &mut g), Status::Ok);
         let k = crate::lqr::body_rate_gain_continuous(&vec3(j), 0.019, &weights).unwrap();
         assert_eq!(g, from_core_gain(&k));
-        assert_eq!(
-            rotormix_lqr_gain_discrete(j.as_ptr(), 0.019, &cw, 0.001, null_mut()),
-            Status::NullPointer
-        );
+        assert_eq!(rotormix_lqr_gain_discrete(j.as_ptr(), 0.019, &cw, 0.001, null_mut()), Status::NullPointer);
         let bad_j = [1.0_f32, 1e-3, 1e-3];
-        assert_eq!(
-            rotormix_lqr_gain_continuous(bad_j.as_ptr(), 0.019, &cw, &mut g),
-            Status::InvalidInertia
-        );
+        assert_eq!(rotormix_lqr_gain_continuous(bad_j.as_ptr(), 0.019, &cw, &mut g), Status::InvalidInertia);
         let mut gain = LqrGain::default();
-        assert_eq!(
-            rotormix_rate_controller_gain(&c.controller, &mut gain),
-            Status::Ok
-        );
+        assert_eq!(rotormix_rate_controller_gain(&c.controller, &mut gain), Status::Ok);
         assert_eq!(gain, g);
     }
 }

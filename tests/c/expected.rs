@@ -13,8 +13,7 @@ use rotormix::lqr::{body_rate_gain_continuous, body_rate_gain_discrete, LqrWeigh
 use rotormix::mixer::{IterativeMixer, MixerKind, OneShotMixer};
 use rotormix::pipeline::{Pipeline, PipelineInput, PipelineOutput};
 use rotormix::rate_control::{
-    GainSynthesis, LqrRateController, MotorTimeConstants, ProportionalRateController, RateSetpoint,
-    TorqueEstimator,
+    GainSynthesis, LqrRateController, MotorTimeConstants, ProportionalRateController, RateSetpoint, TorqueEstimator,
 };
 use rotormix::reference;
 use rotormix::rotor::{fit_quadratic, DragTorqueMap, Quadratic, RotorModel, RotorSet};
@@ -37,13 +36,7 @@ impl Out {
                 format!("{x:?}f")
             })
             .collect();
-        writeln!(
-            self.0,
-            "static const float {name}[{}] = {{{}}};",
-            xs.len(),
-            v.join(", ")
-        )
-        .unwrap();
+        writeln!(self.0, "static const float {name}[{}] = {{{}}};", xs.len(), v.join(", ")).unwrap();
     }
     fn u(&mut self, name: &str, x: u64) {
         writeln!(self.0, "#define {name} ({x}u)").unwrap();
@@ -56,10 +49,7 @@ impl Out {
         self.u(name, code as u64);
     }
     fn wrench(&mut self, name: &str, w: &Wrench<f32>) {
-        self.a(
-            name,
-            &[w.torque.x, w.torque.y, w.torque.z, w.collective_thrust],
-        );
+        self.a(name, &[w.torque.x, w.torque.y, w.torque.z, w.collective_thrust]);
     }
 }
 
@@ -116,8 +106,7 @@ fn main() {
     o.a("IN_TORQUE_POLY", &torque);
     o.a("IN_U_RANGE", &[-1.0, 1.0]);
     let q = |k: [f32; 3]| Quadratic::new(k[0], k[1], k[2]);
-    let model =
-        RotorModel::new(q(thrust), DragTorqueMap::Polynomial(q(torque)), -1.0, 1.0).unwrap();
+    let model = RotorModel::new(q(thrust), DragTorqueMap::Polynomial(q(torque)), -1.0, 1.0).unwrap();
     let (u, f) = (0.3_f32, 1.4_f32);
     o.f("IN_U", u);
     o.f("IN_F", f);
@@ -126,31 +115,14 @@ fn main() {
     o.f("EXP_COMMAND", model.command(f));
     o.f("EXP_KAPPA", model.kappa(f));
     o.f("EXP_COMMAND_HIGH", model.command(100.0));
-    o.a(
-        "EXP_LIMITS",
-        &[
-            model.command_range().0,
-            model.command_range().1,
-            model.thrust_min(),
-            model.thrust_max(),
-        ],
-    );
+    o.a("EXP_LIMITS", &[model.command_range().0, model.command_range().1, model.thrust_min(), model.thrust_max()]);
     let narrowed = model.with_thrust_limits(0.8, 1.6).unwrap();
     o.a(
         "EXP_NARROW_LIMITS",
-        &[
-            narrowed.command_range().0,
-            narrowed.command_range().1,
-            narrowed.thrust_min(),
-            narrowed.thrust_max(),
-        ],
+        &[narrowed.command_range().0, narrowed.command_range().1, narrowed.thrust_min(), narrowed.thrust_max()],
     );
-    o.status(
-        "EXP_NARROW_BAD_STATUS",
-        model.with_thrust_limits(1.6, 0.8).map(|_| ()),
-    );
-    let constant =
-        RotorModel::new(q(thrust), DragTorqueMap::ConstantKappa(0.016), -1.0, 1.0).unwrap();
+    o.status("EXP_NARROW_BAD_STATUS", model.with_thrust_limits(1.6, 0.8).map(|_| ()));
+    let constant = RotorModel::new(q(thrust), DragTorqueMap::ConstantKappa(0.016), -1.0, 1.0).unwrap();
     o.f("EXP_CONST_KAPPA", constant.kappa(f));
     o.f("EXP_CONST_DRAG_TORQUE", constant.drag_torque(u));
     o.status(
@@ -159,13 +131,7 @@ fn main() {
     );
     o.status(
         "EXP_NOT_MONOTONIC_STATUS",
-        RotorModel::new(
-            q([-1.0, 0.5, 1.0]),
-            DragTorqueMap::Polynomial(q(torque)),
-            -1.0,
-            1.0,
-        )
-        .map(|_| ()),
+        RotorModel::new(q([-1.0, 0.5, 1.0]), DragTorqueMap::Polynomial(q(torque)), -1.0, 1.0).map(|_| ()),
     );
     o.status(
         "EXP_BAD_KAPPA_STATUS",
@@ -183,14 +149,8 @@ fn main() {
     o.a("IN_SAMPLES", &samples.concat());
     let ft = fit_quadratic(samples.iter().map(|s| (s[0], s[1]))).unwrap();
     let fd = fit_quadratic(samples.iter().map(|s| (s[0], s[2]))).unwrap();
-    o.a(
-        "EXP_FIT_THRUST",
-        &[ft.poly.k2, ft.poly.k1, ft.poly.k0, ft.rms, ft.max_abs],
-    );
-    o.a(
-        "EXP_FIT_TORQUE",
-        &[fd.poly.k2, fd.poly.k1, fd.poly.k0, fd.rms, fd.max_abs],
-    );
+    o.a("EXP_FIT_THRUST", &[ft.poly.k2, ft.poly.k1, ft.poly.k0, ft.rms, ft.max_abs]);
+    o.a("EXP_FIT_TORQUE", &[fd.poly.k2, fd.poly.k1, fd.poly.k0, fd.rms, fd.max_abs]);
 
     // ---- Rotor set.
     let fitness = [1.0_f32, 0.9, 1.0, 1.1];
@@ -205,10 +165,7 @@ fn main() {
     o.a("EXP_SET_KAPPA", &set.kappa(&thrusts));
     o.a("EXP_SET_LOWER", set.lower());
     o.a("EXP_SET_UPPER", set.upper());
-    o.status(
-        "EXP_BAD_FITNESS_STATUS",
-        RotorSet::new(model, [1.0, 0.0, 1.0, 1.0]).map(|_| ()),
-    );
+    o.status("EXP_BAD_FITNESS_STATUS", RotorSet::new(model, [1.0, 0.0, 1.0, 1.0]).map(|_| ()));
     let uniform = RotorSet::uniform(model);
     o.a("EXP_UNIFORM_UPPER", uniform.upper());
 
@@ -220,10 +177,7 @@ fn main() {
     o.a("IN_KAPPA4", &kappa);
     o.wrench("EXP_WRENCH", &frame.wrench(&thrusts, &kappa));
     let a = frame.allocation(&kappa);
-    o.a(
-        "EXP_ALLOCATION",
-        &(0..16).map(|i| a[(i / 4, i % 4)]).collect::<Vec<_>>(),
-    );
+    o.a("EXP_ALLOCATION", &(0..16).map(|i| a[(i / 4, i % 4)]).collect::<Vec<_>>());
     let (hx, hy) = ([0.12_f32, 0.1, -0.14, -0.1], [0.2_f32, -0.2, -0.18, 0.22]);
     let dirs = [1.0_f32, -1.0, 1.0, -1.0];
     o.a("IN_H_X", &hx);
@@ -231,10 +185,7 @@ fn main() {
     o.a("IN_DIRS", &dirs);
     let hframe = Airframe::from_rotors(core::array::from_fn(|i| [hx[i], hy[i]]), dirs).unwrap();
     o.wrench("EXP_H_WRENCH", &hframe.wrench(&thrusts, &kappa));
-    o.status(
-        "EXP_BAD_DIRS_STATUS",
-        Airframe::from_rotors(*frame.positions(), [1.0, 1.0, -1.0, -1.0]).map(|_| ()),
-    );
+    o.status("EXP_BAD_DIRS_STATUS", Airframe::from_rotors(*frame.positions(), [1.0, 1.0, -1.0, -1.0]).map(|_| ()));
     o.status("EXP_BAD_ARM_STATUS", Airframe::quad_x(0.0_f32).map(|_| ()));
 
     // ---- Mixers (eq. 13) and Algorithm 1, on the uniform reference rotors.
@@ -262,24 +213,16 @@ fn main() {
     let ms3 = iterative.solve(&frame, &uniform, &ws);
     o.u("EXP_SAT_MIX_ITERATIONS", ms3.iterations as u64);
     o.f("IN_ASSURED", 0.01);
-    let s = Saturation::prioritizing(0.01_f32)
-        .unwrap()
-        .apply(&frame, &uniform, &ws, &ms3);
+    let s = Saturation::prioritizing(0.01_f32).unwrap().apply(&frame, &uniform, &ws, &ms3);
     o.a("EXP_SAT_THRUSTS", &s.thrusts);
     o.u("EXP_SAT_STAGES", s.stages.0 as u64);
     o.wrench("EXP_SAT_ACHIEVED", &s.achieved);
     let c = Saturation::<f32>::Clipping.apply(&frame, &uniform, &ws, &ms3);
     o.a("EXP_CLIP_THRUSTS", &c.thrusts);
     o.u("EXP_CLIP_STAGES", c.stages.0 as u64);
-    o.status(
-        "EXP_BAD_ASSURED_STATUS",
-        Saturation::prioritizing(-0.01_f32).map(|_| ()),
-    );
+    o.status("EXP_BAD_ASSURED_STATUS", Saturation::prioritizing(-0.01_f32).map(|_| ()));
     o.status("EXP_BAD_ITER_STATUS", IterativeMixer::new(0).map(|_| ()));
-    o.status(
-        "EXP_BAD_ONESHOT_STATUS",
-        OneShotMixer::new(&frame, 0.0).map(|_| ()),
-    );
+    o.status("EXP_BAD_ONESHOT_STATUS", OneShotMixer::new(&frame, 0.0).map(|_| ()));
 
     // ---- LQR synthesis (eqs. 9-11) and rate controllers (eq. 12).
     let inertia = [2.5e-3_f32, 2.5e-3, 4.0e-3];
@@ -297,53 +240,21 @@ fn main() {
     o.f("IN_ALPHA", motor.mean());
     o.a("EXP_GAIN_CONTINUOUS", &gain18(&kc));
     o.a("EXP_GAIN_DISCRETE", &gain18(&kd));
-    let zero_r = LqrWeights {
-        r: Vector3::new(0.0, 1.0, 1.0),
-        ..weights
-    };
-    o.status(
-        "EXP_BAD_WEIGHTS_STATUS",
-        body_rate_gain_continuous(&v3(inertia), motor.mean(), &zero_r).map(|_| ()),
-    );
-    let sp = RateSetpoint {
-        rate: Vector3::new(0.5, -1.0, 2.0),
-        rate_derivative: Vector3::new(3.0, 1.0, -2.0),
-    };
-    let (rate, est) = (
-        Vector3::new(0.4_f32, -0.8, 1.5),
-        Vector3::new(0.001_f32, -0.002, 0.0005),
-    );
-    o.a(
-        "IN_SP",
-        &[
-            sp.rate.x,
-            sp.rate.y,
-            sp.rate.z,
-            sp.rate_derivative.x,
-            sp.rate_derivative.y,
-            sp.rate_derivative.z,
-        ],
-    );
+    let zero_r = LqrWeights { r: Vector3::new(0.0, 1.0, 1.0), ..weights };
+    o.status("EXP_BAD_WEIGHTS_STATUS", body_rate_gain_continuous(&v3(inertia), motor.mean(), &zero_r).map(|_| ()));
+    let sp = RateSetpoint { rate: Vector3::new(0.5, -1.0, 2.0), rate_derivative: Vector3::new(3.0, 1.0, -2.0) };
+    let (rate, est) = (Vector3::new(0.4_f32, -0.8, 1.5), Vector3::new(0.001_f32, -0.002, 0.0005));
+    o.a("IN_SP", &[sp.rate.x, sp.rate.y, sp.rate.z, sp.rate_derivative.x, sp.rate_derivative.y, sp.rate_derivative.z]);
     o.a("IN_RATE", rate.as_slice());
     o.a("IN_EST", est.as_slice());
-    let lqr =
-        LqrRateController::new(v3(inertia), &motor, &weights, GainSynthesis::Continuous).unwrap();
+    let lqr = LqrRateController::new(v3(inertia), &motor, &weights, GainSynthesis::Continuous).unwrap();
     o.a("EXP_LQR_TORQUE", lqr.torque(&sp, &rate, &est).as_slice());
-    let lqr_d =
-        LqrRateController::new(v3(inertia), &motor, &weights, GainSynthesis::Discrete(ts)).unwrap();
-    o.a(
-        "EXP_LQR_D_TORQUE",
-        lqr_d.torque(&sp, &rate, &est).as_slice(),
-    );
-    let given: Vec<f32> = (0..18)
-        .map(|i| if i % 7 == 0 { 0.05 } else { 0.001 * i as f32 })
-        .collect();
+    let lqr_d = LqrRateController::new(v3(inertia), &motor, &weights, GainSynthesis::Discrete(ts)).unwrap();
+    o.a("EXP_LQR_D_TORQUE", lqr_d.torque(&sp, &rate, &est).as_slice());
+    let given: Vec<f32> = (0..18).map(|i| if i % 7 == 0 { 0.05 } else { 0.001 * i as f32 }).collect();
     o.a("IN_GIVEN_GAIN", &given);
-    let g = LqrRateController::from_gain(
-        v3(inertia),
-        nalgebra::SMatrix::<f32, 3, 6>::from_fn(|r, c| given[r * 6 + c]),
-    )
-    .unwrap();
+    let g = LqrRateController::from_gain(v3(inertia), nalgebra::SMatrix::<f32, 3, 6>::from_fn(|r, c| given[r * 6 + c]))
+        .unwrap();
     o.a("EXP_GIVEN_TORQUE", g.torque(&sp, &rate, &est).as_slice());
     let kp = [20.0_f32, 20.0, 10.0];
     o.a("IN_KP", &kp);
@@ -357,10 +268,7 @@ fn main() {
         "EXP_BAD_INERTIA_STATUS",
         ProportionalRateController::new(Vector3::new(1e-3, 1e-3, 5e-3), v3(kp)).map(|_| ()),
     );
-    o.status(
-        "EXP_BAD_MOTOR_STATUS",
-        MotorTimeConstants::new(0.0_f32, 0.027).map(|_| ()),
-    );
+    o.status("EXP_BAD_MOTOR_STATUS", MotorTimeConstants::new(0.0_f32, 0.027).map(|_| ()));
 
     // ---- Torque estimator (eq. 7): 5 steps towards IN_THRUSTS from hover.
     let hover = [0.503_f32 * 9.81 / 4.0; 4];
@@ -371,10 +279,7 @@ fn main() {
     }
     o.a("EXP_EST_THRUSTS", e.thrusts());
     o.a("EXP_EST_TORQUE", e.torque(&frame, &uniform).as_slice());
-    o.status(
-        "EXP_BAD_TS_STATUS",
-        TorqueEstimator::new(&motor, 0.0, hover).map(|_| ()),
-    );
+    o.status("EXP_BAD_TS_STATUS", TorqueEstimator::new(&motor, 0.0, hover).map(|_| ()));
 
     // ---- Pipeline: the reference configuration (LQR continuous, iterative 3, Algorithm 1 with
     // 0.01 N m), 40 ticks of a deterministic input sequence; tick 17 carries a NaN.
@@ -394,18 +299,7 @@ fn main() {
         let t = k as f32;
         // A rate step that saturates yaw in the middle of the sequence, and gyro noise.
         let yaw = if (10..25).contains(&k) { 40.0 } else { 0.5 };
-        let vals = [
-            0.3 * (t * 0.1),
-            -0.2,
-            yaw,
-            1.0,
-            0.0,
-            -0.5,
-            9.81 + 0.05 * t,
-            0.01 * t,
-            -0.02,
-            0.1 * (t * 0.05),
-        ];
+        let vals = [0.3 * (t * 0.1), -0.2, yaw, 1.0, 0.0, -0.5, 9.81 + 0.05 * t, 0.01 * t, -0.02, 0.1 * (t * 0.05)];
         inputs.extend_from_slice(&vals);
         let mut input = PipelineInput {
             setpoint: RateSetpoint {
@@ -418,11 +312,10 @@ fn main() {
         if k == nan_tick {
             input.rate.y = f32::NAN;
         }
-        let (cmd, out, status): ([f32; 4], Option<PipelineOutput<f32>>, u32) =
-            match pipe.step(&input) {
-                Ok(out) => (out.commands, Some(out), 0),
-                Err(fault) => (fault.commands, None, ffi::Status::from(fault.error) as u32),
-            };
+        let (cmd, out, status): ([f32; 4], Option<PipelineOutput<f32>>, u32) = match pipe.step(&input) {
+            Ok(out) => (out.commands, Some(out), 0),
+            Err(fault) => (fault.commands, None, ffi::Status::from(fault.error) as u32),
+        };
         exp_cmd.extend_from_slice(&cmd);
         exp_status.push(status as f32);
         match out {
@@ -467,10 +360,7 @@ fn main() {
     prop.saturation = Saturation::Clipping;
     let mut pp = Pipeline::new(prop).unwrap();
     let first = PipelineInput {
-        setpoint: RateSetpoint {
-            rate: sp.rate,
-            rate_derivative: sp.rate_derivative,
-        },
+        setpoint: RateSetpoint { rate: sp.rate, rate_derivative: sp.rate_derivative },
         collective_thrust: 9.81,
         rate,
     };
