@@ -59,10 +59,43 @@ fn sym<T: Real, const N: usize>(m: &Square<T, N>) -> Square<T, N> {
     (m + m.transpose()) * T::lit(0.5)
 }
 
-/// `a⁻¹` by LU with partial pivoting (nalgebra's `try_inverse`, which needs no `DimMin` bound on
-/// const generics); `Err(Singular)` if `a` is singular or the inverse is not finite.
+/// `a⁻¹`; `Err(Singular)` if `a` is singular or the inverse is not finite.
+///
+/// Gauss–Jordan elimination with partial pivoting done by successive row swaps, so that every
+/// index comes straight from a `0..N` range: the optimizer removes all bounds checks and no panic
+/// path remains in firmware builds (nalgebra's general LU keeps bounds-checked pivot swaps).
 fn inverse<T: Real, const N: usize>(a: &Square<T, N>) -> Result<Square<T, N>, Error> {
-    let x = a.try_inverse().ok_or(Error::Singular)?;
+    let mut m: [[T; N]; N] = core::array::from_fn(|i| core::array::from_fn(|j| a[(i, j)]));
+    let mut inv: [[T; N]; N] =
+        core::array::from_fn(|i| core::array::from_fn(|j| if i == j { T::one() } else { T::zero() }));
+    for k in 0..N {
+        for r in (k + 1)..N {
+            if m[r][k].abs() > m[k][k].abs() {
+                m.swap(k, r);
+                inv.swap(k, r);
+            }
+        }
+        let pivot = m[k][k];
+        if !(pivot.abs() > T::zero()) {
+            return Err(Error::Singular);
+        }
+        let scale = T::one() / pivot;
+        for j in 0..N {
+            m[k][j] *= scale;
+            inv[k][j] *= scale;
+        }
+        for r in 0..N {
+            let f = m[r][k];
+            if r != k && f != T::zero() {
+                for j in 0..N {
+                    let (mk, ik) = (m[k][j], inv[k][j]);
+                    m[r][j] -= f * mk;
+                    inv[r][j] -= f * ik;
+                }
+            }
+        }
+    }
+    let x = Square::from_fn(|i, j| inv[i][j]);
     check_matrix(&x).map_err(|_| Error::Singular)?;
     Ok(x)
 }
