@@ -52,6 +52,10 @@ pub mod model;
 pub mod physics;
 #[cfg(feature = "tool")]
 pub mod recording;
+#[cfg(feature = "tool")]
+pub mod stand;
+#[cfg(feature = "tool")]
+pub mod ulog;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]

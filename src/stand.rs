@@ -1,0 +1,1 @@
+//! Thrust-stand import (being written).
