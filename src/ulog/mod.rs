@@ -17,7 +17,9 @@ pub mod frames;
 mod params;
 
 pub use convert::{convert, to_recording, Clock, ConvertOptions, Converted, HeightReference, ImuSource, MotorSource};
-pub use params::{nominal_model, NominalOptions};
+pub use params::{
+    nominal_model, nominal_model_with, NominalOptions, ASSUMED_ALPHA, ASSUMED_ARM, ASSUMED_MASS, PX4_DEFAULT_KM,
+};
 
 use px4_ulog::stream_parser::model::{FlattenedFieldType, ParameterMessage};
 use px4_ulog::stream_parser::{read_file_with_simple_callback, Message, SimpleCallbackResult};
