@@ -47,6 +47,8 @@ pub mod saturation;
 pub mod scalar;
 
 #[cfg(feature = "tool")]
+pub mod cli;
+#[cfg(feature = "tool")]
 pub mod model;
 #[cfg(feature = "tool")]
 pub mod physics;

@@ -1,0 +1,137 @@
+//! `rotormix convert FLIGHT.ulg -o recording.csv [--model-out nominal.toml]`: a PX4 ULog to a spec
+//! recording (and a nominal model from the log's parameters).
+
+use crate::model::VehicleModel;
+use crate::recording::Recording;
+use crate::ulog::{self, Clock, ConvertOptions, HeightReference, ImuSource, MotorSource, NominalOptions};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `rotormix convert`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct ConvertArgs {
+    /// The PX4 ULog file.
+    pub input: PathBuf,
+    /// The recording CSV to write (spec section 1).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also write a nominal model built from the log's parameters (spec section 2).
+    #[arg(long)]
+    pub model_out: Option<PathBuf>,
+    /// Resample on a uniform clock, Hz (default: the motor-command timestamps).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Number of rotors (default: CA_ROTOR_COUNT, else the channels of actuator_motors, else 4).
+    #[arg(long)]
+    pub rotors: Option<usize>,
+    /// Take motor commands from these actuator_outputs channels (1-based, rotor order), e.g. 5,6,7,8.
+    #[arg(long, value_delimiter = ',')]
+    pub motor_channels: Option<Vec<usize>>,
+    /// actuator_outputs instance to read the commands from (with --motor-channels).
+    #[arg(long, default_value_t = 0)]
+    pub outputs_instance: u8,
+    /// IMU source: auto, sensor-combined or vehicle (vehicle_angular_velocity / vehicle_acceleration).
+    #[arg(long, default_value = "auto")]
+    pub imu: String,
+    /// pos_z reference: takeoff (height above the take-off point), dist-bottom or origin.
+    #[arg(long, default_value = "takeoff")]
+    pub height: String,
+    /// Vehicle mass for the nominal model, kg (PX4 has no mass parameter).
+    #[arg(long)]
+    pub mass: Option<f64>,
+}
+
+/// The conversion options these arguments ask for.
+pub fn options(args: &ConvertArgs) -> Result<ConvertOptions, String> {
+    let imu = match args.imu.as_str() {
+        "auto" => ImuSource::Auto,
+        "sensor-combined" => ImuSource::SensorCombined,
+        "vehicle" => ImuSource::VehicleTopics,
+        other => return Err(format!("--imu: `{other}` is not auto, sensor-combined or vehicle")),
+    };
+    let height = match args.height.as_str() {
+        "takeoff" => HeightReference::Takeoff,
+        "dist-bottom" => HeightReference::DistBottom,
+        "origin" => HeightReference::Origin,
+        other => return Err(format!("--height: `{other}` is not takeoff, dist-bottom or origin")),
+    };
+    let motors = match &args.motor_channels {
+        Some(ch) => {
+            if ch.contains(&0) {
+                return Err("--motor-channels are 1-based".into());
+            }
+            MotorSource::ActuatorOutputs {
+                instance: args.outputs_instance,
+                channels: Some(ch.iter().map(|c| c - 1).collect()),
+            }
+        }
+        None if args.outputs_instance != 0 => {
+            MotorSource::ActuatorOutputs { instance: args.outputs_instance, channels: None }
+        }
+        None => MotorSource::Auto,
+    };
+    Ok(ConvertOptions {
+        clock: args.rate.map_or(Clock::Motors, Clock::Uniform),
+        height,
+        imu,
+        motors,
+        rotors: args.rotors,
+        ..ConvertOptions::default()
+    })
+}
+
+/// Reads, converts and reports; the recording and model are returned for callers (the diagnosis
+/// path) that do not write files.
+pub fn convert_file(args: &ConvertArgs) -> Result<(ulog::Converted, VehicleModel, Vec<String>), String> {
+    let data = ulog::read(&args.input).map_err(|e| e.to_string())?;
+    let converted = ulog::convert(&data, &options(args)?).map_err(|e| format!("{}: {e}", args.input.display()))?;
+    let nominal = NominalOptions { mass: args.mass, hover_thrust: None, rotors: Some(converted.recording.u.len()) };
+    let (model, assumed) = ulog::nominal_model_with(&data.params, &nominal);
+    Ok((converted, model, assumed))
+}
+
+/// `rotormix convert`.
+pub fn run(args: &ConvertArgs) -> Result<(), String> {
+    let (c, model, assumed) = convert_file(args)?;
+    let r = &c.recording;
+    println!("{}: {} rows, {:.2} s, {} rotors", args.input.display(), r.len(), r.duration(), r.u.len());
+    for n in &c.notes {
+        println!("  {n}");
+    }
+    let mut comments = vec![format!("converted by rotormix convert from {}", args.input.display())];
+    comments.extend(c.notes.iter().cloned());
+    let comment_refs: Vec<&str> = comments.iter().map(String::as_str).collect();
+    write_recording(&args.output, r, &comment_refs)?;
+    println!("wrote {}", args.output.display());
+    if let Some(path) = &args.model_out {
+        println!("nominal model from the log's parameters; assumed:");
+        for a in &assumed {
+            println!("  {a}");
+        }
+        let mut mc = vec![format!("nominal model from the parameters of {}", args.input.display())];
+        mc.extend(assumed.iter().map(|a| format!("assumed: {a}")));
+        let mc_refs: Vec<&str> = mc.iter().map(String::as_str).collect();
+        write_model(path, &model, &mc_refs)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// Writes the recording CSV. Switch on after merging the formats work:
+/// `crate::recording::csv::write_with_comments(path, rec, comments).map_err(|e| e.to_string())`.
+fn write_recording(path: &Path, rec: &Recording, comments: &[&str]) -> Result<(), String> {
+    let _ = (rec, comments);
+    Err(format!(
+        "{}: writing recordings needs recording::csv::write_with_comments, which is not in this build yet",
+        path.display()
+    ))
+}
+
+/// Writes the model TOML. Switch on after merging the formats work:
+/// `crate::model::file::write_with_comments(path, model, comments).map_err(|e| e.to_string())`.
+fn write_model(path: &Path, model: &VehicleModel, comments: &[&str]) -> Result<(), String> {
+    let _ = (model, comments);
+    Err(format!(
+        "{}: writing models needs model::file::write_with_comments, which is not in this build yet",
+        path.display()
+    ))
+}
