@@ -284,6 +284,11 @@ fn number(s: &str, decimal_comma: bool) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
+/// (line, command, thrust, torque, voltage) as read.
+type RawRow = (usize, f64, f64, Option<f64>, Option<f64>);
+/// One bin's visits: (u, V, f).
+type Visit = (i64, Vec<(f64, f64, f64)>);
+
 /// Parses a stand file's text (`name` is used in messages).
 pub fn parse(text: &str, name: &str, opts: &StandOptions) -> Result<StandTable, StandError> {
     let err = |line: Option<usize>, column: Option<String>, message: String| StandError {
@@ -423,7 +428,7 @@ pub fn parse(text: &str, name: &str, opts: &StandOptions) -> Result<StandTable, 
             .max()
             .unwrap_or(0)
             + 1;
-    let mut raw: Vec<(usize, f64, f64, Option<f64>, Option<f64>)> = Vec::new();
+    let mut raw: Vec<RawRow> = Vec::new();
     let mut skipped = 0usize;
     let all_lines: Vec<(usize, &str)> =
         if headerless { std::iter::once((header_line, header)).chain(lines).collect() } else { lines.collect() };
@@ -497,7 +502,7 @@ pub fn parse(text: &str, name: &str, opts: &StandOptions) -> Result<StandTable, 
         CommandUnit::Pwm16 => (0.0, 65535.0),
         CommandUnit::Normalized => (0.0, 1.0),
     });
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         return Err(err(None, Some(cmd.label.clone()), format!("command range {lo}..{hi} is empty")));
     }
     notes.push(format!("command `{}` ({cunit:?}): u = (c − {lo}) / ({hi} − {lo})", cmd.label));
@@ -735,9 +740,8 @@ fn sag(rows: &[StandRow]) -> Option<BatterySagFit> {
     // that a bin compares the same command at different times (states of charge), not neighbouring
     // commands of one sweep.
     let mut bins: std::collections::BTreeMap<i64, Vec<(f64, f64, f64)>> = Default::default();
-    let mut current: Option<(i64, Vec<(f64, f64, f64)>)> = None;
-    let flush = |cur: Option<(i64, Vec<(f64, f64, f64)>)>,
-                 bins: &mut std::collections::BTreeMap<i64, Vec<(f64, f64, f64)>>| {
+    let mut current: Option<Visit> = None;
+    let flush = |cur: Option<Visit>, bins: &mut std::collections::BTreeMap<i64, Vec<(f64, f64, f64)>>| {
         if let Some((key, pts)) = cur {
             let m = pts.len() as f64;
             let mean = |i: usize| pts.iter().map(|p| [p.0, p.1, p.2][i]).sum::<f64>() / m;

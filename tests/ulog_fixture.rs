@@ -68,6 +68,7 @@ fn converts_to_the_spec_frames() {
     for n in &c.notes {
         eprintln!("note: {n}");
     }
+    eprintln!("{} rows, {:.2} s", r.len(), r.duration());
     assert!(r.len() > 500, "{} rows", r.len());
     assert!(r.duration() > 5.5 && r.duration() < 7.0, "{} s", r.duration());
     assert!(r.t.windows(2).all(|w| w[1] > w[0]));

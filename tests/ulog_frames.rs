@@ -124,7 +124,7 @@ fn synthetic() -> ULogData {
         "vehicle_local_position",
         vec![
             ("timestamp", lp_t.clone()),
-            ("x", lp_t.iter().map(|t| s(t)).collect()),
+            ("x", lp_t.iter().map(s).collect()),
             ("y", vec![2.0; 110]),
             ("z", vec![-5.0; 110]),
             ("vx", vec![1.0; 110]),

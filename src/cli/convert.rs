@@ -84,9 +84,32 @@ pub fn options(args: &ConvertArgs) -> Result<ConvertOptions, String> {
 pub fn convert_file(args: &ConvertArgs) -> Result<(ulog::Converted, VehicleModel, Vec<String>), String> {
     let data = ulog::read(&args.input).map_err(|e| e.to_string())?;
     let converted = ulog::convert(&data, &options(args)?).map_err(|e| format!("{}: {e}", args.input.display()))?;
-    let nominal = NominalOptions { mass: args.mass, hover_thrust: None, rotors: Some(converted.recording.u.len()) };
+    let nominal = NominalOptions {
+        mass: args.mass,
+        hover_thrust: hover_thrust_estimate(&data),
+        rotors: Some(converted.recording.u.len()),
+    };
     let (model, assumed) = ulog::nominal_model_with(&data.params, &nominal);
     Ok((converted, model, assumed))
+}
+
+/// The median of PX4's in-flight hover-thrust estimate (`hover_thrust_estimate.hover_thrust`
+/// where `valid`), which is better than the `MPC_THR_HOVER` parameter when logged.
+pub fn hover_thrust_estimate(data: &ulog::ULogData) -> Option<f64> {
+    let t = data.topic("hover_thrust_estimate", 0)?;
+    let h = t.field("hover_thrust")?;
+    let valid = t.field("valid");
+    let mut v: Vec<f64> = h
+        .iter()
+        .enumerate()
+        .filter(|(k, x)| x.is_finite() && **x > 0.0 && **x < 1.0 && valid.is_none_or(|ok| ok[*k] != 0.0))
+        .map(|(_, &x)| x)
+        .collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
 }
 
 /// `rotormix convert`.

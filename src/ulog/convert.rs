@@ -120,9 +120,9 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
         .ok_or_else(|| ULogError::new("the log has no vehicle_attitude topic (attitude is required)"))?;
     let t_att = att.sample_time_us()?.to_vec();
     let qs: Vec<&[f64]> = (0..4).map(|i| att.require(&format!("q[{i}]"))).collect::<Result<_, _>>()?;
-    let mut qcols = vec![Vec::with_capacity(t_att.len()); 4];
-    for k in 0..t_att.len() {
-        let q = px4_attitude_to_spec([qs[0][k], qs[1][k], qs[2][k], qs[3][k]]).unwrap_or([f64::NAN; 4]);
+    let mut qcols: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(t_att.len())).collect();
+    for (((&w, &x), &y), &z) in qs[0].iter().zip(qs[1]).zip(qs[2]).zip(qs[3]) {
+        let q = px4_attitude_to_spec([w, x, y, z]).unwrap_or([f64::NAN; 4]);
         for (c, col) in qcols.iter_mut().enumerate() {
             col.push(q[c]);
         }
@@ -182,8 +182,8 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
             rec.gyro[c].push(g[c]);
             rec.acc[c].push(a[c]);
         }
-        for c in 0..4 {
-            rec.q[c].push(qq[c]);
+        for (col, &x) in rec.q.iter_mut().zip(&qq) {
+            col.push(x);
         }
         let p = pos.as_ref().and_then(|s| s.at(t)).unwrap_or(vec![f64::NAN; 3]);
         let v = vel.as_ref().and_then(|s| s.at(t)).unwrap_or(vec![f64::NAN; 3]);
