@@ -49,6 +49,8 @@ pub mod saturation;
 pub mod scalar;
 
 #[cfg(feature = "tool")]
+pub mod cli;
+#[cfg(feature = "tool")]
 pub mod io;
 #[cfg(feature = "tool")]
 pub mod model;
@@ -58,6 +60,10 @@ pub mod physics;
 pub mod recording;
 #[cfg(feature = "tool")]
 pub mod report;
+#[cfg(feature = "tool")]
+pub mod stand;
+#[cfg(feature = "tool")]
+pub mod ulog;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
