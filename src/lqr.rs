@@ -76,7 +76,8 @@ fn inverse<T: Real, const N: usize>(a: &Square<T, N>) -> Result<Square<T, N>, Er
             }
         }
         let pivot = m[k][k];
-        if !(pivot.abs() > T::zero()) {
+        // Written so that a NaN pivot is refused too.
+        if !crate::scalar::finite(pivot) || pivot == T::zero() {
             return Err(Error::Singular);
         }
         let scale = T::one() / pivot;

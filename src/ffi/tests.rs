@@ -229,13 +229,21 @@ fn mixing_saturation_and_gains_match_the_core() {
         let mut g = LqrGain::default();
         let j = [2.5e-3_f32, 2.5e-3, 4.0e-3];
         assert_eq!(rotormix_lqr_gain_continuous(j.as_ptr(), 0.019, &cw, &mut g), Status::Ok);
-        let k = crate::lqr::body_rate_gain_continuous(&vec3(j), 0.019, &weights).unwrap();
-        assert_eq!(g, from_core_gain(&k));
+        let k = from_core_gain(&crate::lqr::body_rate_gain_continuous(&vec3(j), 0.019, &weights).unwrap());
+        // The same computation through two call paths agrees to the last bits (1 ulp observed).
+        assert_gains_close(&g, &k);
         assert_eq!(rotormix_lqr_gain_discrete(j.as_ptr(), 0.019, &cw, 0.001, null_mut()), Status::NullPointer);
         let bad_j = [1.0_f32, 1e-3, 1e-3];
         assert_eq!(rotormix_lqr_gain_continuous(bad_j.as_ptr(), 0.019, &cw, &mut g), Status::InvalidInertia);
         let mut gain = LqrGain::default();
         assert_eq!(rotormix_rate_controller_gain(&c.controller, &mut gain), Status::Ok);
-        assert_eq!(gain, g);
+        // The controller's α is (α_up + α_down)/2 computed in f32, within an ulp of 0.019.
+        assert_gains_close(&gain, &g);
+    }
+
+    fn assert_gains_close(a: &LqrGain, b: &LqrGain) {
+        for (x, y) in a.k.iter().flatten().zip(b.k.iter().flatten()) {
+            assert!((x - y).abs() <= 4.0 * f32::EPSILON * y.abs().max(1e-6), "{x} vs {y}");
+        }
     }
 }
