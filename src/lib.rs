@@ -47,6 +47,8 @@ pub mod model;
 pub mod physics;
 #[cfg(feature = "tool")]
 pub mod recording;
+#[cfg(feature = "tool")]
+pub mod sim;
 
 pub use error::Error;
 pub use scalar::Real;
