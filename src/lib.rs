@@ -50,6 +50,9 @@ pub mod recording;
 #[cfg(feature = "tool")]
 pub mod sim;
 
+#[cfg(feature = "tool")]
+pub mod cli;
+
 pub use error::Error;
 pub use scalar::Real;
 

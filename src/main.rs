@@ -1,4 +1,37 @@
-//! The `rotormix` command-line tool.
-fn main() {
-    println!("rotormix: see README.md");
+//! The `rotormix` command-line tool: a thin dispatcher over `rotormix::cli`.
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "rotormix", version, about = "Thrust mixing, saturation and body-rate control tools")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Rerun the paper's experiments (Tables I-II, Fig. 9) in the simulator.
+    Experiments {
+        /// Directory for the plots.
+        #[arg(long, default_value = "experiments")]
+        out: PathBuf,
+        /// CI-sized run (a few seconds).
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let result = match Cli::parse().command {
+        Command::Experiments { out, quick } => rotormix::cli::experiments::run(&out, quick).map(|_| ()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }

@@ -1,0 +1,2 @@
+//! The command-line tool's subcommands, one module each; `src/main.rs` only dispatches.
+pub mod experiments;
