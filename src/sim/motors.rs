@@ -21,6 +21,7 @@ pub struct MotorBank {
     delay: f64,
     fifo: VecDeque<(f64, Vec<f64>)>,
     applied: Vec<f64>,
+    started: bool,
 }
 
 impl MotorBank {
@@ -46,6 +47,7 @@ impl MotorBank {
             delay: delay.max(0.0),
             fifo: VecDeque::new(),
             applied: idle,
+            started: false,
         })
     }
 
@@ -65,10 +67,15 @@ impl MotorBank {
     }
 
     /// Sends commands at time `t` (s); they are clamped to `[u_min, u_max]` and act from
-    /// `t + delay` on.
+    /// `t + delay` on. The very first command also acts before that (the vehicle is taken to have
+    /// been flying with it); until then the motors idle at `u_min`.
     pub fn command(&mut self, t: f64, u: &[f64]) {
         let (lo, hi) = self.map.command_range();
         let u: Vec<f64> = u.iter().map(|&x| if x.is_finite() { x.clamp(lo, hi) } else { lo }).collect();
+        if !self.started {
+            self.started = true;
+            self.applied = u.clone();
+        }
         if self.delay == 0.0 {
             self.fifo.clear();
             self.applied = u;
@@ -92,6 +99,7 @@ impl MotorBank {
     /// Sets the commands in effect directly (bypassing the delay), e.g. when starting a
     /// re-simulation from a recorded row.
     pub fn set_applied(&mut self, u: &[f64]) {
+        self.started = true;
         self.fifo.clear();
         self.applied = u.to_vec();
     }
