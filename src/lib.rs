@@ -25,13 +25,20 @@
 //! | [`rate_control`] | eqs. 6–8, 12 | LQR and proportional body-rate controllers, torque estimator |
 //! | [`pipeline`] | sections II–V | one control tick: rates in, motor commands out, with status |
 //!
-//! [`reference`] holds the paper's vehicle. The std-only layers (simulator, diagnosis, command-line
+//! [`mod@reference`] holds the paper's vehicle. The std-only layers (simulator, diagnosis, command-line
 //! tool) build on the core, never the other way round.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+// The test harness always has std; the no_std core's tests use its println!, Vec and friends.
+#[cfg(all(test, not(feature = "std")))]
+#[macro_use]
+extern crate std;
+
 pub mod airframe;
 pub mod error;
+#[cfg(feature = "ffi")]
+pub mod ffi;
 pub mod lqr;
 pub mod mixer;
 pub mod pipeline;
@@ -42,16 +49,25 @@ pub mod saturation;
 pub mod scalar;
 
 #[cfg(feature = "tool")]
+pub mod io;
+#[cfg(feature = "tool")]
 pub mod model;
 #[cfg(feature = "tool")]
 pub mod physics;
 #[cfg(feature = "tool")]
 pub mod recording;
 #[cfg(feature = "tool")]
+pub mod report;
+#[cfg(feature = "tool")]
 pub mod sim;
 
 #[cfg(feature = "tool")]
 pub mod cli;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
 
 pub use error::Error;
 pub use scalar::Real;
