@@ -32,7 +32,11 @@ fn plant(effects: Vec<Effect>, thrusts: [f64; 4], edit: impl FnOnce(&mut PlantSt
     p
 }
 
-fn outputs(effects: Vec<Effect>, thrusts: [f64; 4], edit: impl FnOnce(&mut PlantState) + Clone) -> (PlantOutputs, PlantOutputs) {
+fn outputs(
+    effects: Vec<Effect>,
+    thrusts: [f64; 4],
+    edit: impl FnOnce(&mut PlantState) + Clone,
+) -> (PlantOutputs, PlantOutputs) {
     (plant(effects, thrusts, edit.clone()).outputs(), plant(vec![], thrusts, edit).outputs())
 }
 
@@ -59,7 +63,8 @@ fn rotor_drag_is_minus_r_d_rt_v() {
 
 #[test]
 fn body_drag_is_quadratic_in_speed() {
-    let (w, wo) = outputs(vec![Effect::BodyDrag { cd: 0.01 }], [hover_thrust(); 4], |s| s.velocity = Vector3::new(3.0, 0.0, 0.0));
+    let (w, wo) =
+        outputs(vec![Effect::BodyDrag { cd: 0.01 }], [hover_thrust(); 4], |s| s.velocity = Vector3::new(3.0, 0.0, 0.0));
     assert_relative_eq!((w.specific_force - wo.specific_force).x, -0.01 * 9.0 / 0.503, epsilon = 1e-12);
 }
 
@@ -122,7 +127,9 @@ fn rotor_fitness_scales_thrust_and_drag_torque() {
     let fit = Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.0] };
     let m = model(vec![fit]);
     let u = 0.2;
-    let mut p = Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 100.0), 0.0, vec![f(u); 4])).unwrap();
+    let mut p =
+        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 100.0), 0.0, vec![f(u); 4]))
+            .unwrap();
     p.command(&[u; 4]);
     run(&mut p, 0.5);
     let o = p.outputs();

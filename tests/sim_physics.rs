@@ -37,8 +37,9 @@ fn hover_is_an_equilibrium() {
     let m = VehicleModel::paper_reference();
     let rotor = m.rotor_model().unwrap();
     let f = m.mass * GRAVITY / 4.0;
-    let mut p = Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 1.0), 0.7, vec![f; 4]))
-        .unwrap();
+    let mut p =
+        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 1.0), 0.7, vec![f; 4]))
+            .unwrap();
     p.command(&[rotor.command(f); 4]);
     for _ in 0..3000 {
         p.step(0.001);
@@ -75,8 +76,9 @@ fn torque_free_rotation_conserves_angular_momentum_and_energy() {
 #[test]
 fn the_ground_is_solid_and_hard_landings_are_crashes() {
     let m = unpowered([2.5e-3, 2.5e-3, 4.0e-3]);
-    let mut p = Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 0.02), 0.0, vec![0.0; 4]))
-        .unwrap();
+    let mut p =
+        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 0.02), 0.0, vec![0.0; 4]))
+            .unwrap();
     p.command(&[0.0; 4]);
     for _ in 0..500 {
         p.step(0.001);
@@ -84,8 +86,9 @@ fn the_ground_is_solid_and_hard_landings_are_crashes() {
     assert_eq!(p.state().position.z, 0.0);
     assert!(p.landed() && p.crash().is_none(), "a 2 cm drop is no crash");
     assert_relative_eq!(p.outputs().specific_force.z, GRAVITY, epsilon = 1e-12);
-    let mut p = Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 2.0), 0.0, vec![0.0; 4]))
-        .unwrap();
+    let mut p =
+        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 2.0), 0.0, vec![0.0; 4]))
+            .unwrap();
     for _ in 0..1000 {
         p.step(0.001);
     }

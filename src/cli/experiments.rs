@@ -50,7 +50,8 @@ pub fn report(r: &Results, scale: &Scale) -> String {
         table_one(&mut s, t, false);
     }
     let t2 = &r.table_two;
-    let _ = writeln!(s, "\n## Table II: yaw error in a {:.0} s hover, one-shot vs iterative mixer\n", scale.hover_seconds);
+    let _ =
+        writeln!(s, "\n## Table II: yaw error in a {:.0} s hover, one-shot vs iterative mixer\n", scale.hover_seconds);
     let _ = writeln!(s, "| yaw error [°] | sim one-shot | sim iterative | paper one-shot | paper iterative |");
     let _ = writeln!(s, "|---|---|---|---|---|");
     let rows = [("max", t2.one_shot.max, t2.iterative.max), ("mean", t2.one_shot.mean, t2.iterative.mean)];
@@ -63,7 +64,11 @@ pub fn report(r: &Results, scale: &Scale) -> String {
         "\nSmall-signal yaw torque the one-shot mixer achieves per unit demanded at hover: {:.3} (iterative: 1)",
         one_shot_yaw_torque_gain()
     );
-    let _ = writeln!(s, "\n## Fig. 9: 1 m height + 90° yaw step, thrust limits 0.8/1.6 N ({} runs each)\n", scale.step_runs);
+    let _ = writeln!(
+        s,
+        "\n## Fig. 9: 1 m height + 90° yaw step, thrust limits 0.8/1.6 N ({} runs each)\n",
+        scale.step_runs
+    );
     let _ = writeln!(s, "| scheme | mean max x deviation [m] | mean max y deviation [m] | mean yaw settle [s] | yaw unsettled | crashes |");
     let _ = writeln!(s, "|---|---|---|---|---|---|");
     let f9 = &r.figure_nine;

@@ -57,7 +57,7 @@ mod tests {
     #[test]
     fn voltage_falls_with_charge_and_load() {
         let b = BatteryParams::default();
-        assert_eq!(b.voltage(0.0, 0.0), 12.6);
+        assert!((b.voltage(0.0, 0.0) - 12.6).abs() < 1e-12);
         let i = b.current(&[1.2336; 4]);
         assert!((i - 8.7).abs() < 0.3, "hover current {i}");
         assert!(b.voltage(0.0, i) < 12.6);

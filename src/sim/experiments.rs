@@ -11,7 +11,9 @@
 //!
 //! Every choice the paper leaves open is a named constant here and listed in docs/experiments.md.
 
-use super::flight::{fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, SaturationMode, Turbulence};
+use super::flight::{
+    fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, SaturationMode, Turbulence,
+};
 use super::trajectory::{Reference, Trajectory};
 use super::SimError;
 use crate::lqr::LqrWeights;
@@ -284,7 +286,11 @@ pub fn table_one(scale: &Scale, progress: &mut dyn FnMut(&str)) -> Result<TableO
 
 /// Table I flown with another vehicle (e.g. with effects added, for sensitivity studies); the
 /// controllers still believe the nominal model.
-pub fn table_one_with(vehicle: &VehicleModel, scale: &Scale, progress: &mut dyn FnMut(&str)) -> Result<TableOne, SimError> {
+pub fn table_one_with(
+    vehicle: &VehicleModel,
+    scale: &Scale,
+    progress: &mut dyn FnMut(&str),
+) -> Result<TableOne, SimError> {
     let rows = RateCase::ALL.iter().map(|&c| table_one_row(vehicle, c, scale, progress)).collect::<Result<_, _>>()?;
     Ok(TableOne { rows })
 }
@@ -362,7 +368,12 @@ pub fn table_two(scale: &Scale, progress: &mut dyn FnMut(&str)) -> Result<TableT
     progress("Table II one-shot");
     let iterative_trace = hover_flight(Mixing::Iterative(3), scale)?;
     progress("Table II iterative");
-    Ok(TableTwo { one_shot: yaw_stats(&one_shot_trace), iterative: yaw_stats(&iterative_trace), one_shot_trace, iterative_trace })
+    Ok(TableTwo {
+        one_shot: yaw_stats(&one_shot_trace),
+        iterative: yaw_stats(&iterative_trace),
+        one_shot_trace,
+        iterative_trace,
+    })
 }
 
 /// One run of the Fig. 9 step.

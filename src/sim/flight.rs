@@ -100,7 +100,9 @@ impl ControllerConfig {
             RateControl::Lqr(w) => {
                 RateController::Lqr(LqrRateController::new(v.inertia, &v.motor, &w, GainSynthesis::Continuous)?)
             }
-            RateControl::Proportional(k) => RateController::Proportional(ProportionalRateController::new(v.inertia, k)?),
+            RateControl::Proportional(k) => {
+                RateController::Proportional(ProportionalRateController::new(v.inertia, k)?)
+            }
         };
         let mixer = match self.mixing {
             Mixing::Iterative(n) => MixerKind::Iterative(IterativeMixer::new(n)?),

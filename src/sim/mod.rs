@@ -25,7 +25,9 @@ pub mod resim;
 pub mod sensors;
 pub mod trajectory;
 
-pub use flight::{fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, SaturationMode, Turbulence};
+pub use flight::{
+    fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, SaturationMode, Turbulence,
+};
 pub use plant::{Crash, Plant, PlantOptions, PlantState};
 pub use resim::{resimulate, Prediction, ResimOptions};
 pub use trajectory::{RefPoint, Reference, Trajectory};

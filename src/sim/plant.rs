@@ -371,7 +371,11 @@ impl Plant {
             }
             thrust[i] = f[i] * st;
             let p = self.positions[i];
-            torque += Vector3::new(p[1] * thrust[i], -p[0] * thrust[i], self.directions[i] * self.motors.drag_torque(i, f[i]) * sq);
+            torque += Vector3::new(
+                p[1] * thrust[i],
+                -p[0] * thrust[i],
+                self.directions[i] * self.motors.drag_torque(i, f[i]) * sq,
+            );
         }
         es.thrusts = &thrust;
         let total: f64 = thrust.iter().sum();

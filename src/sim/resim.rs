@@ -76,7 +76,8 @@ fn optional3(col: &Option<[Vec<f64>; 3]>, row: usize, missing: Vector3<f64>) -> 
 /// The plant state at recorded row `row`, with rotor lag states `thrusts` (N) and the model's
 /// gyro bias removed from the recorded rates.
 pub fn state_from_row(model: &VehicleModel, rec: &Recording, row: usize, thrusts: Vec<f64>) -> PlantState {
-    let q = UnitQuaternion::from_quaternion(Quaternion::new(rec.q[0][row], rec.q[1][row], rec.q[2][row], rec.q[3][row]));
+    let q =
+        UnitQuaternion::from_quaternion(Quaternion::new(rec.q[0][row], rec.q[1][row], rec.q[2][row], rec.q[3][row]));
     let bias: Vector3<f64> = model.effects.iter().map(|e| e.gyro_offset()).sum();
     PlantState {
         t: rec.t[row],
@@ -91,7 +92,12 @@ pub fn state_from_row(model: &VehicleModel, rec: &Recording, row: usize, thrusts
 
 /// The motors at the start of row `row`: the motor bank with its delay line filled from the
 /// recording and the rotor lag states (N), from `history` s of recorded commands.
-pub fn motors_at(model: &VehicleModel, rec: &Recording, row: usize, history: f64) -> Result<(MotorBank, Vec<f64>), SimError> {
+pub fn motors_at(
+    model: &VehicleModel,
+    rec: &Recording,
+    row: usize,
+    history: f64,
+) -> Result<(MotorBank, Vec<f64>), SimError> {
     let eff = model.effective();
     let delay = eff.effects.iter().map(|e| e.motor_delay()).sum();
     let mut bank = MotorBank::new(&eff, delay)?;
@@ -115,9 +121,18 @@ pub fn motors_at(model: &VehicleModel, rec: &Recording, row: usize, history: f64
 }
 
 /// Re-simulates `rows` of `rec` open loop with `model` (and all its effects).
-pub fn resimulate(model: &VehicleModel, rec: &Recording, rows: Range<usize>, opt: &ResimOptions) -> Result<Prediction, SimError> {
+pub fn resimulate(
+    model: &VehicleModel,
+    rec: &Recording,
+    rows: Range<usize>,
+    opt: &ResimOptions,
+) -> Result<Prediction, SimError> {
     if rows.start >= rows.end || rows.end > rec.len() || rec.u.len() != model.rotor_count() {
-        return Err(SimError::Recording(format!("window {rows:?} does not fit a recording of {} rows / {} rotors", rec.len(), rec.u.len())));
+        return Err(SimError::Recording(format!(
+            "window {rows:?} does not fit a recording of {} rows / {} rotors",
+            rec.len(),
+            rec.u.len()
+        )));
     }
     let (bank, f) = motors_at(model, rec, rows.start, opt.motor_history)?;
     let mut plant = Plant::new(model, opt.plant, state_from_row(model, rec, rows.start, f))?;

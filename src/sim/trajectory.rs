@@ -178,8 +178,11 @@ impl Trajectory {
         let ramp = |s: &Poly, tr: &mut Self, dur: f64| {
             let p0 = tr.end_position;
             let k = |v: f64| v * dur;
-            let axes =
-                [Poly::affine(p0.x, k(velocity.x), s), Poly::affine(p0.y, k(velocity.y), s), Poly::affine(p0.z, k(velocity.z), s)];
+            let axes = [
+                Poly::affine(p0.x, k(velocity.x), s),
+                Poly::affine(p0.y, k(velocity.y), s),
+                Poly::affine(p0.z, k(velocity.z), s),
+            ];
             tr.push(dur, axes, Poly::constant(tr.end_yaw));
         };
         ramp(&smoothstep_integral(), &mut self, duration);
@@ -261,7 +264,11 @@ mod tests {
     #[test]
     fn moves_and_jumps_reach_their_targets() {
         let to = Vector3::new(1.0, 2.0, 3.0);
-        let tr = Trajectory::start(Vector3::zeros(), 0.0).move_to(to, 1.0, 2.0).hold(1.0).jump(Vector3::zeros(), 0.0).hold(1.0);
+        let tr = Trajectory::start(Vector3::zeros(), 0.0)
+            .move_to(to, 1.0, 2.0)
+            .hold(1.0)
+            .jump(Vector3::zeros(), 0.0)
+            .hold(1.0);
         assert_relative_eq!(tr.sample(2.0).position, to, epsilon = 1e-12);
         assert_relative_eq!(tr.sample(1.0).velocity, to * SMOOTHSTEP_PEAK_SLOPE / 2.0, epsilon = 1e-9);
         assert_eq!(tr.sample(1.0).yaw, 0.5);
