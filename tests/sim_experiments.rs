@@ -2,8 +2,8 @@
 //! Where a claim of the paper does not reproduce in simulation, the test pins the documented
 //! finding instead (docs/experiments.md explains each).
 use rotormix::sim::experiments::{
-    figure_nine, one_shot_yaw_torque_gain, sensitivity_vehicles, table_one, table_one_with, table_two, FigureNine,
-    Scale, TableOne,
+    figure_nine, figure_nine_with, hover_vehicle, one_shot_yaw_torque_gain, sensitivity_vehicles, table_one,
+    table_one_with, table_two, FigureNine, Scale, TableOne,
 };
 
 fn scale() -> Scale {
@@ -22,6 +22,13 @@ fn prioritizing_saturation_keeps_xy_closer_than_clipping_and_yaw_gives_way() {
     assert!(p.max_dev_x < 0.5 * c.max_dev_x && p.max_dev_y < 0.5 * c.max_dev_y);
     assert!(p.yaw_settle > c.yaw_settle, "yaw has the lowest priority, so it settles later");
     assert_eq!(p.crashes, 0);
+    // On a vehicle with unequal rotor fitness and a CoM offset the difference is the paper's:
+    // clipped thrusts leave the asymmetry's torque uncorrected and the vehicle crashes.
+    let f9 = figure_nine_with(&hover_vehicle(), &scale(), &mut |_| {}).unwrap();
+    let (p, c) = (FigureNine::summary(&f9.prioritizing), FigureNine::summary(&f9.clipping));
+    println!("asymmetric prioritizing {p:?}\nasymmetric clipping {c:?}");
+    assert!(p.max_dev_x + p.max_dev_y < 0.25 * (c.max_dev_x + c.max_dev_y));
+    assert!(c.crashes > p.crashes);
 }
 
 #[test]

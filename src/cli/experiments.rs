@@ -71,11 +71,10 @@ pub fn report(r: &Results, scale: &Scale) -> String {
     );
     let _ = writeln!(s, "| scheme | mean max x deviation [m] | mean max y deviation [m] | mean yaw settle [s] | yaw unsettled | crashes |");
     let _ = writeln!(s, "|---|---|---|---|---|---|");
-    let f9 = &r.figure_nine;
-    for (name, sum) in
-        [("prioritizing", FigureNine::summary(&f9.prioritizing)), ("clipping", FigureNine::summary(&f9.clipping))]
-    {
-        step_row(&mut s, name, &sum);
+    for (vehicle, f9) in [("reference", &r.figure_nine), ("asymmetric (Table II vehicle)", &r.figure_nine_asymmetric)] {
+        for (name, runs) in [("prioritizing", &f9.prioritizing), ("clipping", &f9.clipping)] {
+            step_row(&mut s, &format!("{vehicle}: {name}"), &FigureNine::summary(runs));
+        }
     }
     let _ = writeln!(
         s,
@@ -88,8 +87,12 @@ pub fn report(r: &Results, scale: &Scale) -> String {
 fn step_row(s: &mut String, name: &str, m: &StepSummary) {
     let _ = writeln!(
         s,
-        "| {name} | {:.3} | {:.3} | {:.2} | {} | {} |",
-        m.max_dev_x, m.max_dev_y, m.yaw_settle, m.yaw_unsettled, m.crashes
+        "| {name} | {:.3} | {:.3} | {} | {} | {} |",
+        m.max_dev_x,
+        m.max_dev_y,
+        if m.yaw_settle.is_nan() { "n/a".to_string() } else { format!("{:.2}", m.yaw_settle) },
+        m.yaw_unsettled,
+        m.crashes
     );
 }
 
@@ -203,7 +206,13 @@ fn plots(r: &Results, out: &Path) -> Result<(), Box<dyn Error>> {
         Panel { y_label: "yaw error [°]", series: vec![yaw("one-shot", CASE_COLORS[1], &t2.one_shot_trace)] },
     ];
     draw(&out.join("fig8_hover_yaw.svg"), "Fig. 8 analogue: hover yaw error (sim)", "t [s]", &fig8)?;
-    for (name, runs) in [("prioritizing", &r.figure_nine.prioritizing), ("clipping", &r.figure_nine.clipping)] {
+    let f9 = [
+        ("prioritizing", &r.figure_nine.prioritizing),
+        ("clipping", &r.figure_nine.clipping),
+        ("asymmetric_prioritizing", &r.figure_nine_asymmetric.prioritizing),
+        ("asymmetric_clipping", &r.figure_nine_asymmetric.clipping),
+    ];
+    for (name, runs) in f9 {
         let axis = |k: usize, y_label: &'static str, scale: f64| Panel {
             y_label,
             series: runs

@@ -90,7 +90,7 @@ impl Scale {
 
     /// Number of simulated flights (progress units).
     pub fn flights(&self) -> u64 {
-        (3 * (3 + 3 * self.hits) + 2 + 2 * self.step_runs) as u64
+        (3 * (3 + 3 * self.hits) + 2 + 4 * self.step_runs) as u64
     }
 }
 
@@ -407,7 +407,7 @@ pub struct StepSummary {
     pub max_dev_x: f64,
     /// Mean over runs of the largest y deviation, m.
     pub max_dev_y: f64,
-    /// Mean yaw settling time of the runs that settled, s.
+    /// Mean yaw settling time of the runs that settled, s (NaN when none settled).
     pub yaw_settle: f64,
     /// Runs whose yaw never settled.
     pub yaw_unsettled: usize,
@@ -423,7 +423,7 @@ impl FigureNine {
         StepSummary {
             max_dev_x: runs.iter().map(|r| r.max_dev_x).sum::<f64>() / n,
             max_dev_y: runs.iter().map(|r| r.max_dev_y).sum::<f64>() / n,
-            yaw_settle: Stat::of(&settled).mean,
+            yaw_settle: if settled.is_empty() { f64::NAN } else { Stat::of(&settled).mean },
             yaw_unsettled: runs.len() - settled.len(),
             crashes: runs.iter().filter(|r| r.crashed).count(),
         }
@@ -439,10 +439,10 @@ pub fn step_reference() -> Trajectory {
         .hold(after)
 }
 
-fn step_run(saturation: SaturationMode, seed: u64) -> Result<StepRun, SimError> {
+fn step_run(vehicle: &VehicleModel, saturation: SaturationMode, seed: u64) -> Result<StepRun, SimError> {
     let mut c = controller(RateCase::Lqr.rate_control(), Mixing::Iterative(3), saturation);
     c.thrust_limits = Some(STEP_THRUST_LIMITS);
-    let cfg = with_controller(base_config(experiment_vehicle(), 1000 + seed), c);
+    let cfg = with_controller(base_config(vehicle.clone(), 1000 + seed), c);
     let tr = step_reference();
     let flight = fly(&cfg, &tr)?;
     let t_step = STEP_TIMES.0;
@@ -462,12 +462,21 @@ fn step_run(saturation: SaturationMode, seed: u64) -> Result<StepRun, SimError> 
     })
 }
 
-/// Fig. 9.
+/// Fig. 9 on [`experiment_vehicle`].
 pub fn figure_nine(scale: &Scale, progress: &mut dyn FnMut(&str)) -> Result<FigureNine, SimError> {
+    figure_nine_with(&experiment_vehicle(), scale, progress)
+}
+
+/// Fig. 9 flown with another vehicle (the controller believes the nominal model).
+pub fn figure_nine_with(
+    vehicle: &VehicleModel,
+    scale: &Scale,
+    progress: &mut dyn FnMut(&str),
+) -> Result<FigureNine, SimError> {
     let mut runs = |mode: SaturationMode, label: &str| -> Result<Vec<StepRun>, SimError> {
         (0..scale.step_runs as u64)
             .map(|k| {
-                let r = step_run(mode, k);
+                let r = step_run(vehicle, mode, k);
                 progress(label);
                 r
             })
@@ -519,6 +528,8 @@ pub struct Results {
     pub table_two: TableTwo,
     /// Fig. 9.
     pub figure_nine: FigureNine,
+    /// Fig. 9 on [`hover_vehicle`] (unequal rotor fitness and a centre-of-mass offset).
+    pub figure_nine_asymmetric: FigureNine,
 }
 
 /// Runs every experiment at `scale`, calling `progress` after each simulated flight.
@@ -532,6 +543,7 @@ pub fn run_all(scale: &Scale, progress: &mut dyn FnMut(&str)) -> Result<Results,
         sensitivity,
         table_two: table_two(scale, progress)?,
         figure_nine: figure_nine(scale, progress)?,
+        figure_nine_asymmetric: figure_nine_with(&hover_vehicle(), scale, progress)?,
     })
 }
 
