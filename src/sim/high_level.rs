@@ -1,4 +1,4 @@
-//! The high-level controller the paper assumes (its ref. [3]): position and velocity feedback plus
+//! The high-level controller the paper assumes (its ref. \[3\]): position and velocity feedback plus
 //! the reference acceleration give the desired acceleration, whose direction is the desired thrust
 //! direction; the attitude error between the current attitude and the one with that thrust
 //! direction and the reference yaw gives desired body rates; the reference's jerk and snap give
