@@ -61,6 +61,8 @@ pub mod recording;
 #[cfg(feature = "tool")]
 pub mod report;
 #[cfg(feature = "tool")]
+pub mod sim;
+#[cfg(feature = "tool")]
 pub mod stand;
 #[cfg(feature = "tool")]
 pub mod ulog;

@@ -1,4 +1,5 @@
-//! Subcommands of the `rotormix` tool (wired into the clap dispatcher of `src/main.rs`).
+//! The command-line tool's subcommands, one module each; `src/main.rs` only dispatches.
 
 pub mod convert;
+pub mod experiments;
 pub mod fit_rotor;
