@@ -46,6 +46,8 @@ pub mod model;
 #[cfg(feature = "tool")]
 pub mod physics;
 #[cfg(feature = "tool")]
+pub mod diagnose;
+#[cfg(feature = "tool")]
 pub mod recording;
 
 pub use error::Error;

@@ -1,0 +1,299 @@
+//! Conclude: the selection becomes findings (parameters by spec name with uncertainties, channels,
+//! windows, held-out share explained, a sentence), the remaining departures become `unexplained`,
+//! near-equal alternatives `confounded`; per-channel RMS before and after on held-out folds.
+
+use super::engine::{effects_of, Engine, Selected};
+use super::hypotheses::{catalogue, flatten, gyro_bias, Context};
+use super::locate::{locate, regressors, Located};
+use super::lsq::{FoldStats, CH};
+use super::predict::Plant;
+use super::residuals::{design, measured, residuals, valid_rows, Residuals};
+use super::samples::Samples;
+use super::select::{explain, LinState, Selection};
+use super::*;
+use crate::physics::effects::ParamValue;
+use nalgebra::DMatrix;
+use std::cell::Cell;
+
+/// [`diagnose`] on an already prepared recording.
+pub fn diagnose_samples(
+    s: &Samples,
+    model: &VehicleModel,
+    opts: &Options,
+    progress: &mut dyn Progress,
+) -> Result<Diagnosis, DiagnoseError> {
+    let nominal_plant = Plant::new(model)?;
+    let meas = measured(s);
+    let valid = valid_rows(s, &nominal_plant, opts);
+    if valid.iter().filter(|&&v| v).count() < 100 {
+        return Err(DiagnoseError::TooShort("fewer than 100 rows away from gaps and ends".into()));
+    }
+    let before = residuals(s, &nominal_plant, &meas, &valid, opts);
+    progress.update(Stage::Residuals, 1.0);
+    let regs = regressors(s, &before.collective);
+    let located = locate(s, &before.residual, &before.noise, &before.tau, &regs, opts);
+    progress.update(Stage::Locate, 1.0);
+    let eng = Engine { samples: s, nominal: model, measured: meas, design: design(s, &before, opts), predictions: Cell::new(0) };
+    let effective = model.effective();
+    let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
+    let (mut hyps, mut notes) = catalogue(&ctx);
+    notes.extend(s.notes.iter().cloned());
+    hyps.retain(|h| {
+        let present = model.effects.iter().any(|e| e.id() == h.id);
+        if present {
+            notes.push(format!("the model already carries `{}`: not refitted", h.id));
+        }
+        !present
+    });
+    let mut explain_progress = |f: f64| progress.update(Stage::Explain, f);
+    let sel = explain(&eng, &ctx, &hyps, opts, &mut explain_progress)
+        .ok_or_else(|| DiagnoseError::InvalidRecording("the nominal model cannot be evaluated on it".into()))?;
+    let mut out = conclude(&eng, &ctx, &before, &sel, located, opts)?;
+    out.notes.extend(notes);
+    progress.update(Stage::Conclude, 1.0);
+    out.resim = resim::resimulate(s, model, &out.corrected, opts.resim_window_s, opts.resim_windows).ok();
+    progress.update(Stage::Resimulate, 1.0);
+    Ok(out)
+}
+
+fn arm_length(p: &Plant) -> f64 {
+    p.positions.iter().map(|[x, y]| x.hypot(*y)).fold(0.0, f64::max)
+}
+
+fn conclude(
+    eng: &Engine<'_>,
+    ctx: &Context<'_>,
+    before: &Residuals,
+    sel: &Selection,
+    located: Located,
+    opts: &Options,
+) -> Result<Diagnosis, DiagnoseError> {
+    let st = &sel.state;
+    let r0 = eng.residual_fit(&[]).unwrap_or_default();
+    let cv_final = eng.cv_state(st);
+    let nominal_sse = channel_sse(eng, &r0);
+    let mut findings: Vec<Finding> =
+        (0..st.sel.len()).filter_map(|i| finding(eng, ctx, st, i, &cv_final, &nominal_sse)).collect();
+    let mut corrected = eng.model_with(&effects_of(&st.sel));
+    if let Some(f) = gyro_finding(ctx, opts) {
+        corrected.effects.push(f.effect.clone());
+        findings.push(f);
+    }
+    findings.sort_by(|a, b| b.explains.total_cmp(&a.explains));
+    let plant = Plant::new(&corrected)?;
+    let after = residuals(ctx.samples, &plant, &eng.measured, &before.valid, opts);
+    let regs = regressors(ctx.samples, &before.collective);
+    let mut strict = opts.clone();
+    strict.locate_floor = opts.unexplained_floor;
+    let left = locate(ctx.samples, &after.residual, &before.noise, &before.tau, &regs, &strict);
+    let unexplained = unexplained(&left);
+    let confounded = sel.confounded.iter().map(|(a, b)| confound(a, b)).collect();
+    let verdict = if findings.is_empty() && unexplained.is_empty() { Verdict::Consistent } else { Verdict::Mismatch };
+    Ok(Diagnosis {
+        verdict,
+        channels: channel_reports(eng, &before.noise, &r0, &cv_final),
+        findings,
+        unexplained,
+        confounded,
+        corrected,
+        located,
+        hypotheses: sel.screening.clone(),
+        resim: None,
+        series: Series {
+            t: ctx.samples.t.clone(),
+            before: before.residual.clone(),
+            after: after.residual.clone(),
+            regressors: regs,
+        },
+        notes: Vec::new(),
+    })
+}
+
+/// Whitened SSE per channel of a fit-row residual.
+fn channel_sse(eng: &Engine<'_>, r: &[f64]) -> [f64; CH] {
+    let mut out = [0.0; CH];
+    for (i, v) in r.iter().enumerate() {
+        let c = i % CH;
+        out[c] += (v * eng.design.weight[c]).powi(2);
+    }
+    out
+}
+
+fn channel_reports(eng: &Engine<'_>, noise: &[f64; CH], r0: &[f64], cv: &select::Cv) -> Vec<ChannelReport> {
+    let n = eng.design.len().max(1) as f64;
+    let before = channel_sse(eng, r0);
+    (0..CH)
+        .map(|c| {
+            let after: f64 = cv.sse.iter().map(|s| s[c]).sum();
+            ChannelReport {
+                channel: Channel::ALL[c],
+                noise: noise[c],
+                rms_before: (before[c] / n).sqrt() / eng.design.weight[c],
+                rms_after: (after / n).sqrt() / eng.design.weight[c],
+            }
+        })
+        .collect()
+}
+
+/// The finding of selection entry `i`: leave-one-out held-out share, channels, uncertainty.
+fn finding(
+    eng: &Engine<'_>,
+    ctx: &Context<'_>,
+    st: &LinState,
+    i: usize,
+    cv_final: &select::Cv,
+    nominal_sse: &[f64; CH],
+) -> Option<Finding> {
+    let s = &st.sel[i];
+    let others: Vec<Selected> = st.sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.clone()).collect();
+    let r_without = eng.residual_fit(&effects_of(&others))?;
+    let (a, b) = param_range(st, i);
+    let cols: Vec<Vec<f64>> = st.cols.iter().enumerate().filter(|&(j, _)| j < a || j >= b).map(|(_, c)| c.clone()).collect();
+    let without = eng.cv_state(&LinState { sel: others, r: r_without.clone(), cols });
+    let diff: [f64; CH] = core::array::from_fn(|c| {
+        without.sse.iter().map(|x| x[c]).sum::<f64>() - cv_final.sse.iter().map(|x| x[c]).sum::<f64>()
+    });
+    let mut chans: Vec<usize> =
+        (0..CH).filter(|&c| diff[c] >= 0.02 * nominal_sse[c] && diff[c] >= 25.0 * eng.design.tau[c]).collect();
+    if chans.is_empty() {
+        chans.push((0..CH).max_by(|&x, &y| diff[x].total_cmp(&diff[y]))?);
+    }
+    let gained: f64 = chans.iter().map(|&c| diff[c]).sum();
+    let total: f64 = chans.iter().map(|&c| nominal_sse[c]).sum();
+    let effect = s.effect();
+    let contribution: Vec<f64> = r_without.iter().zip(&st.r).map(|(w, r)| w - r).collect();
+    Some(Finding {
+        parameters: effect.parameters(),
+        uncertainty: uncertainty(eng, st, i, cv_final),
+        channels: chans.iter().map(|&c| Channel::ALL[c]).collect(),
+        windows: s.hyp.windows.clone().or_else(|| signature_windows(eng, ctx, &contribution)),
+        explains: (gained / total.max(1e-300)).clamp(0.0, 1.0),
+        summary: super::conclude_text::summary(&effect, ctx),
+        effect,
+    })
+}
+
+/// Index range of selection entry `i`'s parameters in the concatenated parameter vector.
+fn param_range(st: &LinState, i: usize) -> (usize, usize) {
+    let a: usize = st.sel[..i].iter().map(|s| s.theta.len()).sum();
+    (a, a + st.sel[i].theta.len())
+}
+
+/// One-sigma uncertainties by spec name: the LS covariance (scaled by the residual variance and
+/// the noise correlation time) plus the spread of the fold solutions, propagated through θ → spec.
+fn uncertainty(eng: &Engine<'_>, st: &LinState, i: usize, cv: &select::Cv) -> BTreeMap<&'static str, ParamValue> {
+    let (a, b) = param_range(st, i);
+    let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
+    let stats = FoldStats::new(&eng.design, &refs, &st.r);
+    let cov_ls = stats.covariance(&eng.design, &vec![0.0; refs.len()]);
+    let p = b - a;
+    let k = cv.delta.len() as f64;
+    let mean: Vec<f64> = (a..b).map(|j| cv.delta.iter().map(|d| d[j]).sum::<f64>() / k).collect();
+    let cov = DMatrix::from_fn(p, p, |x, y| {
+        let jack = (k - 1.0) / k * cv.delta.iter().map(|d| (d[a + x] - mean[x]) * (d[a + y] - mean[y])).sum::<f64>();
+        cov_ls[(a + x, a + y)] + jack
+    });
+    let s = &st.sel[i];
+    let base = flatten(&s.effect());
+    let jac: Vec<Vec<f64>> = (0..p)
+        .map(|j| {
+            let h = s.hyp.step[j] * 1e-3;
+            let mut th = s.theta.clone();
+            th[j] += h;
+            flatten(&(s.hyp.build)(&th)).iter().zip(&base).map(|(x, y)| (x.2 - y.2) / h).collect()
+        })
+        .collect();
+    let sd: Vec<f64> = (0..base.len())
+        .map(|m| {
+            let v: f64 = (0..p).flat_map(|x| (0..p).map(move |y| (x, y))).map(|(x, y)| jac[x][m] * cov[(x, y)] * jac[y][m]).sum();
+            v.max(0.0).sqrt()
+        })
+        .collect();
+    regroup(&base, &sd)
+}
+
+/// Reassembles flattened values into the parameter map shape.
+fn regroup(shape: &[(&'static str, Option<usize>, f64)], values: &[f64]) -> BTreeMap<&'static str, ParamValue> {
+    let mut out: BTreeMap<&'static str, ParamValue> = BTreeMap::new();
+    for ((name, idx, _), &v) in shape.iter().zip(values) {
+        match idx {
+            None => {
+                out.insert(name, ParamValue::Number(v));
+            }
+            Some(_) => match out.entry(name).or_insert_with(|| ParamValue::Array(Vec::new())) {
+                ParamValue::Array(a) => a.push(v),
+                other => *other = ParamValue::Array(vec![v]),
+            },
+        }
+    }
+    out
+}
+
+/// Windows where a finding's contribution (whitened, smoothed) exceeds half the noise floor;
+/// `None` when that covers most of the flight.
+fn signature_windows(eng: &Engine<'_>, ctx: &Context<'_>, contribution: &[f64]) -> Option<Vec<Window>> {
+    let d = &eng.design;
+    let times: Vec<f64> = d.rows.iter().map(|&k| ctx.samples.t[k]).collect();
+    let mag: Vec<f64> = (0..d.len())
+        .map(|row| (0..CH).map(|c| (contribution[row * CH + c] * d.weight[c]).powi(2)).fold(0.0, f64::max).sqrt())
+        .collect();
+    let segs = super::signal::segments(&times, 1e9);
+    let smooth = super::signal::moving_average(&times, &mag, &segs, 0.3);
+    let flags: Vec<bool> = smooth.iter().map(|&m| m > 0.5).collect();
+    let w = locate::runs(&times, &flags, 1.0, 0.2);
+    let covered: f64 = w.iter().map(|w| w[1] - w[0]).sum();
+    (covered < 0.8 * ctx.samples.duration()).then_some(w)
+}
+
+/// The gyro-bias finding from attitude drift, when significant and plausible.
+fn gyro_finding(ctx: &Context<'_>, opts: &Options) -> Option<Finding> {
+    if ctx.model.effects.iter().any(|e| e.id() == "gyro_bias") {
+        return None;
+    }
+    let fit = gyro_bias::fit(ctx.samples, opts.drift_window_s, opts.folds)?;
+    let largest = fit.bias.iter().fold(0.0f64, |m, b| m.max(b.abs()));
+    let ok = fit.gain > fit.threshold && fit.folds_improved + 1 >= opts.folds && (0.0005..=0.06).contains(&largest);
+    if !ok {
+        return None;
+    }
+    let effect = Effect::GyroBias { bias: fit.bias };
+    let channels = (0..3).filter(|&i| fit.bias[i].abs() > 3.0 * fit.sd[i]).map(|i| Channel::ALL[3 + i]).collect();
+    let mut uncertainty = BTreeMap::new();
+    uncertainty.insert("bias", ParamValue::Array(fit.sd.to_vec()));
+    Some(Finding {
+        parameters: effect.parameters(),
+        uncertainty,
+        channels,
+        windows: None,
+        explains: fit.explains,
+        summary: super::conclude_text::summary(&effect, ctx),
+        effect,
+    })
+}
+
+/// The remaining departures, one entry per group of channels.
+fn unexplained(left: &Located) -> Vec<Unexplained> {
+    left.groups
+        .iter()
+        .map(|g| Unexplained {
+            channels: g.channels.clone(),
+            windows: g.windows.clone(),
+            summary: format!("{}; no effect of the catalogue explains it", g.summary),
+        })
+        .collect()
+}
+
+fn confound(kept: &str, other: &str) -> Confounded {
+    Confounded {
+        effects: vec![kept.to_string(), other.to_string()],
+        summary: super::conclude_text::separating_manoeuvre(kept, other),
+    }
+}
+
+/// All hypotheses of a recording (for tools that list them).
+pub fn hypothesis_labels(s: &Samples, model: &VehicleModel) -> Result<Vec<String>, DiagnoseError> {
+    let plant = Plant::new(model)?;
+    let effective = model.effective();
+    let ctx = Context::new(&effective, s, arm_length(&plant));
+    Ok(catalogue(&ctx).0.into_iter().map(|h| h.label).collect())
+}

@@ -1,0 +1,196 @@
+//! The fitting engine: predictions of a candidate model at the fit rows, finite-difference
+//! Jacobians through the full prediction (so a fitted parameter means exactly what the effect
+//! hooks make of it), and a bounded Levenberg–Marquardt refinement shared by every hypothesis.
+
+use super::hypotheses::Hypothesis;
+use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
+use super::predict::{predict, Plant};
+use super::samples::Samples;
+use crate::model::VehicleModel;
+use crate::physics::effects::Effect;
+use std::cell::Cell;
+
+/// Everything a fit needs: the prepared recording, the measured channels, the fit design.
+pub struct Engine<'a> {
+    /// The prepared recording.
+    pub samples: &'a Samples,
+    /// The nominal model (its own effect tables, if any, are kept: they are part of the nominal).
+    pub nominal: &'a VehicleModel,
+    /// Measured channels per row: acc_x..z, then the derivative of the gyro.
+    pub measured: [Vec<f64>; CH],
+    /// Fit rows, folds, weights.
+    pub design: Design,
+    /// Number of full predictions run (for timing and progress).
+    pub predictions: Cell<usize>,
+}
+
+/// One selected hypothesis with its parameters.
+#[derive(Clone)]
+pub struct Selected {
+    /// The hypothesis.
+    pub hyp: Hypothesis,
+    /// Its parameters θ.
+    pub theta: Vec<f64>,
+}
+
+impl Selected {
+    /// The effect these parameters describe.
+    pub fn effect(&self) -> Effect {
+        (self.hyp.build)(&self.theta)
+    }
+}
+
+/// The effects of a selection.
+pub fn effects_of(sel: &[Selected]) -> Vec<Effect> {
+    sel.iter().map(Selected::effect).collect()
+}
+
+impl Engine<'_> {
+    /// The nominal model plus `effects`.
+    pub fn model_with(&self, effects: &[Effect]) -> VehicleModel {
+        let mut m = self.nominal.clone();
+        m.effects.extend(effects.iter().cloned());
+        m
+    }
+
+    /// Predicted channels at the fit rows (flattened `[fit_row * 6 + c]`), or `None` when the
+    /// effects make an invalid model.
+    pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
+        let plant = Plant::new(&self.model_with(effects)).ok()?;
+        self.predictions.set(self.predictions.get() + 1);
+        let p = predict(&plant, self.samples);
+        let mut out = Vec::with_capacity(self.design.len() * CH);
+        for &k in &self.design.rows {
+            for c in 0..3 {
+                out.push(p.acc[c][k]);
+            }
+            for c in 0..3 {
+                out.push(p.dw[c][k]);
+            }
+        }
+        Some(out)
+    }
+
+    /// Measured minus predicted at the fit rows.
+    pub fn residual_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
+        let p = self.predict_fit(effects)?;
+        Some(self.measured_fit().iter().zip(&p).map(|(m, p)| m - p).collect())
+    }
+
+    /// Measured channels at the fit rows.
+    pub fn measured_fit(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.design.len() * CH);
+        for &k in &self.design.rows {
+            for c in 0..CH {
+                out.push(self.measured[c][k]);
+            }
+        }
+        out
+    }
+
+    /// Whitened sum of squares of a fit-row residual.
+    pub fn wsse(&self, r: &[f64]) -> f64 {
+        r.iter().enumerate().map(|(i, v)| (v * self.design.weight[i % CH]).powi(2)).filter(|v| v.is_finite()).sum()
+    }
+
+    /// Jacobian columns (∂ prediction / ∂ θ_j at the fit rows) of the hypotheses in `sel`
+    /// (concatenated parameters), by one-sided finite differences, with `base` the prediction at
+    /// the current parameters.
+    pub fn jacobian(&self, sel: &[Selected], base: &[f64]) -> Vec<Vec<f64>> {
+        let mut cols = Vec::new();
+        for (h, s) in sel.iter().enumerate() {
+            for j in 0..s.theta.len() {
+                let mut trial: Vec<Selected> = sel.to_vec();
+                let step = signed_step(&s.hyp, &s.theta, j);
+                trial[h].theta[j] += step;
+                let col = match self.predict_fit(&effects_of(&trial)) {
+                    Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
+                    None => vec![0.0; base.len()],
+                };
+                cols.push(col);
+            }
+        }
+        cols
+    }
+
+    /// Bounded Levenberg–Marquardt on the concatenated parameters of `sel` (at most `iters`
+    /// Jacobians). Returns the refined selection and its fit-row residual.
+    pub fn refine(&self, mut sel: Vec<Selected>, iters: usize) -> Option<(Vec<Selected>, Vec<f64>)> {
+        let meas = self.measured_fit();
+        let mut pred = self.predict_fit(&effects_of(&sel))?;
+        let resid = |p: &[f64]| -> Vec<f64> { meas.iter().zip(p).map(|(m, p)| m - p).collect() };
+        let mut r = resid(&pred);
+        let mut sse = self.wsse(&r);
+        let mut lambda = 1e-4;
+        for _ in 0..iters {
+            let cols = self.jacobian(&sel, &pred);
+            let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let stats = FoldStats::new(&self.design, &refs, &r);
+            let (g, b) = stats.summed(&|_| true, &[1.0; CH]);
+            let bounds = delta_bounds(&sel);
+            let mut improved = false;
+            for _ in 0..5 {
+                let mut damped = g.clone();
+                for j in 0..damped.nrows() {
+                    damped[(j, j)] *= 1.0 + lambda;
+                }
+                let step = solve_bounded(&damped, &b, &bounds);
+                let trial = apply_step(&sel, &step.delta);
+                if let Some(p) = self.predict_fit(&effects_of(&trial)) {
+                    let rt = resid(&p);
+                    let st = self.wsse(&rt);
+                    if st < sse {
+                        let gain = (sse - st) / sse.max(1e-300);
+                        sel = trial;
+                        pred = p;
+                        r = rt;
+                        sse = st;
+                        lambda = (lambda / 4.0).max(1e-7);
+                        improved = gain > 1e-6;
+                        break;
+                    }
+                }
+                lambda *= 8.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        Some((sel, r))
+    }
+}
+
+/// A finite-difference step for θ_j that stays within the hypothesis's bounds.
+fn signed_step(h: &Hypothesis, theta: &[f64], j: usize) -> f64 {
+    let s = h.step[j];
+    if theta[j] + s <= h.bounds.hi[j] {
+        s
+    } else {
+        -s
+    }
+}
+
+/// Bounds on the step δ that keep every parameter of `sel` within its hypothesis's bounds.
+pub fn delta_bounds(sel: &[Selected]) -> Bounds {
+    let mut b = Bounds { lo: Vec::new(), hi: Vec::new() };
+    for s in sel {
+        for j in 0..s.theta.len() {
+            b.lo.push(s.hyp.bounds.lo[j] - s.theta[j]);
+            b.hi.push(s.hyp.bounds.hi[j] - s.theta[j]);
+        }
+    }
+    b
+}
+
+/// The selection with its concatenated parameters moved by `delta`.
+pub fn apply_step(sel: &[Selected], delta: &[f64]) -> Vec<Selected> {
+    let mut out = sel.to_vec();
+    let mut k = 0;
+    for s in &mut out {
+        for th in &mut s.theta {
+            *th += delta[k];
+            k += 1;
+        }
+    }
+    out
+}

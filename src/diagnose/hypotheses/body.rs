@@ -1,0 +1,26 @@
+//! Rigid-body hypotheses: mass and inertia.
+
+use super::{within, Context, Hypothesis};
+use crate::physics::effects::Effect;
+
+/// Adds `mass` and `inertia`.
+pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
+    let m = ctx.model.mass;
+    hyps.push(
+        Hypothesis::new("mass", vec![m], vec![0.01 * m], vec![0.4 * m], vec![2.5 * m])
+            .build(|t| Effect::Mass { mass: t[0] })
+            .check(move |t| within("relative mass change", (t[0] / m - 1.0).abs(), 0.01, 0.45)),
+    );
+    let j = ctx.model.inertia;
+    hyps.push(
+        Hypothesis::new("inertia", j.to_vec(), j.iter().map(|v| 0.02 * v).collect(), j.map(|v| 0.2 * v).to_vec(), {
+            j.map(|v| 5.0 * v).to_vec()
+        })
+        .build(|t| Effect::Inertia { inertia: [t[0], t[1], t[2]] })
+        .check(move |t| {
+            let dev = (0..3).map(|i| (t[i] / j[i] - 1.0).abs()).fold(0.0, f64::max);
+            within("largest relative inertia change", dev, 0.03, 1.0)?;
+            (0..3).try_for_each(|i| within("inertia ratio", t[i] / j[i], 0.35, 2.0))
+        }),
+    );
+}

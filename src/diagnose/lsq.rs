@@ -1,0 +1,288 @@
+//! The shared least-squares machinery: weighted, fold-blocked normal equations over the six
+//! residual channels, bounded solves, held-out (cross-validated) errors, covariances and the
+//! information criterion. Every hypothesis and every combination is scored with these functions.
+//!
+//! Vectors over "fit rows" are flattened `[row * 6 + channel]`; each channel is weighted by
+//! 1/σ_c (its noise floor), so sums of squares are in units of the noise variance ("whitened").
+
+use nalgebra::{DMatrix, DVector};
+
+/// Number of residual channels.
+pub const CH: usize = 6;
+
+/// Which rows the fits use and how each channel is weighted.
+#[derive(Clone, Debug)]
+pub struct Design {
+    /// Recording row of each fit row.
+    pub rows: Vec<usize>,
+    /// Fold (0..folds) of each fit row: contiguous blocks of time.
+    pub fold: Vec<usize>,
+    /// Number of folds.
+    pub folds: usize,
+    /// 1/σ_c per channel.
+    pub weight: [f64; CH],
+    /// Correlation time of each channel's noise, in fit rows (≥ 1).
+    pub tau: [f64; CH],
+}
+
+impl Design {
+    /// Number of fit rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// `true` without fit rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// Effective number of independent whitened observations, Σ_c n / τ_c.
+    pub fn effective_samples(&self) -> f64 {
+        self.tau.iter().map(|t| self.len() as f64 / t).sum()
+    }
+}
+
+/// Normal equations per fold and channel for a set of columns X and a target r:
+/// G = Xᵀ W X, b = Xᵀ W r, rr = rᵀ W r.
+#[derive(Clone, Debug)]
+pub struct FoldStats {
+    /// Number of columns.
+    pub p: usize,
+    g: Vec<[DMatrix<f64>; CH]>,
+    b: Vec<[DVector<f64>; CH]>,
+    rr: Vec<[f64; CH]>,
+    n: Vec<[usize; CH]>,
+}
+
+/// A fitted linear model: the solution, whether each parameter is held at a bound.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solve {
+    /// δ, the fitted column coefficients.
+    pub delta: Vec<f64>,
+    /// `true` where δ_j sits on its bound.
+    pub at_bound: Vec<bool>,
+}
+
+/// Bounds on δ, per column.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bounds {
+    /// Lower bounds.
+    pub lo: Vec<f64>,
+    /// Upper bounds.
+    pub hi: Vec<f64>,
+}
+
+impl Bounds {
+    /// No bounds on `p` columns.
+    pub fn free(p: usize) -> Bounds {
+        Bounds { lo: vec![f64::NEG_INFINITY; p], hi: vec![f64::INFINITY; p] }
+    }
+
+    /// Concatenation.
+    pub fn join(&self, other: &Bounds) -> Bounds {
+        Bounds { lo: [&self.lo[..], &other.lo[..]].concat(), hi: [&self.hi[..], &other.hi[..]].concat() }
+    }
+}
+
+impl FoldStats {
+    /// Accumulates the statistics of columns `cols` (each flattened over fit rows) and target `r`.
+    pub fn new(d: &Design, cols: &[&[f64]], r: &[f64]) -> FoldStats {
+        let p = cols.len();
+        let zero_g = || core::array::from_fn(|_| DMatrix::zeros(p, p));
+        let zero_b = || core::array::from_fn(|_| DVector::zeros(p));
+        let mut s = FoldStats {
+            p,
+            g: (0..d.folds).map(|_| zero_g()).collect(),
+            b: (0..d.folds).map(|_| zero_b()).collect(),
+            rr: vec![[0.0; CH]; d.folds],
+            n: vec![[0; CH]; d.folds],
+        };
+        let mut x = vec![0.0; p];
+        for (row, &f) in d.fold.iter().enumerate() {
+            for c in 0..CH {
+                let idx = row * CH + c;
+                let w2 = d.weight[c] * d.weight[c];
+                let y = r[idx];
+                if !y.is_finite() {
+                    continue;
+                }
+                for (j, col) in cols.iter().enumerate() {
+                    x[j] = col[idx];
+                }
+                s.rr[f][c] += w2 * y * y;
+                s.n[f][c] += 1;
+                if x.iter().all(|&v| v == 0.0) {
+                    continue;
+                }
+                let (g, b) = (&mut s.g[f][c], &mut s.b[f][c]);
+                for a in 0..p {
+                    if x[a] == 0.0 {
+                        continue;
+                    }
+                    b[a] += w2 * x[a] * y;
+                    for bb in a..p {
+                        g[(a, bb)] += w2 * x[a] * x[bb];
+                    }
+                }
+            }
+        }
+        for f in 0..d.folds {
+            for c in 0..CH {
+                let g = &mut s.g[f][c];
+                for a in 0..p {
+                    for bb in 0..a {
+                        g[(a, bb)] = g[(bb, a)];
+                    }
+                }
+            }
+        }
+        s
+    }
+
+    /// G and b summed over the folds where `use_fold` is true and all channels, each channel's
+    /// contribution divided by `scale[c]` (1 for plain sums, τ_c for effective-sample weighting).
+    pub fn summed(&self, use_fold: &dyn Fn(usize) -> bool, scale: &[f64; CH]) -> (DMatrix<f64>, DVector<f64>) {
+        let mut g = DMatrix::zeros(self.p, self.p);
+        let mut b = DVector::zeros(self.p);
+        for f in (0..self.g.len()).filter(|&f| use_fold(f)) {
+            for c in 0..CH {
+                g += &self.g[f][c] / scale[c];
+                b += &self.b[f][c] / scale[c];
+            }
+        }
+        (g, b)
+    }
+
+    /// Least-squares solution on the folds where `use_fold` holds, within `bounds`.
+    pub fn fit(&self, use_fold: &dyn Fn(usize) -> bool, bounds: &Bounds) -> Solve {
+        let (g, b) = self.summed(use_fold, &[1.0; CH]);
+        solve_bounded(&g, &b, bounds)
+    }
+
+    /// Whitened sum of squares per channel on fold `f` of r − X δ.
+    pub fn sse(&self, f: usize, delta: &[f64]) -> [f64; CH] {
+        let d = DVector::from_column_slice(delta);
+        core::array::from_fn(|c| {
+            let v = self.rr[f][c] - 2.0 * d.dot(&self.b[f][c]) + (d.transpose() * &self.g[f][c] * &d)[0];
+            v.max(0.0)
+        })
+    }
+
+    /// Number of finite residual values per channel on fold `f`.
+    pub fn count(&self, f: usize) -> [usize; CH] {
+        self.n[f]
+    }
+
+    /// Blocked cross-validation: for every fold, fit on the others and sum the held-out whitened
+    /// squares per channel. Returns per-fold, per-channel SSE and the per-fold solutions.
+    pub fn cross_validate(&self, bounds: &Bounds) -> (Vec<[f64; CH]>, Vec<Solve>) {
+        let folds = self.g.len();
+        let mut sse = Vec::with_capacity(folds);
+        let mut sols = Vec::with_capacity(folds);
+        for f in 0..folds {
+            let s = self.fit(&|k| k != f, bounds);
+            sse.push(self.sse(f, &s.delta));
+            sols.push(s);
+        }
+        (sse, sols)
+    }
+
+    /// In-sample whitened SSE per channel of r − X δ over all folds.
+    pub fn sse_all(&self, delta: &[f64]) -> [f64; CH] {
+        let mut out = [0.0; CH];
+        for f in 0..self.g.len() {
+            let s = self.sse(f, delta);
+            for c in 0..CH {
+                out[c] += s[c];
+            }
+        }
+        out
+    }
+
+    /// Parameter covariance of the all-fold solution: (Σ_c G_c / τ_c)⁻¹ scaled by the residual
+    /// variance ratio max(1, SSE / dof) (the noise floors may be optimistic).
+    pub fn covariance(&self, d: &Design, delta: &[f64]) -> DMatrix<f64> {
+        let (info, _) = self.summed(&|_| true, &d.tau);
+        let sse: f64 = self.sse_all(delta).iter().sum();
+        let n: usize = (0..self.g.len()).map(|f| self.n[f].iter().sum::<usize>()).sum();
+        let ratio = (sse / (n.saturating_sub(self.p).max(1)) as f64).max(1.0);
+        pseudo_inverse(&info) * ratio
+    }
+}
+
+/// Solves G δ = b in the least-squares sense (scaled pseudo-inverse), with an active set for the
+/// bounds: a violated bound is fixed and the rest re-solved, until none is violated.
+pub fn solve_bounded(g: &DMatrix<f64>, b: &DVector<f64>, bounds: &Bounds) -> Solve {
+    let p = b.len();
+    let mut fixed: Vec<Option<f64>> = vec![None; p];
+    for _ in 0..=p {
+        let free: Vec<usize> = (0..p).filter(|&j| fixed[j].is_none()).collect();
+        let mut rhs = DVector::from_iterator(free.len(), free.iter().map(|&j| b[j]));
+        for (a, &j) in free.iter().enumerate() {
+            for (k, v) in fixed.iter().enumerate() {
+                if let Some(v) = v {
+                    rhs[a] -= g[(j, k)] * v;
+                }
+            }
+        }
+        let sub = DMatrix::from_fn(free.len(), free.len(), |a, c| g[(free[a], free[c])]);
+        let x = pseudo_inverse(&sub) * rhs;
+        let mut delta: Vec<f64> = fixed.iter().map(|v| v.unwrap_or(0.0)).collect();
+        for (a, &j) in free.iter().enumerate() {
+            delta[j] = x[a];
+        }
+        let worst = free
+            .iter()
+            .map(|&j| (j, (bounds.lo[j] - delta[j]).max(delta[j] - bounds.hi[j])))
+            .filter(|&(_, v)| v > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        match worst {
+            Some((j, _)) => fixed[j] = Some(delta[j].clamp(bounds.lo[j], bounds.hi[j])),
+            None => {
+                let at_bound = fixed.iter().map(Option::is_some).collect();
+                return Solve { delta, at_bound };
+            }
+        }
+    }
+    let delta: Vec<f64> = (0..p).map(|j| fixed[j].unwrap_or(0.0)).collect();
+    Solve { delta, at_bound: fixed.iter().map(Option::is_some).collect() }
+}
+
+/// Pseudo-inverse of a symmetric positive semi-definite matrix, Jacobi-scaled, dropping
+/// directions below 1e-10 of the largest singular value.
+pub fn pseudo_inverse(g: &DMatrix<f64>) -> DMatrix<f64> {
+    let p = g.nrows();
+    if p == 0 {
+        return DMatrix::zeros(0, 0);
+    }
+    let s: Vec<f64> = (0..p).map(|j| if g[(j, j)] > 0.0 { 1.0 / g[(j, j)].sqrt() } else { 0.0 }).collect();
+    let scaled = DMatrix::from_fn(p, p, |i, j| g[(i, j)] * s[i] * s[j]);
+    let svd = scaled.svd(true, true);
+    let tol = svd.singular_values.max() * 1e-10;
+    let inv = svd.pseudo_inverse(tol.max(1e-300)).unwrap_or_else(|_| DMatrix::zeros(p, p));
+    DMatrix::from_fn(p, p, |i, j| inv[(i, j)] * s[i] * s[j])
+}
+
+/// The Bayesian information criterion in effective samples: n_eff ln(SSE_eff / n_eff) + k ln n_eff.
+pub fn bic(sse_eff: f64, n_eff: f64, k: usize) -> f64 {
+    n_eff * (sse_eff.max(1e-300) / n_eff).ln() + k as f64 * n_eff.ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounded_solve_clamps_and_refits() {
+        // y = 2 x1 - 1 x2 with x2 bounded below by 0.
+        let g = DMatrix::from_row_slice(2, 2, &[1.0, 0.5, 0.5, 1.0]);
+        let truth = DVector::from_column_slice(&[2.0, -1.0]);
+        let b = &g * &truth;
+        let free = solve_bounded(&g, &b, &Bounds::free(2));
+        assert!((free.delta[0] - 2.0).abs() < 1e-9 && (free.delta[1] + 1.0).abs() < 1e-9);
+        let bounded = solve_bounded(&g, &b, &Bounds { lo: vec![f64::NEG_INFINITY, 0.0], hi: vec![f64::INFINITY; 2] });
+        assert_eq!(bounded.delta[1], 0.0);
+        assert!(bounded.at_bound[1] && !bounded.at_bound[0]);
+        assert!((bounded.delta[0] - 1.5).abs() < 1e-9);
+    }
+}

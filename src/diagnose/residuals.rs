@@ -1,0 +1,97 @@
+//! Measured versus predicted: the six residual channels, the rows they are trusted on, their
+//! noise floors, and the fit design (rows, folds, weights) built from them.
+
+use super::lsq::{Design, CH};
+use super::predict::{predict, Plant, Prediction};
+use super::samples::Samples;
+use super::signal::{correlation_time, moving_average, robust_sd};
+use super::Options;
+
+/// Residuals of one model along a recording.
+#[derive(Clone, Debug)]
+pub struct Residuals {
+    /// Measured channels per row: accelerometer (m/s², body), zero-phase derivative of the gyro
+    /// (rad/s², body).
+    pub measured: [Vec<f64>; CH],
+    /// Predicted channels per row.
+    pub predicted: [Vec<f64>; CH],
+    /// Measured minus predicted; NaN on rows not trusted.
+    pub residual: [Vec<f64>; CH],
+    /// Rows the residual is trusted on (away from gaps and recording ends).
+    pub valid: Vec<bool>,
+    /// Noise floor per channel (robust SD of the high-passed residual), channel unit.
+    pub noise: [f64; CH],
+    /// Correlation time of the noise per channel, rows.
+    pub tau: [f64; CH],
+    /// Collective thrust over mass of the prediction, m/s², per row.
+    pub collective: Vec<f64>,
+}
+
+/// Measured channels: accelerometer and the zero-phase derivative of the gyro.
+pub fn measured(s: &Samples) -> [Vec<f64>; CH] {
+    let acc = |c: usize| s.acc.iter().map(|a| a[c]).collect::<Vec<f64>>();
+    let dw = |c: usize| s.derivative.apply(&s.gyro.iter().map(|g| g[c]).collect::<Vec<f64>>());
+    [acc(0), acc(1), acc(2), dw(0), dw(1), dw(2)]
+}
+
+/// Rows away from segment ends by the derivative half-window, and after each segment start by the
+/// motor settling time (3 α_max + delay + half-window), where the motor state is not known.
+pub fn valid_rows(s: &Samples, plant: &Plant, opts: &Options) -> Vec<bool> {
+    let mut v = vec![false; s.len()];
+    let half = opts.derivative_half_window_s;
+    let settle = 3.0 * plant.alpha[0].max(plant.alpha[1]) + plant.delay + half + opts.settle_extra_s;
+    for seg in &s.segments {
+        let (t0, t1) = (s.t[seg.start], s.t[seg.end - 1]);
+        for k in seg.start..seg.end {
+            v[k] = s.t[k] - t0 >= settle && t1 - s.t[k] >= half;
+        }
+    }
+    v
+}
+
+/// Residuals of `plant` along the recording.
+pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[bool], opts: &Options) -> Residuals {
+    let p: Prediction = predict(plant, s);
+    let predicted = [p.acc[0].clone(), p.acc[1].clone(), p.acc[2].clone(), p.dw[0].clone(), p.dw[1].clone(), p.dw[2].clone()];
+    let residual: [Vec<f64>; CH] = core::array::from_fn(|c| {
+        (0..s.len()).map(|k| if valid[k] { meas[c][k] - predicted[c][k] } else { f64::NAN }).collect()
+    });
+    let mut noise = [0.0; CH];
+    let mut tau = [1.0; CH];
+    for c in 0..CH {
+        (noise[c], tau[c]) = noise_floor(s, &residual[c], opts);
+    }
+    Residuals { measured: meas.clone(), predicted, residual, valid: valid.to_vec(), noise, tau, collective: p.collective }
+}
+
+/// Noise floor and correlation time (rows) of a residual: the robust SD of the residual minus its
+/// centred moving average over `noise_window_s` (structure slower than that is removed, sparse
+/// fast structure does not move a median), corrected for the variance the average removes.
+pub fn noise_floor(s: &Samples, r: &[f64], opts: &Options) -> (f64, f64) {
+    let ma = moving_average(&s.t, r, &s.segments, opts.noise_window_s);
+    let hp: Vec<f64> = r.iter().zip(&ma).map(|(a, b)| a - b).collect();
+    let tau = correlation_time(&hp, 60);
+    let m = opts.noise_window_s * s.len() as f64 / s.duration().max(1e-9);
+    let sd = robust_sd(hp.iter().copied()) / (1.0 - tau / m).max(0.5).sqrt();
+    (sd.max(1e-9), tau)
+}
+
+/// Fit rows (valid rows thinned to at most `max_fit_rows`), contiguous time folds, weights 1/σ_c.
+pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
+    let valid: Vec<usize> = (0..s.len()).filter(|&k| res.valid[k]).collect();
+    let stride = valid.len().div_ceil(opts.max_fit_rows.max(1)).max(1);
+    let rows: Vec<usize> = valid.iter().step_by(stride).copied().collect();
+    let (t0, t1) = (s.t[0], s.t[s.len() - 1]);
+    let folds = opts.folds.max(2);
+    let fold = rows
+        .iter()
+        .map(|&k| ((((s.t[k] - t0) / (t1 - t0).max(1e-9)) * folds as f64) as usize).min(folds - 1))
+        .collect();
+    Design {
+        rows,
+        fold,
+        folds,
+        weight: res.noise.map(|n| 1.0 / n),
+        tau: res.tau.map(|t| (t / stride as f64).max(1.0)),
+    }
+}

@@ -1,0 +1,183 @@
+//! The recording prepared for the diagnosis: typed per-row values, optional channels with their
+//! missing cells filled, logging gaps found, and the zero-phase derivative operator built once.
+
+use super::signal::{segments, RowFilter, Segment};
+use super::{DiagnoseError, Options};
+use crate::recording::Recording;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+/// A recording in the form the diagnosis stages use. Frames as in the spec: body x forward, y
+/// left, z up; world z up; quaternions rotate body into world.
+#[derive(Clone, Debug)]
+pub struct Samples {
+    /// Sample times, s.
+    pub t: Vec<f64>,
+    /// Motor commands `u[rotor][row]`.
+    pub u: Vec<Vec<f64>>,
+    /// Gyro, rad/s, body.
+    pub gyro: Vec<Vector3<f64>>,
+    /// Accelerometer specific force, m/s², body.
+    pub acc: Vec<Vector3<f64>>,
+    /// Attitude, body into world.
+    pub q: Vec<UnitQuaternion<f64>>,
+    /// Velocity, m/s, world (missing cells interpolated), if recorded.
+    pub vel: Option<Vec<Vector3<f64>>>,
+    /// Height above ground (pos_z), m, if recorded.
+    pub height: Option<Vec<f64>>,
+    /// Battery voltage, V, if recorded.
+    pub vbat: Option<Vec<f64>>,
+    /// Rotor speeds `w[rotor][row]`, rad/s, if recorded.
+    pub w: Option<Vec<Vec<f64>>>,
+    /// Rotor accelerations, rad/s² (central differences within segments), if speeds are recorded.
+    pub w_dot: Option<Vec<Vec<f64>>>,
+    /// Runs of rows without logging gaps.
+    pub segments: Vec<Segment>,
+    /// The zero-phase derivative (local quadratic) operator.
+    pub derivative: RowFilter,
+    /// Notes for the report (channels dropped, gaps found).
+    pub notes: Vec<String>,
+}
+
+impl Samples {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// `true` without rows.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Duration, s.
+    pub fn duration(&self) -> f64 {
+        self.t.last().copied().unwrap_or(0.0) - self.t.first().copied().unwrap_or(0.0)
+    }
+
+    /// Number of rotors.
+    pub fn rotors(&self) -> usize {
+        self.u.len()
+    }
+
+    /// Prepares a recording for `rotors` rotors.
+    pub fn new(rec: &Recording, rotors: usize, opts: &Options) -> Result<Samples, DiagnoseError> {
+        check_shape(rec, rotors)?;
+        let n = rec.len();
+        let v3 = |c: &[Vec<f64>; 3], k: usize| Vector3::new(c[0][k], c[1][k], c[2][k]);
+        let q = (0..n)
+            .map(|k| {
+                UnitQuaternion::from_quaternion(Quaternion::new(rec.q[0][k], rec.q[1][k], rec.q[2][k], rec.q[3][k]))
+            })
+            .collect();
+        let segments = segments(&rec.t, opts.gap_factor);
+        let mut notes = Vec::new();
+        if segments.len() > 1 {
+            notes.push(format!("{} logging gaps: no derivative or fit across them", segments.len() - 1));
+        }
+        let mut optional = |name: &str, col: &[f64]| {
+            let filled = fill_missing(col);
+            if filled.is_none() {
+                notes.push(format!("`{name}` is missing on more than half of the rows: not used"));
+            }
+            filled
+        };
+        let vel = match &rec.vel {
+            Some(c) => match (optional("vel_x", &c[0]), optional("vel_y", &c[1]), optional("vel_z", &c[2])) {
+                (Some(x), Some(y), Some(z)) => Some((0..n).map(|k| Vector3::new(x[k], y[k], z[k])).collect()),
+                _ => None,
+            },
+            None => None,
+        };
+        let height = rec.pos.as_ref().and_then(|p| optional("pos_z", &p[2]));
+        let vbat = rec.vbat.as_ref().and_then(|v| optional("vbat", v));
+        let w: Option<Vec<Vec<f64>>> =
+            rec.w.as_ref().and_then(|w| w.iter().enumerate().map(|(i, c)| optional(&format!("w{}", i + 1), c)).collect());
+        let w_dot = w.as_ref().map(|w| w.iter().map(|c| central_difference(&rec.t, c, &segments)).collect());
+        let min_side = opts.derivative_min_side;
+        let derivative = RowFilter::derivative(&rec.t, &segments, opts.derivative_half_window_s, min_side);
+        Ok(Samples {
+            t: rec.t.clone(),
+            u: rec.u.clone(),
+            gyro: (0..n).map(|k| v3(&rec.gyro, k)).collect(),
+            acc: (0..n).map(|k| v3(&rec.acc, k)).collect(),
+            q,
+            vel,
+            height,
+            vbat,
+            w,
+            w_dot,
+            segments,
+            derivative,
+            notes,
+        })
+    }
+
+    /// Body-frame velocity at row `k`, m/s (zero without velocity).
+    pub fn body_velocity(&self, k: usize) -> Vector3<f64> {
+        match &self.vel {
+            Some(v) => self.q[k].inverse_transform_vector(&v[k]),
+            None => Vector3::zeros(),
+        }
+    }
+}
+
+fn check_shape(rec: &Recording, rotors: usize) -> Result<(), DiagnoseError> {
+    let n = rec.len();
+    let bad = |what: &str| Err(DiagnoseError::InvalidRecording(what.to_string()));
+    if rec.u.len() != rotors {
+        return Err(DiagnoseError::InvalidRecording(format!(
+            "{} motor command columns for a model with {rotors} rotors",
+            rec.u.len()
+        )));
+    }
+    let cols = rec.u.iter().chain(&rec.gyro).chain(&rec.acc).chain(&rec.q);
+    if cols.clone().any(|c| c.len() != n) {
+        return bad("columns of unequal length");
+    }
+    if cols.flat_map(|c| c.iter()).any(|x| !x.is_finite()) {
+        return bad("a required column holds a non-finite value");
+    }
+    if rec.t.windows(2).any(|w| !(w[1] > w[0])) || rec.t.iter().any(|t| !t.is_finite()) {
+        return bad("time is not strictly increasing");
+    }
+    Ok(())
+}
+
+/// Linear interpolation over missing (non-finite) cells, holding the first and last values;
+/// `None` when more than half of the cells are missing.
+pub fn fill_missing(x: &[f64]) -> Option<Vec<f64>> {
+    let known: Vec<usize> = (0..x.len()).filter(|&k| x[k].is_finite()).collect();
+    if known.len() * 2 < x.len() || known.is_empty() {
+        return None;
+    }
+    let mut out = x.to_vec();
+    let mut prev: Option<usize> = None;
+    for &k in &known {
+        match prev {
+            None => out[..k].fill(x[k]),
+            Some(p) => {
+                for (j, o) in out.iter_mut().enumerate().take(k).skip(p + 1) {
+                    *o = x[p] + (x[k] - x[p]) * (j - p) as f64 / (k - p) as f64;
+                }
+            }
+        }
+        prev = Some(k);
+    }
+    let last = *known.last()?;
+    let v = x[last];
+    out[last..].fill(v);
+    Some(out)
+}
+
+/// Central differences within segments (one-sided at segment ends), per second.
+pub fn central_difference(t: &[f64], x: &[f64], segs: &[Segment]) -> Vec<f64> {
+    let mut out = vec![0.0; x.len()];
+    for s in segs.iter().filter(|s| s.len() > 1) {
+        for (k, o) in out.iter_mut().enumerate().take(s.end).skip(s.start) {
+            let a = if k > s.start { k - 1 } else { k };
+            let b = if k + 1 < s.end { k + 1 } else { k };
+            *o = (x[b] - x[a]) / (t[b] - t[a]);
+        }
+    }
+    out
+}

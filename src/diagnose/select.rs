@@ -1,0 +1,407 @@
+//! Explain: screen every hypothesis on the current residual, add the best by forward selection
+//! (refitting the whole selection jointly through the full prediction after each addition), and
+//! keep an addition only if it is significant on held-out data, physically plausible and not
+//! pinned at a bound. Near-equal alternatives are recorded as confounded.
+
+use super::engine::{apply_step, delta_bounds, effects_of, Engine, Selected};
+use super::hypotheses::{aero, rotors, Context, Hypothesis};
+use super::lsq::{Bounds, FoldStats, CH};
+use super::Options;
+use crate::physics::effects::Window;
+
+/// A hypothesis linearised at its own best fit on the current residual: r_new ≈ r − offset − X δ.
+#[derive(Clone)]
+pub struct Candidate {
+    /// Hypothesis and linearisation point θ*.
+    pub sel: Selected,
+    /// Change of the prediction from θ0 to θ* at the fit rows (empty when θ* = θ0).
+    pub offset: Vec<f64>,
+    /// Jacobian columns at θ*.
+    pub cols: Vec<Vec<f64>>,
+}
+
+/// The selection at a fitted point, linearised for held-out scoring.
+#[derive(Clone)]
+pub struct LinState {
+    /// Selected hypotheses.
+    pub sel: Vec<Selected>,
+    /// Fit-row residual at the selection's parameters.
+    pub r: Vec<f64>,
+    /// Jacobian columns of the selection's parameters.
+    pub cols: Vec<Vec<f64>>,
+}
+
+/// Held-out whitened SSE per fold and channel, and the fold solutions.
+#[derive(Clone, Debug)]
+pub struct Cv {
+    /// `sse[fold][channel]`.
+    pub sse: Vec<[f64; CH]>,
+    /// Fold solutions δ (selection columns first, then the candidate's).
+    pub delta: Vec<Vec<f64>>,
+}
+
+/// The score of a hypothesis against the current selection.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Score {
+    /// Label of the hypothesis.
+    pub label: String,
+    /// Held-out improvement, whitened and divided by each channel's correlation time.
+    pub gain: f64,
+    /// Significance threshold the gain must beat.
+    pub threshold: f64,
+    /// Change of the information criterion (negative favours the hypothesis).
+    pub delta_bic: f64,
+    /// Folds whose held-out error improved.
+    pub folds_improved: usize,
+    /// Why it was not kept, if it was not.
+    pub rejected: Option<String>,
+}
+
+/// The outcome of the explain stage.
+pub struct Selection {
+    /// Final linearised state of the selection.
+    pub state: LinState,
+    /// Scores of every hypothesis in the first round (against the nominal model).
+    pub screening: Vec<Score>,
+    /// Pairs of hypotheses that explain the data about equally well: (kept, alternative).
+    pub confounded: Vec<(String, String)>,
+}
+
+impl Engine<'_> {
+    fn cv(&self, cols: &[&[f64]], target: &[f64], bounds: &Bounds) -> Cv {
+        let stats = FoldStats::new(&self.design, cols, target);
+        let (sse, sols) = stats.cross_validate(bounds);
+        Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect() }
+    }
+
+    /// Held-out SSE of the selection alone.
+    pub fn cv_state(&self, st: &LinState) -> Cv {
+        let cols: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
+        self.cv(&cols, &st.r, &delta_bounds(&st.sel))
+    }
+
+    /// Held-out SSE of the selection plus a candidate (linearised).
+    fn cv_with(&self, st: &LinState, c: &Candidate) -> Cv {
+        let target: Vec<f64> = if c.offset.is_empty() {
+            st.r.clone()
+        } else {
+            st.r.iter().zip(&c.offset).map(|(r, o)| r - o).collect()
+        };
+        let cols: Vec<&[f64]> = st.cols.iter().chain(&c.cols).map(|c| c.as_slice()).collect();
+        let bounds = delta_bounds(&st.sel).join(&delta_bounds(std::slice::from_ref(&c.sel)));
+        self.cv(&cols, &target, &bounds)
+    }
+
+    /// Gain of `with` over `base`: per fold, summed over channels, divided by τ_c.
+    fn fold_gains(&self, base: &Cv, with: &Cv) -> Vec<f64> {
+        base.sse
+            .iter()
+            .zip(&with.sse)
+            .map(|(b, w)| (0..CH).map(|c| (b[c] - w[c]) / self.design.tau[c]).sum())
+            .collect()
+    }
+
+    /// The significance threshold for `p` added parameters.
+    fn threshold(&self, p: usize, opts: &Options) -> f64 {
+        opts.significance * p as f64 * self.design.effective_samples().max(2.0).ln()
+    }
+
+    fn score(&self, label: &str, p: usize, base: &Cv, with: &Cv, opts: &Options) -> Score {
+        let g = self.fold_gains(base, with);
+        let gain: f64 = g.iter().sum();
+        let n = self.design.effective_samples().max(2.0);
+        let sse = |cv: &Cv| -> f64 { cv.sse.iter().map(|s| (0..CH).map(|c| s[c] / self.design.tau[c]).sum::<f64>()).sum() };
+        let delta_bic = super::lsq::bic(sse(with), n, p) - super::lsq::bic(sse(base), n, 0);
+        Score {
+            label: label.to_string(),
+            gain,
+            threshold: self.threshold(p, opts),
+            delta_bic,
+            folds_improved: g.iter().filter(|&&x| x > 0.0).count(),
+            rejected: None,
+        }
+    }
+
+    /// The prediction change from the no-effect point to θ, and the Jacobian at θ.
+    fn linearise(&self, base_sel: &[Selected], cand: Selected, base_pred: &[f64]) -> Option<Candidate> {
+        let mut all = base_sel.to_vec();
+        all.push(cand.clone());
+        let pred = self.predict_fit(&effects_of(&all))?;
+        let offset = if cand.theta == cand.hyp.theta0 {
+            Vec::new()
+        } else {
+            pred.iter().zip(base_pred).map(|(a, b)| a - b).collect()
+        };
+        let cols = self.jacobian(&all[all.len() - 1..], &pred);
+        Some(Candidate { sel: cand, offset, cols })
+    }
+
+    /// Screens one hypothesis against the nominal: linear ones at θ0, nonlinear ones from the best
+    /// of their starting points refined by Levenberg–Marquardt.
+    fn screen(&self, h: &Hypothesis, base_pred: &[f64], r0_sse: f64) -> Option<Candidate> {
+        let mut start = Selected { hyp: h.clone(), theta: h.theta0.clone() };
+        if h.nonlinear {
+            let mut best = r0_sse;
+            for s in &h.starts {
+                let trial = Selected { hyp: h.clone(), theta: s.clone() };
+                if let Some(r) = self.residual_fit(&effects_of(std::slice::from_ref(&trial))) {
+                    let sse = self.wsse(&r);
+                    if sse < best {
+                        best = sse;
+                        start = trial;
+                    }
+                }
+            }
+            start = self.refine(vec![start.clone()], 4).map(|(s, _)| s[0].clone()).unwrap_or(start);
+        }
+        self.linearise(&[], start, base_pred)
+    }
+}
+
+/// Runs the explain stage.
+pub fn explain(
+    eng: &Engine<'_>,
+    ctx: &Context<'_>,
+    hyps: &[Hypothesis],
+    opts: &Options,
+    progress: &mut dyn FnMut(f64),
+) -> Option<Selection> {
+    let base_pred = eng.predict_fit(&[])?;
+    let meas = eng.measured_fit();
+    let r0: Vec<f64> = meas.iter().zip(&base_pred).map(|(m, p)| m - p).collect();
+    let r0_sse = eng.wsse(&r0);
+    let mut cands = Vec::new();
+    for (i, h) in hyps.iter().enumerate() {
+        if let Some(c) = eng.screen(h, &base_pred, r0_sse) {
+            cands.push(c);
+        }
+        progress(0.6 * (i + 1) as f64 / hyps.len() as f64);
+    }
+    let mut state = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
+    let mut screening = Vec::new();
+    let mut confounded = Vec::new();
+    for round in 0..opts.max_effects {
+        let base_cv = eng.cv_state(&state);
+        let mut pool: Vec<Candidate> =
+            cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.id == c.sel.hyp.id)).cloned().collect();
+        pool.extend(time_limited(eng, ctx, &state, &cands));
+        let mut scored: Vec<(Score, Candidate)> = pool
+            .into_iter()
+            .map(|c| {
+                let cv = eng.cv_with(&state, &c);
+                (eng.score(&c.sel.hyp.label, c.sel.theta.len(), &base_cv, &cv, opts), c)
+            })
+            .collect();
+        scored.sort_by(|a, b| (b.0.gain - b.0.threshold).total_cmp(&(a.0.gain - a.0.threshold)));
+        if round == 0 {
+            screening = scored.iter().map(|(s, c)| with_plausibility(s.clone(), c)).collect();
+        }
+        let mut accepted = None;
+        for (s, c) in scored.iter().take(opts.tries_per_round) {
+            if s.gain <= s.threshold {
+                break;
+            }
+            if let Some((next, score)) = try_add(eng, &state, c, &base_cv, opts) {
+                if score.rejected.is_none() {
+                    accepted = Some((next, s.clone(), c.clone()));
+                    break;
+                }
+                mark(&mut screening, &score);
+            }
+        }
+        let Some((next, s, c)) = accepted else { break };
+        confounded.extend(confounds(eng, &next, &s, &c, &scored, opts));
+        state = next;
+        progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
+    }
+    Some(Selection { state, screening, confounded })
+}
+
+fn with_plausibility(mut s: Score, c: &Candidate) -> Score {
+    if let Err(e) = (c.sel.hyp.check)(&c.sel.theta) {
+        if s.gain > s.threshold {
+            s.rejected = Some(e);
+        }
+    }
+    s
+}
+
+fn mark(screening: &mut [Score], s: &Score) {
+    if let Some(x) = screening.iter_mut().find(|x| x.label == s.label) {
+        x.rejected = s.rejected.clone();
+    }
+}
+
+/// Adds a candidate, refits the selection jointly, and scores the result exactly.
+fn try_add(eng: &Engine<'_>, st: &LinState, c: &Candidate, base_cv: &Cv, opts: &Options) -> Option<(LinState, Score)> {
+    let mut sel = st.sel.clone();
+    sel.push(c.sel.clone());
+    // Start from the joint linear solution so that the refinement begins near the optimum.
+    let joint = eng.cv_with(st, c);
+    let _ = joint;
+    let (sel, r) = eng.refine(sel, opts.refine_iterations)?;
+    let pred: Vec<f64> = eng.measured_fit().iter().zip(&r).map(|(m, r)| m - r).collect();
+    let cols = eng.jacobian(&sel, &pred);
+    let next = LinState { sel, r, cols };
+    let cv = eng.cv_state(&next);
+    let added = next.sel.last()?;
+    let mut score = eng.score(&added.hyp.label, added.theta.len(), base_cv, &cv, opts);
+    score.rejected = acceptance(eng, &next, &score, opts);
+    Some((next, score))
+}
+
+/// Why the last hypothesis of a refitted selection must not be kept, if it must not.
+fn acceptance(eng: &Engine<'_>, st: &LinState, score: &Score, opts: &Options) -> Option<String> {
+    if score.gain <= score.threshold {
+        return Some(format!("held-out gain {:.1} below the threshold {:.1}", score.gain, score.threshold));
+    }
+    if score.delta_bic >= 0.0 {
+        return Some("the information criterion does not improve".into());
+    }
+    if score.folds_improved + opts.folds_allowed_worse < eng.design.folds && !time_limited_label(&score.label) {
+        return Some(format!("improves only {} of {} held-out folds", score.folds_improved, eng.design.folds));
+    }
+    for s in &st.sel {
+        if let Err(e) = (s.hyp.check)(&s.theta) {
+            return Some(format!("{}: {e}", s.hyp.label));
+        }
+        if s.hyp.pinned(&s.theta, &physical_bounds(s.hyp.id)) {
+            return Some(format!("{}: pinned at a bound of the search", s.hyp.label));
+        }
+    }
+    None
+}
+
+fn time_limited_label(label: &str) -> bool {
+    label.contains("windowed") || label.starts_with("rotor_fault")
+}
+
+/// Which parameters of an effect have physical (not search) bounds, so landing there is fine.
+fn physical_bounds(id: &str) -> Vec<bool> {
+    match id {
+        "rotor_drag" => vec![true; 3],
+        "body_drag" | "motor_delay" | "rotor_inertia" | "ground_effect" => vec![true],
+        _ => Vec::new(),
+    }
+}
+
+/// Alternatives that explained the data nearly as well as the accepted candidate but add
+/// nothing after it.
+fn confounds(
+    eng: &Engine<'_>,
+    next: &LinState,
+    s: &Score,
+    c: &Candidate,
+    scored: &[(Score, Candidate)],
+    opts: &Options,
+) -> Vec<(String, String)> {
+    let after = eng.cv_state(next);
+    let mut out = Vec::new();
+    for (o, oc) in scored {
+        let same = oc.sel.hyp.id == c.sel.hyp.id || next.sel.iter().any(|x| x.hyp.id == oc.sel.hyp.id);
+        if same || o.gain < opts.confound_ratio * s.gain || (oc.sel.hyp.check)(&oc.sel.theta).is_err() {
+            continue;
+        }
+        let cv = eng.cv_with(next, oc);
+        let extra = eng.score(&o.label, oc.sel.theta.len(), &after, &cv, opts);
+        if extra.gain < extra.threshold {
+            out.push((c.sel.hyp.id.to_string(), oc.sel.hyp.id.to_string()));
+        }
+    }
+    out
+}
+
+/// Time-limited candidates found on the current residual: a rotor fault (a step in one rotor's
+/// thrust) and an external force acting within windows.
+fn time_limited(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, cands: &[Candidate]) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    if let Some(fit) = cands.iter().find(|c| c.sel.hyp.id == "rotor_fitness") {
+        if !st.sel.iter().any(|s| s.hyp.id == "rotor_fault") {
+            out.extend(fault_candidate(eng, ctx, st, fit));
+        }
+    }
+    if let Some(force) = cands.iter().find(|c| c.sel.hyp.label == "external_force") {
+        if !st.sel.iter().any(|s| s.hyp.id == "external_force") {
+            out.extend(windowed_force(eng, ctx, st, force));
+        }
+    }
+    out
+}
+
+fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Candidate) -> Option<Candidate> {
+    let d = &eng.design;
+    let (t0, t1) = (ctx.samples.t[0], ctx.samples.t[ctx.samples.len() - 1]);
+    let margin = 0.05 * (t1 - t0);
+    let mut best: Option<(f64, usize, usize)> = None;
+    for (i, col) in fit.cols.iter().enumerate() {
+        let (mut sxr, mut sxx) = (0.0, 0.0);
+        for row in (0..d.len()).rev() {
+            for c in 0..CH {
+                let w2 = d.weight[c] * d.weight[c] / d.tau[c];
+                let (x, r) = (col[row * CH + c], st.r[row * CH + c]);
+                if r.is_finite() {
+                    sxr += w2 * x * r;
+                    sxx += w2 * x * x;
+                }
+            }
+            let t = ctx.samples.t[d.rows[row]];
+            if sxx > 0.0 && t > t0 + margin && t < t1 - margin && sxr < 0.0 {
+                let gain = sxr * sxr / sxx;
+                if best.is_none_or(|b| gain > b.0) {
+                    best = Some((gain, i, row));
+                }
+            }
+        }
+    }
+    let (_, i, row) = best?;
+    let onset = ctx.samples.t[d.rows[row]];
+    let g0 = ctx.model.fitness()[i];
+    let hyp = rotors::rotor_fault(i + 1, onset, t1);
+    let cols = vec![(0..d.len() * CH)
+        .map(|k| if ctx.samples.t[d.rows[k / CH]] >= onset { g0 * fit.cols[i][k] } else { 0.0 })
+        .collect()];
+    Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
+}
+
+fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Candidate) -> Option<Candidate> {
+    let d = &eng.design;
+    let s = ctx.samples;
+    let times: Vec<f64> = d.rows.iter().map(|&k| s.t[k]).collect();
+    let world: Vec<[f64; 3]> = d
+        .rows
+        .iter()
+        .enumerate()
+        .map(|(row, &k)| {
+            let r = nalgebra::Vector3::new(st.r[row * CH], st.r[row * CH + 1], st.r[row * CH + 2]);
+            let w = s.q[k].transform_vector(&r);
+            [w.x, w.y, w.z]
+        })
+        .collect();
+    let windows = force_windows(&times, &world, eng, ctx)?;
+    let inside = |t: f64| windows.iter().any(|w| t >= w[0] && t <= w[1]);
+    let hyp = aero::external_force(ctx, Some(windows.clone()));
+    let cols =
+        force.cols.iter().map(|c| (0..c.len()).map(|k| if inside(times[k / CH]) { c[k] } else { 0.0 }).collect()).collect();
+    Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
+}
+
+/// Windows where the world-frame residual acceleration, averaged over 0.5 s, stands out.
+fn force_windows(times: &[f64], world: &[[f64; 3]], eng: &Engine<'_>, ctx: &Context<'_>) -> Option<Vec<Window>> {
+    let segs = super::signal::segments(times, 1e9);
+    let avg: Vec<Vec<f64>> =
+        (0..3).map(|c| super::signal::moving_average(times, &world.iter().map(|w| w[c]).collect::<Vec<_>>(), &segs, 0.5)).collect();
+    let mag: Vec<f64> = (0..times.len()).map(|k| (avg[0][k].powi(2) + avg[1][k].powi(2) + avg[2][k].powi(2)).sqrt()).collect();
+    let per = times.len() as f64 / (times[times.len() - 1] - times[0]).max(1e-9) * 0.5;
+    let sigma = (0..3).map(|c| 1.0 / eng.design.weight[c]).fold(0.0, f64::max) * (eng.design.tau[0] / per).sqrt();
+    let peak = mag.iter().copied().fold(0.0, f64::max);
+    let thr = (6.0 * sigma).max(0.3 * peak);
+    let windows = super::locate::runs(times, &mag.iter().map(|&m| m > thr).collect::<Vec<_>>(), 0.5, 0.3);
+    let covered: f64 = windows.iter().map(|w| w[1] - w[0]).sum();
+    let span = ctx.samples.duration();
+    (!windows.is_empty() && covered < 0.85 * span).then_some(windows)
+}
+
+/// Applies a solution δ to a linearised state's selection (used for fold-wise corrected models).
+pub fn shifted(st: &LinState, delta: &[f64]) -> Vec<Selected> {
+    apply_step(&st.sel, delta)
+}

@@ -1,0 +1,301 @@
+//! Signal processing on irregularly sampled recordings: segments between logging gaps, the
+//! zero-phase local-polynomial derivative, centred moving averages, robust statistics.
+//!
+//! Nothing here works across a gap: every window stays inside one [`Segment`].
+
+/// A run of rows `[start, end)` with no logging gap inside.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Segment {
+    /// First row.
+    pub start: usize,
+    /// One past the last row.
+    pub end: usize,
+}
+
+impl Segment {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.end - self.start
+    }
+
+    /// `true` when the segment has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.end == self.start
+    }
+}
+
+/// Median of the sample intervals, s (0 for fewer than two rows).
+pub fn median_interval(t: &[f64]) -> f64 {
+    let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    median(&mut dt)
+}
+
+/// Splits the rows at logging gaps: an interval longer than `gap_factor` × the median interval
+/// starts a new segment.
+pub fn segments(t: &[f64], gap_factor: f64) -> Vec<Segment> {
+    if t.is_empty() {
+        return Vec::new();
+    }
+    let limit = gap_factor * median_interval(t);
+    let mut out = Vec::new();
+    let mut start = 0;
+    for k in 1..t.len() {
+        if t[k] - t[k - 1] > limit {
+            out.push(Segment { start, end: k });
+            start = k;
+        }
+    }
+    out.push(Segment { start, end: t.len() });
+    out
+}
+
+/// A linear operator on a signal given by per-row weights over a contiguous window of rows:
+/// `y[k] = Σ_j w[k][j] x[first[k] + j]`. Rows whose window could not be formed give NaN.
+#[derive(Clone, Debug)]
+pub struct RowFilter {
+    first: Vec<usize>,
+    offset: Vec<usize>,
+    weights: Vec<f64>,
+}
+
+impl RowFilter {
+    /// The zero-phase derivative of a local quadratic fitted by least squares to the samples within
+    /// `half_window` s on each side (Savitzky–Golay on irregular samples), never across a segment
+    /// boundary. At least `min_side` samples on each side are used (more on the other side near a
+    /// segment edge, which keeps the estimate unbiased for quadratic signals). Output unit: input
+    /// unit per second.
+    pub fn derivative(t: &[f64], segs: &[Segment], half_window: f64, min_side: usize) -> RowFilter {
+        let mut f = RowFilter { first: vec![0; t.len()], offset: vec![0; t.len() + 1], weights: Vec::new() };
+        for s in segs {
+            for k in s.start..s.end {
+                let (a, b) = window(t, s, k, half_window, min_side);
+                f.first[k] = a;
+                f.offset[k] = f.weights.len();
+                match quadratic_slope_weights(&t[a..b], t[k]) {
+                    Some(w) => f.weights.extend(w),
+                    None => f.weights.extend(std::iter::repeat_n(f64::NAN, b - a)),
+                }
+                f.offset[k + 1] = f.weights.len();
+            }
+        }
+        f
+    }
+
+    /// Applies the filter to `x` (one value per row).
+    pub fn apply(&self, x: &[f64]) -> Vec<f64> {
+        (0..self.first.len()).map(|k| self.apply_at(x, k)).collect()
+    }
+
+    /// The filtered value at row `k`.
+    #[inline]
+    pub fn apply_at(&self, x: &[f64], k: usize) -> f64 {
+        let w = &self.weights[self.offset[k]..self.offset[k + 1]];
+        let a = self.first[k];
+        w.iter().zip(&x[a..a + w.len()]).map(|(w, x)| w * x).sum()
+    }
+
+    /// Σ w² at row `k`: the factor by which white noise variance is multiplied.
+    pub fn noise_gain(&self, k: usize) -> f64 {
+        self.weights[self.offset[k]..self.offset[k + 1]].iter().map(|w| w * w).sum()
+    }
+}
+
+/// Rows `[a, b)` of the window around `k` in segment `s`.
+fn window(t: &[f64], s: &Segment, k: usize, half: f64, min_side: usize) -> (usize, usize) {
+    let mut a = k;
+    while a > s.start && (t[k] - t[a - 1] <= half || k - a < min_side) {
+        a -= 1;
+    }
+    let mut b = k + 1;
+    while b < s.end && (t[b] - t[k] <= half || b - k - 1 < min_side) {
+        b += 1;
+    }
+    // Near an edge, borrow from the other side to keep 2 min_side + 1 samples.
+    let want = 2 * min_side + 1;
+    while b - a < want && b < s.end {
+        b += 1;
+    }
+    while b - a < want && a > s.start {
+        a -= 1;
+    }
+    (a, b)
+}
+
+/// Weights w_j with Σ w_j y_j = the slope at `tc` of the least-squares quadratic through (t_j, y_j).
+fn quadratic_slope_weights(t: &[f64], tc: f64) -> Option<Vec<f64>> {
+    if t.len() < 3 {
+        return None;
+    }
+    let scale = t.iter().map(|&x| (x - tc).abs()).fold(0.0, f64::max).max(1e-9);
+    let mut m = [[0.0f64; 3]; 3];
+    for &x in t {
+        let s = (x - tc) / scale;
+        let b = [1.0, s, s * s];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += b[i] * b[j];
+            }
+        }
+    }
+    let inv = invert3(&m)?;
+    Some(
+        t.iter()
+            .map(|&x| {
+                let s = (x - tc) / scale;
+                (inv[1][0] + inv[1][1] * s + inv[1][2] * s * s) / scale
+            })
+            .collect(),
+    )
+}
+
+fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let mat = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let inv = mat.try_inverse()?;
+    if !inv.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    Some(core::array::from_fn(|i| core::array::from_fn(|j| inv[(i, j)])))
+}
+
+/// The centred moving average of `x` over `width` s within each segment (rows with a NaN value
+/// are skipped; a window with no value gives NaN).
+pub fn moving_average(t: &[f64], x: &[f64], segs: &[Segment], width: f64) -> Vec<f64> {
+    let mut out = vec![f64::NAN; x.len()];
+    let half = 0.5 * width;
+    for s in segs {
+        let (mut sum, mut cnt) = (0.0, 0usize);
+        let (mut a, mut b) = (s.start, s.start);
+        for k in s.start..s.end {
+            while b < s.end && t[b] <= t[k] + half {
+                if x[b].is_finite() {
+                    sum += x[b];
+                    cnt += 1;
+                }
+                b += 1;
+            }
+            while t[a] < t[k] - half {
+                if x[a].is_finite() {
+                    sum -= x[a];
+                    cnt -= 1;
+                }
+                a += 1;
+            }
+            if cnt > 0 {
+                out[k] = sum / cnt as f64;
+            }
+        }
+    }
+    out
+}
+
+/// Median of the values (reorders them); 0 for none.
+pub fn median(x: &mut [f64]) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    let n = x.len();
+    let (_, m, _) = x.select_nth_unstable_by(n / 2, f64::total_cmp);
+    *m
+}
+
+/// The robust standard deviation 1.4826 × median absolute deviation of the finite values.
+pub fn robust_sd(x: impl Iterator<Item = f64>) -> f64 {
+    let mut v: Vec<f64> = x.filter(|v| v.is_finite()).collect();
+    if v.is_empty() {
+        return 0.0;
+    }
+    let m = median(&mut v);
+    let mut dev: Vec<f64> = v.iter().map(|x| (x - m).abs()).collect();
+    1.4826 * median(&mut dev)
+}
+
+/// Integrated autocorrelation time of a sequence, in samples (1 for white noise): 1 + 2 Σ ρ_k,
+/// summed while ρ_k > 0.05, at most `max_lag` lags, clamped to [1, max_lag].
+pub fn correlation_time(x: &[f64], max_lag: usize) -> f64 {
+    let v: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
+    let n = v.len();
+    if n < 8 {
+        return 1.0;
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
+    if var <= 0.0 {
+        return 1.0;
+    }
+    let mut tau = 1.0;
+    for lag in 1..max_lag.min(n / 4) {
+        let c: f64 = (lag..n).map(|k| (v[k] - mean) * (v[k - lag] - mean)).sum::<f64>() / var;
+        if c <= 0.05 {
+            break;
+        }
+        tau += 2.0 * c;
+    }
+    tau.clamp(1.0, max_lag as f64)
+}
+
+/// Pearson correlation of the pairs where both values are finite (0 when undefined).
+pub fn correlation(x: &[f64], y: &[f64]) -> f64 {
+    let (mut n, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        if a.is_finite() && b.is_finite() {
+            n += 1.0;
+            sx += a;
+            sy += b;
+        }
+    }
+    if n < 3.0 {
+        return 0.0;
+    }
+    let (mx, my) = (sx / n, sy / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        if a.is_finite() && b.is_finite() {
+            sxy += (a - mx) * (b - my);
+            sxx += (a - mx) * (a - mx);
+            syy += (b - my) * (b - my);
+        }
+    }
+    if sxx <= 0.0 || syy <= 0.0 {
+        0.0
+    } else {
+        sxy / (sxx * syy).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derivative_is_exact_for_quadratics_on_irregular_samples_and_stops_at_gaps() {
+        let mut t = Vec::new();
+        let mut x = 0.0;
+        for k in 0..200 {
+            x += 0.004 + 0.001 * ((k * 7919) % 13) as f64 / 13.0;
+            if k == 100 {
+                x += 0.2;
+            }
+            t.push(x);
+        }
+        let segs = segments(&t, 3.0);
+        assert_eq!(segs.len(), 2);
+        let d = RowFilter::derivative(&t, &segs, 0.03, 2);
+        let y: Vec<f64> = t.iter().map(|&s| 1.0 + 2.0 * s - 3.0 * s * s).collect();
+        let dy = d.apply(&y);
+        for (k, &s) in t.iter().enumerate() {
+            assert!((dy[k] - (2.0 - 6.0 * s)).abs() < 1e-6, "row {k}: {} vs {}", dy[k], 2.0 - 6.0 * s);
+        }
+    }
+
+    #[test]
+    fn robust_statistics() {
+        let x: Vec<f64> = (0..1001).map(|k| k as f64).collect();
+        assert_eq!(median(&mut x.clone()), 500.0);
+        assert!((robust_sd(x.iter().copied()) - 1.4826 * 250.0).abs() < 1.0);
+        let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.01).collect();
+        let segs = segments(&t, 3.0);
+        let ma = moving_average(&t, &vec![2.0; 100], &segs, 0.1);
+        assert!(ma.iter().all(|&v| (v - 2.0).abs() < 1e-12));
+        assert!((correlation(&x, &x) - 1.0).abs() < 1e-12);
+    }
+}
