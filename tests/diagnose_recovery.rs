@@ -65,7 +65,7 @@ both_levels!(drag_torque_curve_clean, drag_torque_curve_vibrating, |n, s| {
 });
 
 both_levels!(thrust_curve_clean, thrust_curve_vibrating, |n, s| {
-    let truth = [0.6, 1.0, 1.2];
+    let truth = [0.6, 1.25, 1.2];
     let d = run(&[Effect::ThrustCurve { thrust: truth }], n, s);
     let got = Quadratic::from_array(<[f64; 3]>::try_from(array(named(&d, "thrust_curve"), "thrust")).unwrap());
     let want = Quadratic::from_array(truth);
@@ -173,6 +173,6 @@ both_levels!(acc_bias_clean, acc_bias_vibrating, |n, s| {
 });
 
 both_levels!(rotor_inertia_clean, rotor_inertia_vibrating, |n, s| {
-    let d = run(&[Effect::RotorInertia { j_rotor: 3e-5 }], n, s);
-    close("j_rotor", number(named(&d, "rotor_inertia"), "j_rotor"), 3e-5, 0.25, 0.0);
+    let d = run(&[Effect::RotorInertia { j_rotor: 5e-6 }], n, s);
+    close("j_rotor", number(named(&d, "rotor_inertia"), "j_rotor"), 5e-6, 0.25, 0.0);
 });

@@ -378,6 +378,7 @@ fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Ca
         })
         .collect();
     let windows = force_windows(&times, &world, eng, ctx)?;
+    let windows = refine_windows(eng, &times, &force.cols, &st.r, windows);
     let inside = |t: f64| windows.iter().any(|w| t >= w[0] && t <= w[1]);
     let hyp = aero::external_force(ctx, Some(windows.clone()));
     let cols =
@@ -399,6 +400,52 @@ fn force_windows(times: &[f64], world: &[[f64; 3]], eng: &Engine<'_>, ctx: &Cont
     let covered: f64 = windows.iter().map(|w| w[1] - w[0]).sum();
     let span = ctx.samples.duration();
     (!windows.is_empty() && covered < 0.85 * span).then_some(windows)
+}
+
+/// Moves each window edge (within ±0.6 s) to where a constant force inside the window explains
+/// the residual best, using prefix sums of the per-row normal equations.
+fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Vec<f64>], r: &[f64], windows: Vec<Window>) -> Vec<Window> {
+    let d = &eng.design;
+    let n = times.len();
+    let mut pg = vec![[0.0f64; 9]; n + 1];
+    let mut pb = vec![[0.0f64; 3]; n + 1];
+    for row in 0..n {
+        let (mut g, mut b) = (pg[row], pb[row]);
+        for c in 0..CH {
+            let w2 = d.weight[c] * d.weight[c];
+            let i = row * CH + c;
+            for a in 0..3 {
+                b[a] += w2 * cols[a][i] * r[i];
+                for e in 0..3 {
+                    g[a * 3 + e] += w2 * cols[a][i] * cols[e][i];
+                }
+            }
+        }
+        pg[row + 1] = g;
+        pb[row + 1] = b;
+    }
+    let gain = |a: usize, b: usize| -> f64 {
+        if b <= a {
+            return 0.0;
+        }
+        let g = nalgebra::Matrix3::from_fn(|i, j| pg[b][i * 3 + j] - pg[a][i * 3 + j]);
+        let v = nalgebra::Vector3::from_fn(|i, _| pb[b][i] - pb[a][i]);
+        g.try_inverse().map_or(0.0, |gi| v.dot(&(gi * v)))
+    };
+    let idx = |t: f64| times.partition_point(|&x| x < t);
+    windows
+        .into_iter()
+        .map(|w| {
+            let (mut a, mut b) = (idx(w[0]), idx(w[1]).min(n - 1) + 1);
+            for _ in 0..2 {
+                let (lo, hi) = (idx(w[0] - 0.6), idx(w[0] + 0.6).min(b - 1));
+                a = (lo..=hi).max_by(|&x, &y| gain(x, b).total_cmp(&gain(y, b))).unwrap_or(a);
+                let (lo, hi) = ((idx(w[1] - 0.6)).max(a + 1), (idx(w[1] + 0.6) + 1).min(n));
+                b = (lo..=hi).max_by(|&x, &y| gain(a, x).total_cmp(&gain(a, y))).unwrap_or(b);
+            }
+            [times[a], times[b.saturating_sub(1).max(a)]]
+        })
+        .collect()
 }
 
 /// Applies a solution δ to a linearised state's selection (used for fold-wise corrected models).

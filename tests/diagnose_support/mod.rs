@@ -50,7 +50,7 @@ pub struct Flight {
 impl Flight {
     /// A 60 s flight at 250 Hz.
     pub fn new(noise: Noise, seed: u64) -> Flight {
-        Flight { duration: 60.0, rate: 250.0, jitter: 0.15, gap: Some(0.04), seed, noise, amplitude: 5.0 }
+        Flight { duration: 60.0, rate: 250.0, jitter: 0.15, gap: Some(0.04), seed, noise, amplitude: 6.0 }
     }
 }
 
@@ -116,7 +116,7 @@ fn excitation(t: f64) -> (Vector3<f64>, f64) {
     };
     let axis = slot.rem_euclid(3) as usize;
     let mut w = Vector3::zeros();
-    w[axis] = sq * if axis == 2 { 2.5 } else { 1.5 };
+    w[axis] = sq * if axis == 2 { 0.8 } else { 1.5 };
     let thrust = if (1.3..1.5).contains(&s) && slot % 2 == 0 {
         0.15
     } else if (1.5..1.7).contains(&s) && slot % 2 == 0 {
@@ -159,7 +159,8 @@ impl Controller {
         let (exc, dthrust) = excitation(t);
         let w_des = -e_r * 8.0 + exc;
         let j = self.inertia;
-        let eta = j.component_mul(&((w_des - w) * 25.0)) + w.cross(&j.component_mul(w));
+        let gain = Vector3::new(25.0, 25.0, 10.0);
+        let eta = j.component_mul(&(w_des - w).component_mul(&gain)) + w.cross(&j.component_mul(w));
         let thrust = self.mass * acc.dot(&(r * Vector3::z())) * (1.0 + dthrust);
         let fr = self.alloc_inv * Vector4::new(eta.x, eta.y, eta.z, thrust);
         let rotor = self.model.rotor_model().unwrap();
@@ -314,6 +315,12 @@ fn record(rec: &mut Recording, rng: &mut Rng, f: &Flight, plant: &Plant, x: &X, 
 pub fn run(truth: &[Effect], noise: Noise, seed: u64) -> Diagnosis {
     let f = Flight::new(noise, seed);
     let rec = fly(truth, &f);
+    let v = rec.vel.as_ref().unwrap();
+    let vmax = (0..rec.len()).map(|k| (v[0][k].powi(2) + v[1][k].powi(2) + v[2][k].powi(2)).sqrt()).fold(0.0, f64::max);
+    let zmin = rec.pos.as_ref().unwrap()[2].iter().copied().fold(f64::INFINITY, f64::min);
+    let umax = rec.u.iter().flatten().copied().fold(f64::NEG_INFINITY, f64::max);
+    let umin = rec.u.iter().flatten().copied().fold(f64::INFINITY, f64::min);
+    eprintln!("flight: top speed {vmax:.2} m/s, lowest height {zmin:.3} m, commands [{umin:.3}, {umax:.3}]");
     let t = std::time::Instant::now();
     let d = diagnose(&rec, &nominal(), &Options::default(), &mut NoProgress).expect("diagnosis runs");
     eprintln!("diagnosis of {} rows: {:.2} s", rec.len(), t.elapsed().as_secs_f64());
