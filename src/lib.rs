@@ -42,11 +42,11 @@ pub mod saturation;
 pub mod scalar;
 
 #[cfg(feature = "tool")]
+pub mod diagnose;
+#[cfg(feature = "tool")]
 pub mod model;
 #[cfg(feature = "tool")]
 pub mod physics;
-#[cfg(feature = "tool")]
-pub mod diagnose;
 #[cfg(feature = "tool")]
 pub mod recording;
 

@@ -33,7 +33,13 @@ pub fn diagnose_samples(
     let regs = regressors(s, &before.collective);
     let located = locate(s, &before.residual, &before.noise, &before.tau, &regs, opts);
     progress.update(Stage::Locate, 1.0);
-    let eng = Engine { samples: s, nominal: model, measured: meas, design: design(s, &before, opts), predictions: Cell::new(0) };
+    let eng = Engine {
+        samples: s,
+        nominal: model,
+        measured: meas,
+        design: design(s, &before, opts),
+        predictions: Cell::new(0),
+    };
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
     let (mut hyps, mut notes) = catalogue(&ctx);
@@ -50,6 +56,7 @@ pub fn diagnose_samples(
         .ok_or_else(|| DiagnoseError::InvalidRecording("the nominal model cannot be evaluated on it".into()))?;
     let mut out = conclude(&eng, &ctx, &before, &sel, located, opts)?;
     out.notes.extend(notes);
+    out.notes.push(format!("{} model evaluations over {} fit rows", eng.predictions.get(), eng.design.len()));
     progress.update(Stage::Conclude, 1.0);
     out.resim = resim::resimulate(s, model, &out.corrected, opts.resim_window_s, opts.resim_windows).ok();
     progress.update(Stage::Resimulate, 1.0);
@@ -148,7 +155,8 @@ fn finding(
     let others: Vec<Selected> = st.sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.clone()).collect();
     let r_without = eng.residual_fit(&effects_of(&others))?;
     let (a, b) = param_range(st, i);
-    let cols: Vec<Vec<f64>> = st.cols.iter().enumerate().filter(|&(j, _)| j < a || j >= b).map(|(_, c)| c.clone()).collect();
+    let cols: Vec<Vec<f64>> =
+        st.cols.iter().enumerate().filter(|&(j, _)| j < a || j >= b).map(|(_, c)| c.clone()).collect();
     let without = eng.cv_state(&LinState { sel: others, r: r_without.clone(), cols });
     let diff: [f64; CH] = core::array::from_fn(|c| {
         without.sse.iter().map(|x| x[c]).sum::<f64>() - cv_final.sse.iter().map(|x| x[c]).sum::<f64>()
@@ -205,7 +213,10 @@ fn uncertainty(eng: &Engine<'_>, st: &LinState, i: usize, cv: &select::Cv) -> BT
         .collect();
     let sd: Vec<f64> = (0..base.len())
         .map(|m| {
-            let v: f64 = (0..p).flat_map(|x| (0..p).map(move |y| (x, y))).map(|(x, y)| jac[x][m] * cov[(x, y)] * jac[y][m]).sum();
+            let v: f64 = (0..p)
+                .flat_map(|x| (0..p).map(move |y| (x, y)))
+                .map(|(x, y)| jac[x][m] * cov[(x, y)] * jac[y][m])
+                .sum();
             v.max(0.0).sqrt()
         })
         .collect();

@@ -121,7 +121,10 @@ fn list(v: &[f64]) -> String {
 }
 
 fn max_rel(ctx: &Context<'_>, a: Quadratic<f64>, b: Quadratic<f64>) -> f64 {
-    ctx.flown_commands(9).iter().map(|&u| ((a.eval(u) - b.eval(u)) / b.eval(u).abs().max(1e-12)).abs()).fold(0.0, f64::max)
+    ctx.flown_commands(9)
+        .iter()
+        .map(|&u| ((a.eval(u) - b.eval(u)) / b.eval(u).abs().max(1e-12)).abs())
+        .fold(0.0, f64::max)
 }
 
 fn slope_change(ctx: &Context<'_>, q: Quadratic<f64>) -> f64 {

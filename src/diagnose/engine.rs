@@ -4,7 +4,7 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::{predict, Plant};
+use super::predict::{predict_with, Plant};
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
@@ -58,14 +58,15 @@ impl Engine<'_> {
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
         let plant = Plant::new(&self.model_with(effects)).ok()?;
         self.predictions.set(self.predictions.get() + 1);
-        let p = predict(&plant, self.samples);
+        let p = predict_with(&plant, self.samples, false);
+        let d = &self.samples.derivative;
         let mut out = Vec::with_capacity(self.design.len() * CH);
         for &k in &self.design.rows {
             for c in 0..3 {
                 out.push(p.acc[c][k]);
             }
             for c in 0..3 {
-                out.push(p.dw[c][k]);
+                out.push(d.apply_at(&p.integral[c], k));
             }
         }
         Some(out)
@@ -97,33 +98,62 @@ impl Engine<'_> {
     /// (concatenated parameters), by one-sided finite differences, with `base` the prediction at
     /// the current parameters.
     pub fn jacobian(&self, sel: &[Selected], base: &[f64]) -> Vec<Vec<f64>> {
+        (0..sel.len()).flat_map(|h| self.jacobian_of(sel, h, base)).collect()
+    }
+
+    /// Jacobian columns of `sel` at prediction `base`, recomputing only the hypotheses that need
+    /// re-linearising (nonlinear ones) when `reuse` holds columns from a nearby point.
+    pub fn jacobian_update(&self, sel: &[Selected], base: &[f64], reuse: Option<&[Vec<f64>]>) -> Vec<Vec<f64>> {
+        let Some(old) = reuse else { return self.jacobian(sel, base) };
         let mut cols = Vec::new();
+        let mut k = 0;
         for (h, s) in sel.iter().enumerate() {
-            for j in 0..s.theta.len() {
-                let mut trial: Vec<Selected> = sel.to_vec();
-                let step = signed_step(&s.hyp, &s.theta, j);
-                trial[h].theta[j] += step;
-                let col = match self.predict_fit(&effects_of(&trial)) {
-                    Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
-                    None => vec![0.0; base.len()],
-                };
-                cols.push(col);
+            let p = s.theta.len();
+            if s.hyp.relinearise {
+                let one = self.jacobian_of(sel, h, base);
+                cols.extend(one);
+            } else {
+                cols.extend(old[k..k + p].iter().cloned());
             }
+            k += p;
         }
         cols
     }
 
+    /// Jacobian columns of hypothesis `h` of the selection.
+    fn jacobian_of(&self, sel: &[Selected], h: usize, base: &[f64]) -> Vec<Vec<f64>> {
+        let s = &sel[h];
+        (0..s.theta.len())
+            .map(|j| {
+                let mut trial: Vec<Selected> = sel.to_vec();
+                let step = signed_step(&s.hyp, &s.theta, j);
+                trial[h].theta[j] += step;
+                match self.predict_fit(&effects_of(&trial)) {
+                    Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
+                    None => vec![0.0; base.len()],
+                }
+            })
+            .collect()
+    }
+
     /// Bounded Levenberg–Marquardt on the concatenated parameters of `sel` (at most `iters`
-    /// Jacobians). Returns the refined selection and its fit-row residual.
-    pub fn refine(&self, mut sel: Vec<Selected>, iters: usize) -> Option<(Vec<Selected>, Vec<f64>)> {
+    /// Jacobians; `cols`, when given, is the Jacobian at a nearby point and saves the first one).
+    /// Returns the refined selection, its fit-row residual and a Jacobian there (linear
+    /// hypotheses' columns reused from the last iteration).
+    pub fn refine(&self, mut sel: Vec<Selected>, iters: usize, cols: Option<Vec<Vec<f64>>>) -> Option<Refined> {
         let meas = self.measured_fit();
         let mut pred = self.predict_fit(&effects_of(&sel))?;
         let resid = |p: &[f64]| -> Vec<f64> { meas.iter().zip(p).map(|(m, p)| m - p).collect() };
         let mut r = resid(&pred);
         let mut sse = self.wsse(&r);
         let mut lambda = 1e-4;
-        for _ in 0..iters {
-            let cols = self.jacobian(&sel, &pred);
+        let mut cols = cols.unwrap_or_else(|| self.jacobian(&sel, &pred));
+        let mut fresh = true;
+        for it in 0..iters {
+            if it > 0 {
+                cols = self.jacobian_update(&sel, &pred, Some(&cols));
+                fresh = true;
+            }
             let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
             let stats = FoldStats::new(&self.design, &refs, &r);
             let (g, b) = stats.summed(&|_| true, &[1.0; CH]);
@@ -146,7 +176,8 @@ impl Engine<'_> {
                         r = rt;
                         sse = st;
                         lambda = (lambda / 4.0).max(1e-7);
-                        improved = gain > 1e-6;
+                        improved = gain > 1e-4;
+                        fresh = false;
                         break;
                     }
                 }
@@ -156,8 +187,21 @@ impl Engine<'_> {
                 break;
             }
         }
-        Some((sel, r))
+        if !fresh {
+            cols = self.jacobian_update(&sel, &pred, Some(&cols));
+        }
+        Some(Refined { sel, r, cols })
     }
+}
+
+/// The result of a refinement.
+pub struct Refined {
+    /// Refined selection.
+    pub sel: Vec<Selected>,
+    /// Fit-row residual.
+    pub r: Vec<f64>,
+    /// Jacobian columns at (or next to) the refined parameters.
+    pub cols: Vec<Vec<f64>>,
 }
 
 /// A finite-difference step for θ_j that stays within the hypothesis's bounds.

@@ -184,7 +184,12 @@ fn describe(
                     _ => merged.push(w),
                 }
             }
-            Group { channels: chans.iter().map(|&c| Channel::ALL[c]).collect(), windows: merged, regressor: *reg, summary: s }
+            Group {
+                channels: chans.iter().map(|&c| Channel::ALL[c]).collect(),
+                windows: merged,
+                regressor: *reg,
+                summary: s,
+            }
         })
         .collect()
 }

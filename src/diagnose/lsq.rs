@@ -145,9 +145,9 @@ impl FoldStats {
         let mut g = DMatrix::zeros(self.p, self.p);
         let mut b = DVector::zeros(self.p);
         for f in (0..self.g.len()).filter(|&f| use_fold(f)) {
-            for c in 0..CH {
-                g += &self.g[f][c] / scale[c];
-                b += &self.b[f][c] / scale[c];
+            for (c, sc) in scale.iter().enumerate() {
+                g += &self.g[f][c] / *sc;
+                b += &self.b[f][c] / *sc;
             }
         }
         (g, b)

@@ -58,7 +58,8 @@ pub enum Channel {
 
 impl Channel {
     /// All channels in spec order.
-    pub const ALL: [Channel; 6] = [Channel::AccX, Channel::AccY, Channel::AccZ, Channel::DwX, Channel::DwY, Channel::DwZ];
+    pub const ALL: [Channel; 6] =
+        [Channel::AccX, Channel::AccY, Channel::AccZ, Channel::DwX, Channel::DwY, Channel::DwZ];
 
     /// The spec name (`acc_x`, …, `dw_z`).
     pub fn name(self) -> &'static str {
@@ -142,7 +143,7 @@ impl Default for Options {
             max_fit_rows: 24_000,
             folds: 5,
             max_effects: 4,
-            tries_per_round: 3,
+            tries_per_round: 2,
             refine_iterations: 4,
             significance: 2.0,
             folds_allowed_worse: 1,

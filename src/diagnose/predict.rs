@@ -186,8 +186,8 @@ impl Plant {
         let w = s.rate;
         let gyro = w.cross(&j.component_mul(&w));
         let angular_acceleration = (eta - gyro).component_div(&j);
-        let specific_force =
-            Vector3::new(0.0, 0.0, collective / self.mass) + s.attitude.inverse_transform_vector(&force_world) / self.mass;
+        let specific_force = Vector3::new(0.0, 0.0, collective / self.mass)
+            + s.attitude.inverse_transform_vector(&force_world) / self.mass;
         PlantOutput { specific_force, angular_acceleration, collective_thrust: collective }
     }
 
@@ -291,34 +291,40 @@ impl MotorLag {
 
 /// Lagged thrusts of every rotor at every row and at the midpoint after every row:
 /// `(at_rows[row * N + i], at_mid[row * N + i])` (N = rotors; the last midpoint repeats the last row).
+///
+/// The command of row j acts from t_j + delay until t_{j+1} + delay; between consecutive event
+/// and query times every rotor relaxes by [`relax`], with the two decay factors computed once per
+/// interval for all rotors.
 pub fn lag_run(plant: &Plant, s: &Samples) -> (Vec<f64>, Vec<f64>) {
     let (n, nr) = (s.len(), plant.rotors());
     let mut rows = vec![0.0; n * nr];
     let mut mid = vec![0.0; n * nr];
-    let f_des: Vec<Vec<f64>> = s.u.iter().map(|u| u.iter().map(|&u| plant.desired_thrust(u)).collect()).collect();
-    for i in 0..nr {
-        let fd = &f_des[i];
-        let mut cur = 0usize; // the command in force
-        let mut time = s.t[0] + plant.delay;
-        let mut phi = fd[0];
-        let query = |tq: f64, phi: &mut f64, time: &mut f64, cur: &mut usize| {
-            while *cur + 1 < n && s.t[*cur + 1] + plant.delay <= tq {
-                let te = s.t[*cur + 1] + plant.delay;
-                *phi = relax(*phi, fd[*cur], te - *time, plant.alpha);
-                *time = te;
-                *cur += 1;
+    let f_des: Vec<f64> = (0..n * nr).map(|k| plant.desired_thrust(s.u[k % nr][k / nr])).collect();
+    let mut phi: Vec<f64> = f_des[..nr].to_vec();
+    let (mut cur, mut time) = (0usize, s.t[0] + plant.delay);
+    let advance = |tq: f64, phi: &mut [f64], cur: &mut usize, time: &mut f64| loop {
+        let next_event = if *cur + 1 < n { s.t[*cur + 1] + plant.delay } else { f64::INFINITY };
+        let until = next_event.min(tq);
+        let dt = until - *time;
+        if dt > 0.0 {
+            let (up, down) = ((-dt / plant.alpha[0]).exp(), (-dt / plant.alpha[1]).exp());
+            for (p, &f) in phi.iter_mut().zip(&f_des[*cur * nr..(*cur + 1) * nr]) {
+                *p = f + (*p - f) * if f >= *p { up } else { down };
             }
-            if tq > *time {
-                *phi = relax(*phi, fd[*cur], tq - *time, plant.alpha);
-                *time = tq;
-            }
-            *phi
-        };
-        for k in 0..n {
-            rows[k * nr + i] = query(s.t[k], &mut phi, &mut time, &mut cur);
-            let tm = if k + 1 < n { 0.5 * (s.t[k] + s.t[k + 1]) } else { s.t[k] };
-            mid[k * nr + i] = query(tm, &mut phi, &mut time, &mut cur);
+            *time = until;
         }
+        if next_event <= tq {
+            *cur += 1;
+        } else {
+            break;
+        }
+    };
+    for k in 0..n {
+        advance(s.t[k], &mut phi, &mut cur, &mut time);
+        rows[k * nr..(k + 1) * nr].copy_from_slice(&phi);
+        let tm = if k + 1 < n { 0.5 * (s.t[k] + s.t[k + 1]) } else { s.t[k] };
+        advance(tm, &mut phi, &mut cur, &mut time);
+        mid[k * nr..(k + 1) * nr].copy_from_slice(&phi);
     }
     (rows, mid)
 }
@@ -337,6 +343,8 @@ pub struct Prediction {
     pub collective: Vec<f64>,
     /// Lagged thrusts φ (before fitness and scales), N: `[row * N + i]`.
     pub lagged: Vec<f64>,
+    /// Simpson integral of the predicted angular acceleration within each segment, rad/s.
+    pub integral: [Vec<f64>; 3],
 }
 
 /// The plant state at row `k` of the recording (the true rate removes the plant's gyro offset).
@@ -359,7 +367,7 @@ fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, speeds: &'a [f64], accels
     let avg = |x: f64, y: f64| 0.5 * (x + y);
     PlantState {
         t: avg(s.t[a], s.t[b]),
-        attitude: s.q[a].slerp(&s.q[b], 0.5),
+        attitude: nlerp(&s.q[a], &s.q[b]),
         velocity: s.vel.as_ref().map_or(Vector3::zeros(), |v| 0.5 * (v[a] + v[b])),
         rate: 0.5 * (s.gyro[a] + s.gyro[b]) - plant.gyro_offset,
         height: s.height.as_ref().map_or(f64::INFINITY, |h| avg(h[a], h[b])),
@@ -369,8 +377,21 @@ fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, speeds: &'a [f64], accels
     }
 }
 
+/// The normalised average of two nearby attitudes (halfway, to second order).
+pub fn nlerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let (qa, qb) = (a.quaternion(), b.quaternion());
+    let qb = if qa.dot(qb) < 0.0 { -*qb } else { *qb };
+    UnitQuaternion::new_normalize(qa + qb)
+}
+
 /// Runs the plant along the recording: the equation-error prediction of every channel.
 pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
+    predict_with(plant, s, true)
+}
+
+/// As [`predict`]; without `with_dw` the filtered angular acceleration `dw` is left empty (apply
+/// the sample's derivative to `integral` at the rows needed).
+pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     let (n, nr) = (s.len(), plant.rotors());
     let (rows, mid) = lag_run(plant, s);
     let mut acc: [Vec<f64>; 3] = Default::default();
@@ -401,8 +422,7 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
             if k > seg.start {
                 let dt = s.t[k] - s.t[k - 1];
                 for c in 0..3 {
-                    integral[c][k] =
-                        integral[c][k - 1] + dt / 6.0 * (raw[c][k - 1] + 4.0 * prev_mid[c] + raw[c][k]);
+                    integral[c][k] = integral[c][k - 1] + dt / 6.0 * (raw[c][k - 1] + 4.0 * prev_mid[c] + raw[c][k]);
                 }
             }
             if k + 1 < seg.end {
@@ -413,8 +433,8 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
             }
         }
     }
-    let dw = integral.map(|i| s.derivative.apply(&i));
-    Prediction { acc, dw, dw_raw: raw, collective, lagged: rows }
+    let dw = if with_dw { integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
+    Prediction { acc, dw, dw_raw: raw, collective, lagged: rows, integral }
 }
 
 /// Rotor speeds and accelerations at row `k`, or halfway to row `next`.

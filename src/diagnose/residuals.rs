@@ -42,8 +42,8 @@ pub fn valid_rows(s: &Samples, plant: &Plant, opts: &Options) -> Vec<bool> {
     let settle = 3.0 * plant.alpha[0].max(plant.alpha[1]) + plant.delay + half + opts.settle_extra_s;
     for seg in &s.segments {
         let (t0, t1) = (s.t[seg.start], s.t[seg.end - 1]);
-        for k in seg.start..seg.end {
-            v[k] = s.t[k] - t0 >= settle && t1 - s.t[k] >= half;
+        for (k, v) in v.iter_mut().enumerate().take(seg.end).skip(seg.start) {
+            *v = s.t[k] - t0 >= settle && t1 - s.t[k] >= half;
         }
     }
     v
@@ -52,7 +52,8 @@ pub fn valid_rows(s: &Samples, plant: &Plant, opts: &Options) -> Vec<bool> {
 /// Residuals of `plant` along the recording.
 pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[bool], opts: &Options) -> Residuals {
     let p: Prediction = predict(plant, s);
-    let predicted = [p.acc[0].clone(), p.acc[1].clone(), p.acc[2].clone(), p.dw[0].clone(), p.dw[1].clone(), p.dw[2].clone()];
+    let predicted =
+        [p.acc[0].clone(), p.acc[1].clone(), p.acc[2].clone(), p.dw[0].clone(), p.dw[1].clone(), p.dw[2].clone()];
     let residual: [Vec<f64>; CH] = core::array::from_fn(|c| {
         (0..s.len()).map(|k| if valid[k] { meas[c][k] - predicted[c][k] } else { f64::NAN }).collect()
     });
@@ -61,7 +62,15 @@ pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[boo
     for c in 0..CH {
         (noise[c], tau[c]) = noise_floor(s, &residual[c], opts);
     }
-    Residuals { measured: meas.clone(), predicted, residual, valid: valid.to_vec(), noise, tau, collective: p.collective }
+    Residuals {
+        measured: meas.clone(),
+        predicted,
+        residual,
+        valid: valid.to_vec(),
+        noise,
+        tau,
+        collective: p.collective,
+    }
 }
 
 /// Noise floor and correlation time (rows) of a residual: the robust SD of the residual minus its
@@ -87,11 +96,5 @@ pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
         .iter()
         .map(|&k| ((((s.t[k] - t0) / (t1 - t0).max(1e-9)) * folds as f64) as usize).min(folds - 1))
         .collect();
-    Design {
-        rows,
-        fold,
-        folds,
-        weight: res.noise.map(|n| 1.0 / n),
-        tau: res.tau.map(|t| (t / stride as f64).max(1.0)),
-    }
+    Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), tau: res.tau.map(|t| (t / stride as f64).max(1.0)) }
 }

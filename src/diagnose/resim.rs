@@ -135,7 +135,9 @@ fn run(s: &Samples, p: &Plant, lag: &(Vec<f64>, Vec<f64>), a: usize, b: usize) -
         let h = s.t[k + 1] - s.t[k];
         let thr = |j: usize| &lag.0[j * nr..(j + 1) * nr];
         let mid = &lag.1[k * nr..(k + 1) * nr];
-        let f = |x: &State, t: f64, phi: &[f64], row: usize, scratch: &mut Vec<f64>| derivative(s, p, x, t, phi, row, scratch);
+        let f = |x: &State, t: f64, phi: &[f64], row: usize, scratch: &mut Vec<f64>| {
+            derivative(s, p, x, t, phi, row, scratch)
+        };
         let k1 = f(&x, s.t[k], thr(k), k, &mut scratch);
         let k2 = f(&x.add(&k1, 0.5 * h), s.t[k] + 0.5 * h, mid, k, &mut scratch);
         let k3 = f(&x.add(&k2, 0.5 * h), s.t[k] + 0.5 * h, mid, k, &mut scratch);

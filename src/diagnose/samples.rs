@@ -90,8 +90,10 @@ impl Samples {
         };
         let height = rec.pos.as_ref().and_then(|p| optional("pos_z", &p[2]));
         let vbat = rec.vbat.as_ref().and_then(|v| optional("vbat", v));
-        let w: Option<Vec<Vec<f64>>> =
-            rec.w.as_ref().and_then(|w| w.iter().enumerate().map(|(i, c)| optional(&format!("w{}", i + 1), c)).collect());
+        let w: Option<Vec<Vec<f64>>> = rec
+            .w
+            .as_ref()
+            .and_then(|w| w.iter().enumerate().map(|(i, c)| optional(&format!("w{}", i + 1), c)).collect());
         let w_dot = w.as_ref().map(|w| w.iter().map(|c| central_difference(&rec.t, c, &segments)).collect());
         let min_side = opts.derivative_min_side;
         let derivative = RowFilter::derivative(&rec.t, &segments, opts.derivative_half_window_s, min_side);
@@ -137,7 +139,9 @@ fn check_shape(rec: &Recording, rotors: usize) -> Result<(), DiagnoseError> {
     if cols.flat_map(|c| c.iter()).any(|x| !x.is_finite()) {
         return bad("a required column holds a non-finite value");
     }
-    if rec.t.windows(2).any(|w| !(w[1] > w[0])) || rec.t.iter().any(|t| !t.is_finite()) {
+    if rec.t.windows(2).any(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+        || rec.t.iter().any(|t| !t.is_finite())
+    {
         return bad("time is not strictly increasing");
     }
     Ok(())

@@ -38,6 +38,8 @@ pub struct Cv {
     pub sse: Vec<[f64; CH]>,
     /// Fold solutions δ (selection columns first, then the candidate's).
     pub delta: Vec<Vec<f64>>,
+    /// The solution on all folds.
+    pub full: Vec<f64>,
 }
 
 /// The score of a hypothesis against the current selection.
@@ -71,7 +73,8 @@ impl Engine<'_> {
     fn cv(&self, cols: &[&[f64]], target: &[f64], bounds: &Bounds) -> Cv {
         let stats = FoldStats::new(&self.design, cols, target);
         let (sse, sols) = stats.cross_validate(bounds);
-        Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect() }
+        let full = stats.fit(&|_| true, bounds).delta;
+        Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect(), full }
     }
 
     /// Held-out SSE of the selection alone.
@@ -82,11 +85,8 @@ impl Engine<'_> {
 
     /// Held-out SSE of the selection plus a candidate (linearised).
     fn cv_with(&self, st: &LinState, c: &Candidate) -> Cv {
-        let target: Vec<f64> = if c.offset.is_empty() {
-            st.r.clone()
-        } else {
-            st.r.iter().zip(&c.offset).map(|(r, o)| r - o).collect()
-        };
+        let target: Vec<f64> =
+            if c.offset.is_empty() { st.r.clone() } else { st.r.iter().zip(&c.offset).map(|(r, o)| r - o).collect() };
         let cols: Vec<&[f64]> = st.cols.iter().chain(&c.cols).map(|c| c.as_slice()).collect();
         let bounds = delta_bounds(&st.sel).join(&delta_bounds(std::slice::from_ref(&c.sel)));
         self.cv(&cols, &target, &bounds)
@@ -94,11 +94,7 @@ impl Engine<'_> {
 
     /// Gain of `with` over `base`: per fold, summed over channels, divided by τ_c.
     fn fold_gains(&self, base: &Cv, with: &Cv) -> Vec<f64> {
-        base.sse
-            .iter()
-            .zip(&with.sse)
-            .map(|(b, w)| (0..CH).map(|c| (b[c] - w[c]) / self.design.tau[c]).sum())
-            .collect()
+        base.sse.iter().zip(&with.sse).map(|(b, w)| (0..CH).map(|c| (b[c] - w[c]) / self.design.tau[c]).sum()).collect()
     }
 
     /// The significance threshold for `p` added parameters.
@@ -110,7 +106,8 @@ impl Engine<'_> {
         let g = self.fold_gains(base, with);
         let gain: f64 = g.iter().sum();
         let n = self.design.effective_samples().max(2.0);
-        let sse = |cv: &Cv| -> f64 { cv.sse.iter().map(|s| (0..CH).map(|c| s[c] / self.design.tau[c]).sum::<f64>()).sum() };
+        let sse =
+            |cv: &Cv| -> f64 { cv.sse.iter().map(|s| (0..CH).map(|c| s[c] / self.design.tau[c]).sum::<f64>()).sum() };
         let delta_bic = super::lsq::bic(sse(with), n, p) - super::lsq::bic(sse(base), n, 0);
         Score {
             label: label.to_string(),
@@ -126,12 +123,9 @@ impl Engine<'_> {
     fn linearise(&self, base_sel: &[Selected], cand: Selected, base_pred: &[f64]) -> Option<Candidate> {
         let mut all = base_sel.to_vec();
         all.push(cand.clone());
-        let pred = self.predict_fit(&effects_of(&all))?;
-        let offset = if cand.theta == cand.hyp.theta0 {
-            Vec::new()
-        } else {
-            pred.iter().zip(base_pred).map(|(a, b)| a - b).collect()
-        };
+        let at_zero = cand.theta == cand.hyp.theta0;
+        let pred = if at_zero { base_pred.to_vec() } else { self.predict_fit(&effects_of(&all))? };
+        let offset = if at_zero { Vec::new() } else { pred.iter().zip(base_pred).map(|(a, b)| a - b).collect() };
         let cols = self.jacobian(&all[all.len() - 1..], &pred);
         Some(Candidate { sel: cand, offset, cols })
     }
@@ -152,7 +146,7 @@ impl Engine<'_> {
                     }
                 }
             }
-            start = self.refine(vec![start.clone()], 4).map(|(s, _)| s[0].clone()).unwrap_or(start);
+            start = self.refine(vec![start.clone()], 3, None).map(|x| x.sel[0].clone()).unwrap_or(start);
         }
         self.linearise(&[], start, base_pred)
     }
@@ -185,23 +179,30 @@ pub fn explain(
         let mut pool: Vec<Candidate> =
             cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.id == c.sel.hyp.id)).cloned().collect();
         pool.extend(time_limited(eng, ctx, &state, &cands));
-        let mut scored: Vec<(Score, Candidate)> = pool
+        let mut scored: Vec<(Score, Candidate, Cv)> = pool
             .into_iter()
             .map(|c| {
                 let cv = eng.cv_with(&state, &c);
-                (eng.score(&c.sel.hyp.label, c.sel.theta.len(), &base_cv, &cv, opts), c)
+                let mut score = eng.score(&c.sel.hyp.label, c.sel.theta.len(), &base_cv, &cv, opts);
+                score.rejected = surrogate_check(&state, &c, &cv);
+                (score, c, cv)
             })
             .collect();
         scored.sort_by(|a, b| (b.0.gain - b.0.threshold).total_cmp(&(a.0.gain - a.0.threshold)));
         if round == 0 {
-            screening = scored.iter().map(|(s, c)| with_plausibility(s.clone(), c)).collect();
+            screening = scored.iter().map(|(s, _, _)| s.clone()).collect();
         }
         let mut accepted = None;
-        for (s, c) in scored.iter().take(opts.tries_per_round) {
-            if s.gain <= s.threshold {
+        let mut tries = 0;
+        for (s, c, cv) in &scored {
+            if s.gain <= s.threshold || tries >= opts.tries_per_round {
                 break;
             }
-            if let Some((next, score)) = try_add(eng, &state, c, &base_cv, opts) {
+            if s.rejected.is_some() {
+                continue;
+            }
+            tries += 1;
+            if let Some((next, score)) = try_add(eng, &state, c, cv, &base_cv, opts) {
                 if score.rejected.is_none() {
                     accepted = Some((next, s.clone(), c.clone()));
                     break;
@@ -217,13 +218,15 @@ pub fn explain(
     Some(Selection { state, screening, confounded })
 }
 
-fn with_plausibility(mut s: Score, c: &Candidate) -> Score {
-    if let Err(e) = (c.sel.hyp.check)(&c.sel.theta) {
-        if s.gain > s.threshold {
-            s.rejected = Some(e);
-        }
+/// Plausibility of a candidate at its surrogate (linearised, all-fold) solution, checked before
+/// the expensive joint refit.
+fn surrogate_check(st: &LinState, c: &Candidate, cv: &Cv) -> Option<String> {
+    let k: usize = st.sel.iter().map(|s| s.theta.len()).sum();
+    let theta: Vec<f64> = c.sel.theta.iter().zip(&cv.full[k..]).map(|(t, d)| t + d).collect();
+    if let Err(e) = (c.sel.hyp.check)(&theta) {
+        return Some(e);
     }
-    s
+    c.sel.hyp.pinned(&theta, &physical_bounds(c.sel.hyp.id)).then(|| "pinned at a bound of the search".to_string())
 }
 
 fn mark(screening: &mut [Score], s: &Score) {
@@ -233,16 +236,21 @@ fn mark(screening: &mut [Score], s: &Score) {
 }
 
 /// Adds a candidate, refits the selection jointly, and scores the result exactly.
-fn try_add(eng: &Engine<'_>, st: &LinState, c: &Candidate, base_cv: &Cv, opts: &Options) -> Option<(LinState, Score)> {
+fn try_add(
+    eng: &Engine<'_>,
+    st: &LinState,
+    c: &Candidate,
+    joint: &Cv,
+    base_cv: &Cv,
+    opts: &Options,
+) -> Option<(LinState, Score)> {
     let mut sel = st.sel.clone();
     sel.push(c.sel.clone());
-    // Start from the joint linear solution so that the refinement begins near the optimum.
-    let joint = eng.cv_with(st, c);
-    let _ = joint;
-    let (sel, r) = eng.refine(sel, opts.refine_iterations)?;
-    let pred: Vec<f64> = eng.measured_fit().iter().zip(&r).map(|(m, r)| m - r).collect();
-    let cols = eng.jacobian(&sel, &pred);
-    let next = LinState { sel, r, cols };
+    // Start from the joint linear solution, with the Jacobian it was computed from.
+    let sel = apply_step(&sel, &joint.full);
+    let cols: Vec<Vec<f64>> = st.cols.iter().chain(&c.cols).cloned().collect();
+    let refined = eng.refine(sel, opts.refine_iterations, Some(cols))?;
+    let next = LinState { sel: refined.sel, r: refined.r, cols: refined.cols };
     let cv = eng.cv_state(&next);
     let added = next.sel.last()?;
     let mut score = eng.score(&added.hyp.label, added.theta.len(), base_cv, &cv, opts);
@@ -292,12 +300,12 @@ fn confounds(
     next: &LinState,
     s: &Score,
     c: &Candidate,
-    scored: &[(Score, Candidate)],
+    scored: &[(Score, Candidate, Cv)],
     opts: &Options,
 ) -> Vec<(String, String)> {
     let after = eng.cv_state(next);
     let mut out = Vec::new();
-    for (o, oc) in scored {
+    for (o, oc, _) in scored {
         let same = oc.sel.hyp.id == c.sel.hyp.id || next.sel.iter().any(|x| x.hyp.id == oc.sel.hyp.id);
         if same || o.gain < opts.confound_ratio * s.gain || (oc.sel.hyp.check)(&oc.sel.theta).is_err() {
             continue;
@@ -381,17 +389,22 @@ fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Ca
     let windows = refine_windows(eng, &times, &force.cols, &st.r, windows);
     let inside = |t: f64| windows.iter().any(|w| t >= w[0] && t <= w[1]);
     let hyp = aero::external_force(ctx, Some(windows.clone()));
-    let cols =
-        force.cols.iter().map(|c| (0..c.len()).map(|k| if inside(times[k / CH]) { c[k] } else { 0.0 }).collect()).collect();
+    let cols = force
+        .cols
+        .iter()
+        .map(|c| (0..c.len()).map(|k| if inside(times[k / CH]) { c[k] } else { 0.0 }).collect())
+        .collect();
     Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
 }
 
 /// Windows where the world-frame residual acceleration, averaged over 0.5 s, stands out.
 fn force_windows(times: &[f64], world: &[[f64; 3]], eng: &Engine<'_>, ctx: &Context<'_>) -> Option<Vec<Window>> {
     let segs = super::signal::segments(times, 1e9);
-    let avg: Vec<Vec<f64>> =
-        (0..3).map(|c| super::signal::moving_average(times, &world.iter().map(|w| w[c]).collect::<Vec<_>>(), &segs, 0.5)).collect();
-    let mag: Vec<f64> = (0..times.len()).map(|k| (avg[0][k].powi(2) + avg[1][k].powi(2) + avg[2][k].powi(2)).sqrt()).collect();
+    let avg: Vec<Vec<f64>> = (0..3)
+        .map(|c| super::signal::moving_average(times, &world.iter().map(|w| w[c]).collect::<Vec<_>>(), &segs, 0.5))
+        .collect();
+    let mag: Vec<f64> =
+        (0..times.len()).map(|k| (avg[0][k].powi(2) + avg[1][k].powi(2) + avg[2][k].powi(2)).sqrt()).collect();
     let per = times.len() as f64 / (times[times.len() - 1] - times[0]).max(1e-9) * 0.5;
     let sigma = (0..3).map(|c| 1.0 / eng.design.weight[c]).fold(0.0, f64::max) * (eng.design.tau[0] / per).sqrt();
     let peak = mag.iter().copied().fold(0.0, f64::max);

@@ -140,11 +140,24 @@ impl Controller {
         let hover = m.mass * GRAVITY / 4.0;
         let kappa = v.rotors.kappa(&[hover; 4]);
         let a = v.airframe.allocation(&kappa);
-        Controller { mass: m.mass, inertia: Vector3::from(m.inertia), alloc_inv: a.try_inverse().unwrap(), model: m.clone() }
+        Controller {
+            mass: m.mass,
+            inertia: Vector3::from(m.inertia),
+            alloc_inv: a.try_inverse().unwrap(),
+            model: m.clone(),
+        }
     }
 
     /// Motor commands for the state.
-    fn commands(&self, f: &Flight, t: f64, q: &UnitQuaternion<f64>, w: &Vector3<f64>, v: &Vector3<f64>, p: &Vector3<f64>) -> Vec<f64> {
+    fn commands(
+        &self,
+        f: &Flight,
+        t: f64,
+        q: &UnitQuaternion<f64>,
+        w: &Vector3<f64>,
+        v: &Vector3<f64>,
+        p: &Vector3<f64>,
+    ) -> Vec<f64> {
         let (pr, vr, ar, yaw) = reference_derivs(f, t);
         let mut acc = ar + (pr - p) * 4.0 + (vr - v) * 3.5 + Vector3::new(0.0, 0.0, GRAVITY);
         acc.z = acc.z.max(2.0);
@@ -226,7 +239,12 @@ pub fn fly(truth_effects: &[Effect], f: &Flight) -> Recording {
     let ctl = Controller::new(&nominal);
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15 ^ f.seed.wrapping_mul(0x2545_F491_4F6C_DD1D));
     let (p0, yaw0) = reference(f, 0.0);
-    let mut x = X { q: *UnitQuaternion::from_euler_angles(0.0, 0.0, yaw0).quaternion(), w: Vector3::zeros(), v: Vector3::zeros(), p: p0 };
+    let mut x = X {
+        q: *UnitQuaternion::from_euler_angles(0.0, 0.0, yaw0).quaternion(),
+        w: Vector3::zeros(),
+        v: Vector3::zeros(),
+        p: p0,
+    };
     let hover = nominal.mass * GRAVITY / 4.0;
     let mut lag = MotorLag::new(&plant, 0.0, vec![hover; 4]);
     let mut rec = Recording {
@@ -250,8 +268,8 @@ pub fn fly(truth_effects: &[Effect], f: &Flight) -> Recording {
         record(&mut rec, &mut rng, f, &plant, &x, t, sf, &phi);
         let att = UnitQuaternion::from_quaternion(x.q);
         let u = ctl.commands(f, t, &att, &x.w, &x.v, &x.p);
-        for i in 0..4 {
-            rec.u[i].push(u[i]);
+        for (col, &ui) in rec.u.iter_mut().zip(&u) {
+            col.push(ui);
         }
         lag.command(t, u.iter().map(|&u| plant.desired_thrust(u)).collect());
         let mut h = dt0 * (1.0 + f.jitter * (2.0 * rng.next() - 1.0));
@@ -335,7 +353,15 @@ pub fn print(d: &Diagnosis) {
         eprintln!("  {:5} noise {:.4} before {:.4} after {:.4}", c.channel.name(), c.noise, c.rms_before, c.rms_after);
     }
     for f in &d.findings {
-        eprintln!("  FINDING {} {:?} ± {:?} explains {:.3} ch {:?} win {:?}", f.effect.id(), f.parameters, f.uncertainty, f.explains, f.channels, f.windows);
+        eprintln!(
+            "  FINDING {} {:?} ± {:?} explains {:.3} ch {:?} win {:?}",
+            f.effect.id(),
+            f.parameters,
+            f.uncertainty,
+            f.explains,
+            f.channels,
+            f.windows
+        );
         eprintln!("    {}", f.summary);
     }
     for u in &d.unexplained {
@@ -345,7 +371,10 @@ pub fn print(d: &Diagnosis) {
         eprintln!("  CONFOUNDED {:?}: {}", c.effects, c.summary);
     }
     for s in d.hypotheses.iter().take(6) {
-        eprintln!("  screen {:40} gain {:12.1} thr {:8.1} folds {} {:?}", s.label, s.gain, s.threshold, s.folds_improved, s.rejected);
+        eprintln!(
+            "  screen {:40} gain {:12.1} thr {:8.1} folds {} {:?}",
+            s.label, s.gain, s.threshold, s.folds_improved, s.rejected
+        );
     }
     for g in &d.located.groups {
         eprintln!("  located: {}", g.summary);

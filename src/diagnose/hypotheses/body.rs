@@ -9,7 +9,8 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
     hyps.push(
         Hypothesis::new("mass", vec![m], vec![0.01 * m], vec![0.4 * m], vec![2.5 * m])
             .build(|t| Effect::Mass { mass: t[0] })
-            .check(move |t| within("relative mass change", (t[0] / m - 1.0).abs(), 0.01, 0.45)),
+            .check(move |t| within("relative mass change", (t[0] / m - 1.0).abs(), 0.01, 0.45))
+            .relinearised(),
     );
     let j = ctx.model.inertia;
     hyps.push(
@@ -21,6 +22,7 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
             let dev = (0..3).map(|i| (t[i] / j[i] - 1.0).abs()).fold(0.0, f64::max);
             within("largest relative inertia change", dev, 0.03, 1.0)?;
             (0..3).try_for_each(|i| within("inertia ratio", t[i] / j[i], 0.35, 2.0))
-        }),
+        })
+        .relinearised(),
     );
 }

@@ -46,6 +46,8 @@ pub struct Hypothesis {
     pub check: Check,
     /// `true` when the effect is nonlinear in θ (searched from several starts).
     pub nonlinear: bool,
+    /// `true` when its Jacobian changes with θ (or with the other effects) enough to recompute.
+    pub relinearise: bool,
     /// Starting points of the nonlinear search besides `theta0`.
     pub starts: Vec<Vec<f64>>,
     /// The time windows a time-limited variant acts in.
@@ -64,6 +66,7 @@ impl Hypothesis {
             build: Arc::new(|_| Effect::MotorDelay { delay: 0.0 }),
             check: Arc::new(|_| Ok(())),
             nonlinear: false,
+            relinearise: false,
             starts: Vec::new(),
             windows: None,
         }
@@ -84,7 +87,14 @@ impl Hypothesis {
     /// Marks the hypothesis nonlinear with extra starting points.
     pub fn nonlinear(mut self, starts: Vec<Vec<f64>>) -> Hypothesis {
         self.nonlinear = true;
+        self.relinearise = true;
         self.starts = starts;
+        self
+    }
+
+    /// Marks the Jacobian as state-dependent (recomputed at every refinement step).
+    pub fn relinearised(mut self) -> Hypothesis {
+        self.relinearise = true;
         self
     }
 

@@ -15,12 +15,12 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
                 within("largest relative time-constant change", dev, 0.05, 4.0)?;
                 (0..2).try_for_each(|i| within("time constant (s)", t[i], 0.002, 0.3))
             })
-            .nonlinear(vec![vec![0.5 * up, 1.5 * down], vec![1.5 * up, 0.5 * down]]),
+            .nonlinear(Vec::new()),
     );
     hyps.push(
         Hypothesis::new("motor_delay", vec![0.0], vec![0.001], vec![0.0], vec![0.1])
             .build(|t| Effect::MotorDelay { delay: t[0] })
             .check(|t| within("delay (s)", t[0], 0.001, 0.075))
-            .nonlinear(vec![vec![0.004], vec![0.01], vec![0.02], vec![0.04]]),
+            .nonlinear(vec![vec![0.005], vec![0.015], vec![0.04]]),
     );
 }

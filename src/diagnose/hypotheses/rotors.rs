@@ -115,6 +115,7 @@ pub fn battery_sag(ctx: &Context<'_>) -> Hypothesis {
             within("thrust change over the voltage range", (t[0] * span).abs(), 0.005, 1.0)?;
             within("exponent", t[0], 0.3, 5.5)
         })
+        .relinearised()
 }
 
 /// `com_offset`: θ = (x, y), m.
