@@ -31,7 +31,7 @@ pub fn diagnose_samples(
     let before = residuals(s, &nominal_plant, &meas, &valid, opts);
     progress.update(Stage::Residuals, 1.0);
     let regs = regressors(s, &before.collective);
-    let located = locate(s, &before.residual, &before.noise, &before.tau, &regs, opts);
+    let located = locate(s, &before.residual, noise_model(&before), &regs, opts, 0.0);
     progress.update(Stage::Locate, 1.0);
     let eng = Engine {
         samples: s,
@@ -63,6 +63,10 @@ pub fn diagnose_samples(
     Ok(out)
 }
 
+fn noise_model(r: &Residuals) -> super::locate::NoiseModel<'_> {
+    super::locate::NoiseModel { sigma: &r.noise, tau: &r.tau, tau_power: &r.tau_power }
+}
+
 fn arm_length(p: &Plant) -> f64 {
     p.positions.iter().map(|[x, y]| x.hypot(*y)).fold(0.0, f64::max)
 }
@@ -92,7 +96,7 @@ fn conclude(
     let regs = regressors(ctx.samples, &before.collective);
     let mut strict = opts.clone();
     strict.locate_floor = opts.unexplained_floor;
-    let left = locate(ctx.samples, &after.residual, &before.noise, &before.tau, &regs, &strict);
+    let left = locate(ctx.samples, &after.residual, noise_model(before), &regs, &strict, opts.unexplained_excess);
     let unexplained = unexplained(&left);
     let confounded = sel.confounded.iter().map(|(a, b)| confound(a, b)).collect();
     let verdict = if findings.is_empty() && unexplained.is_empty() { Verdict::Consistent } else { Verdict::Mismatch };
@@ -169,10 +173,16 @@ fn finding(
     let gained: f64 = chans.iter().map(|&c| diff[c]).sum();
     let total: f64 = chans.iter().map(|&c| nominal_sse[c]).sum();
     let effect = s.effect();
+    let mut uncertainty = uncertainty(eng, st, i, cv_final);
+    if let Effect::RotorFault { .. } = effect {
+        // The onset is located to the half-interval of the recording.
+        let dt = super::signal::median_interval(&ctx.samples.t);
+        uncertainty.insert("onset", ParamValue::Number(0.5 * dt));
+    }
     let contribution: Vec<f64> = r_without.iter().zip(&st.r).map(|(w, r)| w - r).collect();
     Some(Finding {
         parameters: effect.parameters(),
-        uncertainty: uncertainty(eng, st, i, cv_final),
+        uncertainty,
         channels: chans.iter().map(|&c| Channel::ALL[c]).collect(),
         windows: s.hyp.windows.clone().or_else(|| signature_windows(eng, ctx, &contribution)),
         explains: (gained / total.max(1e-300)).clamp(0.0, 1.0),

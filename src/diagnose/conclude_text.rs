@@ -135,28 +135,44 @@ fn slope_change(ctx: &Context<'_>, q: Quadratic<f64>) -> f64 {
 /// Which manoeuvre would separate two hypotheses that explain this recording equally well.
 pub fn separating_manoeuvre(a: &str, b: &str) -> String {
     let pair = |x: &str, y: &str| (a == x && b == y) || (a == y && b == x);
-    let how = if pair("mass", "thrust_curve") || pair("mass", "rotor_fitness") {
-        "roll and pitch doublets at several thrust levels: a thrust-map error also scales the torques, a mass error does not"
+    let (how, why) = if pair("mass", "thrust_curve") || pair("mass", "rotor_fitness") {
+        (
+            "roll and pitch doublets at several thrust levels",
+            "a thrust-map error also scales the torques, a mass error does not",
+        )
+    } else if pair("mass", "acc_bias") || pair("thrust_curve", "acc_bias") {
+        (
+            "thrust changes and tilted flight",
+            "a mass or thrust error scales with thrust, an accelerometer bias is constant in the body frame",
+        )
+    } else if pair("mass", "external_force") || pair("thrust_curve", "external_force") {
+        ("thrust changes and tilted flight", "a mass or thrust error scales with thrust, a world-fixed force does not")
     } else if pair("rotor_drag", "external_force") {
-        "out-and-back legs, or a yaw turn at speed: drag follows the velocity, a wind force stays fixed in the world"
+        (
+            "out-and-back legs, or a yaw turn at speed",
+            "drag follows the velocity, a wind force stays fixed in the world",
+        )
     } else if pair("rotor_drag", "body_drag") {
-        "flight over a wider speed range (above about 8 m/s): body drag grows with v², rotor drag with v"
+        ("flight over a wider speed range (above about 8 m/s)", "body drag grows with v², rotor drag with v")
     } else if pair("com_offset", "rotor_fitness") {
-        "yaw manoeuvres: a weak rotor also loses drag torque, a centre-of-mass offset has no yaw part"
+        ("yaw manoeuvres", "a weak rotor also loses drag torque, a centre-of-mass offset has no yaw part")
     } else if pair("external_force", "acc_bias") {
-        "yaw turns in hover: a world-fixed force rotates in the body frame, a sensor bias does not"
+        ("yaw turns in hover", "a world-fixed force rotates in the body frame, a sensor bias does not")
     } else if pair("battery_sag", "mass") || pair("battery_sag", "thrust_curve") {
-        "a whole battery pack with throttle punches: sag tracks the voltage, a mass or map error does not"
+        ("a whole battery pack with throttle punches", "sag tracks the voltage, a mass or map error does not")
     } else if pair("ground_effect", "thrust_curve") || pair("ground_effect", "mass") {
-        "hover at several heights, close to the ground and above two rotor radii"
+        ("hover at several heights, close to the ground and above two rotor radii", "ground effect fades with height")
     } else if pair("motor_delay", "motor_asymmetry") {
-        "square-wave commands in both directions: a delay shifts rises and falls alike, asymmetry changes their shapes"
+        (
+            "square-wave commands in both directions",
+            "a delay shifts rises and falls alike, asymmetry changes their shapes",
+        )
     } else if pair("drag_torque_curve", "rotor_inertia") || pair("drag_torque_curve", "inertia") {
-        "yaw steps at several thrust levels: the drag-torque slope changes with thrust, inertia does not"
+        ("yaw steps at several thrust levels", "the drag-torque slope changes with thrust, inertia does not")
     } else if pair("rotor_fault", "external_force") {
-        "the torque channels: a rotor fault changes roll/pitch/yaw torques, an external force does not"
+        ("(already in the data) the torque channels", "a rotor fault changes the torques, an external force does not")
     } else {
-        "a manoeuvre that excites their regressors differently (see docs/diagnosis.md)"
+        ("a manoeuvre that excites their regressors differently", "see docs/diagnosis.md")
     };
-    format!("{a} and {b} explain this recording about equally well; {how} would separate them")
+    format!("{a} and {b} explain this recording about equally well; {how} would separate them ({why})")
 }

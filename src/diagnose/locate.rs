@@ -97,16 +97,28 @@ pub fn regressors(s: &Samples, collective: &[f64]) -> Vec<(&'static str, Vec<f64
     out
 }
 
-/// Finds the departures of a per-row residual (NaN on rows not used) with noise floors `noise`
-/// and noise correlation times `tau` (rows).
+/// The noise of a residual: floor σ and correlation times (rows) of the noise and of its square.
+#[derive(Clone, Copy, Debug)]
+pub struct NoiseModel<'a> {
+    /// σ per channel.
+    pub sigma: &'a [f64; CH],
+    /// Correlation time of the noise, rows.
+    pub tau: &'a [f64; CH],
+    /// Correlation time of the squared noise, rows.
+    pub tau_power: &'a [f64; CH],
+}
+
+/// Finds the departures of a per-row residual (NaN on rows not used) against its noise model.
+/// Windows whose mean square exceeds the noise variance by less than (`min_excess` σ)² are dropped.
 pub fn locate(
     s: &Samples,
     resid: &[Vec<f64>; CH],
-    noise: &[f64; CH],
-    tau: &[f64; CH],
+    nm: NoiseModel<'_>,
     regs: &[(&'static str, Vec<f64>)],
     opts: &Options,
+    min_excess: f64,
 ) -> Located {
+    let (noise, tau) = (nm.sigma, nm.tau);
     let rate = s.len() as f64 / s.duration().max(1e-9);
     let m = (rate * opts.locate_window_s).max(1.0);
     let valid_time = resid[0].iter().filter(|v| v.is_finite()).count() as f64 / rate;
@@ -114,11 +126,23 @@ pub fn locate(
     let mut fraction = [0.0; CH];
     let mut structure = Vec::new();
     for c in 0..CH {
+        // A departure in the mean (bias-like) or in the power (oscillations, transients).
         let ma = moving_average(&s.t, &resid[c], &s.segments, opts.locate_window_s);
+        let sq: Vec<f64> = resid[c].iter().map(|r| r * r).collect();
+        let ms = moving_average(&s.t, &sq, &s.segments, opts.locate_window_s);
+        let var = noise[c] * noise[c];
         let sigma_s = noise[c] * (tau[c] / m).sqrt();
         let thr = (opts.locate_sigmas * sigma_s).max(opts.locate_floor * noise[c]);
-        let flags: Vec<bool> = ma.iter().zip(&resid[c]).map(|(a, r)| r.is_finite() && a.abs() > thr).collect();
+        // Mean square of ν = m / τ_power effective samples: var χ²_ν / ν under noise alone; its
+        // upper tail at `locate_sigmas` by the Wilson–Hilferty approximation.
+        let nu = (m / nm.tau_power[c]).max(1.0);
+        let h = 2.0 / (9.0 * nu);
+        let q = (1.0 - h + opts.locate_sigmas * h.sqrt()).powi(3);
+        let thr_p = (q * var).max((1.0 + opts.locate_floor.powi(2)) * var);
+        let flags: Vec<bool> =
+            (0..s.len()).map(|k| resid[c][k].is_finite() && (ma[k].abs() > thr || ms[k] > thr_p)).collect();
         windows[c] = runs(&s.t, &flags, opts.merge_gap_s, opts.min_window_s);
+        windows[c].retain(|w| mean_square(s, &resid[c], w) - noise[c].powi(2) >= (min_excess * noise[c]).powi(2));
         fraction[c] = windows[c].iter().map(|w| w[1] - w[0]).sum::<f64>() / valid_time.max(1e-9);
         if windows[c].is_empty() {
             continue;
@@ -134,6 +158,12 @@ pub fn locate(
     }
     let groups = describe(&windows, &fraction, &structure, resid, noise);
     Located { windows, fraction, structure, groups }
+}
+
+fn mean_square(s: &Samples, x: &[f64], w: &Window) -> f64 {
+    let (a, b) = (s.t.partition_point(|&t| t < w[0]), s.t.partition_point(|&t| t <= w[1]));
+    let v: Vec<f64> = x[a..b].iter().copied().filter(|v| v.is_finite()).collect();
+    v.iter().map(|v| v * v).sum::<f64>() / v.len().max(1) as f64
 }
 
 fn rms(x: &[f64]) -> f64 {

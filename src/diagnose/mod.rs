@@ -118,8 +118,10 @@ pub struct Options {
     pub locate_sigmas: f64,
     /// … and above this fraction of the noise floor.
     pub locate_floor: f64,
-    /// After the fit, remaining departures above this fraction of the noise floor are unexplained.
+    /// After the fit, remaining departures above this fraction of the noise floor are unexplained …
     pub unexplained_floor: f64,
+    /// … if their mean square exceeds the noise variance by at least (this × σ)².
+    pub unexplained_excess: f64,
     /// Windows closer than this are merged, s.
     pub merge_gap_s: f64,
     /// Shorter windows are dropped, s.
@@ -152,6 +154,7 @@ impl Default for Options {
             locate_sigmas: 5.0,
             locate_floor: 0.5,
             unexplained_floor: 1.0,
+            unexplained_excess: 1.0,
             merge_gap_s: 0.5,
             min_window_s: 0.1,
             drift_window_s: 1.0,

@@ -4,7 +4,7 @@
 use super::lsq::{Design, CH};
 use super::predict::{predict, Plant, Prediction};
 use super::samples::Samples;
-use super::signal::{correlation_time, moving_average, robust_sd};
+use super::signal::{correlation_time, moving_average, power_correlation_time, robust_sd};
 use super::Options;
 
 /// Residuals of one model along a recording.
@@ -23,6 +23,8 @@ pub struct Residuals {
     pub noise: [f64; CH],
     /// Correlation time of the noise per channel, rows.
     pub tau: [f64; CH],
+    /// Correlation time of the squared noise per channel, rows (for tests on the power).
+    pub tau_power: [f64; CH],
     /// Collective thrust over mass of the prediction, m/s², per row.
     pub collective: Vec<f64>,
 }
@@ -59,8 +61,9 @@ pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[boo
     });
     let mut noise = [0.0; CH];
     let mut tau = [1.0; CH];
+    let mut tau_power = [1.0; CH];
     for c in 0..CH {
-        (noise[c], tau[c]) = noise_floor(s, &residual[c], opts);
+        (noise[c], tau[c], tau_power[c]) = noise_floor(s, &residual[c], opts);
     }
     Residuals {
         measured: meas.clone(),
@@ -69,20 +72,65 @@ pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[boo
         valid: valid.to_vec(),
         noise,
         tau,
+        tau_power,
         collective: p.collective,
     }
 }
 
-/// Noise floor and correlation time (rows) of a residual: the robust SD of the residual minus its
-/// centred moving average over `noise_window_s` (structure slower than that is removed, sparse
-/// fast structure does not move a median), corrected for the variance the average removes.
-pub fn noise_floor(s: &Samples, r: &[f64], opts: &Options) -> (f64, f64) {
+/// Noise floor and correlation times (rows; of the residual and of its square) of a residual. The residual minus its centred moving
+/// average over `noise_window_s` (structure slower than that removed) is cut into blocks of
+/// `2 × noise_window_s`; the floor is the median over blocks of each block's robust SD, so fast
+/// structure confined to fewer than half of the blocks (transients, doublets) does not inflate it.
+/// The correlation time is measured on the quieter half of the blocks.
+pub fn noise_floor(s: &Samples, r: &[f64], opts: &Options) -> (f64, f64, f64) {
     let ma = moving_average(&s.t, r, &s.segments, opts.noise_window_s);
     let hp: Vec<f64> = r.iter().zip(&ma).map(|(a, b)| a - b).collect();
-    let tau = correlation_time(&hp, 60);
+    let blocks = blocks(s, 2.0 * opts.noise_window_s);
+    let mut sds: Vec<(f64, usize)> = blocks
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &(a, b))| {
+            let n = hp[a..b].iter().filter(|v| v.is_finite()).count();
+            (n >= 8).then(|| (robust_sd(hp[a..b].iter().copied()), i))
+        })
+        .collect();
+    if sds.is_empty() {
+        return (robust_sd(hp.iter().copied()).max(1e-9), 1.0, 1.0);
+    }
+    sds.sort_by(|x, y| x.0.total_cmp(&y.0));
+    // The 30th percentile of the block SDs, corrected for its bias under pure noise (the robust SD
+    // of n samples scatters by about 1.17 σ / √n; the 30th percentile lies 0.52 of that below σ).
+    let per_block = (opts.noise_window_s * 2.0 * s.len() as f64 / s.duration().max(1e-9)).max(8.0);
+    let med = sds[(sds.len() * 3) / 10].0 / (1.0 - 0.52 * 1.17 / per_block.sqrt()).max(0.5);
+    let quiet: Vec<f64> = sds[..sds.len().div_ceil(2)]
+        .iter()
+        .flat_map(|&(_, i)| {
+            let (a, b) = blocks[i];
+            hp[a..b].iter().copied().chain(std::iter::once(f64::NAN))
+        })
+        .collect();
+    let tau = correlation_time(&quiet, 60);
+    let tau_power = power_correlation_time(&quiet, 60);
     let m = opts.noise_window_s * s.len() as f64 / s.duration().max(1e-9);
-    let sd = robust_sd(hp.iter().copied()) / (1.0 - tau / m).max(0.5).sqrt();
-    (sd.max(1e-9), tau)
+    let sd = med / (1.0 - tau / m).max(0.5).sqrt();
+    (sd.max(1e-9), tau, tau_power)
+}
+
+/// Row ranges of consecutive blocks of `width` s within segments.
+fn blocks(s: &Samples, width: f64) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    for seg in &s.segments {
+        let mut a = seg.start;
+        while a < seg.end {
+            let mut b = a + 1;
+            while b < seg.end && s.t[b] - s.t[a] < width {
+                b += 1;
+            }
+            out.push((a, b));
+            a = b;
+        }
+    }
+    out
 }
 
 /// Fit rows (valid rows thinned to at most `max_fit_rows`), contiguous time folds, weights 1/σ_c.

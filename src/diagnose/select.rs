@@ -247,15 +247,78 @@ fn try_add(
     let mut sel = st.sel.clone();
     sel.push(c.sel.clone());
     // Start from the joint linear solution, with the Jacobian it was computed from.
-    let sel = apply_step(&sel, &joint.full);
+    let mut sel = apply_step(&sel, &joint.full);
+    if c.sel.hyp.id == "rotor_fault" {
+        sel = refine_onset(eng, sel);
+    }
     let cols: Vec<Vec<f64>> = st.cols.iter().chain(&c.cols).cloned().collect();
-    let refined = eng.refine(sel, opts.refine_iterations, Some(cols))?;
+    let mut refined = eng.refine(sel, opts.refine_iterations, Some(cols))?;
+    // Backward elimination: earlier effects the new one makes negligible or implausible leave.
+    for _ in 0..2 {
+        let last = refined.sel.len() - 1;
+        let drop: Vec<usize> =
+            (0..last).filter(|&i| (refined.sel[i].hyp.check)(&refined.sel[i].theta).is_err()).collect();
+        if drop.is_empty() {
+            break;
+        }
+        let (sel, cols) = without(&refined.sel, &refined.cols, &drop);
+        refined = eng.refine(sel, opts.refine_iterations, Some(cols))?;
+    }
     let next = LinState { sel: refined.sel, r: refined.r, cols: refined.cols };
     let cv = eng.cv_state(&next);
     let added = next.sel.last()?;
-    let mut score = eng.score(&added.hyp.label, added.theta.len(), base_cv, &cv, opts);
+    let p_old: usize = st.sel.iter().map(|s| s.theta.len()).sum();
+    let p_new: usize = next.sel.iter().map(|s| s.theta.len()).sum();
+    let mut score = eng.score(&added.hyp.label, p_new.saturating_sub(p_old).max(1), base_cv, &cv, opts);
     score.rejected = acceptance(eng, &next, &score, opts);
     Some((next, score))
+}
+
+/// The selection and its Jacobian columns without the entries `drop`.
+fn without(sel: &[Selected], cols: &[Vec<f64>], drop: &[usize]) -> (Vec<Selected>, Vec<Vec<f64>>) {
+    let (mut s, mut c) = (Vec::new(), Vec::new());
+    let mut k = 0;
+    for (i, x) in sel.iter().enumerate() {
+        let p = x.theta.len();
+        if !drop.contains(&i) {
+            s.push(x.clone());
+            c.extend(cols[k..k + p].iter().cloned());
+        }
+        k += p;
+    }
+    (s, c)
+}
+
+/// Moves the onset of the rotor fault (last in `sel`) to the row or half-row instant, near the
+/// scanned onset, that explains the data best (the scan works on the thinned fit rows).
+fn refine_onset(eng: &Engine<'_>, mut sel: Vec<Selected>) -> Vec<Selected> {
+    let Some(last) = sel.last() else { return sel };
+    let crate::physics::effects::Effect::RotorFault { rotor, onset, .. } = last.effect() else { return sel };
+    let t = &eng.samples.t;
+    let k = t.partition_point(|&x| x < onset);
+    let stride = eng.design.rows.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(1);
+    let (a, b) = (k.saturating_sub(stride + 1).max(1), (k + stride + 1).min(t.len() - 1));
+    let mut candidates = Vec::new();
+    for j in a..=b {
+        candidates.push(t[j - 1] + 1e-9);
+        candidates.push(0.5 * (t[j - 1] + t[j]) + 1e-9);
+    }
+    let theta = last.theta.clone();
+    let t_end = t[t.len() - 1];
+    let best = candidates
+        .into_iter()
+        .filter_map(|o| {
+            let mut trial = sel.clone();
+            let n = trial.len() - 1;
+            trial[n] = Selected { hyp: rotors::rotor_fault(rotor, o, t_end), theta: theta.clone() };
+            let r = eng.residual_fit(&effects_of(&trial))?;
+            Some((eng.wsse(&r), trial))
+        })
+        .min_by(|x, y| x.0.total_cmp(&y.0));
+    if let Some((_, trial)) = best {
+        sel = trial;
+    }
+    sel
 }
 
 /// Why the last hypothesis of a refitted selection must not be kept, if it must not.
@@ -307,7 +370,7 @@ fn confounds(
     let mut out = Vec::new();
     for (o, oc, _) in scored {
         let same = oc.sel.hyp.id == c.sel.hyp.id || next.sel.iter().any(|x| x.hyp.id == oc.sel.hyp.id);
-        if same || o.gain < opts.confound_ratio * s.gain || (oc.sel.hyp.check)(&oc.sel.theta).is_err() {
+        if same || o.gain < opts.confound_ratio * s.gain || o.rejected.is_some() {
             continue;
         }
         let cv = eng.cv_with(next, oc);

@@ -233,6 +233,27 @@ pub fn correlation_time(x: &[f64], max_lag: usize) -> f64 {
     tau.clamp(1.0, max_lag as f64)
 }
 
+/// Correlation time of the *squared* sequence of a Gaussian process with the autocorrelation of
+/// `x`, in samples: 1 + 2 Σ ρ_k² over `max_lag` lags (negative lobes count too).
+pub fn power_correlation_time(x: &[f64], max_lag: usize) -> f64 {
+    let v: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
+    let n = v.len();
+    if n < 8 {
+        return 1.0;
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
+    if var <= 0.0 {
+        return 1.0;
+    }
+    let tau: f64 = 1.0
+        + 2.0
+            * (1..max_lag.min(n / 4))
+                .map(|lag| ((lag..n).map(|k| (v[k] - mean) * (v[k - lag] - mean)).sum::<f64>() / var).powi(2))
+                .sum::<f64>();
+    tau.clamp(1.0, max_lag as f64)
+}
+
 /// Pearson correlation of the pairs where both values are finite (0 when undefined).
 pub fn correlation(x: &[f64], y: &[f64]) -> f64 {
     let (mut n, mut sx, mut sy) = (0.0, 0.0, 0.0);

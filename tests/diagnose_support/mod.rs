@@ -45,12 +45,34 @@ pub struct Flight {
     pub noise: Noise,
     /// Figure-eight amplitude at the end, m (speed ≈ 0.7 × 1.4 × amplitude).
     pub amplitude: f64,
+    /// The manoeuvres flown.
+    pub plan: Plan,
+}
+
+/// What the flight does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Plan {
+    /// The system-identification flight (see the module docs).
+    SysId,
+    /// A still hover at 1.5 m, nothing else.
+    Hover,
+    /// Accelerate along world x to 4 m/s and hold it: one straight leg, no yaw, no doublets.
+    StraightLeg,
 }
 
 impl Flight {
     /// A 60 s flight at 250 Hz.
     pub fn new(noise: Noise, seed: u64) -> Flight {
-        Flight { duration: 60.0, rate: 250.0, jitter: 0.15, gap: Some(0.04), seed, noise, amplitude: 6.0 }
+        Flight {
+            duration: 60.0,
+            rate: 250.0,
+            jitter: 0.15,
+            gap: Some(0.04),
+            seed,
+            noise,
+            amplitude: 6.0,
+            plan: Plan::SysId,
+        }
     }
 }
 
@@ -83,6 +105,16 @@ fn smoothstep(a: f64, b: f64, t: f64) -> f64 {
 
 /// Reference position (world) and yaw at time t.
 fn reference(f: &Flight, t: f64) -> (Vector3<f64>, f64) {
+    match f.plan {
+        Plan::Hover => return (Vector3::new(0.0, 0.0, 1.5), 0.0),
+        Plan::StraightLeg => {
+            // Smooth acceleration to 4 m/s over 4 s, then constant speed.
+            let s = (t / 4.0).min(1.0);
+            let x = 16.0 * (s.powi(3) - 0.5 * s.powi(4)) + 4.0 * (t - 4.0).max(0.0);
+            return (Vector3::new(x, 0.0, 1.5), 0.0);
+        }
+        Plan::SysId => {}
+    }
     let tt = f.duration;
     let low = smoothstep(8.0, 10.5, t) - smoothstep(13.5, 16.0, t);
     let z0 = 1.5 - 1.3 * low;
@@ -169,7 +201,7 @@ impl Controller {
         let r = q.to_rotation_matrix().into_inner();
         let e = rd.transpose() * r - r.transpose() * rd;
         let e_r = 0.5 * Vector3::new(e[(2, 1)], e[(0, 2)], e[(1, 0)]);
-        let (exc, dthrust) = excitation(t);
+        let (exc, dthrust) = if f.plan == Plan::SysId { excitation(t) } else { (Vector3::zeros(), 0.0) };
         let w_des = -e_r * 8.0 + exc;
         let j = self.inertia;
         let gain = Vector3::new(25.0, 25.0, 10.0);
@@ -331,8 +363,17 @@ fn record(rec: &mut Recording, rng: &mut Rng, f: &Flight, plant: &Plant, x: &X, 
 
 /// Flies and diagnoses.
 pub fn run(truth: &[Effect], noise: Noise, seed: u64) -> Diagnosis {
-    let f = Flight::new(noise, seed);
-    let rec = fly(truth, &f);
+    run_flight(truth, &Flight::new(noise, seed))
+}
+
+/// Flies `f` and diagnoses.
+pub fn run_flight(truth: &[Effect], f: &Flight) -> Diagnosis {
+    let rec = fly(truth, f);
+    run_recording(&rec)
+}
+
+/// Diagnoses a recording against the nominal model.
+pub fn run_recording(rec: &Recording) -> Diagnosis {
     let v = rec.vel.as_ref().unwrap();
     let vmax = (0..rec.len()).map(|k| (v[0][k].powi(2) + v[1][k].powi(2) + v[2][k].powi(2)).sqrt()).fold(0.0, f64::max);
     let zmin = rec.pos.as_ref().unwrap()[2].iter().copied().fold(f64::INFINITY, f64::min);
