@@ -16,3 +16,24 @@ fn vibrating_null_flight_is_consistent() {
     assert_eq!(d.verdict, Verdict::Consistent, "{:?}", d.findings);
     assert!(d.findings.is_empty() && d.unexplained.is_empty());
 }
+
+/// More null seeds (slow; `cargo test --release --test diagnose_null -- --ignored`).
+#[test]
+#[ignore]
+fn many_null_flights_are_consistent() {
+    let mut bad = Vec::new();
+    for seed in 1000..1008 {
+        for noise in [CLEAN, VIBRATING] {
+            let d = run(&[], noise, seed);
+            if d.verdict != Verdict::Consistent {
+                bad.push((
+                    seed,
+                    noise.acc,
+                    d.findings.iter().map(|f| f.effect.id()).collect::<Vec<_>>(),
+                    d.unexplained.len(),
+                ));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{bad:?}");
+}

@@ -453,3 +453,63 @@ fn rotor_speeds_at(s: &Samples, k: usize, next: Option<usize>, speeds: &mut [f64
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::Options;
+    use crate::recording::Recording;
+
+    fn recording(n: usize) -> Recording {
+        let mut r = Recording { u: vec![Vec::new(); 4], ..Default::default() };
+        let mut t = 0.0;
+        for k in 0..n {
+            r.t.push(t);
+            t += 0.004 * (1.0 + 0.3 * ((k * 7919 % 17) as f64 / 17.0 - 0.5));
+            for i in 0..4 {
+                r.u[i].push(0.6 * (((k / 9 + 3 * i) % 5) as f64 / 4.0 - 0.5));
+            }
+            for c in 0..3 {
+                r.gyro[c].push(0.0);
+                r.acc[c].push(0.0);
+            }
+            r.q[0].push(1.0);
+            for c in 1..4 {
+                r.q[c].push(0.0);
+            }
+        }
+        r
+    }
+
+    #[test]
+    fn batch_lag_run_matches_the_incremental_motor_lag_with_delay() {
+        let mut m = VehicleModel::paper_reference();
+        m.effects.push(Effect::MotorDelay { delay: 0.007 });
+        let plant = Plant::new(&m).unwrap();
+        let rec = recording(300);
+        let s = Samples::new(&rec, 4, &Options::default()).unwrap();
+        let (rows, _) = lag_run(&plant, &s);
+        let f0: Vec<f64> = (0..4).map(|i| plant.desired_thrust(rec.u[i][0])).collect();
+        let mut lag = MotorLag::new(&plant, rec.t[0] + plant.delay, f0);
+        for k in 0..rec.len() {
+            lag.advance(rec.t[k]);
+            for i in 0..4 {
+                assert!((lag.thrusts()[i] - rows[k * 4 + i]).abs() < 1e-12, "row {k} rotor {i}");
+            }
+            lag.command(rec.t[k], (0..4).map(|i| plant.desired_thrust(rec.u[i][k])).collect());
+        }
+    }
+
+    #[test]
+    fn hover_prediction_is_one_g_and_no_rotation() {
+        let m = VehicleModel::paper_reference();
+        let plant = Plant::new(&m).unwrap();
+        let u = plant.rotor.command(m.mass * crate::GRAVITY / 4.0);
+        let mut rec = recording(200);
+        rec.u = vec![vec![u; 200]; 4];
+        let s = Samples::new(&rec, 4, &Options::default()).unwrap();
+        let p = predict(&plant, &s);
+        assert!((p.acc[2][100] - crate::GRAVITY).abs() < 1e-9);
+        assert!(p.dw_raw.iter().all(|c| c[100].abs() < 1e-9));
+    }
+}

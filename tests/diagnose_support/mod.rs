@@ -381,7 +381,7 @@ pub fn run_recording(rec: &Recording) -> Diagnosis {
     let umin = rec.u.iter().flatten().copied().fold(f64::INFINITY, f64::min);
     eprintln!("flight: top speed {vmax:.2} m/s, lowest height {zmin:.3} m, commands [{umin:.3}, {umax:.3}]");
     let t = std::time::Instant::now();
-    let d = diagnose(&rec, &nominal(), &Options::default(), &mut NoProgress).expect("diagnosis runs");
+    let d = diagnose(rec, &nominal(), &Options::default(), &mut NoProgress).expect("diagnosis runs");
     eprintln!("diagnosis of {} rows: {:.2} s", rec.len(), t.elapsed().as_secs_f64());
     print(&d);
     d
