@@ -212,10 +212,11 @@ fn rotor_inertia_adds_gyroscopic_and_reaction_torques() {
     let thrusts = [1.5, 1.0, 1.5, 1.0];
     let (w, wo) = outputs(vec![e.clone()], thrusts, |s| s.rate = Vector3::new(1.0, 0.0, 0.0));
     let k_f = PlantOptions::default().k_f;
-    let spin: f64 = (0..4).map(|i| DIRS[i] * (thrusts[i] / k_f).sqrt()).sum();
-    // −J_r Σ s_i Ω_i (ω × e_z), ω × e_z = (0, −1, 0).
+    // Spin directions are minus the drag-torque directions s_i of eq. (1).
+    let spin: f64 = (0..4).map(|i| -DIRS[i] * (thrusts[i] / k_f).sqrt()).sum();
+    // −J_r Σ σ_i Ω_i (ω × e_z), ω × e_z = (0, −1, 0).
     assert_relative_eq!((w.angular_acceleration - wo.angular_acceleration).y, j_r * spin / 2.5e-3, max_relative = 1e-9);
-    // Reaction torque of a spinning-up rotor 1: −J_r s_1 Ω̇_1 about z.
+    // Reaction torque of a spinning-up rotor 1: +J_r s_1 Ω̇_1 about z (adds to its drag torque).
     let mut p = plant(vec![e], [f(0.0); 4], |_| {});
     let mut q = plant(vec![], [f(0.0); 4], |_| {});
     p.command(&[0.5, 0.0, 0.0, 0.0]);
@@ -225,7 +226,7 @@ fn rotor_inertia_adds_gyroscopic_and_reaction_torques() {
     let f_dot = (f(0.5) - f(0.0)) / 0.011;
     let omega_dot = f_dot / (2.0 * (k_f * f(0.0)).sqrt());
     let d = p.outputs().angular_acceleration.z - q.outputs().angular_acceleration.z;
-    assert_relative_eq!(d, -j_r * omega_dot / 4.0e-3, max_relative = 1e-4);
+    assert_relative_eq!(d, DIRS[0] * j_r * omega_dot / 4.0e-3, max_relative = 1e-4);
 }
 
 #[test]

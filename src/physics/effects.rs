@@ -13,7 +13,7 @@
 //! | `body_drag` | force | [`Effect::force_world`]: −cd \|v\| v |
 //! | `external_force` | force | [`Effect::force_world`]: F within its windows |
 //! | `com_offset` | torque | [`Effect::torque_body`]: −r_c × (Σ f_i) e_z |
-//! | `rotor_inertia` | torque | [`Effect::torque_body`]: −J_r Σ s_i Ω_i (ω × e_z) − J_r Σ s_i Ω̇_i e_z |
+//! | `rotor_inertia` | torque | [`Effect::torque_body`]: −J_r Σ σ_i Ω_i (ω × e_z) − J_r Σ σ_i Ω̇_i e_z, spin direction σ_i = −s_i |
 //! | `battery_sag` | rotor scale | [`Effect::rotor_scale`]: thrust and torque × (vbat / v_ref)^n |
 //! | `ground_effect` | rotor scale | [`Effect::rotor_scale`]: thrust × 1 / (1 − (R / 4z)²) |
 //! | `rotor_fault` | rotor scale | [`Effect::rotor_scale`]: thrust and torque of one rotor × γ from `onset` |
@@ -440,11 +440,16 @@ impl Effect {
                 Vector3::new(-y * thrust, x * thrust, 0.0)
             }
             Effect::RotorInertia { j_rotor } if !s.rotor_speeds.is_empty() => {
-                let dot = |v: &[f64]| v.iter().zip(s.directions).map(|(a, d)| a * d).sum::<f64>();
-                let spin = dot(s.rotor_speeds);
-                let spin_rate = if s.rotor_accelerations.is_empty() { 0.0 } else { dot(s.rotor_accelerations) };
-                let gyro = s.rate.cross(&Vector3::z()) * (-j_rotor * spin);
-                gyro - Vector3::z() * (j_rotor * spin_rate)
+                // The spec's τ = −J_r Σ s_i Ω_i (ω × e_z) − J_r Σ s_i Ω̇_i e_z takes s_i as the spin
+                // direction (rotor angular momentum J_r s_i Ω_i e_z, from Euler's equation with the
+                // rotors' momentum). A rotor's drag torque on the body opposes its spin, so the spin
+                // direction is minus the eq. (1) direction: the reaction to spinning up adds to the
+                // drag torque, as effects.md says (RAA z leads the drag torque).
+                let spin = |v: &[f64]| -v.iter().zip(s.directions).map(|(a, d)| a * d).sum::<f64>();
+                let momentum = spin(s.rotor_speeds);
+                let momentum_rate = if s.rotor_accelerations.is_empty() { 0.0 } else { spin(s.rotor_accelerations) };
+                let gyro = s.rate.cross(&Vector3::z()) * (-j_rotor * momentum);
+                gyro - Vector3::z() * (j_rotor * momentum_rate)
             }
             _ => Vector3::zeros(),
         }
@@ -669,7 +674,13 @@ mod tests {
         let speeds = [1000.0, 900.0, 1000.0, 900.0];
         spinning.rotor_speeds = &speeds;
         let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&spinning);
-        // Σ s_i Ω_i = 200; ω × e_z = (0, -1, 0); τ = -J_r 200 (0, -1, 0).
-        assert_relative_eq!(t, Vector3::new(0.0, 2e-3, 0.0), epsilon = 1e-12);
+        // Spin directions −s_i: Σ (−s_i) Ω_i = −200; ω × e_z = (0, −1, 0); τ = −J_r (−200) (0, −1, 0).
+        assert_relative_eq!(t, Vector3::new(0.0, -2e-3, 0.0), epsilon = 1e-12);
+        // Spinning up the rotors with positive drag-torque direction adds positive yaw torque.
+        let accel = [100.0, 0.0, 0.0, 0.0];
+        spinning.rotor_accelerations = &accel;
+        spinning.rate = Vector3::zeros();
+        let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&spinning);
+        assert_relative_eq!(t, Vector3::new(0.0, 0.0, 1e-3), epsilon = 1e-12);
     }
 }
