@@ -1,0 +1,148 @@
+//! Instruction-count driver for `scripts/icount.sh`: runs one kernel of the benchmark suite `N` times
+//! on the same tables as `benches/core.rs`, so that callgrind's instruction total of a run with
+//! `N` calls minus that of a run with `M` calls, divided by `N - M`, is the cost of one call.
+//!
+//! ```text
+//! cargo run --release --example icount -- <kernel> <f32|f64> <calls>
+//! cargo run --release --example icount -- list
+//! ```
+
+#[path = "../benches/common/mod.rs"]
+mod common;
+
+use common::{Fixture, Scenario, TABLE};
+use rotormix::mixer::IterativeMixer;
+use rotormix::saturation::{collective_thrust_saturation, thrust_clipping, yaw_torque_saturation, Saturation};
+use rotormix::Real;
+use std::hint::black_box;
+
+/// The kernels, named as in the criterion suite (without the scalar type).
+const KERNELS: &[&str] = &[
+    "noop",
+    "rotor/thrust_f(u)",
+    "rotor/command_u(f)",
+    "rotor/kappa(f)",
+    "mixer/one_shot",
+    "mixer/iterative_1",
+    "mixer/iterative_2",
+    "mixer/iterative_3",
+    "mixer/iterative_5",
+    "algorithm1/stage1_yaw_torque_saturation",
+    "algorithm1/stage2_collective_thrust_saturation",
+    "algorithm1/stage3_thrust_clipping",
+    "algorithm1/mix3_and_saturation/hover",
+    "algorithm1/mix3_and_saturation/aggressive",
+    "algorithm1/mix3_and_saturation/fig9",
+    "rate_control/lqr_torque",
+    "rate_control/estimator_step_and_torque",
+    "pipeline/step/hover",
+    "pipeline/step/aggressive",
+    "pipeline/step/fig9",
+    "lqr/gain_continuous",
+    "lqr/gain_discrete_1ms",
+];
+
+/// Calls `f` on the table's entries in turn, `calls` times; the same loop as the criterion suite.
+#[inline(never)]
+fn cycle<X, R>(calls: usize, table: &[X; TABLE], mut f: impl FnMut(&X) -> R) {
+    for i in 0..calls {
+        black_box(f(black_box(&table[i & (TABLE - 1)])));
+    }
+}
+
+fn assured<T: Real>(s: &Saturation<T>) -> T {
+    match *s {
+        Saturation::Prioritizing { assured_yaw_torque } => assured_yaw_torque,
+        Saturation::Clipping => T::zero(),
+    }
+}
+
+fn run<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
+    let fx = Fixture::<T>::new();
+    let m = *fx.model();
+    let (frame, rotors) = (*fx.airframe(), fx.configs[0].rotors);
+    let fig9 = fx.configs[Scenario::Fig9 as usize];
+    let scenario = |name: &str| Scenario::ALL.into_iter().find(|s| name.ends_with(s.name()));
+    match kernel {
+        "noop" => cycle(calls, &fx.thrusts, |&f| f),
+        "rotor/thrust_f(u)" => cycle(calls, &fx.commands, |&u| m.thrust(u)),
+        "rotor/command_u(f)" => cycle(calls, &fx.thrusts, |&f| m.command(f)),
+        "rotor/kappa(f)" => cycle(calls, &fx.thrusts, |&f| m.kappa(f)),
+        "mixer/one_shot" => cycle(calls, &fx.unsaturated, |w| fx.one_shot.thrusts(w)),
+        k if k.starts_with("mixer/iterative_") => {
+            let n: u8 = k.trim_start_matches("mixer/iterative_").parse().map_err(|_| k.to_string())?;
+            let mixer = IterativeMixer::new(n).map_err(|e| e.to_string())?.always_iterate();
+            cycle(calls, &fx.unsaturated, |w| mixer.solve(&frame, &rotors, w))
+        }
+        "algorithm1/stage1_yaw_torque_saturation" => {
+            let a = assured(&fig9.saturation);
+            cycle(calls, &fx.stages.yaw, |(mix, yaw)| yaw_torque_saturation(&fig9.airframe, &fig9.rotors, *yaw, a, mix))
+        }
+        "algorithm1/stage2_collective_thrust_saturation" => {
+            cycle(calls, &fx.stages.collective, |f| collective_thrust_saturation(&fig9.airframe, &fig9.rotors, f))
+        }
+        "algorithm1/stage3_thrust_clipping" => cycle(calls, &fx.stages.clipping, |f| thrust_clipping(&fig9.rotors, f)),
+        k if k.starts_with("algorithm1/mix3_and_saturation/") => {
+            let s = scenario(k).ok_or_else(|| k.to_string())?;
+            let c = fx.configs[s as usize];
+            cycle(calls, &fx.wrenches[s as usize], |w| {
+                let mix = c.mixer.solve(&c.airframe, &c.rotors, w);
+                c.saturation.apply(&c.airframe, &c.rotors, w, &mix)
+            })
+        }
+        "rate_control/lqr_torque" => {
+            let lqr = fx.lqr();
+            let a = Scenario::Aggressive as usize;
+            let table: [_; TABLE] = core::array::from_fn(|k| (fx.inputs[a][k], fx.wrenches[a][(k + 1) & (TABLE - 1)].torque));
+            cycle(calls, &table, |(i, eta)| lqr.torque(&i.setpoint, &i.rate, eta))
+        }
+        "rate_control/estimator_step_and_torque" => {
+            let mut est = fx.estimator();
+            cycle(calls, &fx.estimator_states, |f| {
+                est.step(f);
+                est.torque(&frame, &rotors)
+            })
+        }
+        k if k.starts_with("pipeline/step/") => {
+            let s = scenario(k).ok_or_else(|| k.to_string())?;
+            let mut p = fx.pipeline(s);
+            cycle(calls, &fx.inputs[s as usize], |i| p.step(i))
+        }
+        "lqr/gain_continuous" | "lqr/gain_discrete_1ms" => {
+            let (j, alpha, w) = common::lqr_problem::<T>();
+            let ts = T::lit(common::SAMPLE_TIME);
+            let continuous = kernel == "lqr/gain_continuous";
+            cycle(calls, &[(); TABLE], |_| {
+                if continuous {
+                    rotormix::lqr::body_rate_gain_continuous(&j, alpha, &w)
+                } else {
+                    rotormix::lqr::body_rate_gain_discrete(&j, alpha, &w, ts)
+                }
+            })
+        }
+        other => return Err(format!("unknown kernel {other:?}; `list` shows them")),
+    }
+    Ok(())
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("list") {
+        KERNELS.iter().for_each(|k| println!("{k}"));
+        return;
+    }
+    let usage = "usage: icount <kernel> <f32|f64> <calls>  |  icount list";
+    let (Some(kernel), Some(ty), Some(calls)) = (args.first(), args.get(1), args.get(2).and_then(|n| n.parse().ok())) else {
+        eprintln!("{usage}");
+        std::process::exit(2);
+    };
+    let result = match ty.as_str() {
+        "f32" => run::<f32>(kernel, calls),
+        "f64" => run::<f64>(kernel, calls),
+        _ => Err(usage.to_string()),
+    };
+    if let Err(e) = result {
+        eprintln!("{e}");
+        std::process::exit(2);
+    }
+}
