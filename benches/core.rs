@@ -11,9 +11,7 @@ use common::{lqr_problem, Fixture, Scenario, TABLE};
 use criterion::{criterion_group, criterion_main, Bencher, Criterion};
 use rotormix::lqr::{body_rate_gain_continuous, body_rate_gain_discrete};
 use rotormix::mixer::IterativeMixer;
-use rotormix::saturation::{
-    collective_thrust_saturation, thrust_clipping, yaw_torque_saturation, Saturation,
-};
+use rotormix::saturation::{collective_thrust_saturation, thrust_clipping, yaw_torque_saturation, Saturation};
 use rotormix::Real;
 use std::hint::black_box;
 use std::time::Duration;
@@ -40,15 +38,9 @@ fn assured_yaw_torque<T: Real>(s: &Saturation<T>) -> T {
 fn rotor<T: Real>(c: &mut Criterion, fx: &Fixture<T>, ty: &str) {
     let mut g = c.benchmark_group("rotor");
     let m = *fx.model();
-    g.bench_function(format!("{ty}/thrust_f(u)"), |b| {
-        cycle(b, &fx.commands, |&u| m.thrust(u))
-    });
-    g.bench_function(format!("{ty}/command_u(f)"), |b| {
-        cycle(b, &fx.thrusts, |&f| m.command(f))
-    });
-    g.bench_function(format!("{ty}/kappa(f)"), |b| {
-        cycle(b, &fx.thrusts, |&f| m.kappa(f))
-    });
+    g.bench_function(format!("{ty}/thrust_f(u)"), |b| cycle(b, &fx.commands, |&u| m.thrust(u)));
+    g.bench_function(format!("{ty}/command_u(f)"), |b| cycle(b, &fx.thrusts, |&f| m.command(f)));
+    g.bench_function(format!("{ty}/kappa(f)"), |b| cycle(b, &fx.thrusts, |&f| m.kappa(f)));
     g.finish();
 }
 
@@ -57,9 +49,7 @@ fn mixers<T: Real>(c: &mut Criterion, fx: &Fixture<T>, ty: &str) {
     let mut g = c.benchmark_group("mixer");
     let (frame, rotors) = (fx.airframe(), &fx.configs[0].rotors);
     let one_shot = fx.one_shot;
-    g.bench_function(format!("{ty}/one_shot"), |b| {
-        cycle(b, &fx.unsaturated, |w| one_shot.thrusts(w))
-    });
+    g.bench_function(format!("{ty}/one_shot"), |b| cycle(b, &fx.unsaturated, |w| one_shot.thrusts(w)));
     for n in [1u8, 2, 3, 5] {
         let mixer = IterativeMixer::new(n).expect("iterations").always_iterate();
         g.bench_function(format!("{ty}/iterative_{n}"), |b| {
@@ -78,14 +68,10 @@ fn algorithm1<T: Real>(c: &mut Criterion, fx: &Fixture<T>, ty: &str) {
     let assured = assured_yaw_torque(&cfg.saturation);
     let st = &fx.stages;
     g.bench_function(format!("{ty}/stage1_yaw_torque_saturation"), |b| {
-        cycle(b, &st.yaw, |(mix, yaw)| {
-            yaw_torque_saturation(frame, rotors, *yaw, assured, mix)
-        })
+        cycle(b, &st.yaw, |(mix, yaw)| yaw_torque_saturation(frame, rotors, *yaw, assured, mix))
     });
     g.bench_function(format!("{ty}/stage2_collective_thrust_saturation"), |b| {
-        cycle(b, &st.collective, |f| {
-            collective_thrust_saturation(frame, rotors, f)
-        })
+        cycle(b, &st.collective, |f| collective_thrust_saturation(frame, rotors, f))
     });
     g.bench_function(format!("{ty}/stage3_thrust_clipping"), |b| {
         cycle(b, &st.clipping, |f| thrust_clipping(rotors, f))
@@ -129,9 +115,7 @@ fn pipeline<T: Real>(c: &mut Criterion, fx: &Fixture<T>, ty: &str) {
     let mut g = c.benchmark_group("pipeline");
     for s in Scenario::ALL {
         let mut p = fx.pipeline(s);
-        g.bench_function(format!("{ty}/step/{}", s.name()), |b| {
-            cycle(b, &fx.inputs[s as usize], |i| p.step(i))
-        });
+        g.bench_function(format!("{ty}/step/{}", s.name()), |b| cycle(b, &fx.inputs[s as usize], |i| p.step(i)));
     }
     g.finish();
 }
@@ -150,14 +134,7 @@ fn lqr<T: Real>(c: &mut Criterion, ty: &str) {
     });
     let ts = T::lit(common::SAMPLE_TIME);
     g.bench_function(format!("{ty}/gain_discrete_1ms"), |b| {
-        b.iter(|| {
-            body_rate_gain_discrete(
-                black_box(&j),
-                black_box(alpha),
-                black_box(&w),
-                black_box(ts),
-            )
-        })
+        b.iter(|| body_rate_gain_discrete(black_box(&j), black_box(alpha), black_box(&w), black_box(ts)))
     });
     g.finish();
 }

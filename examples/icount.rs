@@ -12,9 +12,7 @@ mod common;
 
 use common::{Fixture, Scenario, TABLE};
 use rotormix::mixer::IterativeMixer;
-use rotormix::saturation::{
-    collective_thrust_saturation, thrust_clipping, yaw_torque_saturation, Saturation,
-};
+use rotormix::saturation::{collective_thrust_saturation, thrust_clipping, yaw_torque_saturation, Saturation};
 use rotormix::Real;
 use std::hint::black_box;
 
@@ -72,29 +70,18 @@ fn run<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
         "rotor/kappa(f)" => cycle(calls, &fx.thrusts, |&f| m.kappa(f)),
         "mixer/one_shot" => cycle(calls, &fx.unsaturated, |w| fx.one_shot.thrusts(w)),
         k if k.starts_with("mixer/iterative_") => {
-            let n: u8 = k
-                .trim_start_matches("mixer/iterative_")
-                .parse()
-                .map_err(|_| k.to_string())?;
-            let mixer = IterativeMixer::new(n)
-                .map_err(|e| e.to_string())?
-                .always_iterate();
+            let n: u8 = k.trim_start_matches("mixer/iterative_").parse().map_err(|_| k.to_string())?;
+            let mixer = IterativeMixer::new(n).map_err(|e| e.to_string())?.always_iterate();
             cycle(calls, &fx.unsaturated, |w| mixer.solve(&frame, &rotors, w))
         }
         "algorithm1/stage1_yaw_torque_saturation" => {
             let a = assured(&fig9.saturation);
-            cycle(calls, &fx.stages.yaw, |(mix, yaw)| {
-                yaw_torque_saturation(&fig9.airframe, &fig9.rotors, *yaw, a, mix)
-            })
+            cycle(calls, &fx.stages.yaw, |(mix, yaw)| yaw_torque_saturation(&fig9.airframe, &fig9.rotors, *yaw, a, mix))
         }
         "algorithm1/stage2_collective_thrust_saturation" => {
-            cycle(calls, &fx.stages.collective, |f| {
-                collective_thrust_saturation(&fig9.airframe, &fig9.rotors, f)
-            })
+            cycle(calls, &fx.stages.collective, |f| collective_thrust_saturation(&fig9.airframe, &fig9.rotors, f))
         }
-        "algorithm1/stage3_thrust_clipping" => cycle(calls, &fx.stages.clipping, |f| {
-            thrust_clipping(&fig9.rotors, f)
-        }),
+        "algorithm1/stage3_thrust_clipping" => cycle(calls, &fx.stages.clipping, |f| thrust_clipping(&fig9.rotors, f)),
         k if k.starts_with("algorithm1/mix3_and_saturation/") => {
             let s = scenario(k).ok_or_else(|| k.to_string())?;
             let c = fx.configs[s as usize];
@@ -106,15 +93,9 @@ fn run<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
         "rate_control/lqr_torque" => {
             let lqr = fx.lqr();
             let a = Scenario::Aggressive as usize;
-            let table: [_; TABLE] = core::array::from_fn(|k| {
-                (
-                    fx.inputs[a][k],
-                    fx.wrenches[a][(k + 1) & (TABLE - 1)].torque,
-                )
-            });
-            cycle(calls, &table, |(i, eta)| {
-                lqr.torque(&i.setpoint, &i.rate, eta)
-            })
+            let table: [_; TABLE] =
+                core::array::from_fn(|k| (fx.inputs[a][k], fx.wrenches[a][(k + 1) & (TABLE - 1)].torque));
+            cycle(calls, &table, |(i, eta)| lqr.torque(&i.setpoint, &i.rate, eta))
         }
         "rate_control/estimator_step_and_torque" => {
             let mut est = fx.estimator();
@@ -152,11 +133,8 @@ fn main() {
         return;
     }
     let usage = "usage: icount <kernel> <f32|f64> <calls>  |  icount list";
-    let (Some(kernel), Some(ty), Some(calls)) = (
-        args.first(),
-        args.get(1),
-        args.get(2).and_then(|n| n.parse().ok()),
-    ) else {
+    let (Some(kernel), Some(ty), Some(calls)) = (args.first(), args.get(1), args.get(2).and_then(|n| n.parse().ok()))
+    else {
         eprintln!("{usage}");
         std::process::exit(2);
     };

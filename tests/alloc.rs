@@ -64,18 +64,12 @@ fn steps_allocate_nothing<T: Real>() {
         let n = allocations_during(|| {
             for _ in 0..40 {
                 for i in inputs.iter() {
-                    ok +=
-                        usize::from(std::hint::black_box(p.step(std::hint::black_box(i))).is_ok());
+                    ok += usize::from(std::hint::black_box(p.step(std::hint::black_box(i))).is_ok());
                 }
             }
         });
         assert_eq!(n, 0, "{}: the pipeline step allocated {n} times", s.name());
-        assert_eq!(
-            ok,
-            40 * inputs.len(),
-            "{}: every step of the scenario succeeds",
-            s.name()
-        );
+        assert_eq!(ok, 40 * inputs.len(), "{}: every step of the scenario succeeds", s.name());
     }
     // The counter does see allocations (the test would be vacuous otherwise).
     assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 16]))) > 0);

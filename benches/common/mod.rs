@@ -21,14 +21,10 @@ use rotormix::airframe::{Airframe, Wrench};
 use rotormix::lqr::LqrWeights;
 use rotormix::mixer::{IterativeMixer, Mix, MixerKind, OneShotMixer};
 use rotormix::pipeline::{Pipeline, PipelineConfig, PipelineInput};
-use rotormix::rate_control::{
-    LqrRateController, MotorTimeConstants, RateController, RateSetpoint, TorqueEstimator,
-};
+use rotormix::rate_control::{LqrRateController, MotorTimeConstants, RateController, RateSetpoint, TorqueEstimator};
 use rotormix::reference::{paper_lqr_weights, paper_pipeline_config, paper_rotor_model};
 use rotormix::rotor::{RotorModel, RotorSet, ROTORS};
-use rotormix::saturation::{
-    collective_thrust_saturation, thrust_clipping, yaw_torque_saturation, Saturation,
-};
+use rotormix::saturation::{collective_thrust_saturation, thrust_clipping, yaw_torque_saturation, Saturation};
 use rotormix::{Real, GRAVITY};
 
 /// Entries per input table (a power of two: the cycling index is masked, never bounds-checked).
@@ -109,12 +105,7 @@ fn v3<T: Real>(x: f64, y: f64, z: f64) -> Vector3<T> {
     Vector3::new(T::lit(x), T::lit(y), T::lit(z))
 }
 
-fn input<T: Real>(
-    rate: [f64; 3],
-    rate_derivative: [f64; 3],
-    c: f64,
-    measured: [f64; 3],
-) -> PipelineInput<T> {
+fn input<T: Real>(rate: [f64; 3], rate_derivative: [f64; 3], c: f64, measured: [f64; 3]) -> PipelineInput<T> {
     PipelineInput {
         setpoint: RateSetpoint {
             rate: v3(rate[0], rate[1], rate[2]),
@@ -140,17 +131,8 @@ pub fn inputs<T: Real>(s: Scenario) -> [PipelineInput<T>; TABLE] {
 
 fn hover<T: Real>(rng: &mut Rng) -> PipelineInput<T> {
     let sp = [rng.normal(0.05), rng.normal(0.05), rng.normal(0.02)];
-    let m = [
-        sp[0] + rng.normal(0.05),
-        sp[1] + rng.normal(0.05),
-        sp[2] + rng.normal(0.03),
-    ];
-    input(
-        sp,
-        [rng.normal(0.2), rng.normal(0.2), rng.normal(0.1)],
-        GRAVITY + rng.normal(0.3),
-        m,
-    )
+    let m = [sp[0] + rng.normal(0.05), sp[1] + rng.normal(0.05), sp[2] + rng.normal(0.03)];
+    input(sp, [rng.normal(0.2), rng.normal(0.2), rng.normal(0.1)], GRAVITY + rng.normal(0.3), m)
 }
 
 /// Pitch θ(t) = atan(ẍ/g) along x(t) = A sin(w t); `phase` = w t.
@@ -170,17 +152,8 @@ fn aggressive<T: Real>(rng: &mut Rng, t: f64) -> PipelineInput<T> {
     let ax = -a_max * ComplexField::sin(phase);
     let c = ComplexField::sqrt(GRAVITY * GRAVITY + ax * ax);
     let sp = [rng.normal(0.05), rate_y, rng.normal(0.03)];
-    let m = [
-        sp[0] + rng.normal(0.1),
-        rate_y + rng.normal(0.15),
-        sp[2] + rng.normal(0.05),
-    ];
-    input(
-        sp,
-        [rng.normal(0.3), accel_y, rng.normal(0.2)],
-        c + rng.normal(0.2),
-        m,
-    )
+    let m = [sp[0] + rng.normal(0.1), rate_y + rng.normal(0.15), sp[2] + rng.normal(0.05)];
+    input(sp, [rng.normal(0.3), accel_y, rng.normal(0.2)], c + rng.normal(0.2), m)
 }
 
 fn fig9<T: Real>(rng: &mut Rng, t: f64) -> PipelineInput<T> {
@@ -196,35 +169,16 @@ fn fig9<T: Real>(rng: &mut Rng, t: f64) -> PipelineInput<T> {
     let yaw_acc = -3.0 * core::f64::consts::FRAC_PI_2 * wy * wy * t * ey;
     // The vehicle lags its yaw-rate command by ~60 ms.
     let lag = 0.06;
-    let yaw_meas = 3.0
-        * core::f64::consts::FRAC_PI_2
-        * (1.0 + wy * (t - lag))
-        * ComplexField::exp(-wy * (t - lag));
-    let yaw_meas = if t < lag {
-        yaw_rate * t / lag
-    } else {
-        yaw_meas
-    };
+    let yaw_meas = 3.0 * core::f64::consts::FRAC_PI_2 * (1.0 + wy * (t - lag)) * ComplexField::exp(-wy * (t - lag));
+    let yaw_meas = if t < lag { yaw_rate * t / lag } else { yaw_meas };
     let sp = [rng.normal(0.3), rng.normal(0.3), yaw_rate];
-    let m = [
-        sp[0] + rng.normal(0.2),
-        sp[1] + rng.normal(0.2),
-        yaw_meas + rng.normal(0.1),
-    ];
-    input(
-        sp,
-        [rng.normal(1.0), rng.normal(1.0), yaw_acc],
-        GRAVITY + z_acc + rng.normal(0.2),
-        m,
-    )
+    let m = [sp[0] + rng.normal(0.2), sp[1] + rng.normal(0.2), yaw_meas + rng.normal(0.1)];
+    input(sp, [rng.normal(1.0), rng.normal(1.0), yaw_acc], GRAVITY + z_acc + rng.normal(0.2), m)
 }
 
 /// Runs the pipeline over the inputs (twice, so the torque estimator is in its steady cycle) and
 /// returns the desired wrenches (the mixer inputs) of the second pass.
-pub fn desired_wrenches<T: Real>(
-    s: Scenario,
-    inputs: &[PipelineInput<T>; TABLE],
-) -> [Wrench<T>; TABLE] {
+pub fn desired_wrenches<T: Real>(s: Scenario, inputs: &[PipelineInput<T>; TABLE]) -> [Wrench<T>; TABLE] {
     let mut p = Pipeline::new(config::<T>(s)).expect("pipeline");
     for i in inputs.iter() {
         let _ = p.step(i);
@@ -272,10 +226,7 @@ pub struct StageInputs<T: Real> {
 }
 
 /// Collects the per-stage inputs (see [`StageInputs`]).
-pub fn stage_inputs<T: Real>(
-    fig9: &[Wrench<T>; TABLE],
-    arm_hit: &[Wrench<T>; TABLE],
-) -> StageInputs<T> {
+pub fn stage_inputs<T: Real>(fig9: &[Wrench<T>; TABLE], arm_hit: &[Wrench<T>; TABLE]) -> StageInputs<T> {
     let c = config::<T>(Scenario::Fig9);
     let assured = match c.saturation {
         Saturation::Prioritizing { assured_yaw_torque } => assured_yaw_torque,
@@ -290,9 +241,7 @@ pub fn stage_inputs<T: Real>(
     for w in fig9.iter().chain(arm_hit.iter()) {
         let mix = mixer.solve(&c.airframe, &c.rotors, w);
         let mut f = mix.thrusts;
-        if let Some((g, _)) =
-            yaw_torque_saturation(&c.airframe, &c.rotors, w.torque.z, assured, &mix)
-        {
+        if let Some((g, _)) = yaw_torque_saturation(&c.airframe, &c.rotors, w.torque.z, assured, &mix) {
             if ny < TABLE {
                 yaw[ny] = (mix, w.torque.z);
                 ny += 1;
@@ -311,10 +260,7 @@ pub fn stage_inputs<T: Real>(
             nk += 1;
         }
     }
-    assert!(
-        ny > 0 && nc > 0 && nk > 0,
-        "every stage must be activated: {ny} {nc} {nk}"
-    );
+    assert!(ny > 0 && nc > 0 && nk > 0, "every stage must be activated: {ny} {nc} {nk}");
     StageInputs {
         yaw: fill_cycle(&yaw, ny),
         yaw_distinct: ny,
@@ -363,23 +309,11 @@ impl<T: Real> Fixture<T> {
         let model = *configs[0].rotors.model();
         let (lo, hi) = (model.thrust_min().to_f64(), model.thrust_max().to_f64());
         let commands = core::array::from_fn(|_| T::lit(rng.uniform()));
-        let thrusts =
-            core::array::from_fn(|_| T::lit(lo + (hi - lo) * 0.5 * (1.0 + rng.uniform())));
+        let thrusts = core::array::from_fn(|_| T::lit(lo + (hi - lo) * 0.5 * (1.0 + rng.uniform())));
         let hover = T::lit(0.503 * GRAVITY / 4.0);
-        let one_shot =
-            OneShotMixer::new(&configs[0].airframe, model.kappa(hover)).expect("one-shot mixer");
+        let one_shot = OneShotMixer::new(&configs[0].airframe, model.kappa(hover)).expect("one-shot mixer");
         let estimator_states = estimator_states(&configs[1], &inputs[1]);
-        Self {
-            inputs,
-            wrenches,
-            configs,
-            stages,
-            unsaturated,
-            commands,
-            thrusts,
-            one_shot,
-            estimator_states,
-        }
+        Self { inputs, wrenches, configs, stages, unsaturated, commands, thrusts, one_shot, estimator_states }
     }
 
     /// The rotor model of the reference vehicle.
@@ -418,10 +352,7 @@ impl<T: Real> Default for Fixture<T> {
     }
 }
 
-fn estimator_states<T: Real>(
-    c: &PipelineConfig<T>,
-    inputs: &[PipelineInput<T>; TABLE],
-) -> [[T; ROTORS]; TABLE] {
+fn estimator_states<T: Real>(c: &PipelineConfig<T>, inputs: &[PipelineInput<T>; TABLE]) -> [[T; ROTORS]; TABLE] {
     let mut p = Pipeline::new(*c).expect("pipeline");
     core::array::from_fn(|k| {
         let _ = p.step(&inputs[k]);
@@ -432,11 +363,7 @@ fn estimator_states<T: Real>(
 /// The LQR design inputs of the reference vehicle: inertia, mean motor time constant, weights.
 pub fn lqr_problem<T: Real>() -> (Vector3<T>, T, LqrWeights<T>) {
     let motor = MotorTimeConstants::new(T::lit(0.011), T::lit(0.027)).expect("motor");
-    (
-        v3(2.5e-3, 2.5e-3, 4.0e-3),
-        motor.mean(),
-        paper_lqr_weights(),
-    )
+    (v3(2.5e-3, 2.5e-3, 4.0e-3), motor.mean(), paper_lqr_weights())
 }
 
 /// The mixer a pipeline of the reference configuration uses.
