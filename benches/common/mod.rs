@@ -255,7 +255,7 @@ pub fn stage_inputs<T: Real>(fig9: &[Wrench<T>; TABLE], arm_hit: &[Wrench<T>; TA
             }
             f = g;
         }
-        if thrust_clipping(&c.rotors, &f).is_some() && nk < TABLE {
+        if thrust_clipping(&c.rotors, &f).1 && nk < TABLE {
             clipping[nk] = f;
             nk += 1;
         }
