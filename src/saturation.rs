@@ -96,6 +96,10 @@ impl<T: Real> Saturation<T> {
     ) -> SaturationOutput<T> {
         let mut thrusts = mix.thrusts;
         let mut stages = 0u8;
+        if inside_limits(rotors, &thrusts) {
+            // No stage can act on a feasible mix (the common case in flight): skip their searches.
+            return SaturationOutput { thrusts, stages: Stages(0), achieved: frame.wrench(&thrusts, &mix.kappa) };
+        }
         if let Saturation::Prioritizing { assured_yaw_torque } = *self {
             if let Some((f, assured)) = yaw_torque_saturation(frame, rotors, desired.torque.z, assured_yaw_torque, mix)
             {
@@ -114,6 +118,15 @@ impl<T: Real> Saturation<T> {
         }
         SaturationOutput { thrusts, stages: Stages(stages), achieved: frame.wrench(&thrusts, &mix.kappa) }
     }
+}
+
+/// `true` when every thrust lies in its rotor's `[γ_i f_min, γ_i f_max]` (a NaN thrust does not):
+/// then yaw-torque and collective-thrust saturation find no violating rotor and clipping changes
+/// nothing, so Algorithm 1 leaves the mix as it is.
+#[inline(always)]
+fn inside_limits<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> bool {
+    let (lo, hi) = (rotors.lower(), rotors.upper());
+    thrusts.iter().zip(lo.iter().zip(hi.iter())).all(|(&f, (&lo, &hi))| f >= lo && f <= hi)
 }
 
 /// Violations up to this fraction of a rotor's upper limit count as rounding, not saturation: they
