@@ -68,22 +68,25 @@ impl<T: Real> Quadratic<T> {
     /// Numerically robust when `k2 → 0` (it uses the conjugate form `u = -2c / (k1 + √D)` whenever
     /// `k1 ≥ 0`, so it tends to the linear solution `(y - k0)/k1`). A negative discriminant (a `y`
     /// below the vertex) is treated as zero. The caller clamps the result to the command range.
+    ///
+    /// Branch-free: both forms are evaluated and one is selected, so that the four rotors of a
+    /// [`RotorSet`] evaluate side by side in SIMD lanes. The form not selected may be ±∞ or NaN; a
+    /// selection ignores it.
     #[inline(always)]
     pub fn increasing_root(&self, y: T) -> T {
         let c = self.k0 - y;
         let disc = max(self.k1 * self.k1 - T::lit(4.0) * self.k2 * c, T::zero());
         let sq = disc.sqrt();
+        // k1 ≥ 0: -2c / (k1 + sqrt(D)); k1 + sqrt(D) > 0 unless k1 = D = 0 (then p is flat: no root).
+        let den = self.k1 + sq;
+        let conjugate = -(c + c) / den;
+        let conjugate = if den > T::zero() { conjugate } else { T::zero() };
+        // k1 < 0 on a strictly increasing range implies k2 > 0 and bounded away from 0 there.
+        let direct = (sq - self.k1) / (self.k2 + self.k2);
         if self.k1 >= T::zero() {
-            // -2c / (k1 + sqrt(D)); k1 + sqrt(D) > 0 unless k1 = D = 0 (then p is flat: no root).
-            let den = self.k1 + sq;
-            if den > T::zero() {
-                -(c + c) / den
-            } else {
-                T::zero()
-            }
+            conjugate
         } else {
-            // k1 < 0 on a strictly increasing range implies k2 > 0 and bounded away from 0 there.
-            (sq - self.k1) / (self.k2 + self.k2)
+            direct
         }
     }
 }
@@ -236,11 +239,16 @@ impl<T: Real> RotorModel<T> {
     pub fn kappa(&self, f: T) -> T {
         match self.torque {
             DragTorqueMap::ConstantKappa(k) => k,
-            DragTorqueMap::Polynomial(p) => {
-                let f = clamp(f, self.kappa_floor, self.f_max);
-                p.eval(self.command(f)) / f
-            }
+            DragTorqueMap::Polynomial(p) => self.polynomial_kappa(&p, f),
         }
+    }
+
+    /// κ(f) = τ(u(f)) / f (eq. 5) for the polynomial drag torque `p`, held constant below
+    /// `kappa_floor`.
+    #[inline(always)]
+    fn polynomial_kappa(&self, p: &Quadratic<T>, f: T) -> T {
+        let f = clamp(f, self.kappa_floor, self.f_max);
+        p.eval(self.command(f)) / f
     }
 
     /// The thrust map of eq. (3).
@@ -338,13 +346,28 @@ impl<T: Real> RotorSet<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) for every rotor (eq. 5), m.
     #[inline(always)]
     pub fn kappa(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
-        core::array::from_fn(|i| self.model.kappa(thrusts[i] * self.inv_fitness[i]))
+        // The torque map is matched once for all four rotors, which then run as one straight-line
+        // (vectorizable) block.
+        match self.model.torque {
+            DragTorqueMap::ConstantKappa(k) => [k; ROTORS],
+            DragTorqueMap::Polynomial(p) => self.per_rotor(thrusts, |f| self.model.polynomial_kappa(&p, f)),
+        }
     }
 
     /// Motor commands u_i = u(f_i / γ_i), each clamped to the command range.
     #[inline(always)]
     pub fn commands(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
-        core::array::from_fn(|i| self.model.command(thrusts[i] * self.inv_fitness[i]))
+        self.per_rotor(thrusts, |f| self.model.command(f))
+    }
+
+    /// `[g(f_1 / γ_1), …, g(f_4 / γ_4)]`: a rotor function of the load-cell thrust, for every rotor.
+    #[inline(always)]
+    fn per_rotor(&self, thrusts: &[T; ROTORS], g: impl Fn(T) -> T) -> [T; ROTORS] {
+        let mut out = [T::zero(); ROTORS];
+        for ((o, &f), &inv) in out.iter_mut().zip(thrusts.iter()).zip(self.inv_fitness.iter()) {
+            *o = g(f * inv);
+        }
+        out
     }
 
     /// True thrusts f_i = γ_i f(u_i), N, for motor commands u_i.
