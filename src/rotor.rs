@@ -76,7 +76,7 @@ impl<T: Real> Quadratic<T> {
     pub fn increasing_root(&self, y: T) -> T {
         let c = self.k0 - y;
         let disc = max(self.k1 * self.k1 - T::lit(4.0) * self.k2 * c, T::zero());
-        let sq = disc.sqrt();
+        let sq = disc.sqrt_hw();
         // k1 ≥ 0: -2c / (k1 + sqrt(D)); k1 + sqrt(D) > 0 unless k1 = D = 0 (then p is flat: no root).
         let den = self.k1 + sq;
         let conjugate = -(c + c) / den;

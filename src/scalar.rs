@@ -12,6 +12,14 @@ pub trait Real: RealField + Copy {
     fn lit(x: f64) -> Self;
     /// Converts this value to `f64` exactly (`f32` widens losslessly).
     fn to_f64(self) -> f64;
+    /// The correctly rounded square root: the same value as `sqrt`, but where the FPU has a square
+    /// root instruction the core's hot path should use, this is that instruction. (`core` has no
+    /// `sqrt`, and without `std` nalgebra's calls libm, whose `sqrtf` is a software routine on
+    /// ARM: about 20 times slower than the Cortex-M4F's 14-cycle `vsqrt.f32`.)
+    #[inline(always)]
+    fn sqrt_hw(self) -> Self {
+        self.sqrt()
+    }
 }
 
 impl Real for f32 {
@@ -22,6 +30,35 @@ impl Real for f32 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self as f64
+    }
+    /// `vsqrt.f32` on hard-float ARM (every `eabihf` target has a VFP with it); elsewhere `sqrt`.
+    #[inline(always)]
+    fn sqrt_hw(self) -> Self {
+        #[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+        {
+            // rustc accepts FPU registers as asm operands only with the double-precision `vfp2`
+            // feature, which single-precision FPUs (Cortex-M4F) lack; so the value travels in a
+            // core register and s0 is saved and restored around the instruction.
+            let mut bits = self.to_bits();
+            // SAFETY: VFP instructions present on every hard-float ARM target; s0 is restored, the
+            // only memory touched is the 4 stack bytes vpush/vpop use.
+            unsafe {
+                core::arch::asm!(
+                    "vpush {{s0}}",
+                    "vmov s0, {x}",
+                    "vsqrt.f32 s0, s0",
+                    "vmov {x}, s0",
+                    "vpop {{s0}}",
+                    x = inout(reg) bits,
+                    options(pure, nomem, preserves_flags),
+                )
+            };
+            f32::from_bits(bits)
+        }
+        #[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
+        {
+            self.sqrt()
+        }
     }
 }
 
