@@ -120,10 +120,34 @@ fn pipeline<T: Real>(c: &mut Criterion, fx: &Fixture<T>, ty: &str) {
     g.finish();
 }
 
-// HOOK (issue 4) — "pipeline through the C ABI": `src/ffi/` (feature `ffi`) is not on main yet. Once it
-// is, add here, gated on `#[cfg(feature = "ffi")]`, a bench that creates the pipeline through the C
-// ABI and calls its step function on `fx.inputs` for each scenario (f32, the ABI's type), named
-// `pipeline/f32/ffi_step/<scenario>`, and register it in `all` below.
+/// The pipeline step through the C ABI (`src/ffi/`, feature `ffi`; f32, the ABI's type): the same
+/// configurations and inputs as `pipeline`, built and stepped only through `extern "C"` functions.
+/// `cargo bench --features ffi --bench core -- ffi`.
+#[cfg(feature = "ffi")]
+mod ffi_bench {
+    use super::*;
+    use common::c_abi::{config, input, ok};
+    use rotormix::ffi::*;
+
+    pub fn pipeline(c: &mut Criterion, fx: &Fixture<f32>) {
+        let mut g = c.benchmark_group("pipeline");
+        for s in Scenario::ALL {
+            let table: [PipelineInput; TABLE] = core::array::from_fn(|k| input(&fx.inputs[s as usize][k]));
+            // SAFETY: the pipeline object is initialized by rotormix_pipeline_init before any step;
+            // every pointer passed is to a live local.
+            unsafe {
+                let cfg = config(s);
+                let mut p: Pipeline = core::mem::MaybeUninit::zeroed().assume_init();
+                ok(rotormix_pipeline_init(&mut p, &cfg));
+                let mut out = PipelineOutput::default();
+                g.bench_function(format!("f32/ffi_step/{}", s.name()), |b| {
+                    cycle(b, &table, |i| rotormix_pipeline_step(&mut p, i, &mut out))
+                });
+            }
+        }
+        g.finish();
+    }
+}
 
 /// LQR gain synthesis (eqs. 9–11): continuous (as in the paper) and discrete (1 ms ZOH).
 fn lqr<T: Real>(c: &mut Criterion, ty: &str) {
@@ -151,6 +175,8 @@ fn suite<T: Real>(c: &mut Criterion, ty: &str) {
 
 fn all(c: &mut Criterion) {
     suite::<f32>(c, "f32");
+    #[cfg(feature = "ffi")]
+    ffi_bench::pipeline(c, &Fixture::<f32>::new());
     suite::<f64>(c, "f64");
 }
 

@@ -38,6 +38,12 @@ const KERNELS: &[&str] = &[
     "pipeline/step/hover",
     "pipeline/step/aggressive",
     "pipeline/step/fig9",
+    #[cfg(feature = "ffi")]
+    "pipeline/ffi_step/hover",
+    #[cfg(feature = "ffi")]
+    "pipeline/ffi_step/aggressive",
+    #[cfg(feature = "ffi")]
+    "pipeline/ffi_step/fig9",
     "lqr/gain_continuous",
     "lqr/gain_discrete_1ms",
 ];
@@ -109,6 +115,10 @@ fn run<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
             let mut p = fx.pipeline(s);
             cycle(calls, &fx.inputs[s as usize], |i| p.step(i))
         }
+        #[cfg(feature = "ffi")]
+        k if k.starts_with("pipeline/ffi_step/") => {
+            ffi_step::<T>(&fx, scenario(k).ok_or_else(|| k.to_string())?, calls)?
+        }
         "lqr/gain_continuous" | "lqr/gain_discrete_1ms" => {
             let (j, alpha, w) = common::lqr_problem::<T>();
             let ts = T::lit(common::SAMPLE_TIME);
@@ -122,6 +132,27 @@ fn run<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
             })
         }
         other => return Err(format!("unknown kernel {other:?}; `list` shows them")),
+    }
+    Ok(())
+}
+
+/// The pipeline step through the C ABI (f32 only: the ABI's type).
+#[cfg(feature = "ffi")]
+fn ffi_step<T: Real>(_: &Fixture<T>, s: Scenario, calls: usize) -> Result<(), String> {
+    use rotormix::ffi::*;
+    if core::any::type_name::<T>() != "f32" {
+        return Err("the C ABI is f32 only".into());
+    }
+    let fx = Fixture::<f32>::new();
+    let table: [PipelineInput; TABLE] = core::array::from_fn(|k| common::c_abi::input(&fx.inputs[s as usize][k]));
+    // SAFETY: the pipeline is initialized by rotormix_pipeline_init before any step; all pointers
+    // are to live locals.
+    unsafe {
+        let cfg = common::c_abi::config(s);
+        let mut p: Pipeline = core::mem::MaybeUninit::zeroed().assume_init();
+        common::c_abi::ok(rotormix_pipeline_init(&mut p, &cfg));
+        let mut out = PipelineOutput::default();
+        cycle(calls, &table, |i| rotormix_pipeline_step(&mut p, i, &mut out));
     }
     Ok(())
 }

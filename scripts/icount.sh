@@ -21,7 +21,7 @@ fi
 
 FILTER="${1:-}"
 TYPES="${TYPES:-f32 f64}"
-cargo build --release --example icount --quiet
+cargo build --release --example icount --features ffi --quiet
 BIN=target/release/examples/icount
 
 collected() { # kernel type calls -> instructions executed by the whole program
@@ -47,6 +47,7 @@ printf '\n'
 "$BIN" list | grep -v '^noop$' | grep -F -- "$FILTER" | while read -r kernel; do
     printf '%-48s' "$kernel"
     for ty in $TYPES; do
+        if [[ "$kernel" == *ffi_step* && "$ty" == f64 ]]; then printf '%12s %10s' "-" "-"; continue; fi
         gross=$(per_call "$kernel" "$ty")
         net=$(awk -v g="$gross" -v n="${NOOP[$ty]}" 'BEGIN { printf "%.0f", g - n }')
         printf '%12s %10s' "$gross" "$net"

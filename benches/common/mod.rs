@@ -370,3 +370,59 @@ pub fn lqr_problem<T: Real>() -> (Vector3<T>, T, LqrWeights<T>) {
 pub fn reference_mixer<T: Real>() -> MixerKind<T> {
     MixerKind::Iterative(IterativeMixer::default())
 }
+
+/// The reference configurations built through the C ABI (feature `ffi`), for the "pipeline through
+/// the C ABI" kernels.
+#[cfg(feature = "ffi")]
+pub mod c_abi {
+    use super::{Scenario, SAMPLE_TIME};
+    use rotormix::ffi::*;
+
+    pub fn ok(s: Status) {
+        assert_eq!(s, Status::Ok, "C ABI call failed");
+    }
+
+    /// The reference configuration of `common::config`, through the C ABI.
+    pub unsafe fn config(s: Scenario) -> PipelineConfig {
+        // SAFETY (whole function): every object is plain old data the ABI initializes in place; all
+        // pointers are to live locals.
+        unsafe {
+            let params = RotorParams {
+                thrust: Quadratic { k2: 0.5, k1: 1.1, k0: 1.2 },
+                torque_model: TorqueModel::Polynomial as u32,
+                torque: Quadratic { k2: 0.00903, k1: 0.01929, k0: 0.01956 },
+                kappa: 0.0,
+                u_min: -1.0,
+                u_max: 1.0,
+            };
+            let mut model: RotorModel = core::mem::MaybeUninit::zeroed().assume_init();
+            ok(rotormix_rotor_model_init(&mut model, &params));
+            if s == Scenario::Fig9 {
+                ok(rotormix_rotor_model_set_thrust_limits(&mut model, 0.8, 1.6));
+            }
+            let mut c: PipelineConfig = core::mem::MaybeUninit::zeroed().assume_init();
+            c.mass = 0.503;
+            c.inertia = [2.5e-3, 2.5e-3, 4.0e-3];
+            ok(rotormix_airframe_init_quad_x(&mut c.airframe, 0.17));
+            ok(rotormix_rotor_set_init_uniform(&mut c.rotors, &model));
+            c.motor = MotorTimeConstants { alpha_up: 0.011, alpha_down: 0.027 };
+            c.sample_time = SAMPLE_TIME as f32;
+            let w: rotormix::lqr::LqrWeights<f32> = rotormix::reference::paper_lqr_weights();
+            let a = |v: &nalgebra::Vector3<f32>| [v.x, v.y, v.z];
+            let weights = LqrWeights { q_rate: a(&w.q_rate), q_torque: a(&w.q_torque), r: a(&w.r) };
+            ok(rotormix_rate_controller_init_lqr(&mut c.controller, c.inertia.as_ptr(), &c.motor, &weights, 0, 0.0));
+            ok(rotormix_mixer_init_iterative(&mut c.mixer, 3, false));
+            c.saturation = SaturationConfig { scheme: SaturationScheme::Prioritizing as u32, assured_yaw_torque: 0.01 };
+            c
+        }
+    }
+
+    pub fn input(i: &rotormix::pipeline::PipelineInput<f32>) -> PipelineInput {
+        let a = |v: &nalgebra::Vector3<f32>| [v.x, v.y, v.z];
+        PipelineInput {
+            setpoint: RateSetpoint { rate: a(&i.setpoint.rate), rate_derivative: a(&i.setpoint.rate_derivative) },
+            collective_thrust: i.collective_thrust,
+            rate: a(&i.rate),
+        }
+    }
+}
