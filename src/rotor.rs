@@ -68,21 +68,31 @@ impl<T: Real> Quadratic<T> {
     /// Numerically robust when `k2 → 0` (it uses the conjugate form `u = -2c / (k1 + √D)` whenever
     /// `k1 ≥ 0`, so it tends to the linear solution `(y - k0)/k1`). A negative discriminant (a `y`
     /// below the vertex) is treated as zero. The caller clamps the result to the command range.
-    ///
-    /// Branch-free: both forms are evaluated and one is selected, so that the four rotors of a
-    /// [`RotorSet`] evaluate side by side in SIMD lanes. The form not selected may be ±∞ or NaN; a
-    /// selection ignores it.
     #[inline(always)]
     pub fn increasing_root(&self, y: T) -> T {
+        let (num, den) = self.increasing_root_fraction(y);
+        // den = k1 + √D > 0 unless k1 = D = 0 (p is flat there: no root); den = 2 k2 > 0 otherwise.
+        if den > T::zero() {
+            num / den
+        } else {
+            T::zero()
+        }
+    }
+
+    /// The increasing root of `p(u) = y` as a fraction `num / den`, without the division: either
+    /// the conjugate form `(-2c, k1 + √D)` (`k1 ≥ 0`) or the direct form `(√D - k1, 2 k2)`, with
+    /// `c = k0 - y` and `D = max(k1² - 4 k2 c, 0)`.
+    ///
+    /// Branch-free: the form is selected, not branched to, so that the four rotors of a
+    /// [`RotorSet`] evaluate side by side in SIMD lanes.
+    #[inline(always)]
+    pub fn increasing_root_fraction(&self, y: T) -> (T, T) {
         let c = self.k0 - y;
         let disc = max(self.k1 * self.k1 - T::lit(4.0) * self.k2 * c, T::zero());
         let sq = disc.sqrt_hw();
-        // k1 ≥ 0: -2c / (k1 + sqrt(D)); k1 + sqrt(D) > 0 unless k1 = D = 0 (then p is flat: no root).
-        let den = self.k1 + sq;
-        let conjugate = -(c + c) / den;
-        let conjugate = if den > T::zero() { conjugate } else { T::zero() };
+        let conjugate = (-(c + c), self.k1 + sq);
         // k1 < 0 on a strictly increasing range implies k2 > 0 and bounded away from 0 there.
-        let direct = (sq - self.k1) / (self.k2 + self.k2);
+        let direct = (sq - self.k1, self.k2 + self.k2);
         if self.k1 >= T::zero() {
             conjugate
         } else {
@@ -246,9 +256,15 @@ impl<T: Real> RotorModel<T> {
     /// κ(f) = τ(u(f)) / f (eq. 5) for the polynomial drag torque `p`, held constant below
     /// `kappa_floor`.
     #[inline(always)]
+    ///
+    /// With u(f) = n / d from [`Quadratic::increasing_root_fraction`],
+    /// τ(n/d) / f = (k2 n² + k1 n d + k0 d²) / (d² f): one division instead of two, which shortens
+    /// the dependency chain of each mixer iteration. On `[kappa_floor, f_max]` the root lies
+    /// inside the command range, so no clamp is needed.
     fn polynomial_kappa(&self, p: &Quadratic<T>, f: T) -> T {
         let f = clamp(f, self.kappa_floor, self.f_max);
-        p.eval(self.command(f)) / f
+        let (n, d) = self.thrust.increasing_root_fraction(f);
+        (p.k2 * n * n + p.k1 * n * d + p.k0 * d * d) / (d * d * f)
     }
 
     /// The thrust map of eq. (3).
