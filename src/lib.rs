@@ -51,6 +51,8 @@ pub mod scalar;
 #[cfg(feature = "tool")]
 pub mod cli;
 #[cfg(feature = "tool")]
+pub mod conceal;
+#[cfg(feature = "tool")]
 pub mod diagnose;
 #[cfg(feature = "tool")]
 pub mod io;

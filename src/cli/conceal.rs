@@ -1,0 +1,71 @@
+//! `rotormix conceal --out DIR [--effect ID]... [--seed N] [--noise clean|vibrating] [--force]`:
+//! generates a blind case (see [`crate::conceal`] and `docs/conceal.md`). It prints what was written
+//! but never which effects were concealed: those are sealed in `DIR/answer.json`.
+
+use crate::conceal::{self, ConcealSpec, Noise, Selection, ANSWER_FILE, NOMINAL_FILE, RECORDING_FILE};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `rotormix conceal`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct ConcealArgs {
+    /// Directory for recording.csv, nominal.toml and the sealed answer.json (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Effect to conceal (repeatable, or comma separated); `none` for a null case. Default: one
+    /// drawn at random.
+    #[arg(long = "effect", value_name = "ID", value_delimiter = ',')]
+    pub effects: Vec<String>,
+    /// Seed fixing the whole case (default: drawn from the clock and printed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Sensor noise: clean (motion-capture grade) or vibrating.
+    #[arg(long, default_value = "clean")]
+    pub noise: String,
+    /// Replace a case already in DIR (an existing answer.json).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The spec these arguments ask for (a missing seed is drawn from the clock).
+pub fn spec(args: &ConcealArgs) -> Result<ConcealSpec, String> {
+    let effects = Selection::parse(&args.effects).map_err(|e| e.to_string())?;
+    let noise: Noise = args.noise.parse().map_err(|e| format!("--noise: {e}"))?;
+    let seed = args.seed.unwrap_or_else(|| {
+        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        (now.as_nanos() as u64) % 1_000_000_000
+    });
+    Ok(ConcealSpec { effects, seed, noise })
+}
+
+/// `rotormix conceal`.
+pub fn run(args: &ConcealArgs) -> Result<(), String> {
+    let spec = spec(args)?;
+    let answer_path = args.out.join(ANSWER_FILE);
+    if answer_path.exists() && !args.force {
+        return Err(conceal::ConcealError::Exists(args.out.clone()).to_string());
+    }
+    let started = Instant::now();
+    let case = conceal::generate(&spec).map_err(|e| e.to_string())?;
+    conceal::write_case(&args.out, &case, args.force).map_err(|e| e.to_string())?;
+    let f = &case.answer.flight;
+    println!(
+        "rotormix conceal: seed {}, noise {}, {:.1} s flight, {} rows at {:.0} Hz, generated in {:.1} s",
+        spec.seed,
+        spec.noise.name(),
+        f.duration,
+        f.rows,
+        f.record_hz,
+        started.elapsed().as_secs_f64()
+    );
+    let concealed = match &spec.effects {
+        Selection::Random => "one effect drawn at random".to_string(),
+        Selection::Null => "no effect (a null case)".to_string(),
+        Selection::Effects(v) => format!("{} effect(s)", v.len()),
+    };
+    println!("  concealed: {concealed}; the answer is sealed in {}", answer_path.display());
+    for file in [RECORDING_FILE, NOMINAL_FILE, ANSWER_FILE] {
+        println!("  wrote {}", args.out.join(file).display());
+    }
+    Ok(())
+}
