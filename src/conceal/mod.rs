@@ -426,8 +426,8 @@ fn attempt_case(
     };
     let duration = excitation::plan(&opts).duration();
     if long {
-        // About 30 % charge left at the end: under load ≈ 0.83 of v_ref, as a 4S pack at 14 V.
-        v.capacity_as = v.hover_current * duration * vehicle::uniform(rng, 1.5, 1.8);
+        // The pack ends at about 0.8 of v_ref under load (a 4S pack from 16.8 V to about 13.5 V).
+        v.capacity_as = v.hover_current * duration * vehicle::uniform(rng, 1.7, 2.0);
     }
     let nominal = v.model();
     let effects: Vec<Effect> = ids.iter().map(|id| magnitudes::draw(id, &v, duration, rng)).collect();
