@@ -353,7 +353,7 @@ pub struct Case {
 
 /// Generates a case. Deterministic in `spec`.
 pub fn generate(spec: &ConcealSpec) -> Result<Case, ConcealError> {
-    let mut pick = Rng::new(spec.seed ^ 0x5EED_0F_C0_9CEA_1u64);
+    let mut pick = Rng::new(spec.seed ^ 0x5EED_0FC0_9CEA_0001_u64);
     let mut ids: Vec<&'static str> = match &spec.effects {
         Selection::Random => {
             let all = producible();
@@ -461,10 +461,10 @@ fn attempt_case(
     if flight.faults > 0 {
         return Ok(Err(format!("{} controller faults", flight.faults)));
     }
-    if !(summary.max_tracking_error < 5.0) {
+    if summary.max_tracking_error.is_nan() || summary.max_tracking_error >= 5.0 {
         return Ok(Err(format!("position tracking error {:.2} m", summary.max_tracking_error)));
     }
-    if !(summary.min_height > 1e-6) {
+    if summary.min_height.is_nan() || summary.min_height <= 1e-6 {
         return Ok(Err("touched the ground".to_string()));
     }
     let answer = Answer {
