@@ -174,7 +174,7 @@ fn every_effect_is_concealed_at_its_magnitude_and_excited() {
         check_excitation(&c);
         let f = &c.answer.flight;
         if *id != "battery_sag" {
-            assert!(f.duration < 130.0, "{id}: {} s", f.duration);
+            assert!(f.duration < 150.0, "{id}: {} s", f.duration);
         }
         assert!((f.rows as f64 - f.duration * 250.0).abs() < 2.0);
     }

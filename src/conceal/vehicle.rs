@@ -184,7 +184,7 @@ pub fn draw(rng: &mut Rng) -> VehicleDraw {
     let jy = jx * uniform(rng, 0.9, 1.15);
     let jz = 0.5 * (jx + jy) * uniform(rng, 1.6, 2.0);
     let cells = ((2.0 + 2.5 * mass + uniform(rng, -0.5, 0.5)).round() as u32).clamp(2, 6);
-    let v_ref = 4.2 * cells as f64;
+    let v_ref = 42.0 * cells as f64 / 10.0;
     let hover_power = mass * uniform(rng, 150.0, 220.0);
     let hover_current = hover_power / (3.8 * cells as f64);
     let hover_f = mass * GRAVITY / 4.0;
