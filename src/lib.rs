@@ -65,6 +65,8 @@ pub mod recording;
 #[cfg(feature = "tool")]
 pub mod report;
 #[cfg(feature = "tool")]
+pub mod score;
+#[cfg(feature = "tool")]
 pub mod sim;
 #[cfg(feature = "tool")]
 pub mod stand;

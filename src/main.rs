@@ -27,6 +27,10 @@ enum Command {
     Conceal(rotormix::cli::conceal::ConcealArgs),
     /// Fit the rotor thrust and drag-torque polynomials (eqs. 3-4) to thrust-stand data.
     FitRotor(rotormix::cli::fit_rotor::FitRotorArgs),
+    /// Diagnose concealed cases blind and compare with their sealed answers.
+    Score(rotormix::cli::score::ScoreArgs),
+    /// Generate the blind suite (rotormix conceal) and score it.
+    Suite(rotormix::cli::score::SuiteArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +39,8 @@ fn main() -> ExitCode {
         Command::Convert(args) => rotormix::cli::convert::run(&args).map_err(Into::into),
         Command::Conceal(args) => rotormix::cli::conceal::run(&args).map_err(Into::into),
         Command::FitRotor(args) => rotormix::cli::fit_rotor::run(&args).map_err(Into::into),
+        Command::Score(args) => rotormix::cli::score::run(&args).map_err(Into::into),
+        Command::Suite(args) => rotormix::cli::score::run_suite_cmd(&args).map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

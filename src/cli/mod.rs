@@ -4,3 +4,4 @@ pub mod conceal;
 pub mod convert;
 pub mod experiments;
 pub mod fit_rotor;
+pub mod score;

@@ -1,0 +1,120 @@
+//! `rotormix score DIR...` (diagnose concealed cases blind, compare with their sealed answers) and
+//! `rotormix suite --out DIR [--full]` (generate the blind suite, then score it).
+
+use crate::conceal::{generate, producible, write_case, ConcealSpec, Noise, Selection};
+use crate::score::{case_line, score_case, scoreboard, CaseScore};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `rotormix score`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct ScoreArgs {
+    /// Case directories written by `rotormix conceal` (recording.csv, nominal.toml, answer.json).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+}
+
+/// Arguments of `rotormix suite`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct SuiteArgs {
+    /// Directory for the generated cases (one sub-directory per case).
+    #[arg(long, default_value = "target/blind-suite")]
+    pub out: PathBuf,
+    /// The full suite (every effect at both noise levels, null and two-effect cases); without it,
+    /// the fast subset CI runs.
+    #[arg(long)]
+    pub full: bool,
+}
+
+/// Seeds of the blind suite. They were drawn once (from the system clock, 2026-12-13) for the
+/// suite and are not used anywhere in the diagnosis code or its development tests.
+pub const SUITE_SEEDS: [u64; 8] = [
+    0x9E6B_34F1_0C2D_7A15,
+    0x51C7_A0D3_88E4_1B29,
+    0x2F08_6DB9_E735_C441,
+    0xC3A4_17E2_5B90_6D3F,
+    0x7D1E_F402_9A6C_28B7,
+    0xE85A_3C61_04D7_9F12,
+    0x16F3_B8A7_C259_E064,
+    0xA470_5E1D_63FB_0C98,
+];
+
+/// One case of the suite.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SuiteCase {
+    /// Sub-directory name.
+    pub name: String,
+    /// What it conceals.
+    pub spec: ConcealSpec,
+}
+
+fn ids(list: &[&'static str]) -> Selection {
+    Selection::Effects(list.to_vec())
+}
+
+/// The cases of the suite: every producible effect at both noise levels, three null and three
+/// two-effect cases per noise level (`full`); or a fast subset of five cases.
+pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
+    let pairs: [[&'static str; 2]; 3] =
+        [["rotor_drag", "motor_delay"], ["mass", "com_offset"], ["battery_sag", "rotor_fitness"]];
+    let mut out = Vec::new();
+    let mut push = |name: String, effects: Selection, seed: u64, noise: Noise| {
+        out.push(SuiteCase { name, spec: ConcealSpec { effects, seed, noise } });
+    };
+    if !full {
+        push("rotor_drag-clean".into(), ids(&["rotor_drag"]), SUITE_SEEDS[0], Noise::Clean);
+        push("motor_delay-vibrating".into(), ids(&["motor_delay"]), SUITE_SEEDS[1], Noise::Vibrating);
+        push("mass-clean".into(), ids(&["mass"]), SUITE_SEEDS[2], Noise::Clean);
+        push("null-vibrating".into(), Selection::Null, SUITE_SEEDS[3], Noise::Vibrating);
+        push("pair-rotor_drag+motor_delay-clean".into(), ids(&pairs[0]), SUITE_SEEDS[4], Noise::Clean);
+        return out;
+    }
+    for (k, id) in producible().iter().enumerate() {
+        for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
+            let seed = SUITE_SEEDS[(k + n) % SUITE_SEEDS.len()] ^ (k as u64 * 0x1000_0001);
+            push(format!("{id}-{}", noise.name()), ids(&[id]), seed, noise);
+        }
+    }
+    for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
+        for i in 0..3 {
+            push(format!("null{i}-{}", noise.name()), Selection::Null, SUITE_SEEDS[i + 3 * n] ^ 0xAB, noise);
+            let p = pairs[i];
+            push(format!("pair-{}+{}-{}", p[0], p[1], noise.name()), ids(&p), SUITE_SEEDS[7 - i - n] ^ 0xCD, noise);
+        }
+    }
+    out
+}
+
+/// Scores the cases and prints one line each and the scoreboard.
+fn score_all(dirs: &[PathBuf]) -> Result<Vec<CaseScore>, String> {
+    let mut scores = Vec::new();
+    for d in dirs {
+        let s = score_case(d).map_err(|e| format!("{}: {e}", d.display()))?;
+        println!("{}", case_line(&s));
+        scores.push(s);
+    }
+    println!("\n{}", scoreboard(&scores));
+    Ok(scores)
+}
+
+/// Runs `rotormix score`.
+pub fn run(args: &ScoreArgs) -> Result<(), String> {
+    score_all(&args.dirs).map(drop)
+}
+
+/// Generates the suite's cases under `out` and scores them; returns the scores.
+pub fn run_suite(out: &Path, full: bool) -> Result<Vec<CaseScore>, String> {
+    let mut dirs = Vec::new();
+    for c in suite_cases(full) {
+        let dir = out.join(&c.name);
+        let case = generate(&c.spec).map_err(|e| format!("{}: {e}", c.name))?;
+        write_case(&dir, &case, true).map_err(|e| format!("{}: {e}", c.name))?;
+        dirs.push(dir);
+    }
+    println!("blind suite: {} cases in {}\n", dirs.len(), out.display());
+    score_all(&dirs)
+}
+
+/// Runs `rotormix suite`.
+pub fn run_suite_cmd(args: &SuiteArgs) -> Result<(), String> {
+    run_suite(&args.out, args.full).map(drop)
+}

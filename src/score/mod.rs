@@ -1,0 +1,314 @@
+//! The blind scoreboard of issue 7: run the diagnosis on concealed cases without looking at their
+//! sealed answers, then compare.
+//!
+//! A case **passes** when
+//! * for a null case, the verdict is `consistent` (no finding);
+//! * otherwise every concealed effect is among the findings with its parameters within the
+//!   per-effect tolerance of [`tolerance`], time-limited effects have overlapping windows, and no
+//!   finding names an effect that was not concealed (a *false alarm*).
+//!
+//! A concealed effect that comes out under `confounded` counts as not detected (the tool did not
+//! commit to it), but is listed, since saying "these two cannot be told apart here" is honest.
+
+use crate::conceal::{read_answer, Answer, AnswerEffect};
+use crate::diagnose::{diagnose, Diagnosis, NoProgress, Options};
+use crate::model::file as model_file;
+use crate::physics::effects::{ParamValue, Window};
+use crate::recording::csv as recording_csv;
+use crate::report::Param;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How close a fitted parameter must be to the truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerance {
+    /// Allowed relative error.
+    pub relative: f64,
+    /// Allowed absolute error (in the parameter's unit); a value passes if within either.
+    pub absolute: f64,
+}
+
+/// The tolerance of parameter `name` of effect `id` (issue 7's list, completed for every effect):
+///
+/// | effect | parameter | tolerance |
+/// |---|---|---|
+/// | `rotor_drag` | dx, dy, dz | 20 % or 0.05 1/s |
+/// | `body_drag` | cd | 20 % or 0.001 kg/m |
+/// | `motor_asymmetry` | alpha_up, alpha_down | 25 % or 3 ms |
+/// | `motor_delay` | delay | 30 % or 3 ms |
+/// | `rotor_fitness` | fitness | 0.03 |
+/// | `rotor_fault` | rotor | exact; onset 1 s; gamma 0.03 |
+/// | `battery_sag` | exponent | 20 % or 0.2; v_ref is the model's reference, not scored |
+/// | `ground_effect` | rotor_radius | 25 % or 0.01 m |
+/// | `com_offset` | x, y | 25 % or 2 mm |
+/// | `external_force` | force | 20 % or 0.02 N |
+/// | `mass` | mass | 3 % |
+/// | `inertia` | inertia | 15 % |
+/// | `gyro_bias` | bias | 25 % or 2 mrad/s |
+/// | `acc_bias` | bias | 25 % or 0.03 m/s² |
+/// | `rotor_inertia` | j_rotor | 30 % or 5·10⁻⁶ kg m² |
+/// | `thrust_curve`, `drag_torque_curve` | coefficients | 10 % or 2 % of the largest coefficient |
+pub fn tolerance(id: &str, name: &str) -> Option<Tolerance> {
+    let t = |relative, absolute| Some(Tolerance { relative, absolute });
+    match (id, name) {
+        ("rotor_drag", _) => t(0.2, 0.05),
+        ("body_drag", _) => t(0.2, 0.001),
+        ("motor_asymmetry", _) => t(0.25, 0.003),
+        ("motor_delay", _) => t(0.3, 0.003),
+        ("rotor_fitness", _) => t(0.0, 0.03),
+        ("rotor_fault", "rotor") => t(0.0, 0.0),
+        ("rotor_fault", "onset") => t(0.0, 1.0),
+        ("rotor_fault", "gamma") => t(0.0, 0.03),
+        ("battery_sag", "exponent") => t(0.2, 0.2),
+        ("battery_sag", _) => None,
+        ("ground_effect", _) => t(0.25, 0.01),
+        ("com_offset", _) => t(0.25, 0.002),
+        ("external_force", _) => t(0.2, 0.02),
+        ("mass", _) => t(0.03, 0.0),
+        ("inertia", _) => t(0.15, 0.0),
+        ("gyro_bias", _) => t(0.25, 0.002),
+        ("acc_bias", _) => t(0.25, 0.03),
+        ("rotor_inertia", _) => t(0.3, 5e-6),
+        ("thrust_curve", _) | ("drag_torque_curve", _) => t(0.1, f64::NAN),
+        _ => None,
+    }
+}
+
+/// One parameter compared with the truth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamCheck {
+    /// Effect id.
+    pub effect: String,
+    /// Parameter name.
+    pub name: String,
+    /// True value(s).
+    pub truth: Vec<f64>,
+    /// Fitted value(s).
+    pub fitted: Vec<f64>,
+    /// Largest relative error over the values.
+    pub relative_error: f64,
+    /// Within tolerance.
+    pub ok: bool,
+}
+
+/// The score of one case.
+#[derive(Clone, Debug)]
+pub struct CaseScore {
+    /// The case directory.
+    pub dir: PathBuf,
+    /// The concealed effect ids (empty: null case).
+    pub concealed: Vec<String>,
+    /// Effect ids the diagnosis reported as findings.
+    pub found: Vec<String>,
+    /// Effect ids it reported under `confounded`.
+    pub confounded: Vec<String>,
+    /// Concealed effects among the findings.
+    pub detected: Vec<String>,
+    /// Findings of effects that were not concealed.
+    pub false_alarms: Vec<String>,
+    /// Parameter comparisons of the detected effects.
+    pub params: Vec<ParamCheck>,
+    /// Time-limited effects whose windows do not overlap the truth's.
+    pub window_misses: Vec<String>,
+    /// Wall time of the diagnosis, s.
+    pub seconds: f64,
+    /// The whole verdict.
+    pub pass: bool,
+    /// The diagnosis itself (for reports).
+    pub diagnosis: Diagnosis,
+}
+
+/// Reads a case directory (`recording.csv`, `nominal.toml`; `answer.json` only after the
+/// diagnosis has run) and scores it.
+pub fn score_case(dir: &Path) -> Result<CaseScore, String> {
+    let model = model_file::read(&dir.join("nominal.toml")).map_err(|e| e.to_string())?;
+    let rec = recording_csv::read_for_model(&dir.join("recording.csv"), &model).map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    let diagnosis = diagnose(&rec, &model, &Options::default(), &mut NoProgress).map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    // Only now is the sealed answer opened.
+    let answer = read_answer(&dir.join("answer.json")).map_err(|e| e.to_string())?;
+    Ok(compare(dir, &answer, diagnosis, seconds))
+}
+
+/// Compares a diagnosis with the sealed answer.
+pub fn compare(dir: &Path, answer: &Answer, diagnosis: Diagnosis, seconds: f64) -> CaseScore {
+    let concealed: Vec<String> = answer.ids().iter().map(|s| s.to_string()).collect();
+    let found: Vec<String> = diagnosis.findings.iter().map(|f| f.effect.id().to_string()).collect();
+    let confounded: Vec<String> = diagnosis.confounded.iter().flat_map(|c| c.effects.iter().cloned()).collect();
+    let detected: Vec<String> = concealed.iter().filter(|c| found.contains(c)).cloned().collect();
+    let false_alarms: Vec<String> = found.iter().filter(|f| !concealed.contains(f)).cloned().collect();
+    let mut params = Vec::new();
+    let mut window_misses = Vec::new();
+    for truth in &answer.effects {
+        let Some(finding) = diagnosis.findings.iter().find(|f| f.effect.id() == truth.effect) else { continue };
+        params.extend(check_parameters(truth, &finding.parameters));
+        if let (Some(tw), Some(fw)) = (&truth.windows, &finding.windows) {
+            if !overlaps(tw, fw) {
+                window_misses.push(truth.effect.clone());
+            }
+        }
+    }
+    let pass = if concealed.is_empty() {
+        found.is_empty()
+    } else {
+        detected.len() == concealed.len()
+            && false_alarms.is_empty()
+            && params.iter().all(|p| p.ok)
+            && window_misses.is_empty()
+    };
+    CaseScore {
+        dir: dir.to_path_buf(),
+        concealed,
+        found,
+        confounded,
+        detected,
+        false_alarms,
+        params,
+        window_misses,
+        seconds,
+        pass,
+        diagnosis,
+    }
+}
+
+fn values(p: &Param) -> Vec<f64> {
+    match p {
+        Param::Number(x) => vec![*x],
+        Param::Array(a) => a.clone(),
+    }
+}
+
+fn fitted_values(p: &ParamValue) -> Vec<f64> {
+    match p {
+        ParamValue::Number(x) => vec![*x],
+        ParamValue::Array(a) => a.clone(),
+        ParamValue::Windows(_) => Vec::new(),
+    }
+}
+
+/// Every scored parameter of a detected effect against its truth.
+fn check_parameters(truth: &AnswerEffect, fitted: &BTreeMap<&'static str, ParamValue>) -> Vec<ParamCheck> {
+    truth
+        .parameters
+        .iter()
+        .filter_map(|(name, t)| {
+            let tol = tolerance(&truth.effect, name)?;
+            let tv = values(t);
+            let fv = fitted.get(name.as_str()).map(fitted_values).unwrap_or_default();
+            let scale = tv.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            let absolute = if tol.absolute.is_nan() { 0.02 * scale } else { tol.absolute };
+            let mut worst = 0.0_f64;
+            let mut ok = fv.len() == tv.len();
+            for (a, b) in tv.iter().zip(&fv) {
+                let err = (a - b).abs();
+                worst = worst.max(err / a.abs().max(1e-12));
+                ok &= err <= absolute + tol.relative * a.abs();
+            }
+            Some(ParamCheck {
+                effect: truth.effect.clone(),
+                name: name.clone(),
+                truth: tv,
+                fitted: fv,
+                relative_error: worst,
+                ok,
+            })
+        })
+        .collect()
+}
+
+/// Whether any fitted window overlaps any true window.
+fn overlaps(truth: &[Window], fitted: &[Window]) -> bool {
+    truth.iter().any(|t| fitted.iter().any(|f| f[0] <= t[1] && t[0] <= f[1]))
+}
+
+/// Per-effect and overall counts of a scoreboard.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Tally {
+    /// Cases in which this effect was concealed (or null cases, for the `none` row).
+    pub cases: usize,
+    /// Of those, the cases where it was named (null: came out consistent).
+    pub detected: usize,
+    /// Of the detected, those with every parameter within tolerance.
+    pub params_ok: usize,
+    /// Findings of effects that were not concealed, over these cases.
+    pub false_alarms: usize,
+    /// Cases that passed.
+    pub passed: usize,
+    /// Total diagnosis time, s.
+    pub seconds: f64,
+}
+
+/// The scoreboard as a Markdown table, per effect and overall.
+pub fn scoreboard(scores: &[CaseScore]) -> String {
+    let mut rows: BTreeMap<String, Tally> = BTreeMap::new();
+    let mut total = Tally::default();
+    for s in scores {
+        let keys: Vec<String> = if s.concealed.is_empty() { vec!["none (null)".into()] } else { s.concealed.clone() };
+        for k in keys {
+            let t = rows.entry(k.clone()).or_default();
+            t.cases += 1;
+            let named = if s.concealed.is_empty() { s.found.is_empty() } else { s.detected.contains(&k) };
+            t.detected += named as usize;
+            t.params_ok += (named && s.params.iter().filter(|p| p.effect == k).all(|p| p.ok)) as usize;
+            t.false_alarms += s.false_alarms.len();
+            t.passed += s.pass as usize;
+            t.seconds += s.seconds;
+        }
+        total.cases += 1;
+        total.passed += s.pass as usize;
+        total.false_alarms += s.false_alarms.len();
+        total.seconds += s.seconds;
+    }
+    let mut out = String::from(
+        "| concealed | cases | named | params in tolerance | false alarms | passed | s per case |\n|---|---:|---:|---:|---:|---:|---:|\n",
+    );
+    for (k, t) in &rows {
+        out += &format!(
+            "| {k} | {} | {} | {} | {} | {} | {:.1} |\n",
+            t.cases,
+            t.detected,
+            t.params_ok,
+            t.false_alarms,
+            t.passed,
+            t.seconds / t.cases.max(1) as f64
+        );
+    }
+    out += &format!(
+        "| **all** | {} | | | {} | **{} / {}** | {:.1} |\n",
+        total.cases,
+        total.false_alarms,
+        total.passed,
+        total.cases,
+        total.seconds / total.cases.max(1) as f64
+    );
+    out
+}
+
+/// One line per case: what was concealed, what was found, parameter errors.
+pub fn case_line(s: &CaseScore) -> String {
+    let concealed = if s.concealed.is_empty() { "none".to_string() } else { s.concealed.join("+") };
+    let found = if s.found.is_empty() { "consistent".to_string() } else { s.found.join("+") };
+    let errs: Vec<String> = s
+        .params
+        .iter()
+        .map(|p| {
+            format!("{}.{} {:.0}%{}", p.effect, p.name, 100.0 * p.relative_error, if p.ok { "" } else { " (out)" })
+        })
+        .collect();
+    let extra =
+        if s.confounded.is_empty() { String::new() } else { format!("; confounded: {}", s.confounded.join(", ")) };
+    format!(
+        "{} {}: concealed {concealed} -> found {found}{extra}{}{} ({:.1} s)",
+        if s.pass { "PASS" } else { "FAIL" },
+        s.dir.display(),
+        if errs.is_empty() { String::new() } else { format!("; {}", errs.join(", ")) },
+        if s.window_misses.is_empty() {
+            String::new()
+        } else {
+            format!("; window miss: {}", s.window_misses.join(", "))
+        },
+        s.seconds
+    )
+}
