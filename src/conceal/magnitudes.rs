@@ -54,24 +54,11 @@ pub fn draw(id: &str, v: &VehicleDraw, duration: f64, rng: &mut Rng) -> Effect {
         "gyro_bias" => Effect::GyroBias { bias: [0; 3].map(|_| sign(rng) * uniform(rng, 0.002, 0.02)) },
         "acc_bias" => Effect::AccBias { bias: [0; 3].map(|_| sign(rng) * uniform(rng, 0.05, 0.3)) },
         _ => {
-            let scale = ((2.0 * v.rotor_radius) / ROTOR_INERTIA_REFERENCE_DIAMETER).powi(4).clamp(0.02, 1.5);
-            let j = uniform(rng, 1e-5, 5e-5) * scale;
-            Effect::RotorInertia { j_rotor: j.min(rotor_inertia_limit(&nominal, v) / uniform(rng, 1.0, 2.0)) }
+            // J_r ∝ m_prop D² with m_prop ∝ D²: the effects table's range holds for 8" propellers.
+            let scale = ((2.0 * v.rotor_radius) / ROTOR_INERTIA_REFERENCE_DIAMETER).powi(4).clamp(0.1, 1.5);
+            Effect::RotorInertia { j_rotor: uniform(rng, 1e-5, 5e-5) * scale }
         }
     }
-}
-
-/// Slowest yaw zero the simulator's rotor-inertia torque may put in the yaw channel, rad/s.
-pub const ROTOR_INERTIA_MIN_ZERO: f64 = 15.0;
-
-/// The largest rotor inertia (kg m²) the closed loop survives with margin in this simulator: its
-/// reaction torque −J_r Σ s_i Ω̇_i acts against the drag-torque change (see `docs/conceal.md`), a
-/// zero of the yaw channel at w_z = 2 k_F Ω_hover κ / J_r; the rotormix LQR goes unstable below
-/// about 6–9 rad/s, so J_r is kept to w_z ≥ [`ROTOR_INERTIA_MIN_ZERO`].
-pub fn rotor_inertia_limit(nominal: &VehicleModel, v: &VehicleDraw) -> f64 {
-    let kappa = nominal.rotor_model().map_or(0.015, |r| r.kappa(v.hover_thrust()));
-    let omega = (v.hover_thrust() / v.k_f).sqrt();
-    2.0 * v.k_f * omega * kappa / ROTOR_INERTIA_MIN_ZERO
 }
 
 fn pick(rng: &mut Rng, n: usize) -> usize {
