@@ -23,6 +23,8 @@ enum Command {
     },
     /// Convert a PX4 ULog into a recording CSV (and a nominal model from its parameters).
     Convert(rotormix::cli::convert::ConvertArgs),
+    /// Diagnose a recording against its vehicle model: what differs, where, which physics, fitted.
+    Diagnose(rotormix::cli::diagnose::DiagnoseArgs),
     /// Fit the rotor thrust and drag-torque polynomials (eqs. 3-4) to thrust-stand data.
     FitRotor(rotormix::cli::fit_rotor::FitRotorArgs),
 }
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Experiments { out, quick } => rotormix::cli::experiments::run(&out, quick).map(|_| ()),
         Command::Convert(args) => rotormix::cli::convert::run(&args).map_err(Into::into),
+        Command::Diagnose(args) => rotormix::cli::diagnose::run(&args).map_err(Into::into),
         Command::FitRotor(args) => rotormix::cli::fit_rotor::run(&args).map_err(Into::into),
     };
     match result {

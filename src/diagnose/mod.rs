@@ -18,10 +18,13 @@
 pub mod conclude;
 pub mod conclude_text;
 pub mod engine;
+pub mod html;
 pub mod hypotheses;
 pub mod locate;
 pub mod lsq;
+pub mod plots;
 pub mod predict;
+pub mod report;
 pub mod residuals;
 pub mod resim;
 pub mod samples;
