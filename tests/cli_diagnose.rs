@@ -172,8 +172,8 @@ fn bad_inputs_fail_with_clear_messages() {
     lines[row] = cells.join(",");
     let bad = dir.join("bad.csv");
     std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
-    let col = cells[0].len() + cells[1].len() + 3;
-    fail(rotormix(&[&bad, &"--model", model]), &[&format!("bad.csv:{}:{col}", row + 1)]);
+    // Line and column (the field number, 1-based) of the bad cell.
+    fail(rotormix(&[&bad, &"--model", model]), &[&format!("bad.csv:{}:3", row + 1), "not a number"]);
     // Too short to say anything.
     let short = dir.join("short.csv");
     std::fs::write(&short, lines[..header + 300].join("\n") + "\n").unwrap();
@@ -193,15 +193,15 @@ fn a_px4_ulog_runs_against_its_nominal_model_and_says_what_it_assumed() {
     let o = rotormix(&[&log, &"--json", &json]);
     let (stdout, stderr) = text(&o);
     println!("{stdout}");
-    // A ground log: whatever the verdict, the diagnosis runs or says clearly why it cannot.
-    if o.status.success() {
-        assert!(stdout.contains("assumed"), "no assumptions printed: {stdout}");
-        assert!(stdout.contains("verdict: "));
-        let r = Report::read(&json).unwrap();
-        r.validate().unwrap();
-        assert!(r.model.contains("sample_log_small.ulg"));
-    } else {
-        assert!(stderr.contains("error: ") && stderr.contains("sample_log_small"), "unclear failure: {stderr}");
-    }
+    // A ground log: the verdict may be anything, but the diagnosis runs and says what it assumed.
+    assert!(o.status.success(), "exit {:?}: {stderr}", o.status);
+    assert!(stdout.contains("nominal model from the log's parameters; assumed:"), "no assumptions: {stdout}");
+    assert!(stdout.contains("mass 1 kg"), "the assumed mass is not printed: {stdout}");
+    assert!(stdout.contains("resampled on a uniform 250 Hz clock"), "the resampling is not said: {stdout}");
+    assert!(stdout.contains("verdict: "));
+    let r = Report::read(&json).unwrap();
+    r.validate().unwrap();
+    assert_eq!(r.recording, "sample_log_small.ulg");
+    assert!(r.model.contains("sample_log_small.ulg"));
     assert_eq!(std::fs::read(&log).unwrap(), before);
 }

@@ -211,9 +211,10 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
         report.confounded.len()
     );
     let _ = writeln!(s, "\nresidual per channel (rms on held-out data):");
-    let _ = writeln!(s, "  {:<7} {:>8} {:>11} {:>10} {:>8}  unit", "channel", "noise", "rms before", "rms after", "change");
+    let _ =
+        writeln!(s, "  {:<7} {:>8} {:>11} {:>10} {:>8}  unit", "channel", "noise", "rms before", "rms after", "change");
     for c in &d.channels {
-        let change = if c.rms_before > 0.0 { 100.0 * (c.rms_after / c.rms_before - 1.0) } else { 0.0 };
+        let change = if c.rms_before > 0.0 { (100.0 * (c.rms_after / c.rms_before - 1.0)).round() + 0.0 } else { 0.0 };
         let _ = writeln!(
             s,
             "  {:<7} {:>8.4} {:>11.4} {:>10.4} {:>7.0}%  {}",
@@ -328,11 +329,8 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), String> {
     report.validate().map_err(|e| format!("internal error: the diagnosis report is invalid ({e})"))?;
     let summary = format!("{} rows over {:.1} s, {} rotors", rec.len(), rec.duration(), rec.u.len());
     print!("{}", terminal_report(&report, &d, &summary));
-    let mut comments = vec![format!(
-        "corrected by rotormix diagnose: {} against {}",
-        file_name(&args.recording),
-        inputs.model_name
-    )];
+    let mut comments =
+        vec![format!("corrected by rotormix diagnose: {} against {}", file_name(&args.recording), inputs.model_name)];
     if report.findings.is_empty() {
         comments.push("no finding: this is the nominal model".into());
     }

@@ -111,8 +111,8 @@ pub fn render(p: &Page<'_>) -> String {
         escape(&r.model)
     );
     // Verdict.
-    let _ = write!(h, "<section id=\"verdict\"><h2>Verdict</h2><span class=\"verdict {verdict}\" id=\"verdict-value\">{verdict}</span>\n");
-    let _ = write!(h, "<p class=\"lead\">{}</p></section>\n", escape(&lead(r)));
+    let _ = writeln!(h, "<section id=\"verdict\"><h2>Verdict</h2><span class=\"verdict {verdict}\" id=\"verdict-value\">{verdict}</span>");
+    let _ = writeln!(h, "<p class=\"lead\">{}</p></section>", escape(&lead(r)));
     channels(&mut h, r);
     located(&mut h, d);
     findings(&mut h, r, d, p.plots);
@@ -123,14 +123,20 @@ pub fn render(p: &Page<'_>) -> String {
         h.push_str("</section>\n");
     }
     resimulation(&mut h, d, p.plots);
-    let _ = write!(
+    let _ = writeln!(
         h,
         "<section id=\"corrected-model\"><h2>Corrected model</h2><p class=\"meta\">The nominal model plus the findings' \
-         <code>[effects.*]</code> tables; the simulator flies it as it is.</p><pre>{}</pre></section>\n",
+         <code>[effects.*]</code> tables; the simulator flies it as it is.</p><pre>{}</pre></section>",
         escape(p.corrected_toml)
     );
     list_section(&mut h, "ignored-columns", "Ignored columns", &r.ignored_columns, "none");
-    list_section(&mut h, "assumptions", "Assumed for the nominal model", p.assumptions, "nothing (the model was given)");
+    list_section(
+        &mut h,
+        "assumptions",
+        "Assumed for the nominal model",
+        p.assumptions,
+        "nothing (the model was given)",
+    );
     list_section(&mut h, "notes", "Notes", &d.notes, "none");
     let _ = write!(
         h,
@@ -168,7 +174,7 @@ fn channels(h: &mut String, r: &Report) {
     for name in crate::report::CHANNELS {
         let Some(c) = r.channels.get(name) else { continue };
         let ch = super::Channel::ALL.iter().find(|c| c.name() == name).expect("spec channel");
-        let change = if c.rms_before > 0.0 { 100.0 * (c.rms_after / c.rms_before - 1.0) } else { 0.0 };
+        let change = if c.rms_before > 0.0 { (100.0 * (c.rms_after / c.rms_before - 1.0)).round() + 0.0 } else { 0.0 };
         let class = if change < -5.0 {
             "better"
         } else if change > 5.0 {
@@ -212,7 +218,9 @@ fn located(h: &mut String, d: &Diagnosis) {
 fn findings(h: &mut String, r: &Report, d: &Diagnosis, plots: &[Plot]) {
     h.push_str("<section id=\"findings\"><h2>Findings</h2>\n");
     if r.findings.is_empty() {
-        h.push_str("<p class=\"none\">No finding: no effect of the catalogue explains a significant part of the residual.</p>");
+        h.push_str(
+            "<p class=\"none\">No finding: no effect of the catalogue explains a significant part of the residual.</p>",
+        );
     }
     for (i, f) in r.findings.iter().enumerate() {
         let _ = write!(
@@ -255,9 +263,9 @@ fn unexplained_and_confounded(h: &mut String, r: &Report) {
         h.push_str("<p class=\"none\">Nothing: after the correction no channel departs from its noise floor.</p>");
     }
     for u in &r.unexplained {
-        let _ = write!(
+        let _ = writeln!(
             h,
-            "<div class=\"card unexplained\"><p>{}</p><p class=\"meta\">channels {}; windows {}</p></div>\n",
+            "<div class=\"card unexplained\"><p>{}</p><p class=\"meta\">channels {}; windows {}</p></div>",
             escape(&u.summary),
             escape(&u.channels.join(", ")),
             escape(&windows_text(&u.windows, 8))
@@ -269,7 +277,12 @@ fn unexplained_and_confounded(h: &mut String, r: &Report) {
     }
     for c in &r.confounded {
         let effects: Vec<String> = c.effects.iter().map(|e| format!("<code>{}</code>", escape(e))).collect();
-        let _ = write!(h, "<div class=\"card confounded\"><h3>{}</h3><p>{}</p></div>\n", effects.join(" or "), escape(&c.summary));
+        let _ = writeln!(
+            h,
+            "<div class=\"card confounded\"><h3>{}</h3><p>{}</p></div>",
+            effects.join(" or "),
+            escape(&c.summary)
+        );
     }
     h.push_str("</section>\n");
 }
@@ -303,9 +316,9 @@ fn resimulation(h: &mut String, d: &Diagnosis, plots: &[Plot]) {
 }
 
 fn figure(h: &mut String, plot: &Plot) {
-    let _ = write!(
+    let _ = writeln!(
         h,
-        "<figure>{}<figcaption><strong>{}.</strong> {}</figcaption></figure>\n",
+        "<figure>{}<figcaption><strong>{}.</strong> {}</figcaption></figure>",
         inline_svg(&plot.svg),
         escape(&plot.title),
         escape(&plot.caption)

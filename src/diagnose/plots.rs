@@ -87,7 +87,17 @@ fn svg_of(size: (u32, u32), draw: impl FnOnce(&DrawingArea<SVGBackend<'_>, Shift
 pub fn residuals(d: &Diagnosis) -> Result<Plot, String> {
     let s = &d.series;
     let svg = svg_of((1000, 6 * 170 + 40), |root| {
-        let root = root.titled("Residual per channel: nominal (before) and corrected model (after)", ("sans-serif", 18))?;
+        let root =
+            root.titled("Residual per channel: nominal (before) and corrected model (after)", ("sans-serif", 18))?;
+        let (strip, root) = root.split_vertically(24);
+        legend(
+            &strip,
+            &[
+                ("before (nominal)", Key::Line(BEFORE)),
+                ("after (corrected)", Key::Line(AFTER)),
+                ("located departure", Key::Band(SHADE)),
+            ],
+        )?;
         let t0 = s.t.first().copied().unwrap_or(0.0);
         let t1 = s.t.last().copied().unwrap_or(1.0).max(t0 + 1e-6);
         for (c, area) in root.split_evenly((6, 1)).iter().enumerate() {
@@ -108,36 +118,21 @@ pub fn residuals(d: &Diagnosis) -> Result<Plot, String> {
                 .label_style(("sans-serif", 12))
                 .draw()?;
             for w in &d.located.windows[c] {
-                chart.draw_series(std::iter::once(Rectangle::new([(w[0], lo), (w[1], hi)], SHADE.mix(0.13).filled())))?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new([(w[0], lo), (w[1], hi)], SHADE.mix(0.13).filled())))?;
             }
             let clamp = |y: f64| y.clamp(lo, hi);
-            for (y, color, label) in [(&s.before[c], BEFORE, "before (nominal)"), (&s.after[c], AFTER, "after (corrected)")] {
+            for (y, color) in [(&s.before[c], BEFORE), (&s.after[c], AFTER)] {
                 for run in finite_runs(&envelope(&s.t, y, 700)) {
                     chart.draw_series(LineSeries::new(run.into_iter().map(|(x, y)| (x, clamp(y))), color.mix(0.25)))?;
                 }
                 let smooth = moving_average(&s.t, y, 0.3);
-                let mut first = true;
                 for run in finite_runs(&thin(&s.t, &smooth, 900)) {
-                    let drawn = chart
-                        .draw_series(LineSeries::new(run.into_iter().map(|(x, y)| (x, clamp(y))), color.stroke_width(2)))?;
-                    if c == 0 && first {
-                        drawn.label(label).legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color.stroke_width(2)));
-                    }
-                    first = false;
+                    chart.draw_series(LineSeries::new(
+                        run.into_iter().map(|(x, y)| (x, clamp(y))),
+                        color.stroke_width(2),
+                    ))?;
                 }
-            }
-            if c == 0 {
-                chart
-                    .draw_series(std::iter::once(Rectangle::new([(t0, lo), (t0, lo)], SHADE.mix(0.13).filled())))?
-                    .label("located departure")
-                    .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], SHADE.mix(0.25).filled()));
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .label_font(("sans-serif", 12))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK.mix(0.4))
-                    .draw()?;
             }
         }
         Ok(())
@@ -158,7 +153,9 @@ pub fn residuals(d: &Diagnosis) -> Result<Plot, String> {
 pub fn signature(id: &str) -> &'static [(Channel, &'static str)] {
     use Channel::*;
     match id {
-        "rotor_drag" | "body_drag" => &[(AccX, "body velocity x"), (AccY, "body velocity y"), (AccZ, "body velocity z")],
+        "rotor_drag" | "body_drag" => {
+            &[(AccX, "body velocity x"), (AccY, "body velocity y"), (AccZ, "body velocity z")]
+        }
         "drag_torque_curve" => &[(DwZ, "thrust level")],
         "thrust_curve" | "mass" => &[(AccZ, "thrust level")],
         "motor_asymmetry" | "motor_delay" => &[(AccZ, "sign of the thrust change")],
@@ -168,7 +165,6 @@ pub fn signature(id: &str) -> &'static [(Channel, &'static str)] {
         "battery_sag" => &[(AccZ, "battery voltage")],
         "ground_effect" => &[(AccZ, "1/height²")],
         "external_force" | "acc_bias" => &[(AccX, "time"), (AccY, "time"), (AccZ, "time")],
-        "inertia" => &[(DwX, "body rate x"), (DwY, "body rate y"), (DwZ, "body rate z")],
         "gyro_bias" => &[(DwX, "time"), (DwY, "time"), (DwZ, "time")],
         _ => &[],
     }
@@ -209,6 +205,16 @@ pub fn finding(d: &Diagnosis, i: usize) -> Result<Option<Plot>, String> {
     let width = 430 * panels.len() as u32;
     let svg = svg_of((width.max(560), 400), |root| {
         let root = root.titled(&format!("{id}: residual against its regressor"), ("sans-serif", 18))?;
+        let (strip, root) = root.split_vertically(24);
+        legend(
+            &strip,
+            &[
+                ("before (nominal): rows", Key::Dot(BEFORE)),
+                ("binned mean", Key::Line(BEFORE)),
+                ("after (corrected): rows", Key::Dot(AFTER)),
+                ("binned mean", Key::Line(AFTER)),
+            ],
+        )?;
         for (area, &(c, reg)) in root.split_evenly((1, panels.len())).iter().zip(&panels) {
             let x: &[f64] = if reg == "time" {
                 &s.t
@@ -216,8 +222,9 @@ pub fn finding(d: &Diagnosis, i: usize) -> Result<Option<Plot>, String> {
                 s.regressors.iter().find(|(n, _)| *n == reg).map(|(_, v)| &v[..]).unwrap_or(&s.t)
             };
             let (b, a) = (&s.before[c as usize], &s.after[c as usize]);
-            let rows: Vec<usize> =
-                (0..x.len().min(b.len()).min(a.len())).filter(|&k| x[k].is_finite() && b[k].is_finite() && a[k].is_finite()).collect();
+            let rows: Vec<usize> = (0..x.len().min(b.len()).min(a.len()))
+                .filter(|&k| x[k].is_finite() && b[k].is_finite() && a[k].is_finite())
+                .collect();
             let xs: Vec<f64> = rows.iter().map(|&k| x[k]).collect();
             let (x0, x1) = robust_range([&xs[..], &[]], 0.005);
             let bs: Vec<f64> = rows.iter().map(|&k| b[k]).collect();
@@ -245,21 +252,11 @@ pub fn finding(d: &Diagnosis, i: usize) -> Result<Option<Plot>, String> {
                         .map(|j| Circle::new((xs[j], ys[j]), 1, color.mix(0.35).filled())),
                 )?;
             }
-            for (ys, color, label) in [(&bs, BEFORE, "before: binned mean"), (&as_, AFTER, "after: binned mean")] {
+            for (ys, color) in [(&bs, BEFORE), (&as_, AFTER)] {
                 let means = binned_means(&xs, ys, x0, x1, 24);
                 let clamp = |y: f64| y.clamp(lo, hi);
-                chart
-                    .draw_series(LineSeries::new(means.iter().map(|&(x, y)| (x, clamp(y))), color.stroke_width(3)))?
-                    .label(label)
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color.stroke_width(3)));
+                chart.draw_series(LineSeries::new(means.iter().map(|&(x, y)| (x, clamp(y))), color.stroke_width(3)))?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font(("sans-serif", 12))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.4))
-                .draw()?;
         }
         Ok(())
     })?;
@@ -271,7 +268,7 @@ pub fn finding(d: &Diagnosis, i: usize) -> Result<Option<Plot>, String> {
         caption: format!(
             "{}. Dots: rows (thinned); lines: mean residual per bin of the regressor. Blue: nominal model; orange: \
              corrected model. A trend in blue that the orange removes is the effect's signature.",
-            capitalise(&list.join("; "))
+            list.join("; ")
         ),
         svg,
     }))
@@ -289,7 +286,8 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
     let err = |w: &super::resim::ResimWindow| if has_vel { w.nominal.velocity } else { w.nominal.rate };
     let mut order: Vec<usize> = (0..rs.windows.len()).filter(|&k| err(&rs.windows[k]).is_finite()).collect();
     order.sort_by(|&a, &b| err(&rs.windows[b]).total_cmp(&err(&rs.windows[a])));
-    let mut picks: Vec<usize> = [0, order.len() / 4, order.len() / 2].iter().filter_map(|&r| order.get(r).copied()).collect();
+    let mut picks: Vec<usize> =
+        [0, order.len() / 4, order.len() / 2].iter().filter_map(|&r| order.get(r).copied()).collect();
     picks.dedup();
     picks.sort_by(|a, b| rs.windows[*a].window[0].total_cmp(&rs.windows[*b].window[0]));
     let opt = ResimOptions::default();
@@ -308,7 +306,8 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
     if cols.is_empty() {
         return Ok(None);
     }
-    type Quantity<'q> = (String, Box<dyn Fn(&crate::sim::Prediction, usize) -> f64 + 'q>, Box<dyn Fn(usize) -> f64 + 'q>);
+    type Quantity<'q> =
+        (String, Box<dyn Fn(&crate::sim::Prediction, usize) -> f64 + 'q>, Box<dyn Fn(usize) -> f64 + 'q>);
     let deg = 180.0 / std::f64::consts::PI;
     let mut rows: Vec<Quantity<'_>> = Vec::new();
     for i in 0..3 {
@@ -326,7 +325,9 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
                 format!("{} [°]", ["roll", "pitch", "yaw"][i]),
                 Box::new(move |p: &crate::sim::Prediction, j: usize| euler(&p.attitude[j])[i] * deg),
                 Box::new(move |k: usize| {
-                    let u = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0][k], q[1][k], q[2][k], q[3][k]));
+                    let u = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                        q[0][k], q[1][k], q[2][k], q[3][k],
+                    ));
                     euler(&u)[i] * deg
                 }),
             ));
@@ -347,12 +348,21 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
             &format!("Open-loop re-simulation over {:.1} s windows from recorded states", rs.window_s),
             ("sans-serif", 18),
         )?;
+        let (strip, root) = root.split_vertically(24);
+        legend(
+            &strip,
+            &[
+                ("recorded", Key::Line(RECORDED)),
+                ("nominal model", Key::Line(BEFORE)),
+                ("corrected model", Key::Line(AFTER)),
+            ],
+        )?;
         let areas = root.split_evenly((rows.len(), n_cols));
         for (r, (label, pred, recd)) in rows.iter().enumerate() {
             for (c, (a, b, pn, pc)) in cols.iter().enumerate() {
                 let area = &areas[r * n_cols + c];
                 let t: Vec<f64> = (*a..*b).map(|k| rec.t[k]).collect();
-                let yr: Vec<f64> = (*a..*b).map(|k| recd(k)).collect();
+                let yr: Vec<f64> = (*a..*b).map(recd).collect();
                 let yn: Vec<f64> = (0..t.len()).map(|j| pred(pn, j)).collect();
                 let yc: Vec<f64> = (0..t.len()).map(|j| pred(pc, j)).collect();
                 let (lo, hi) = robust_range([&yr[..], &[yn.clone(), yc.clone()].concat()[..]], 0.0);
@@ -370,24 +380,11 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
                     .y_desc(if c == 0 { label.as_str() } else { "" })
                     .label_style(("sans-serif", 11))
                     .draw()?;
-                let series = [(&yr, RECORDED, "recorded", 2), (&yn, BEFORE, "nominal model", 2), (&yc, AFTER, "corrected model", 2)];
-                for (y, color, name, width) in series {
-                    let drawn = chart.draw_series(LineSeries::new(
+                for (y, color) in [(&yr, RECORDED), (&yn, BEFORE), (&yc, AFTER)] {
+                    chart.draw_series(LineSeries::new(
                         t.iter().zip(y.iter()).map(|(&x, &y)| (x, y.clamp(lo, hi))),
-                        color.stroke_width(width),
+                        color.stroke_width(2),
                     ))?;
-                    if r == 0 && c == 0 {
-                        drawn.label(name).legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color.stroke_width(2)));
-                    }
-                }
-                if r == 0 && c == 0 {
-                    chart
-                        .configure_series_labels()
-                        .position(SeriesLabelPosition::UpperLeft)
-                        .label_font(("sans-serif", 11))
-                        .background_style(WHITE.mix(0.85))
-                        .border_style(BLACK.mix(0.4))
-                        .draw()?;
                 }
             }
         }
@@ -415,12 +412,30 @@ fn euler(q: &nalgebra::UnitQuaternion<f64>) -> [f64; 3] {
     [r, p, y]
 }
 
-fn capitalise(s: &str) -> String {
-    let mut c = s.chars();
-    match c.next() {
-        Some(f) => f.to_uppercase().chain(c).collect(),
-        None => String::new(),
+/// A legend key.
+enum Key {
+    Line(RGBColor),
+    Dot(RGBColor),
+    Band(RGBColor),
+}
+
+/// A one-line legend centred in `strip` (above the panels, so it never hides data).
+fn legend(strip: &DrawingArea<SVGBackend<'_>, Shift>, items: &[(&str, Key)]) -> Drawn {
+    let (w, h) = strip.dim_in_pixel();
+    let font = ("sans-serif", 13).into_font();
+    let widths: Vec<i32> = items.iter().map(|(l, _)| 30 + 7 * l.chars().count() as i32).collect();
+    let mut x = (w as i32 - widths.iter().sum::<i32>()) / 2;
+    let y = h as i32 / 2;
+    for ((label, key), width) in items.iter().zip(widths) {
+        match key {
+            Key::Line(c) => strip.draw(&PathElement::new([(x, y), (x + 20, y)], c.stroke_width(3)))?,
+            Key::Dot(c) => strip.draw(&Circle::new((x + 10, y), 3, c.mix(0.6).filled()))?,
+            Key::Band(c) => strip.draw(&Rectangle::new([(x, y - 6), (x + 20, y + 6)], c.mix(0.25).filled()))?,
+        }
+        strip.draw(&Text::new(label.to_string(), (x + 25, y - 7), font.clone()))?;
+        x += width;
     }
+    Ok(())
 }
 
 /// A range holding all but the `tail` fraction at each end of the finite values, padded by 5 %.
