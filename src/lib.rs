@@ -51,6 +51,8 @@ pub mod scalar;
 #[cfg(feature = "tool")]
 pub mod cli;
 #[cfg(feature = "tool")]
+pub mod conceal;
+#[cfg(feature = "tool")]
 pub mod diagnose;
 #[cfg(feature = "tool")]
 pub mod io;
@@ -62,6 +64,8 @@ pub mod physics;
 pub mod recording;
 #[cfg(feature = "tool")]
 pub mod report;
+#[cfg(feature = "tool")]
+pub mod score;
 #[cfg(feature = "tool")]
 pub mod sim;
 #[cfg(feature = "tool")]
