@@ -25,6 +25,8 @@ enum Command {
     Convert(rotormix::cli::convert::ConvertArgs),
     /// Generate a blind case: a simulated flight with effects concealed, its nominal model and a sealed answer.
     Conceal(rotormix::cli::conceal::ConcealArgs),
+    /// Diagnose a recording against its vehicle model: what differs, where, which physics, fitted.
+    Diagnose(rotormix::cli::diagnose::DiagnoseArgs),
     /// Fit the rotor thrust and drag-torque polynomials (eqs. 3-4) to thrust-stand data.
     FitRotor(rotormix::cli::fit_rotor::FitRotorArgs),
     /// Diagnose concealed cases blind and compare with their sealed answers.
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
         Command::Experiments { out, quick } => rotormix::cli::experiments::run(&out, quick).map(|_| ()),
         Command::Convert(args) => rotormix::cli::convert::run(&args).map_err(Into::into),
         Command::Conceal(args) => rotormix::cli::conceal::run(&args).map_err(Into::into),
+        Command::Diagnose(args) => rotormix::cli::diagnose::run(&args).map_err(Into::into),
         Command::FitRotor(args) => rotormix::cli::fit_rotor::run(&args).map_err(Into::into),
         Command::Score(args) => rotormix::cli::score::run(&args).map_err(Into::into),
         Command::Suite(args) => rotormix::cli::score::run_suite_cmd(&args).map_err(Into::into),

@@ -2,6 +2,7 @@
 
 pub mod conceal;
 pub mod convert;
+pub mod diagnose;
 pub mod experiments;
 pub mod fit_rotor;
 pub mod score;
