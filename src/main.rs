@@ -7,7 +7,8 @@ use std::process::ExitCode;
 #[command(name = "rotormix", version, about = "Thrust mixing, saturation and body-rate control tools")]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    /// Without a subcommand: the demo (conceal an effect, diagnose it blind, compare with the answer).
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -37,13 +38,14 @@ enum Command {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Experiments { out, quick } => rotormix::cli::experiments::run(&out, quick).map(|_| ()),
-        Command::Convert(args) => rotormix::cli::convert::run(&args).map_err(Into::into),
-        Command::Conceal(args) => rotormix::cli::conceal::run(&args).map_err(Into::into),
-        Command::Diagnose(args) => rotormix::cli::diagnose::run(&args).map_err(Into::into),
-        Command::FitRotor(args) => rotormix::cli::fit_rotor::run(&args).map_err(Into::into),
-        Command::Score(args) => rotormix::cli::score::run(&args).map_err(Into::into),
-        Command::Suite(args) => rotormix::cli::score::run_suite_cmd(&args).map_err(Into::into),
+        None => rotormix::cli::demo::run(std::path::Path::new("target/rotormix-demo")).map_err(Into::into),
+        Some(Command::Experiments { out, quick }) => rotormix::cli::experiments::run(&out, quick).map(|_| ()),
+        Some(Command::Convert(args)) => rotormix::cli::convert::run(&args).map_err(Into::into),
+        Some(Command::Conceal(args)) => rotormix::cli::conceal::run(&args).map_err(Into::into),
+        Some(Command::Diagnose(args)) => rotormix::cli::diagnose::run(&args).map_err(Into::into),
+        Some(Command::FitRotor(args)) => rotormix::cli::fit_rotor::run(&args).map_err(Into::into),
+        Some(Command::Score(args)) => rotormix::cli::score::run(&args).map_err(Into::into),
+        Some(Command::Suite(args)) => rotormix::cli::score::run_suite_cmd(&args).map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -302,6 +302,12 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
 
 /// `rotormix diagnose`.
 pub fn run(args: &DiagnoseArgs) -> Result<(), String> {
+    run_and_keep(args).map(drop)
+}
+
+/// `rotormix diagnose`, returning the diagnosis (for the demo, which compares it with a sealed
+/// answer afterwards).
+pub fn run_and_keep(args: &DiagnoseArgs) -> Result<Diagnosis, String> {
     let mut inputs_paths: Vec<&Path> = vec![&args.recording];
     if let Some(m) = &args.model {
         inputs_paths.push(m);
@@ -383,5 +389,5 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), String> {
     if !wrote.is_empty() {
         println!("\nwrote {}", wrote.join(", "));
     }
-    Ok(())
+    Ok(d)
 }

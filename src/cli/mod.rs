@@ -2,6 +2,7 @@
 
 pub mod conceal;
 pub mod convert;
+pub mod demo;
 pub mod diagnose;
 pub mod experiments;
 pub mod fit_rotor;
