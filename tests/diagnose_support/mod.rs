@@ -323,7 +323,9 @@ fn rk4(plant: &Plant, x: &X, t: f64, h: f64, f: &Flight, lag: &MotorLag, scratch
         l.advance(t + dt);
         (l.thrusts().to_vec(), l.rates())
     };
-    let (p0, d0) = (lag.thrusts().to_vec(), lag.rates());
+    // The command issued at t is pending until the lag advances: stage 1 must see it, or the
+    // rotor acceleration of the previous command leaks into the step (an O(h/6) lag of Ω̇).
+    let (p0, d0) = at(0.0);
     let (pm, dm) = at(0.5 * h);
     let (p1, d1) = at(h);
     let k1 = deriv(plant, x, t, f, &p0, &d0, scratch).0;
