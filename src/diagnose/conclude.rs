@@ -44,6 +44,14 @@ pub fn diagnose_samples(
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
     let (mut hyps, mut notes) = catalogue(&ctx);
     notes.extend(s.notes.iter().cloned());
+    if let Some(c) = super::residuals::ground_contact(s) {
+        let n = c.iter().filter(|&&x| x).count();
+        notes.push(format!(
+            "floor contact: {n} rows within {} m of the lowest height (and {} s around them) left out",
+            super::residuals::CONTACT_BAND,
+            super::residuals::CONTACT_MARGIN
+        ));
+    }
     hyps.retain(|h| {
         let present = model.effects.iter().any(|e| e.id() == h.id);
         if present {

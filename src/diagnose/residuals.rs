@@ -48,7 +48,48 @@ pub fn valid_rows(s: &Samples, plant: &Plant, opts: &Options) -> Vec<bool> {
             *v = s.t[k] - t0 >= settle && t1 - s.t[k] >= half;
         }
     }
+    if let Some(contact) = ground_contact(s) {
+        for (v, c) in v.iter_mut().zip(contact) {
+            *v &= !c;
+        }
+    }
     v
+}
+
+/// Lowest height below which a recording is taken to start from, or land on, the floor, m.
+pub const FLOOR_HEIGHT: f64 = 0.1;
+/// Band above the lowest height counted as sitting on the floor, m.
+pub const CONTACT_BAND: f64 = 0.015;
+/// Margin around floor contact (lift-off and touch-down, partly supported), s.
+pub const CONTACT_MARGIN: f64 = 0.15;
+
+/// Rows on which the vehicle sits on the floor, `None` when it never does: a recording whose
+/// lowest height is below [`FLOOR_HEIGHT`] rests on the floor within [`CONTACT_BAND`] of it (and
+/// [`CONTACT_MARGIN`] around that). There the floor carries part of the weight, a force no model
+/// contains (take-off and landing in real logs, a landed simulator).
+pub fn ground_contact(s: &Samples) -> Option<Vec<bool>> {
+    let h = s.height.as_ref()?;
+    let low = h.iter().copied().filter(|x| x.is_finite()).fold(f64::INFINITY, f64::min);
+    if !(low < FLOOR_HEIGHT) {
+        return None;
+    }
+    let on: Vec<bool> = h.iter().map(|&x| x <= low + CONTACT_BAND).collect();
+    let mut out = vec![false; h.len()];
+    let (mut a, n) = (0, h.len());
+    for k in 0..n {
+        if !on[k] {
+            continue;
+        }
+        while s.t[a] < s.t[k] - CONTACT_MARGIN {
+            a += 1;
+        }
+        let mut b = k;
+        while b < n && s.t[b] <= s.t[k] + CONTACT_MARGIN {
+            b += 1;
+        }
+        out[a..b].iter_mut().for_each(|o| *o = true);
+    }
+    Some(out)
 }
 
 /// Residuals of `plant` along the recording.

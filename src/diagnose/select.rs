@@ -53,11 +53,21 @@ pub struct Score {
     pub threshold: f64,
     /// Change of the information criterion (negative favours the hypothesis).
     pub delta_bic: f64,
-    /// Folds whose held-out error improved.
+    /// Folds whose held-out error improved (or did not change: a fold in which the hypothesis'
+    /// regressor is not excited, e.g. no low flight for `ground_effect`, neither testifies for nor
+    /// against it).
     pub folds_improved: usize,
+    /// The held-out gain of each fold.
+    pub fold_gains: Vec<f64>,
     /// Why it was not kept, if it was not.
     pub rejected: Option<String>,
 }
+
+/// A fold whose held-out gain is above −max(this, 1 % of the total gain) (in the units of
+/// [`Score::gain`]: whitened squared error over τ, about one unit per parameter under pure noise)
+/// is not counted as worse: the hypothesis left it (nearly) unchanged, e.g. a fold without low
+/// flight for `ground_effect`.
+const UNTOUCHED_FOLD: f64 = 1.0;
 
 /// The outcome of the explain stage.
 pub struct Selection {
@@ -114,7 +124,8 @@ impl Engine<'_> {
             gain,
             threshold: self.threshold(p, opts),
             delta_bic,
-            folds_improved: g.iter().filter(|&&x| x > 0.0).count(),
+            folds_improved: g.iter().filter(|&&x| x > -UNTOUCHED_FOLD.max(0.01 * gain.abs())).count(),
+            fold_gains: g,
             rejected: None,
         }
     }

@@ -91,6 +91,11 @@ impl MotorBank {
         }
     }
 
+    /// When the next delayed command falls due, s (`None`: none pending).
+    pub fn next_due(&self) -> Option<f64> {
+        self.fifo.front().map(|(due, _)| *due)
+    }
+
     /// The commands in effect.
     pub fn applied(&self) -> &[f64] {
         &self.applied

@@ -262,9 +262,28 @@ impl Plant {
         self.disturbance = d;
     }
 
-    /// Advances by `dt` s (RK4, commands held), then resolves ground contact.
+    /// Advances by `dt` s (RK4, commands held), then resolves ground contact. A delayed command
+    /// (`motor_delay`) that falls due inside the step splits it, so the delay acts at its exact value
+    /// rather than rounded up to the next step (the diagnosis holds command j from t_j + d).
     pub fn step(&mut self, dt: f64) {
-        self.motors.advance_to(self.state.t);
+        let end = self.state.t + dt;
+        loop {
+            self.motors.advance_to(self.state.t);
+            let t = self.state.t;
+            let h = match self.motors.next_due() {
+                Some(due) if due > t + 1e-9 && due < end - 1e-9 => due - t,
+                _ => end - t,
+            };
+            self.rk4(h);
+            if self.state.t >= end - 1e-9 {
+                break;
+            }
+        }
+        self.state.t = end;
+        self.resolve_ground();
+    }
+
+    fn rk4(&mut self, dt: f64) {
         let t = self.state.t;
         let x0 = self.pack();
         let k1 = self.eval(t, &x0);
@@ -274,7 +293,6 @@ impl Plant {
         let x1: Vec<f64> =
             (0..x0.len()).map(|j| x0[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])).collect();
         self.unpack(&x1, t + dt);
-        self.resolve_ground();
     }
 
     fn eval(&self, t: f64, x: &[f64]) -> Vec<f64> {
