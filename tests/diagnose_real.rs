@@ -56,10 +56,85 @@ fn print(d: &Diagnosis) {
     }
 }
 
+fn number(d: &Diagnosis, id: &str, name: &str) -> f64 {
+    let f = d.findings.iter().find(|f| f.effect.id() == id).unwrap_or_else(|| panic!("no {id}: {:?}", d.findings));
+    match &f.parameters[name] {
+        rotormix::physics::effects::ParamValue::Number(x) => *x,
+        other => panic!("{name} is {other:?}"),
+    }
+}
+
+fn has(d: &Diagnosis, id: &str) -> bool {
+    d.findings.iter().any(|f| f.effect.id() == id)
+}
+
+/// Held-out residual RMS does not grow on the specific-force channels and drops on those named.
+fn improves(d: &Diagnosis, must_drop: &[&str]) {
+    for c in &d.channels {
+        let name = c.channel.name();
+        if name.starts_with("acc") {
+            assert!(c.rms_after <= c.rms_before * 1.02, "{name}: {} -> {}", c.rms_before, c.rms_after);
+        }
+        if must_drop.contains(&name) {
+            assert!(c.rms_after < 0.7 * c.rms_before, "{name}: {} -> {}", c.rms_before, c.rms_after);
+        }
+    }
+}
+
+/// Brushless figure-eights: rotor drag dx, dy ≈ 0.3–0.4 1/s, the horizontal residual mostly gone.
+#[test]
+fn brushless_figure_eights_show_rotor_drag() {
+    for case in ["cf21bl_eckart00", "cf21bl_eckart12", "cf21bl_eckart27"] {
+        let Some(d) = run(case) else { return };
+        assert_eq!(d.verdict, rotormix::diagnose::Verdict::Mismatch);
+        for k in ["dx", "dy"] {
+            let x = number(&d, "rotor_drag", k);
+            assert!((0.2..=0.55).contains(&x), "{case} {k} = {x}");
+        }
+        improves(&d, &["acc_x", "acc_y"]);
+    }
+}
+
+/// Brushed figure-eights: rotor drag, and a thrust-over-mass deficit (vbat far below v_ref) named
+/// as one of the confounded z explanations.
+#[test]
+fn brushed_figure_eights_show_drag_and_a_thrust_deficit() {
+    for case in ["cf21_jana00", "cf21_jana02"] {
+        let Some(d) = run(case) else { return };
+        for k in ["dx", "dy"] {
+            let x = number(&d, "rotor_drag", k);
+            assert!((0.2..=0.7).contains(&x), "{case} {k} = {x}");
+        }
+        assert!(
+            ["mass", "thrust_curve", "battery_sag", "acc_bias"].iter().any(|id| has(&d, id)),
+            "{case}: no z explanation in {:?}",
+            d.findings
+        );
+        improves(&d, &["acc_x", "acc_z"]);
+    }
+}
+
+/// Take-off and landing: floor contact left out, no drag tested (vertical flight only), the
+/// vertical and yaw residuals reduced on held-out data.
+#[test]
+fn neural_swarm_take_off_and_landing() {
+    let Some(d) = run("ns_cf50_takeoff_landing") else { return };
+    assert!(d.notes.iter().any(|n| n.starts_with("floor contact")), "{:?}", d.notes);
+    assert!(!has(&d, "rotor_drag") && !has(&d, "body_drag"));
+    improves(&d, &["acc_z", "dw_z"]);
+}
+
 #[test]
 #[ignore]
 fn explore_all() {
-    for case in ["cf21bl_eckart00", "cf21bl_eckart12", "cf21bl_eckart27", "cf21_jana00", "cf21_jana02", "ns_cf50_takeoff_landing"] {
+    for case in [
+        "cf21bl_eckart00",
+        "cf21bl_eckart12",
+        "cf21bl_eckart27",
+        "cf21_jana00",
+        "cf21_jana02",
+        "ns_cf50_takeoff_landing",
+    ] {
         run(case);
     }
 }
