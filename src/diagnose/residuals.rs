@@ -70,16 +70,12 @@ pub const CONTACT_MARGIN: f64 = 0.15;
 pub fn ground_contact(s: &Samples) -> Option<Vec<bool>> {
     let h = s.height.as_ref()?;
     let low = h.iter().copied().filter(|x| x.is_finite()).fold(f64::INFINITY, f64::min);
-    if !(low < FLOOR_HEIGHT) {
+    if low >= FLOOR_HEIGHT || !low.is_finite() {
         return None;
     }
-    let on: Vec<bool> = h.iter().map(|&x| x <= low + CONTACT_BAND).collect();
     let mut out = vec![false; h.len()];
     let (mut a, n) = (0, h.len());
-    for k in 0..n {
-        if !on[k] {
-            continue;
-        }
+    for (k, _) in h.iter().enumerate().filter(|(_, &x)| x <= low + CONTACT_BAND) {
         while s.t[a] < s.t[k] - CONTACT_MARGIN {
             a += 1;
         }
