@@ -190,13 +190,25 @@ pub fn collective_thrust_saturation<T: Real>(
     thrusts: &[T; ROTORS],
 ) -> Option<[T; ROTORS]> {
     let (lo, hi) = (rotors.lower(), rotors.upper());
-    let slack = |i: usize| hi[i] * T::lit(ROUNDING);
-    let upper = (0..ROTORS).any(|i| thrusts[i] > hi[i] + slack(i));
-    let lower = (0..ROTORS).any(|i| thrusts[i] < lo[i] - slack(i));
+    // One pass: which limits are violated (beyond rounding), and the most violating rotor.
+    let (mut upper, mut lower) = (false, false);
+    let mut worst: Option<(usize, T)> = None;
+    let mut worst_violation = T::zero();
+    for i in 0..ROTORS {
+        let slack = hi[i] * T::lit(ROUNDING);
+        let (above, below) = (thrusts[i] - hi[i], lo[i] - thrusts[i]);
+        upper |= above > slack;
+        lower |= below > slack;
+        let (violation, limit) = if above > T::zero() { (above, hi[i]) } else { (below, lo[i]) };
+        if violation > worst_violation && violation > slack {
+            worst_violation = violation;
+            worst = Some((i, limit));
+        }
+    }
     if upper && lower {
         return None;
     }
-    let (j, limit) = most_violating(rotors, thrusts)?;
+    let (j, limit) = worst?;
     let shift = (limit - thrusts[j]) / frame.thrust_direction(j);
     let mut f: [T; ROTORS] = core::array::from_fn(|i| thrusts[i] + shift * frame.thrust_direction(i));
     f[j] = limit; // exactly, not up to rounding
