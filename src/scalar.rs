@@ -57,7 +57,8 @@ impl Real for f32 {
         }
         #[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
         {
-            self.sqrt()
+            // std's intrinsic with std, libm without (nalgebra's ComplexField picks).
+            <f32 as nalgebra::ComplexField>::sqrt(self)
         }
     }
 }
