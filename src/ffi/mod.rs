@@ -664,18 +664,29 @@ pub unsafe extern "C" fn rotormix_rotor_model_params(model: *const RotorModel, p
     })
 }
 
+/// Evaluates one scalar function of the rotor model (f(u), τ(u), u(f), κ(f)) behind the checks all
+/// four share: pointers, initialization, a finite input.
+unsafe fn rotor_scalar(
+    model: *const RotorModel,
+    x: f32,
+    result: *mut f32,
+    f: fn(&ro::RotorModel<f32>, f32) -> f32,
+) -> Status {
+    run(|| {
+        let m = get(model)?;
+        let o = out(result)?;
+        input_finite(&[x])?;
+        o.write(f(m, x));
+        Ok(())
+    })
+}
+
 /// Thrust f(u) of eq. (3), N, for the command `u` (not clamped).
 ///
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (u is NaN or infinite).
 #[no_mangle]
 pub unsafe extern "C" fn rotormix_rotor_thrust(model: *const RotorModel, u: f32, thrust: *mut f32) -> Status {
-    run(|| {
-        let m = get(model)?;
-        let o = out(thrust)?;
-        input_finite(&[u])?;
-        o.write(m.thrust(u));
-        Ok(())
-    })
+    rotor_scalar(model, u, thrust, ro::RotorModel::thrust)
 }
 
 /// Drag torque tau(u) of eq. (4), N m, for the command `u` (not clamped).
@@ -683,13 +694,7 @@ pub unsafe extern "C" fn rotormix_rotor_thrust(model: *const RotorModel, u: f32,
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
 #[no_mangle]
 pub unsafe extern "C" fn rotormix_rotor_drag_torque(model: *const RotorModel, u: f32, torque: *mut f32) -> Status {
-    run(|| {
-        let m = get(model)?;
-        let o = out(torque)?;
-        input_finite(&[u])?;
-        o.write(m.drag_torque(u));
-        Ok(())
-    })
+    rotor_scalar(model, u, torque, ro::RotorModel::drag_torque)
 }
 
 /// The command u(f) producing thrust `f` N: eq. (3) inverted, clamped to [u_min, u_max].
@@ -697,13 +702,7 @@ pub unsafe extern "C" fn rotormix_rotor_drag_torque(model: *const RotorModel, u:
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
 #[no_mangle]
 pub unsafe extern "C" fn rotormix_rotor_command(model: *const RotorModel, f: f32, u: *mut f32) -> Status {
-    run(|| {
-        let m = get(model)?;
-        let o = out(u)?;
-        input_finite(&[f])?;
-        o.write(m.command(f));
-        Ok(())
-    })
+    rotor_scalar(model, f, u, ro::RotorModel::command)
 }
 
 /// The drag-torque coefficient kappa(f) of eq. (5), m (held constant below max(f_min, 2 % f_max)).
@@ -711,13 +710,7 @@ pub unsafe extern "C" fn rotormix_rotor_command(model: *const RotorModel, f: f32
 /// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
 #[no_mangle]
 pub unsafe extern "C" fn rotormix_rotor_kappa(model: *const RotorModel, f: f32, kappa: *mut f32) -> Status {
-    run(|| {
-        let m = get(model)?;
-        let o = out(kappa)?;
-        input_finite(&[f])?;
-        o.write(m.kappa(f));
-        Ok(())
-    })
+    rotor_scalar(model, f, kappa, ro::RotorModel::kappa)
 }
 
 /// Fits f(u) (eq. 3) and tau(u) (eq. 4) to `count` thrust-stand samples by least squares (the
