@@ -79,25 +79,44 @@ impl<T: Real> Quadratic<T> {
         }
     }
 
-    /// The increasing root of `p(u) = y` as a fraction `num / den`, without the division: either
-    /// the conjugate form `(-2c, k1 + √D)` (`k1 ≥ 0`) or the direct form `(√D - k1, 2 k2)`, with
-    /// `c = k0 - y` and `D = max(k1² - 4 k2 c, 0)`.
-    ///
-    /// Branch-free: the form is selected, not branched to, so that the four rotors of a
-    /// [`RotorSet`] evaluate side by side in SIMD lanes.
+    /// The increasing root of `p(u) = y` as a fraction `num / den`, without the division: the
+    /// conjugate form [`Quadratic::conjugate_root_fraction`] when `k1 ≥ 0`, else the direct form
+    /// [`Quadratic::direct_root_fraction`].
     #[inline(always)]
     pub fn increasing_root_fraction(&self, y: T) -> (T, T) {
-        let c = self.k0 - y;
-        let disc = max(self.k1 * self.k1 - T::lit(4.0) * self.k2 * c, T::zero());
-        let sq = disc.sqrt_hw();
-        let conjugate = (-(c + c), self.k1 + sq);
-        // k1 < 0 on a strictly increasing range implies k2 > 0 and bounded away from 0 there.
-        let direct = (sq - self.k1, self.k2 + self.k2);
-        if self.k1 >= T::zero() {
-            conjugate
+        if self.conjugate_form() {
+            self.conjugate_root_fraction(y)
         } else {
-            direct
+            self.direct_root_fraction(y)
         }
+    }
+
+    /// `true` when the increasing root is computed in the conjugate form (`k1 ≥ 0`).
+    #[inline(always)]
+    pub fn conjugate_form(&self) -> bool {
+        self.k1 >= T::zero()
+    }
+
+    /// D = max(k1² − 4 k2 (k0 − y), 0), the discriminant of `p(u) = y` (a `y` below the vertex
+    /// counts as the vertex).
+    #[inline(always)]
+    fn discriminant(&self, y: T) -> T {
+        max(self.k1 * self.k1 - T::lit(4.0) * self.k2 * (self.k0 - y), T::zero())
+    }
+
+    /// The increasing root of `p(u) = y` in the conjugate form `(2 (y − k0), k1 + √D)`, accurate
+    /// for `k1 ≥ 0` (it tends to the linear solution `(y − k0)/k1` as `k2 → 0`).
+    #[inline(always)]
+    pub fn conjugate_root_fraction(&self, y: T) -> (T, T) {
+        let rise = y - self.k0;
+        (rise + rise, self.k1 + self.discriminant(y).sqrt_hw())
+    }
+
+    /// The increasing root of `p(u) = y` in the direct form `(√D − k1, 2 k2)`, accurate for `k1 < 0`
+    /// (a strictly increasing range with `k1 < 0` implies `k2 > 0`, bounded away from 0 there).
+    #[inline(always)]
+    pub fn direct_root_fraction(&self, y: T) -> (T, T) {
+        (self.discriminant(y).sqrt_hw() - self.k1, self.k2 + self.k2)
     }
 }
 
@@ -249,22 +268,29 @@ impl<T: Real> RotorModel<T> {
     pub fn kappa(&self, f: T) -> T {
         match self.torque {
             DragTorqueMap::ConstantKappa(k) => k,
-            DragTorqueMap::Polynomial(p) => self.polynomial_kappa(&p, f),
+            DragTorqueMap::Polynomial(p) => self.polynomial_kappa_any(&p, f),
         }
     }
 
     /// κ(f) = τ(u(f)) / f (eq. 5) for the polynomial drag torque `p`, held constant below
-    /// `kappa_floor`.
-    #[inline(always)]
+    /// `kappa_floor`, with u(f) = n / d from `root` (one of the forms of
+    /// [`Quadratic::increasing_root_fraction`]).
     ///
-    /// With u(f) = n / d from [`Quadratic::increasing_root_fraction`],
-    /// τ(n/d) / f = (k2 n² + k1 n d + k0 d²) / (d² f): one division instead of two, which shortens
+    /// τ(n/d) / f = (n (k2 n + k1 d) + k0 d²) / (d² f): one division instead of two, which shortens
     /// the dependency chain of each mixer iteration. On `[kappa_floor, f_max]` the root lies
     /// inside the command range, so no clamp is needed.
-    fn polynomial_kappa(&self, p: &Quadratic<T>, f: T) -> T {
+    #[inline(always)]
+    fn polynomial_kappa(&self, p: &Quadratic<T>, f: T, root: impl Fn(&Quadratic<T>, T) -> (T, T)) -> T {
         let f = clamp(f, self.kappa_floor, self.f_max);
-        let (n, d) = self.thrust.increasing_root_fraction(f);
-        (p.k2 * n * n + p.k1 * n * d + p.k0 * d * d) / (d * d * f)
+        let (n, d) = root(&self.thrust, f);
+        let dd = d * d;
+        (n * (p.k2 * n + p.k1 * d) + p.k0 * dd) / (dd * f)
+    }
+
+    /// κ(f) for the polynomial drag torque `p`, with the root form chosen by the thrust map.
+    #[inline(always)]
+    fn polynomial_kappa_any(&self, p: &Quadratic<T>, f: T) -> T {
+        self.polynomial_kappa(p, f, Quadratic::increasing_root_fraction)
     }
 
     /// The thrust map of eq. (3).
@@ -307,7 +333,13 @@ pub struct RotorSet<T> {
     inv_fitness: [T; ROTORS],
     lower: [T; ROTORS],
     upper: [T; ROTORS],
+    /// [`LIMIT_TOLERANCE`] γ_i f_max, N.
+    tolerance: [T; ROTORS],
 }
+
+/// Thrust-limit violations up to this fraction of a rotor's upper limit count as rounding, not
+/// saturation (1 µN on a 1 N rotor): Algorithm 1's final clamp removes them without flagging a stage.
+pub const LIMIT_TOLERANCE: f64 = 1e-6;
 
 impl<T: Real> RotorSet<T> {
     /// Four rotors of `model` with fitness factors γ_i, each in (0, 2] ([`Error::InvalidFitness`]).
@@ -316,24 +348,24 @@ impl<T: Real> RotorSet<T> {
         if fitness.iter().any(|&g| g <= T::zero() || g > T::lit(2.0)) {
             return Err(Error::InvalidFitness);
         }
-        Ok(Self {
-            model,
-            fitness,
-            inv_fitness: fitness.map(|g| T::one() / g),
-            lower: fitness.map(|g| g * model.thrust_min()),
-            upper: fitness.map(|g| g * model.thrust_max()),
-        })
+        Ok(Self::with_fitness(model, fitness))
     }
 
     /// Four identical rotors (γ_i = 1).
     pub fn uniform(model: RotorModel<T>) -> Self {
-        let one = [T::one(); ROTORS];
+        Self::with_fitness(model, [T::one(); ROTORS])
+    }
+
+    /// The set for validated fitness factors; the per-rotor limits are precomputed here.
+    fn with_fitness(model: RotorModel<T>, fitness: [T; ROTORS]) -> Self {
+        let upper = fitness.map(|g| g * model.thrust_max());
         Self {
             model,
-            fitness: one,
-            inv_fitness: one,
-            lower: [model.thrust_min(); ROTORS],
-            upper: [model.thrust_max(); ROTORS],
+            fitness,
+            inv_fitness: fitness.map(|g| T::one() / g),
+            lower: fitness.map(|g| g * model.thrust_min()),
+            upper,
+            tolerance: upper.map(|hi| hi * T::lit(LIMIT_TOLERANCE)),
         }
     }
 
@@ -359,14 +391,27 @@ impl<T: Real> RotorSet<T> {
         &self.upper
     }
 
+    /// Per rotor, the limit violation (N) that still counts as rounding: [`LIMIT_TOLERANCE`] γ_i f_max.
+    #[inline(always)]
+    pub fn limit_tolerance(&self) -> &[T; ROTORS] {
+        &self.tolerance
+    }
+
     /// κ_i(f_i) = κ(f_i / γ_i) for every rotor (eq. 5), m.
     #[inline(always)]
     pub fn kappa(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
         // The torque map is matched once for all four rotors, which then run as one straight-line
         // (vectorizable) block.
-        match self.model.torque {
+        // The root form is chosen once too, so that the block has no per-lane select.
+        let m = &self.model;
+        match m.torque {
             DragTorqueMap::ConstantKappa(k) => [k; ROTORS],
-            DragTorqueMap::Polynomial(p) => self.per_rotor(thrusts, |f| self.model.polynomial_kappa(&p, f)),
+            DragTorqueMap::Polynomial(p) if m.thrust.conjugate_form() => {
+                self.per_rotor(thrusts, |f| m.polynomial_kappa(&p, f, Quadratic::conjugate_root_fraction))
+            }
+            DragTorqueMap::Polynomial(p) => {
+                self.per_rotor(thrusts, |f| m.polynomial_kappa(&p, f, Quadratic::direct_root_fraction))
+            }
         }
     }
 
@@ -391,10 +436,19 @@ impl<T: Real> RotorSet<T> {
         core::array::from_fn(|i| self.fitness[i] * self.model.thrust(commands[i]))
     }
 
-    /// `true` when any thrust lies outside its rotor's `[γ_i f_min, γ_i f_max]`.
+    /// `true` when any thrust lies outside its rotor's `[γ_i f_min, γ_i f_max]` (a NaN thrust does
+    /// not count as saturated; see [`RotorSet::within_limits`]).
+    ///
+    /// The four tests are combined with `|`, not short-circuited, so they run as one vector compare.
     #[inline(always)]
     pub fn saturated(&self, thrusts: &[T; ROTORS]) -> bool {
-        (0..ROTORS).any(|i| thrusts[i] > self.upper[i] || thrusts[i] < self.lower[i])
+        (0..ROTORS).fold(false, |any, i| any | (thrusts[i] > self.upper[i]) | (thrusts[i] < self.lower[i]))
+    }
+
+    /// `true` when every thrust lies in its rotor's `[γ_i f_min, γ_i f_max]` (a NaN thrust does not).
+    #[inline(always)]
+    pub fn within_limits(&self, thrusts: &[T; ROTORS]) -> bool {
+        (0..ROTORS).fold(true, |all, i| all & (thrusts[i] >= self.lower[i]) & (thrusts[i] <= self.upper[i]))
     }
 }
 

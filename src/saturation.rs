@@ -96,8 +96,10 @@ impl<T: Real> Saturation<T> {
     ) -> SaturationOutput<T> {
         let mut thrusts = mix.thrusts;
         let mut stages = 0u8;
-        if inside_limits(rotors, &thrusts) {
-            // No stage can act on a feasible mix (the common case in flight): skip their searches.
+        if rotors.within_limits(&thrusts) {
+            // No stage can act on a feasible mix (the common case in flight): yaw-torque and
+            // collective-thrust saturation would find no violating rotor and clipping would change
+            // nothing. Skip their searches.
             return SaturationOutput { thrusts, stages: Stages(0), achieved: frame.wrench(&thrusts, &mix.kappa) };
         }
         if let Saturation::Prioritizing { assured_yaw_torque } = *self {
@@ -120,35 +122,41 @@ impl<T: Real> Saturation<T> {
     }
 }
 
-/// `true` when every thrust lies in its rotor's `[γ_i f_min, γ_i f_max]` (a NaN thrust does not):
-/// then yaw-torque and collective-thrust saturation find no violating rotor and clipping changes
-/// nothing, so Algorithm 1 leaves the mix as it is.
-#[inline(always)]
-fn inside_limits<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> bool {
-    let (lo, hi) = (rotors.lower(), rotors.upper());
-    thrusts.iter().zip(lo.iter().zip(hi.iter())).all(|(&f, (&lo, &hi))| f >= lo && f <= hi)
+/// The limit violations of a set of thrusts, beyond rounding ([`RotorSet::limit_tolerance`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Violations<T> {
+    /// The rotor that violates its limits the most, and the limit it violates (N).
+    worst: Option<(usize, T)>,
+    /// Some rotor lies above its upper limit.
+    upper: bool,
+    /// Some rotor lies below its lower limit.
+    lower: bool,
 }
 
-/// Violations up to this fraction of a rotor's upper limit count as rounding, not saturation: they
-/// are removed by the final clamp without flagging a stage (1 µN on a 1 N rotor).
-const ROUNDING: f64 = 1e-6;
+/// One pass over the rotors: which limits are violated, and by whom the most.
+#[inline(always)]
+fn violations<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Violations<T> {
+    let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
+    let mut v = Violations { worst: None, upper: false, lower: false };
+    let mut worst_violation = T::zero();
+    for i in 0..ROTORS {
+        let (above, below) = (thrusts[i] - hi[i], lo[i] - thrusts[i]);
+        v.upper |= above > tol[i];
+        v.lower |= below > tol[i];
+        let (violation, limit) = if above > T::zero() { (above, hi[i]) } else { (below, lo[i]) };
+        if violation > worst_violation && violation > tol[i] {
+            worst_violation = violation;
+            v.worst = Some((i, limit));
+        }
+    }
+    v
+}
 
 /// The rotor that violates its thrust limits the most, and the limit it violates (N); `None` when
 /// every thrust is inside its limits (up to rounding).
 #[inline(always)]
 pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<(usize, T)> {
-    let (lo, hi) = (rotors.lower(), rotors.upper());
-    let mut worst: Option<(usize, T)> = None;
-    let mut worst_violation = T::zero();
-    for i in 0..ROTORS {
-        let (violation, limit) =
-            if thrusts[i] > hi[i] { (thrusts[i] - hi[i], hi[i]) } else { (lo[i] - thrusts[i], lo[i]) };
-        if violation > worst_violation && violation > hi[i] * T::lit(ROUNDING) {
-            worst_violation = violation;
-            worst = Some((i, limit));
-        }
-    }
-    worst
+    violations(rotors, thrusts).worst
 }
 
 /// Stage 1, yaw-torque saturation (section V-A). Returns the new thrusts and whether the assured yaw
@@ -189,26 +197,11 @@ pub fn collective_thrust_saturation<T: Real>(
     rotors: &RotorSet<T>,
     thrusts: &[T; ROTORS],
 ) -> Option<[T; ROTORS]> {
-    let (lo, hi) = (rotors.lower(), rotors.upper());
-    // One pass: which limits are violated (beyond rounding), and the most violating rotor.
-    let (mut upper, mut lower) = (false, false);
-    let mut worst: Option<(usize, T)> = None;
-    let mut worst_violation = T::zero();
-    for i in 0..ROTORS {
-        let slack = hi[i] * T::lit(ROUNDING);
-        let (above, below) = (thrusts[i] - hi[i], lo[i] - thrusts[i]);
-        upper |= above > slack;
-        lower |= below > slack;
-        let (violation, limit) = if above > T::zero() { (above, hi[i]) } else { (below, lo[i]) };
-        if violation > worst_violation && violation > slack {
-            worst_violation = violation;
-            worst = Some((i, limit));
-        }
-    }
-    if upper && lower {
+    let v = violations(rotors, thrusts);
+    if v.upper && v.lower {
         return None;
     }
-    let (j, limit) = worst?;
+    let (j, limit) = v.worst?;
     let shift = (limit - thrusts[j]) / frame.thrust_direction(j);
     let mut f: [T; ROTORS] = core::array::from_fn(|i| thrusts[i] + shift * frame.thrust_direction(i));
     f[j] = limit; // exactly, not up to rounding
@@ -220,9 +213,10 @@ pub fn collective_thrust_saturation<T: Real>(
 /// to the rotor's lower limit.
 #[inline]
 pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> ([T; ROTORS], bool) {
-    let (lo, hi) = (rotors.lower(), rotors.upper());
+    let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
     let clipped: [T; ROTORS] = core::array::from_fn(|i| clamp(thrusts[i], lo[i], hi[i]));
-    let acted = (0..ROTORS).any(|i| !finite(thrusts[i]) || (clipped[i] - thrusts[i]).abs() > hi[i] * T::lit(ROUNDING));
+    let acted =
+        (0..ROTORS).fold(false, |acted, i| acted | !finite(thrusts[i]) | ((clipped[i] - thrusts[i]).abs() > tol[i]));
     (clipped, acted)
 }
 

@@ -110,15 +110,18 @@ pub fn min<T: Real>(a: T, b: T) -> T {
 
 /// `x` limited to `[lo, hi]` (callers guarantee `lo <= hi`). Returns `lo` for a NaN `x`, so a NaN
 /// never passes through a clamp. Never panics.
+///
+/// Written as `min(max(x, lo), hi)`: two selects, which compile to `maxss`/`minss` (`maxps`/`minps`
+/// for four rotors side by side) on x86 rather than to branches.
 #[inline(always)]
 pub fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
-    if x > hi {
-        hi
-    } else if x >= lo {
-        x
-    } else {
-        lo
-    }
+    min(max(x, lo), hi)
+}
+
+/// `(x0 + x1) + (x2 + x3)`: the sum of four values as a tree (two dependent additions, not three).
+#[inline(always)]
+pub fn sum4<T: Real>(x: [T; 4]) -> T {
+    (x[0] + x[1]) + (x[2] + x[3])
 }
 
 /// Sign of `x` as ±1 (`+1` for `+0`, `-1` for `-0` is not distinguished: returns `+1` for 0).
