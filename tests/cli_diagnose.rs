@@ -97,6 +97,19 @@ fn diagnoses_a_simulated_flight_end_to_end() {
     for needle in ["verdict: MISMATCH", "rms before", "rms after", "rotor_drag", "dx = ", "±", "re-simulation"] {
         assert!(stdout.contains(needle), "terminal report lacks {needle:?}");
     }
+    // The screening table: best first, so the concealed rotor_drag heads it as significant, and
+    // the hypotheses that were not kept say why.
+    let table: Vec<&str> = stdout
+        .lines()
+        .skip_while(|l| !l.starts_with("hypotheses screened"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .collect();
+    assert!(
+        table.first().is_some_and(|l| l.trim_start().starts_with("rotor_drag") && l.ends_with("significant")),
+        "{table:?}"
+    );
+    assert!(table.iter().any(|l| l.contains("rejected: ") || l.ends_with("below the threshold")), "{table:?}");
 
     // The JSON report: spec names, validates, finds the rotor drag.
     let r = Report::read(&json).unwrap();

@@ -268,6 +268,7 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
     for c in &report.confounded {
         let _ = writeln!(s, "  - {}: {}", c.effects.join(" or "), c.summary);
     }
+    hypotheses_text(&mut s, d);
     if let Some(rs) = &d.resim {
         let deg = 180.0 / std::f64::consts::PI;
         let _ = writeln!(
@@ -298,6 +299,38 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
         }
     }
     s
+}
+
+/// Hypotheses shown in the terminal report's screening table (the rest are counted).
+const SCREENING_SHOWN: usize = 8;
+
+/// The first round of the explain stage: every hypothesis scored against the nominal model, best
+/// first, with why it was not kept.
+fn hypotheses_text(s: &mut String, d: &Diagnosis) {
+    if d.hypotheses.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "
+hypotheses screened against the nominal model (held-out gain / threshold, best first):"
+    );
+    for h in d.hypotheses.iter().take(SCREENING_SHOWN) {
+        let folds = h.fold_gains.len();
+        let why = match (&h.rejected, h.gain > h.threshold) {
+            (Some(r), _) => format!("rejected: {r}"),
+            (None, false) => "below the threshold".to_string(),
+            (None, true) => "significant".to_string(),
+        };
+        let _ = writeln!(
+            s,
+            "  {:<26} {:>10.1} / {:<6.1} folds {}/{}  {why}",
+            h.label, h.gain, h.threshold, h.folds_improved, folds
+        );
+    }
+    if d.hypotheses.len() > SCREENING_SHOWN {
+        let _ = writeln!(s, "  ... and {} more below these", d.hypotheses.len() - SCREENING_SHOWN);
+    }
 }
 
 /// `rotormix diagnose`.
