@@ -132,6 +132,30 @@ pub struct Report {
     pub ignored_columns: Vec<String>,
 }
 
+/// The effect `id` from its parameters in report form and, for `external_force`, its `windows`
+/// (the inverse of [`Finding::parameters_of`]); `rotors` sizes per-rotor parameters.
+pub fn effect_from(
+    id: &str,
+    parameters: &BTreeMap<String, Param>,
+    windows: Option<&[Window]>,
+    rotors: usize,
+) -> Result<Effect, EffectError> {
+    let mut params: BTreeMap<String, ParamValue> = parameters
+        .iter()
+        .map(|(k, v)| {
+            let v = match v {
+                Param::Number(x) => ParamValue::Number(*x),
+                Param::Array(a) => ParamValue::Array(a.clone()),
+            };
+            (k.clone(), v)
+        })
+        .collect();
+    if let Some(w) = windows {
+        params.insert("windows".into(), ParamValue::Windows(w.to_vec()));
+    }
+    Effect::from_parameters(id, &params, rotors)
+}
+
 impl Finding {
     /// The parameters of `effect` in report form, and its `windows` (for `external_force`, which
     /// carries them as a parameter).
@@ -155,21 +179,7 @@ impl Finding {
     /// The effect this finding describes, for a vehicle with `rotors` rotors (its `windows` are
     /// passed on, which only `external_force` uses).
     pub fn to_effect(&self, rotors: usize) -> Result<Effect, EffectError> {
-        let mut params: BTreeMap<String, ParamValue> = self
-            .parameters
-            .iter()
-            .map(|(k, v)| {
-                let v = match v {
-                    Param::Number(x) => ParamValue::Number(*x),
-                    Param::Array(a) => ParamValue::Array(a.clone()),
-                };
-                (k.clone(), v)
-            })
-            .collect();
-        if let Some(w) = &self.windows {
-            params.insert("windows".into(), ParamValue::Windows(w.clone()));
-        }
-        Effect::from_parameters(&self.effect, &params, rotors)
+        effect_from(&self.effect, &self.parameters, self.windows.as_deref(), rotors)
     }
 
     /// The rotor count implied by the parameters (the length of `fitness`, else 4).

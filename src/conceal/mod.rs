@@ -18,9 +18,9 @@ pub mod vehicle;
 
 use crate::io::{self, FormatError};
 use crate::model::VehicleModel;
-use crate::physics::effects::{Effect, EffectError, ParamValue, Window, EFFECT_IDS};
+use crate::physics::effects::{Effect, EffectError, Window, EFFECT_IDS};
 use crate::recording::Recording;
-use crate::report::Param;
+use crate::report::{effect_from, Finding, Param};
 use crate::sim::experiments::lqr_weights_for;
 use crate::sim::noise::Rng;
 use crate::sim::sensors::SensorNoise;
@@ -218,44 +218,18 @@ pub struct AnswerEffect {
 impl AnswerEffect {
     /// The answer entry of `e` on a flight of `duration` s.
     pub fn of(e: &Effect, duration: f64) -> Self {
-        let mut windows = None;
-        let mut parameters = BTreeMap::new();
-        for (k, v) in e.parameters() {
-            match v {
-                ParamValue::Number(x) => {
-                    parameters.insert(k.to_string(), Param::Number(x));
-                }
-                ParamValue::Array(a) => {
-                    parameters.insert(k.to_string(), Param::Array(a));
-                }
-                ParamValue::Windows(w) => windows = Some(w),
-            }
-        }
+        let (parameters, mut windows) = Finding::parameters_of(e);
         if let Effect::RotorFault { onset, .. } = e {
             windows = Some(vec![[*onset, duration]]);
         }
         Self { effect: e.id().to_string(), parameters, windows }
     }
 
-    /// The effect back (with its windows for `external_force`).
+    /// The effect back (with its windows for `external_force`; a rotor fault's window is its
+    /// onset, which is a parameter already).
     pub fn to_effect(&self) -> Result<Effect, EffectError> {
-        let mut p: BTreeMap<String, ParamValue> = self
-            .parameters
-            .iter()
-            .map(|(k, v)| {
-                let v = match v {
-                    Param::Number(x) => ParamValue::Number(*x),
-                    Param::Array(a) => ParamValue::Array(a.clone()),
-                };
-                (k.clone(), v)
-            })
-            .collect();
-        if self.effect == "external_force" {
-            if let Some(w) = &self.windows {
-                p.insert("windows".into(), ParamValue::Windows(w.clone()));
-            }
-        }
-        Effect::from_parameters(&self.effect, &p, 4)
+        let windows = self.windows.as_deref().filter(|_| self.effect == "external_force");
+        effect_from(&self.effect, &self.parameters, windows, 4)
     }
 }
 

@@ -209,48 +209,38 @@ pub fn robust_sd(x: impl Iterator<Item = f64>) -> f64 {
     1.4826 * median(&mut dev)
 }
 
-/// Integrated autocorrelation time of a sequence, in samples (1 for white noise): 1 + 2 Σ ρ_k,
-/// summed while ρ_k > 0.05, at most `max_lag` lags, clamped to [1, max_lag].
-pub fn correlation_time(x: &[f64], max_lag: usize) -> f64 {
+/// Autocorrelation ρ_k of the finite values of `x` at lags 1 .. min(`max_lag`, n/4), or `None`
+/// when there are fewer than 8 finite values or they do not vary.
+fn autocorrelations(x: &[f64], max_lag: usize) -> Option<impl Iterator<Item = f64>> {
     let v: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
     let n = v.len();
     if n < 8 {
-        return 1.0;
+        return None;
     }
     let mean = v.iter().sum::<f64>() / n as f64;
     let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
     if var <= 0.0 {
-        return 1.0;
+        return None;
     }
-    let mut tau = 1.0;
-    for lag in 1..max_lag.min(n / 4) {
-        let c: f64 = (lag..n).map(|k| (v[k] - mean) * (v[k - lag] - mean)).sum::<f64>() / var;
-        if c <= 0.05 {
-            break;
-        }
-        tau += 2.0 * c;
-    }
+    Some(
+        (1..max_lag.min(n / 4))
+            .map(move |lag| (lag..n).map(|k| (v[k] - mean) * (v[k - lag] - mean)).sum::<f64>() / var),
+    )
+}
+
+/// Integrated autocorrelation time of a sequence, in samples (1 for white noise): 1 + 2 Σ ρ_k,
+/// summed while ρ_k > 0.05, at most `max_lag` lags, clamped to [1, max_lag].
+pub fn correlation_time(x: &[f64], max_lag: usize) -> f64 {
+    let Some(rho) = autocorrelations(x, max_lag) else { return 1.0 };
+    let tau = 1.0 + 2.0 * rho.take_while(|&c| c > 0.05).sum::<f64>();
     tau.clamp(1.0, max_lag as f64)
 }
 
 /// Correlation time of the *squared* sequence of a Gaussian process with the autocorrelation of
 /// `x`, in samples: 1 + 2 Σ ρ_k² over `max_lag` lags (negative lobes count too).
 pub fn power_correlation_time(x: &[f64], max_lag: usize) -> f64 {
-    let v: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
-    let n = v.len();
-    if n < 8 {
-        return 1.0;
-    }
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>();
-    if var <= 0.0 {
-        return 1.0;
-    }
-    let tau: f64 = 1.0
-        + 2.0
-            * (1..max_lag.min(n / 4))
-                .map(|lag| ((lag..n).map(|k| (v[k] - mean) * (v[k - lag] - mean)).sum::<f64>() / var).powi(2))
-                .sum::<f64>();
+    let Some(rho) = autocorrelations(x, max_lag) else { return 1.0 };
+    let tau = 1.0 + 2.0 * rho.map(|c| c * c).sum::<f64>();
     tau.clamp(1.0, max_lag as f64)
 }
 
