@@ -150,6 +150,7 @@ fn diagnoses_a_simulated_flight_end_to_end() {
     assert!(std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains("rotor_drag")));
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("rotor_drag") && html.contains("[effects.rotor_drag]"));
+    assert!(html.contains("id=\"screening\"") && html.contains("<td>significant</td>"), "no screening table");
     for external in ["src=\"http", "href=\"http", "<script", "<link", "@import", "url(http"] {
         assert!(!html.contains(external), "report.html is not self-contained: {external}");
     }

@@ -316,16 +316,15 @@ fn hypotheses_text(s: &mut String, d: &Diagnosis) {
 hypotheses screened against the nominal model (held-out gain / threshold, best first):"
     );
     for h in d.hypotheses.iter().take(SCREENING_SHOWN) {
-        let folds = h.fold_gains.len();
-        let why = match (&h.rejected, h.gain > h.threshold) {
-            (Some(r), _) => format!("rejected: {r}"),
-            (None, false) => "below the threshold".to_string(),
-            (None, true) => "significant".to_string(),
-        };
         let _ = writeln!(
             s,
-            "  {:<26} {:>10.1} / {:<6.1} folds {}/{}  {why}",
-            h.label, h.gain, h.threshold, h.folds_improved, folds
+            "  {:<26} {:>10.1} / {:<6.1} folds {}/{}  {}",
+            h.label,
+            h.gain,
+            h.threshold,
+            h.folds_improved,
+            h.fold_gains.len(),
+            h.outcome()
         );
     }
     if d.hypotheses.len() > SCREENING_SHOWN {

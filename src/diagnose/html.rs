@@ -117,6 +117,7 @@ pub fn render(p: &Page<'_>) -> String {
     located(&mut h, d);
     findings(&mut h, r, d, p.plots);
     unexplained_and_confounded(&mut h, r);
+    screening(&mut h, d);
     for plot in p.plots.iter().filter(|x| x.kind == PlotKind::Residuals) {
         let _ = write!(h, "<section id=\"residuals\"><h2>Residuals over time</h2>");
         figure(&mut h, plot);
@@ -285,6 +286,32 @@ fn unexplained_and_confounded(h: &mut String, r: &Report) {
         );
     }
     h.push_str("</section>\n");
+}
+
+/// Every hypothesis of the first round, scored against the nominal model, best first.
+fn screening(h: &mut String, d: &Diagnosis) {
+    if d.hypotheses.is_empty() {
+        return;
+    }
+    h.push_str(
+        "<section id=\"screening\"><h2>Hypotheses screened</h2><p class=\"meta\">Each hypothesis of the \
+         catalogue fitted alone to the nominal model's residual; held-out gain (whitened, over the correlation \
+         time) against the significance threshold, and the folds it improved.</p>\n\
+         <table><tr><th>hypothesis</th><th>gain</th><th>threshold</th><th>folds</th><th>outcome</th></tr>\n",
+    );
+    for s in &d.hypotheses {
+        let _ = writeln!(
+            h,
+            "<tr><td><code>{}</code></td><td>{:.1}</td><td>{:.1}</td><td>{}/{}</td><td>{}</td></tr>",
+            escape(&s.label),
+            s.gain,
+            s.threshold,
+            s.folds_improved,
+            s.fold_gains.len(),
+            escape(&s.outcome())
+        );
+    }
+    h.push_str("</table>\n</section>\n");
 }
 
 fn resimulation(h: &mut String, d: &Diagnosis, plots: &[Plot]) {

@@ -63,6 +63,18 @@ pub struct Score {
     pub rejected: Option<String>,
 }
 
+impl Score {
+    /// What became of the hypothesis, in words: "significant", "below the threshold", or
+    /// "rejected: " and the reason.
+    pub fn outcome(&self) -> String {
+        match (&self.rejected, self.gain > self.threshold) {
+            (Some(r), _) => format!("rejected: {r}"),
+            (None, false) => "below the threshold".to_string(),
+            (None, true) => "significant".to_string(),
+        }
+    }
+}
+
 /// A fold whose held-out gain is above −max(this, 1 % of the total gain) (in the units of
 /// [`Score::gain`]: whitened squared error over τ, about one unit per parameter under pure noise)
 /// is not counted as worse: the hypothesis left it (nearly) unchanged, e.g. a fold without low
