@@ -650,6 +650,59 @@ mod tests {
         assert!(variation > 0.05 && variation < 0.2, "kappa variation {variation}");
     }
 
+    /// A rotor whose thrust map has k1 < 0 (the direct root form), with a polynomial drag torque.
+    fn direct_form_rotor() -> RotorModel<f64> {
+        RotorModel::new(
+            Quadratic::new(0.22725, -0.08345, 0.03429),
+            DragTorqueMap::Polynomial(Quadratic::new(0.0015, -0.0002, 0.0003)),
+            0.3,
+            1.0,
+        )
+        .unwrap()
+    }
+
+    proptest::proptest! {
+        /// The four-rotor κ (root form chosen once per call) is eq. (5) literally, rotor by rotor,
+        /// for both root forms; below the floor it holds κ there.
+        #[test]
+        fn rotor_set_kappa_is_eq_5_for_both_root_forms(
+            w in proptest::array::uniform4(0.0..1.0f64),
+            gamma in proptest::array::uniform4(0.7..1.0f64),
+        ) {
+            for m in [ardrone(), direct_form_rotor()] {
+                let set = RotorSet::new(m, gamma).unwrap();
+                let thrusts: [f64; 4] = core::array::from_fn(|i| gamma[i] * (m.thrust_min() + w[i] * (m.thrust_max() - m.thrust_min())));
+                let kappa = set.kappa(&thrusts);
+                for i in 0..4 {
+                    let f = (thrusts[i] / gamma[i]).max(m.kappa_floor);
+                    let t = m.thrust_map();
+                    let u5 = (-t.k1 + (t.k1 * t.k1 - 4.0 * t.k2 * (t.k0 - f)).max(0.0).sqrt()) / (2.0 * t.k2);
+                    approx::assert_relative_eq!(kappa[i], m.drag_torque(u5) / f, max_relative = 1e-9);
+                    approx::assert_relative_eq!(kappa[i], m.kappa(thrusts[i] / gamma[i]), max_relative = 1e-12);
+                }
+            }
+        }
+
+        /// `within_limits` and `saturated` (non-short-circuit forms) agree with the per-rotor
+        /// definition; a NaN thrust is neither within the limits nor saturated.
+        #[test]
+        fn limit_tests_match_their_definition(
+            w in proptest::array::uniform4(-0.5..1.5f64),
+            nan in proptest::option::of(0usize..4),
+        ) {
+            let set = RotorSet::new(ardrone(), [1.0, 0.9, 0.8, 1.0]).unwrap();
+            let (lo, hi) = (*set.lower(), *set.upper());
+            let mut f: [f64; 4] = core::array::from_fn(|i| lo[i] + w[i] * (hi[i] - lo[i]));
+            if let Some(k) = nan {
+                f[k] = f64::NAN;
+            }
+            let within = (0..4).all(|i| f[i] >= lo[i] && f[i] <= hi[i]);
+            let saturated = (0..4).any(|i| f[i] > hi[i] || f[i] < lo[i]);
+            proptest::prop_assert_eq!(set.within_limits(&f), within);
+            proptest::prop_assert_eq!(set.saturated(&f), saturated);
+        }
+    }
+
     #[test]
     fn constant_kappa_is_a_special_case() {
         let m = RotorModel::new(Quadratic::new(0.4, 1.0, 1.0), DragTorqueMap::ConstantKappa(0.016), -1.0, 1.0).unwrap();
