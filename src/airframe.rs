@@ -168,10 +168,10 @@ impl<T: Real> Airframe<T> {
 
     /// The yaw torque along the line f_p + λ n is `c0 + λ d` with c0 = Σ s_i κ_i f_p,i and
     /// d = Σ s_i κ_i n_i > 0; returns (c0, d).
-    #[inline(always)]
     ///
     /// Written as κ_i (s_i f_p,i) so that s_i f_p,i, constant over the mixer's iterations, is
     /// computed once, and summed pairwise so that the four products reduce as a tree.
+    #[inline(always)]
     pub(crate) fn yaw_line(&self, fp: &[T; ROTORS], kappa: &[T; ROTORS]) -> (T, T) {
         let c0 = sum4(core::array::from_fn(|i| kappa[i] * (self.directions[i] * fp[i])));
         let d = sum4(core::array::from_fn(|i| kappa[i] * self.yaw_null[i]));

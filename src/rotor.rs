@@ -268,7 +268,7 @@ impl<T: Real> RotorModel<T> {
     pub fn kappa(&self, f: T) -> T {
         match self.torque {
             DragTorqueMap::ConstantKappa(k) => k,
-            DragTorqueMap::Polynomial(p) => self.polynomial_kappa_any(&p, f),
+            DragTorqueMap::Polynomial(p) => self.polynomial_kappa(&p, f, Quadratic::increasing_root_fraction),
         }
     }
 
@@ -285,12 +285,6 @@ impl<T: Real> RotorModel<T> {
         let (n, d) = root(&self.thrust, f);
         let dd = d * d;
         (n * (p.k2 * n + p.k1 * d) + p.k0 * dd) / (dd * f)
-    }
-
-    /// κ(f) for the polynomial drag torque `p`, with the root form chosen by the thrust map.
-    #[inline(always)]
-    fn polynomial_kappa_any(&self, p: &Quadratic<T>, f: T) -> T {
-        self.polynomial_kappa(p, f, Quadratic::increasing_root_fraction)
     }
 
     /// The thrust map of eq. (3).
@@ -400,9 +394,8 @@ impl<T: Real> RotorSet<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) for every rotor (eq. 5), m.
     #[inline(always)]
     pub fn kappa(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
-        // The torque map is matched once for all four rotors, which then run as one straight-line
-        // (vectorizable) block.
-        // The root form is chosen once too, so that the block has no per-lane select.
+        // The torque map and the root form are chosen once for all four rotors, which then run as
+        // one straight-line (vectorizable) block without per-lane selects.
         let m = &self.model;
         match m.torque {
             DragTorqueMap::ConstantKappa(k) => [k; ROTORS],

@@ -270,7 +270,6 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
     }
     hypotheses_text(&mut s, d);
     if let Some(rs) = &d.resim {
-        let deg = 180.0 / std::f64::consts::PI;
         let _ = writeln!(
             s,
             "\nre-simulation ({} open-loop windows of {:.1} s; median rms error):",
@@ -278,15 +277,8 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
             rs.window_s
         );
         let _ = writeln!(s, "  {:<18} {:>10} {:>10}", "", "nominal", "corrected");
-        let rows = [
-            ("attitude [°]", rs.nominal.attitude * deg, rs.corrected.attitude * deg),
-            ("body rate [rad/s]", rs.nominal.rate, rs.corrected.rate),
-            ("velocity [m/s]", rs.nominal.velocity, rs.corrected.velocity),
-        ];
-        for (name, a, b) in rows {
-            if a.is_finite() || b.is_finite() {
-                let _ = writeln!(s, "  {name:<18} {a:>10.4} {b:>10.4}");
-            }
+        for (name, a, b) in rs.rows() {
+            let _ = writeln!(s, "  {name:<18} {a:>10.4} {b:>10.4}");
         }
     }
     if !report.ignored_columns.is_empty() {
@@ -310,11 +302,7 @@ fn hypotheses_text(s: &mut String, d: &Diagnosis) {
     if d.hypotheses.is_empty() {
         return;
     }
-    let _ = writeln!(
-        s,
-        "
-hypotheses screened against the nominal model (held-out gain / threshold, best first):"
-    );
+    let _ = writeln!(s, "\nhypotheses screened against the nominal model (held-out gain / threshold, best first):");
     for h in d.hypotheses.iter().take(SCREENING_SHOWN) {
         let _ = writeln!(
             s,

@@ -324,16 +324,8 @@ fn resimulation(h: &mut String, d: &Diagnosis, plots: &[Plot]) {
         rs.windows.len(),
         rs.window_s
     );
-    let deg = 180.0 / std::f64::consts::PI;
-    let rows = [
-        ("attitude [°]", rs.nominal.attitude * deg, rs.corrected.attitude * deg),
-        ("body rate [rad/s]", rs.nominal.rate, rs.corrected.rate),
-        ("velocity [m/s]", rs.nominal.velocity, rs.corrected.velocity),
-    ];
-    for (name, a, b) in rows {
-        if a.is_finite() || b.is_finite() {
-            let _ = writeln!(h, "<tr><td>{name}</td><td>{a:.4}</td><td>{b:.4}</td></tr>");
-        }
+    for (name, a, b) in rs.rows() {
+        let _ = writeln!(h, "<tr><td>{name}</td><td>{a:.4}</td><td>{b:.4}</td></tr>");
     }
     h.push_str("</table>\n");
     for plot in plots.iter().filter(|x| x.kind == PlotKind::Resimulation) {

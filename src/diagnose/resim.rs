@@ -49,6 +49,24 @@ pub struct Resimulation {
     pub corrected: StateErrors,
 }
 
+impl Resimulation {
+    /// The table both reports print: per state, its label with unit and the median error of the
+    /// nominal and of the corrected model (attitude in degrees); states no window measured are left
+    /// out.
+    pub fn rows(&self) -> Vec<(&'static str, f64, f64)> {
+        let deg = 180.0 / std::f64::consts::PI;
+        let (n, c) = (&self.nominal, &self.corrected);
+        [
+            ("attitude [°]", n.attitude * deg, c.attitude * deg),
+            ("body rate [rad/s]", n.rate, c.rate),
+            ("velocity [m/s]", n.velocity, c.velocity),
+        ]
+        .into_iter()
+        .filter(|(_, a, b)| a.is_finite() || b.is_finite())
+        .collect()
+    }
+}
+
 #[derive(Clone, Copy)]
 struct State {
     q: Quaternion<f64>,
