@@ -1084,15 +1084,6 @@ const char *rotormix_status_name(uint32_t status);
  */
 const char *rotormix_status_describe(uint32_t status);
 
-#if (defined(ROTORMIX_FEATURE_PANIC_HANDLER) && !defined(ROTORMIX_FEATURE_STD) && !defined(ROTORMIX_RUST_UNIT_TEST))
-/**
- * Firmware builds (feature `panic-handler`) only: the archive references this symbol if, and
- * only if, a panic path survived optimisation. It is defined nowhere, so such an archive fails
- * to link: the proof that the firmware library cannot panic. Never define it.
- */
-extern void rotormix_panic_is_reachable(void);
-#endif
-
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus

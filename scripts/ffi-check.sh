@@ -4,7 +4,7 @@
 # the thumbv7em-none-eabihf target, nightly + cargo-fuzz (each skipped with a notice if missing).
 #
 #   1. header freshness      cbindgen regenerates include/rotormix.h into a temp file; must match
-#   2. firmware archive      no_std staticlib with the panic-handler feature
+#   2. firmware archive      the firmware/ crate: no_std staticlib with its panic handler
 #   3. panic check           link fails if rotormix_panic_is_reachable is referenced
 #   4. freestanding link     gcc -nostdlib -static, only memcpy/memset/memmove/memcmp supplied
 #   5. thumbv7em-none-eabihf build + rust-lld link + code size
@@ -18,7 +18,7 @@ cd "$ROOT"
 TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
 TMP="$(mktemp -d)"
 trap 'rm -rf "$TMP"' EXIT
-FIRMWARE_FEATURES="ffi,panic-handler"
+FIRMWARE_BUILD=(cargo build -p rotormix-firmware --profile firmware)
 THUMB=thumbv7em-none-eabihf
 
 step() { printf '\n== %s\n' "$*"; }
@@ -40,9 +40,9 @@ if ! diff -u include/rotormix.h "$TMP/rotormix.h"; then
 fi
 echo "include/rotormix.h is up to date"
 
-step "2. firmware archive (host): cargo rustc --lib --release --crate-type staticlib --no-default-features --features $FIRMWARE_FEATURES -- -C panic=abort"
-cargo rustc --lib --release --crate-type staticlib --no-default-features --features "$FIRMWARE_FEATURES" -- -C panic=abort
-ARCHIVE="$TARGET_DIR/release/librotormix.a"
+step "2. firmware archive (host): ${FIRMWARE_BUILD[*]}"
+"${FIRMWARE_BUILD[@]}"
+ARCHIVE="$TARGET_DIR/firmware/librotormix.a"
 [ -f "$ARCHIVE" ] || fail "no archive at $ARCHIVE"
 exported_symbols "$ARCHIVE" > "$TMP/exported"
 grep -oE '\brotormix_[a-z0-9_]+\(' include/rotormix.h | tr -d '(' | grep -v '^rotormix_panic_is_reachable$' | sort -u > "$TMP/declared"
@@ -73,9 +73,8 @@ if ! rustup target list --installed 2>/dev/null | grep -qx "$THUMB"; then
     rustup target add "$THUMB" >/dev/null 2>&1 || true
 fi
 if rustup target list --installed 2>/dev/null | grep -qx "$THUMB"; then
-    cargo rustc --lib --release --target "$THUMB" --crate-type staticlib --no-default-features \
-        --features "$FIRMWARE_FEATURES" -- -C panic=abort
-    THUMB_ARCHIVE="$TARGET_DIR/$THUMB/release/librotormix.a"
+    "${FIRMWARE_BUILD[@]}" --target "$THUMB"
+    THUMB_ARCHIVE="$TARGET_DIR/$THUMB/firmware/librotormix.a"
     HOST=$(rustc -vV | sed -n 's/^host: //p')
     LLD="$(rustc --print sysroot)/lib/rustlib/$HOST/bin/rust-lld"
     [ -x "$LLD" ] || fail "rust-lld not found at $LLD"

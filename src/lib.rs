@@ -25,8 +25,11 @@
 //! | [`rate_control`] | eqs. 6–8, 12 | LQR and proportional body-rate controllers, torque estimator |
 //! | [`pipeline`] | sections II–V | one control tick: rates in, motor commands out, with status |
 //!
-//! [`mod@reference`] holds the paper's vehicle. The std-only layers (simulator, diagnosis, command-line
-//! tool) build on the core, never the other way round.
+//! [`mod@reference`] holds the paper's vehicle; `ffi` (feature `ffi`) is the C ABI over these
+//! modules, and the `firmware/` crate of the workspace builds it into a freestanding static library.
+//! The std-only layers (formats, simulator, diagnosis, command-line tool) are the `rotormix-tool`
+//! crate beside this one: they build on the core, never the other way round, and a dependency on
+//! `rotormix` compiles none of them.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
@@ -47,31 +50,6 @@ pub mod reference;
 pub mod rotor;
 pub mod saturation;
 pub mod scalar;
-
-#[cfg(feature = "tool")]
-pub mod cli;
-#[cfg(feature = "tool")]
-pub mod conceal;
-#[cfg(feature = "tool")]
-pub mod diagnose;
-#[cfg(feature = "tool")]
-pub mod io;
-#[cfg(feature = "tool")]
-pub mod model;
-#[cfg(feature = "tool")]
-pub mod physics;
-#[cfg(feature = "tool")]
-pub mod recording;
-#[cfg(feature = "tool")]
-pub mod report;
-#[cfg(feature = "tool")]
-pub mod score;
-#[cfg(feature = "tool")]
-pub mod sim;
-#[cfg(feature = "tool")]
-pub mod stand;
-#[cfg(feature = "tool")]
-pub mod ulog;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]

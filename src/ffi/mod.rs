@@ -22,15 +22,12 @@
 //!   no cleanup. Functions are reentrant; one object must not be used from two threads at once
 //!   when one of them modifies it.
 //! * Nothing panics across the boundary (the firmware build proves the absence of panic paths at
-//!   link time, see the `panic-handler` feature).
+//!   link time, see the `firmware/` crate).
 #![allow(clippy::missing_safety_doc)] // The safety contract is the module-level one above.
 
 mod status;
 #[cfg(test)]
 mod tests;
-
-#[cfg(all(feature = "panic-handler", not(feature = "std"), not(test)))]
-mod panic_handler;
 
 pub use status::{rotormix_status_describe, rotormix_status_name, Status};
 

@@ -1,0 +1,70 @@
+//! Aerodynamic hypotheses: rotor drag, body drag, an external (world-fixed) force, ground effect.
+
+use super::{within, Context, Hypothesis};
+use crate::physics::effects::{ground_effect_factor, Effect, Window};
+use rotormix::GRAVITY;
+
+/// Adds the aerodynamic hypotheses the recording can test.
+pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>, notes: &mut Vec<String>) {
+    if ctx.samples.vel.is_some() && ctx.max_speed >= 1.0 {
+        hyps.push(rotor_drag());
+        hyps.push(body_drag(ctx));
+    } else {
+        notes.push("no velocity or no speed above 1 m/s: rotor_drag and body_drag not tested".into());
+    }
+    hyps.push(external_force(ctx, None));
+    if ctx.min_height < 1.0 {
+        hyps.push(ground_effect(ctx));
+    } else {
+        notes.push("no height below 1 m recorded: ground_effect not tested".into());
+    }
+}
+
+/// `rotor_drag`: θ = (dx, dy, dz), 1/s.
+pub fn rotor_drag() -> Hypothesis {
+    Hypothesis::new("rotor_drag", vec![0.0; 3], vec![0.1; 3], vec![0.0; 3], vec![5.0; 3])
+        .build(|t| Effect::RotorDrag { dx: t[0], dy: t[1], dz: t[2] })
+        .check(|t| {
+            let m = t.iter().fold(0.0f64, |a, &b| a.max(b));
+            within("largest drag coefficient (1/s)", m, 0.02, 1.8)?;
+            within("dz (1/s)", t[2], 0.0, 1.0)
+        })
+}
+
+/// `body_drag`: θ = cd, kg/m.
+pub fn body_drag(ctx: &Context<'_>) -> Hypothesis {
+    let m = ctx.model.mass;
+    let v2 = ctx.max_speed * ctx.max_speed;
+    Hypothesis::new("body_drag", vec![0.0], vec![0.002 * m], vec![0.0], vec![0.2 * m])
+        .build(|t| Effect::BodyDrag { cd: t[0] })
+        .check(move |t| within("drag acceleration at the top speed (m/s²)", t[0] * v2 / m, 0.02, 0.03 * 100.0))
+}
+
+/// `external_force`: θ = (Fx, Fy, Fz), N, world; within `windows` when given.
+pub fn external_force(ctx: &Context<'_>, windows: Option<Vec<Window>>) -> Hypothesis {
+    let w = ctx.model.mass * GRAVITY;
+    let label = if windows.is_some() { "external_force (windowed)" } else { "external_force" };
+    let ws = windows.clone();
+    let mut h = Hypothesis::new("external_force", vec![0.0; 3], vec![0.05 * w; 3], vec![-w; 3], vec![w; 3])
+        .build(move |t| Effect::ExternalForce { force: [t[0], t[1], t[2]], windows: ws.clone() })
+        .check(move |t| within("force / weight", (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt() / w, 0.003, 0.45));
+    h.label = label.to_string();
+    h.windows = windows;
+    h
+}
+
+/// `ground_effect`: θ = R², m² (the effect is linear in R² near the no-effect point R = 0).
+pub fn ground_effect(ctx: &Context<'_>) -> Hypothesis {
+    let arm = ctx.arm;
+    let zmin = ctx.min_height;
+    let rmax = 3.0 * arm;
+    let radius = |t: &[f64]| t[0].max(1e-12).sqrt();
+    Hypothesis::new("ground_effect", vec![0.0], vec![(0.2 * arm).powi(2)], vec![0.0], vec![rmax * rmax])
+        .build(move |t| Effect::GroundEffect { rotor_radius: radius(t) })
+        .check(move |t| {
+            let r = radius(t);
+            within("thrust gain at the lowest height", ground_effect_factor(r, zmin) - 1.0, 0.005, 0.5)?;
+            within("rotor radius (m)", r, 0.0, 2.0 * arm)
+        })
+        .nonlinear(vec![])
+}

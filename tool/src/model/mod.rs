@@ -1,0 +1,194 @@
+//! The vehicle model of `../shared/spec/formats.md` section 2 as plain data, and its conversion to
+//! the core's validated types. Reading and writing the TOML file lives in [`mod@file`].
+
+pub mod file;
+
+use crate::physics::effects::Effect;
+use nalgebra::Vector3;
+use rotormix::airframe::Airframe;
+use rotormix::rate_control::{validate_inertia, MotorTimeConstants};
+use rotormix::reference::Vehicle;
+use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, RotorSet, ROTORS};
+
+/// How the drag torque is given: `torque = [k2, k1, k0]` (N m, eq. 4) or `kappa` (m).
+#[derive(Clone, Debug, PartialEq)]
+pub enum DragSpec {
+    /// τ(u) polynomial [k2, k1, k0], N m.
+    Torque([f64; 3]),
+    /// Constant drag-torque coefficient κ, m.
+    Kappa(f64),
+}
+
+/// The `[motor]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotorSpec {
+    /// Thrust map f(u) = [k2, k1, k0], N (eq. 3).
+    pub thrust: [f64; 3],
+    /// Drag torque.
+    pub drag: DragSpec,
+    /// α_up, s (eq. 7).
+    pub alpha_up: f64,
+    /// α_down, s.
+    pub alpha_down: f64,
+    /// Lowest motor command.
+    pub u_min: f64,
+    /// Highest motor command.
+    pub u_max: f64,
+    /// Rotor fitness factors γ_i, if given.
+    pub fitness: Option<Vec<f64>>,
+    /// Battery voltage at which `thrust` and `torque` hold, V, if given.
+    pub v_ref: Option<f64>,
+}
+
+/// One `[[rotor]]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RotorSpec {
+    /// (x, y), m, body frame, relative to the centre of mass.
+    pub position: [f64; 2],
+    /// Sign of this rotor's drag torque about body z in eq. (1): +1 or −1.
+    pub direction: f64,
+}
+
+/// Geometry: the paper's quad X from its arm length, or one table per rotor.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Geometry {
+    /// Arm length l, m: rotors at (±l/√2, ±l/√2) numbered and signed as in eq. (1).
+    ArmLength(f64),
+    /// Per-rotor positions and directions, in the paper's numbering.
+    Rotors(Vec<RotorSpec>),
+}
+
+/// A vehicle model file: the nominal model plus optional `[effects.*]` tables.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VehicleModel {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Diagonal inertia [Jxx, Jyy, Jzz], kg m².
+    pub inertia: [f64; 3],
+    /// The `[motor]` table.
+    pub motor: MotorSpec,
+    /// Geometry.
+    pub geometry: Geometry,
+    /// The `[effects.<id>]` tables, in file order.
+    pub effects: Vec<Effect>,
+}
+
+impl VehicleModel {
+    /// N, the number of rotors (4 with `arm_length`).
+    pub fn rotor_count(&self) -> usize {
+        match &self.geometry {
+            Geometry::ArmLength(_) => ROTORS,
+            Geometry::Rotors(r) => r.len(),
+        }
+    }
+
+    /// The model without its effect tables.
+    pub fn nominal(&self) -> VehicleModel {
+        VehicleModel { effects: Vec::new(), ..self.clone() }
+    }
+
+    /// The model with every parameter-replacing effect (thrust and torque maps, time constants,
+    /// fitness, mass, inertia) applied; force, torque, rotor-scale, delay and sensor effects stay
+    /// in `effects`.
+    pub fn effective(&self) -> VehicleModel {
+        let mut m = self.clone();
+        for e in &self.effects {
+            e.apply_to_model(&mut m);
+        }
+        m
+    }
+
+    /// The effect with this spec id, if the model carries it.
+    pub fn effect(&self, id: &str) -> Option<&Effect> {
+        self.effects.iter().find(|e| e.id() == id)
+    }
+
+    /// The core's rotor model (eqs. 3–5) of the `[motor]` table. A thrust fit that dips below its
+    /// vertex near idle is used on its increasing part ([`RotorModel::on_increasing_part`]).
+    pub fn rotor_model(&self) -> Result<RotorModel<f64>, rotormix::Error> {
+        let m = &self.motor;
+        let drag = match m.drag {
+            DragSpec::Torque(t) => DragTorqueMap::Polynomial(Quadratic::from_array(t)),
+            DragSpec::Kappa(k) => DragTorqueMap::ConstantKappa(k),
+        };
+        RotorModel::on_increasing_part(Quadratic::from_array(m.thrust), drag, m.u_min, m.u_max)
+    }
+
+    /// The core's airframe (eqs. 1–2). Only quadrotors are supported by the core mixers.
+    pub fn airframe(&self) -> Result<Airframe<f64>, rotormix::Error> {
+        match &self.geometry {
+            Geometry::ArmLength(l) => Airframe::quad_x(*l),
+            Geometry::Rotors(r) if r.len() == ROTORS => {
+                Airframe::from_rotors(core::array::from_fn(|i| r[i].position), core::array::from_fn(|i| r[i].direction))
+            }
+            Geometry::Rotors(_) => Err(rotormix::Error::InvalidGeometry),
+        }
+    }
+
+    /// Fitness factors γ_i (1 where the model gives none).
+    pub fn fitness(&self) -> Vec<f64> {
+        self.motor.fitness.clone().unwrap_or_else(|| vec![1.0; self.rotor_count()])
+    }
+
+    /// The whole vehicle as the core's validated types (nominal values; apply
+    /// [`VehicleModel::effective`] first for the effect-corrected ones).
+    pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
+        let inertia = Vector3::from(self.inertia);
+        validate_inertia(&inertia)?;
+        if !(self.mass.is_finite() && self.mass > 0.0) {
+            return Err(rotormix::Error::InvalidMass);
+        }
+        let fitness = self.fitness();
+        let fitness: [f64; ROTORS] = fitness.as_slice().try_into().map_err(|_| rotormix::Error::InvalidFitness)?;
+        Ok(Vehicle {
+            mass: self.mass,
+            inertia,
+            airframe: self.airframe()?,
+            rotors: RotorSet::new(self.rotor_model()?, fitness)?,
+            motor: MotorTimeConstants::new(self.motor.alpha_up, self.motor.alpha_down)?,
+        })
+    }
+
+    /// The paper's reference vehicle ([`rotormix::reference`]) as a model file.
+    pub fn paper_reference() -> VehicleModel {
+        VehicleModel {
+            mass: 0.503,
+            inertia: [2.5e-3, 2.5e-3, 4.0e-3],
+            motor: MotorSpec {
+                thrust: [0.5, 1.1, 1.2],
+                drag: DragSpec::Torque([0.00903, 0.01929, 0.01956]),
+                alpha_up: 0.011,
+                alpha_down: 0.027,
+                u_min: -1.0,
+                u_max: 1.0,
+                fitness: None,
+                v_ref: None,
+            },
+            geometry: Geometry::ArmLength(0.17),
+            effects: Vec::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_reference_matches_the_core_reference_vehicle() {
+        let v = VehicleModel::paper_reference().vehicle().unwrap();
+        let r = rotormix::reference::paper_quadrotor::<f64>().unwrap();
+        assert_eq!(v, r);
+    }
+
+    #[test]
+    fn effective_model_applies_parameter_effects_only() {
+        let mut m = VehicleModel::paper_reference();
+        m.effects = vec![Effect::Mass { mass: 0.6 }, Effect::BodyDrag { cd: 0.01 }];
+        let e = m.effective();
+        assert_eq!(e.mass, 0.6);
+        assert_eq!(e.effects.len(), 2);
+        assert_eq!(m.nominal().effects.len(), 0);
+        assert!(m.effect("body_drag").is_some());
+    }
+}

@@ -1,0 +1,87 @@
+//! Honesty: confounded hypotheses are reported as such, a mismatch outside the catalogue is
+//! reported as unexplained, and combinations of effects are separated.
+use super::diagnose_support;
+use diagnose_support::*;
+use rotormix_tool::diagnose::Verdict;
+use rotormix_tool::physics::effects::Effect;
+
+fn confounded(d: &rotormix_tool::diagnose::Diagnosis, a: &str, b: &str) -> bool {
+    d.confounded.iter().any(|c| c.effects.iter().any(|e| e == a) && c.effects.iter().any(|e| e == b))
+}
+
+#[test]
+fn mass_and_thrust_scale_are_confounded_in_a_still_hover() {
+    let mut f = Flight::new(CLEAN, 31);
+    f.plan = Plan::Hover;
+    let d = run_flight(&[Effect::Mass { mass: 0.55 }], &f);
+    assert_eq!(d.verdict, Verdict::Mismatch);
+    assert!(confounded(&d, "mass", "thrust_curve") || confounded(&d, "mass", "rotor_fitness"), "{:?}", d.confounded);
+    assert!(d.confounded.iter().all(|c| !c.summary.is_empty()));
+}
+
+#[test]
+fn rotor_drag_and_wind_are_confounded_on_one_straight_leg() {
+    let mut f = Flight::new(CLEAN, 32);
+    f.plan = Plan::StraightLeg;
+    let d = run_flight(&[Effect::RotorDrag { dx: 0.4, dy: 0.4, dz: 0.0 }], &f);
+    assert_eq!(d.verdict, Verdict::Mismatch);
+    assert!(confounded(&d, "rotor_drag", "external_force"), "{:?}", d.confounded);
+}
+
+fn with_torque_disturbance(noise: Noise, seed: u64) -> rotormix_tool::diagnose::Diagnosis {
+    let f = Flight::new(noise, seed);
+    let mut rec = fly(&[], &f);
+    // A 3 Hz roll oscillation between 30 and 33 s that no catalogue effect produces.
+    for k in 0..rec.len() {
+        let t = rec.t[k];
+        if (30.0..33.0).contains(&t) {
+            let env = (std::f64::consts::PI * (t - 30.0) / 3.0).sin().powi(2);
+            rec.gyro[0][k] += 0.08 * env * (2.0 * std::f64::consts::PI * 3.0 * t).sin();
+        }
+    }
+    run_recording(&rec)
+}
+
+#[test]
+fn an_uncatalogued_disturbance_is_unexplained_not_forced_onto_an_effect() {
+    for (noise, seed) in [(CLEAN, 41), (VIBRATING, 42)] {
+        let d = with_torque_disturbance(noise, seed);
+        assert_eq!(d.verdict, Verdict::Mismatch);
+        assert!(d.findings.is_empty(), "{:?}", d.findings);
+        let u = d
+            .unexplained
+            .iter()
+            .find(|u| u.channels.contains(&rotormix_tool::diagnose::Channel::DwX))
+            .expect("dw_x unexplained");
+        assert!(u.windows.iter().any(|w| w[0] < 33.0 && w[1] > 30.0), "{:?}", u.windows);
+    }
+}
+
+#[test]
+fn two_effects_at_once_are_both_recovered() {
+    for (noise, seed) in [(CLEAN, 51), (VIBRATING, 52)] {
+        let d =
+            run(&[Effect::RotorDrag { dx: 0.4, dy: 0.35, dz: 0.0 }, Effect::MotorDelay { delay: 0.012 }], noise, seed);
+        let drag = finding(&d, "rotor_drag").expect("rotor_drag");
+        let delay = finding(&d, "motor_delay").expect("motor_delay");
+        assert!((number(drag, "dx") - 0.4).abs() < 0.08 && (number(drag, "dy") - 0.35).abs() < 0.07);
+        assert!((number(delay, "delay") - 0.012).abs() < 0.003);
+        assert_eq!(d.findings.len(), 2, "{:?}", d.findings);
+    }
+}
+
+#[test]
+fn three_effects_at_once_are_all_recovered() {
+    let truth = [
+        Effect::Mass { mass: 0.55 },
+        Effect::ComOffset { x: 0.01, y: -0.006 },
+        Effect::AccBias { bias: [0.15, -0.1, 0.0] },
+    ];
+    let d = run(&truth, CLEAN, 61);
+    assert!((number(finding(&d, "mass").expect("mass"), "mass") - 0.55).abs() < 0.55 * 0.03);
+    let com = finding(&d, "com_offset").expect("com_offset");
+    assert!((number(com, "x") - 0.01).abs() < 0.002 && (number(com, "y") + 0.006).abs() < 0.002);
+    let b = array(finding(&d, "acc_bias").expect("acc_bias"), "bias");
+    assert!((b[0] - 0.15).abs() < 0.03 && (b[1] + 0.1).abs() < 0.03);
+    assert_eq!(d.findings.len(), 3, "{:?}", d.findings);
+}
