@@ -23,6 +23,11 @@
 #include <stdint.h>
 
 /**
+ * Largest iteration count of the iterative mixer.
+ */
+#define ROTORMIX_MAX_ITERATIONS 16
+
+/**
  * Algorithm 1 acted with stage 1, yaw-torque saturation (section V-A).
  */
 #define ROTORMIX_STAGE_YAW 1
@@ -41,11 +46,6 @@
  * Thrusts were clipped (stage 3, section V-C): roll and pitch are not met exactly.
  */
 #define ROTORMIX_STAGE_CLIPPING 8
-
-/**
- * Largest iteration count of the iterative mixer.
- */
-#define ROTORMIX_MAX_ITERATIONS 16
 
 /**
  * The result of every `rotormix_` function (a fixed-width `uint32_t`). The values are stable: new
@@ -239,6 +239,270 @@ typedef uint32_t rotormix_gain_synthesis;
 #endif // __cplusplus
 
 /**
+ * Rotor geometry and drag-torque directions (eqs. 1-2). Opaque storage: initialize with
+ * `rotormix_airframe_init_quad_x` or `rotormix_airframe_init_rotors`.
+ */
+typedef struct rotormix_airframe {
+  uint64_t _tag;
+  uint64_t _data[20];
+} rotormix_airframe;
+
+/**
+ * Body torque eta (N m, body frame x forward, y left, z up) and collective thrust F = m c (N) of
+ * eqs. (1)-(2).
+ */
+typedef struct rotormix_wrench {
+  /**
+   * eta = (eta_x, eta_y, eta_z), N m.
+   */
+  float torque[3];
+  /**
+   * Collective thrust F, N.
+   */
+  float collective_thrust;
+} rotormix_wrench;
+
+/**
+ * The weights of the LQR cost (10), diagonal: Q = diag(q_rate, q_torque), R = diag(r).
+ */
+typedef struct rotormix_lqr_weights {
+  /**
+   * Weights on the body-rate error (x, y, z), >= 0.
+   */
+  float q_rate[3];
+  /**
+   * Weights on the torque error (x, y, z), >= 0.
+   */
+  float q_torque[3];
+  /**
+   * Input weights (x, y, z), > 0.
+   */
+  float r[3];
+} rotormix_lqr_weights;
+
+/**
+ * The LQR gain K_lqr of eq. (11), row-major: row i is the torque axis (x, y, z); columns 0-2
+ * multiply the rate error (rad/s), columns 3-5 the torque error (N m).
+ */
+typedef struct rotormix_lqr_gain {
+  /**
+   * K_lqr, 3 rows by 6 columns.
+   */
+  float k[3][6];
+} rotormix_lqr_gain;
+
+/**
+ * A thrust mixer: one-shot (constant kappa) or iterative (section IV, eq. 13). Opaque storage:
+ * initialize with `rotormix_mixer_init_one_shot` or `rotormix_mixer_init_iterative`.
+ */
+typedef struct rotormix_mixer {
+  uint64_t _tag;
+  uint64_t _data[12];
+} rotormix_mixer;
+
+/**
+ * Four rotors of one model with fitness factors gamma_i (section II). Opaque storage: initialize
+ * with `rotormix_rotor_set_init` or `rotormix_rotor_set_init_uniform`.
+ */
+typedef struct rotormix_rotor_set {
+  uint64_t _tag;
+  uint64_t _data[18];
+} rotormix_rotor_set;
+
+/**
+ * Rotor thrusts that solve eqs. (1)-(2), in the form Algorithm 1 continues from.
+ */
+typedef struct rotormix_mix {
+  /**
+   * Rotor thrusts f_i, N (may lie outside the rotor limits: saturation comes next).
+   */
+  float thrusts[4];
+  /**
+   * The kappa_i (m) used in the last solve (eq. 5).
+   */
+  float kappa[4];
+  /**
+   * Particular solution f_p of the roll, pitch and thrust rows, N.
+   */
+  float particular[4];
+  /**
+   * Mixer iterations run (1 for the one-shot mixer).
+   */
+  uint8_t iterations;
+} rotormix_mix;
+
+/**
+ * A mix and the wrench its thrusts actually achieve with kappa evaluated at them (eq. 5).
+ */
+typedef struct rotormix_mixer_output {
+  /**
+   * The mix.
+   */
+  struct rotormix_mix mix;
+  /**
+   * The wrench of eqs. (1)-(2) at the mixed thrusts with kappa_i = kappa(f_i).
+   */
+  struct rotormix_wrench achieved;
+} rotormix_mixer_output;
+
+/**
+ * The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
+ * commands, with its torque-estimator state. Opaque storage: initialize with
+ * `rotormix_pipeline_init`.
+ */
+typedef struct rotormix_pipeline {
+  uint64_t _tag;
+  uint64_t _data[80];
+} rotormix_pipeline;
+
+/**
+ * The first-order rotor-thrust time constants of eq. (7), s (the paper's motors: 11 ms, 27 ms).
+ */
+typedef struct rotormix_motor_time_constants {
+  /**
+   * alpha_up (thrust rising), s, > 0.
+   */
+  float alpha_up;
+  /**
+   * alpha_down (thrust falling), s, > 0.
+   */
+  float alpha_down;
+} rotormix_motor_time_constants;
+
+/**
+ * A body-rate controller: LQR (eq. 12) or proportional. Opaque storage: initialize with
+ * `rotormix_rate_controller_init_lqr`, `_init_lqr_gain` or `_init_proportional`.
+ */
+typedef struct rotormix_rate_controller {
+  uint64_t _tag;
+  uint64_t _data[14];
+} rotormix_rate_controller;
+
+/**
+ * How rotor thrusts are brought inside their limits.
+ */
+typedef struct rotormix_saturation_config {
+  /**
+   * A `rotormix_saturation_scheme` value.
+   */
+  uint32_t scheme;
+  /**
+   * eta_z,assured, N m, >= 0 (PRIORITIZING only; 0 lets yaw give way entirely).
+   */
+  float assured_yaw_torque;
+} rotormix_saturation_config;
+
+/**
+ * Everything a pipeline needs; `rotormix_pipeline_init` validates it.
+ */
+typedef struct rotormix_pipeline_config {
+  /**
+   * Vehicle mass m, kg.
+   */
+  float mass;
+  /**
+   * Geometry (initialized object, copied).
+   */
+  struct rotormix_airframe airframe;
+  /**
+   * Rotors (initialized object, copied).
+   */
+  struct rotormix_rotor_set rotors;
+  /**
+   * Motor time constants for the torque estimator (eq. 7).
+   */
+  struct rotormix_motor_time_constants motor;
+  /**
+   * Control period, s.
+   */
+  float sample_time;
+  /**
+   * Body-rate controller (initialized object, copied).
+   */
+  struct rotormix_rate_controller controller;
+  /**
+   * Thrust mixer (initialized object, copied).
+   */
+  struct rotormix_mixer mixer;
+  /**
+   * Saturation scheme.
+   */
+  struct rotormix_saturation_config saturation;
+} rotormix_pipeline_config;
+
+/**
+ * The desired body rates and their derivative from the high-level controller (body frame).
+ */
+typedef struct rotormix_rate_setpoint {
+  /**
+   * omega_des, rad/s.
+   */
+  float rate[3];
+  /**
+   * d(omega_des)/dt, rad/s^2 (feed-forward; zero when the high level gives none).
+   */
+  float rate_derivative[3];
+} rotormix_rate_setpoint;
+
+/**
+ * One control tick's inputs.
+ */
+typedef struct rotormix_pipeline_input {
+  /**
+   * omega_des and its derivative from the high-level controller, body frame.
+   */
+  struct rotormix_rate_setpoint setpoint;
+  /**
+   * Desired mass-normalized collective thrust c_des, m/s^2.
+   */
+  float collective_thrust;
+  /**
+   * Measured body rates (gyro), rad/s.
+   */
+  float rate[3];
+} rotormix_pipeline_input;
+
+/**
+ * One control tick's outputs.
+ */
+typedef struct rotormix_pipeline_output {
+  /**
+   * Motor commands u_i in [u_min, u_max], always finite. On NON_FINITE_INPUT: the safe
+   * commands (the last valid ones; u_min before the first valid tick).
+   */
+  float commands[4];
+  /**
+   * The rotor thrusts the commands are meant to produce, N (0 on a fault).
+   */
+  float thrusts[4];
+  /**
+   * The mixer inputs: eta_des (N m) from the rate controller and m c_des (N) (0 on a fault).
+   */
+  struct rotormix_wrench desired;
+  /**
+   * The wrench the thrusts achieve (kappa of the mix), N m and N (0 on a fault).
+   */
+  struct rotormix_wrench achieved;
+  /**
+   * `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0 on a fault).
+   */
+  uint8_t stages;
+  /**
+   * Mixer iterations run (0 on a fault).
+   */
+  uint8_t iterations;
+} rotormix_pipeline_output;
+
+/**
+ * The rotor-thrust and torque estimator of eq. (7) (section III). Opaque storage: initialize with
+ * `rotormix_torque_estimator_init`.
+ */
+typedef struct rotormix_torque_estimator {
+  uint64_t _tag;
+  uint64_t _data[5];
+} rotormix_torque_estimator;
+
+/**
  * A validated rotor model (eqs. 3-5). Opaque storage: initialize with
  * `rotormix_rotor_model_init`.
  */
@@ -373,98 +637,6 @@ typedef struct rotormix_rotor_fit {
 } rotormix_rotor_fit;
 
 /**
- * Four rotors of one model with fitness factors gamma_i (section II). Opaque storage: initialize
- * with `rotormix_rotor_set_init` or `rotormix_rotor_set_init_uniform`.
- */
-typedef struct rotormix_rotor_set {
-  uint64_t _tag;
-  uint64_t _data[18];
-} rotormix_rotor_set;
-
-/**
- * Rotor geometry and drag-torque directions (eqs. 1-2). Opaque storage: initialize with
- * `rotormix_airframe_init_quad_x` or `rotormix_airframe_init_rotors`.
- */
-typedef struct rotormix_airframe {
-  uint64_t _tag;
-  uint64_t _data[20];
-} rotormix_airframe;
-
-/**
- * Body torque eta (N m, body frame x forward, y left, z up) and collective thrust F = m c (N) of
- * eqs. (1)-(2).
- */
-typedef struct rotormix_wrench {
-  /**
-   * eta = (eta_x, eta_y, eta_z), N m.
-   */
-  float torque[3];
-  /**
-   * Collective thrust F, N.
-   */
-  float collective_thrust;
-} rotormix_wrench;
-
-/**
- * A thrust mixer: one-shot (constant kappa) or iterative (section IV, eq. 13). Opaque storage:
- * initialize with `rotormix_mixer_init_one_shot` or `rotormix_mixer_init_iterative`.
- */
-typedef struct rotormix_mixer {
-  uint64_t _tag;
-  uint64_t _data[12];
-} rotormix_mixer;
-
-/**
- * Rotor thrusts that solve eqs. (1)-(2), in the form Algorithm 1 continues from.
- */
-typedef struct rotormix_mix {
-  /**
-   * Rotor thrusts f_i, N (may lie outside the rotor limits: saturation comes next).
-   */
-  float thrusts[4];
-  /**
-   * The kappa_i (m) used in the last solve (eq. 5).
-   */
-  float kappa[4];
-  /**
-   * Particular solution f_p of the roll, pitch and thrust rows, N.
-   */
-  float particular[4];
-  /**
-   * Mixer iterations run (1 for the one-shot mixer).
-   */
-  uint8_t iterations;
-} rotormix_mix;
-
-/**
- * A mix and the wrench its thrusts actually achieve with kappa evaluated at them (eq. 5).
- */
-typedef struct rotormix_mixer_output {
-  /**
-   * The mix.
-   */
-  struct rotormix_mix mix;
-  /**
-   * The wrench of eqs. (1)-(2) at the mixed thrusts with kappa_i = kappa(f_i).
-   */
-  struct rotormix_wrench achieved;
-} rotormix_mixer_output;
-
-/**
- * How rotor thrusts are brought inside their limits.
- */
-typedef struct rotormix_saturation_config {
-  /**
-   * A `rotormix_saturation_scheme` value.
-   */
-  uint32_t scheme;
-  /**
-   * eta_z,assured, N m, >= 0 (PRIORITIZING only; 0 lets yaw give way entirely).
-   */
-  float assured_yaw_torque;
-} rotormix_saturation_config;
-
-/**
  * The thrusts after Algorithm 1, which stages acted, and the wrench the thrusts achieve.
  */
 typedef struct rotormix_saturation_output {
@@ -482,194 +654,275 @@ typedef struct rotormix_saturation_output {
   uint8_t stages;
 } rotormix_saturation_output;
 
-/**
- * The weights of the LQR cost (10), diagonal: Q = diag(q_rate, q_torque), R = diag(r).
- */
-typedef struct rotormix_lqr_weights {
-  /**
-   * Weights on the body-rate error (x, y, z), >= 0.
-   */
-  float q_rate[3];
-  /**
-   * Weights on the torque error (x, y, z), >= 0.
-   */
-  float q_torque[3];
-  /**
-   * Input weights (x, y, z), > 0.
-   */
-  float r[3];
-} rotormix_lqr_weights;
-
-/**
- * The LQR gain K_lqr of eq. (11), row-major: row i is the torque axis (x, y, z); columns 0-2
- * multiply the rate error (rad/s), columns 3-5 the torque error (N m).
- */
-typedef struct rotormix_lqr_gain {
-  /**
-   * K_lqr, 3 rows by 6 columns.
-   */
-  float k[3][6];
-} rotormix_lqr_gain;
-
-/**
- * A body-rate controller: LQR (eq. 12) or proportional. Opaque storage: initialize with
- * `rotormix_rate_controller_init_lqr`, `_init_lqr_gain` or `_init_proportional`.
- */
-typedef struct rotormix_rate_controller {
-  uint64_t _tag;
-  uint64_t _data[14];
-} rotormix_rate_controller;
-
-/**
- * The first-order rotor-thrust time constants of eq. (7), s (the paper's motors: 11 ms, 27 ms).
- */
-typedef struct rotormix_motor_time_constants {
-  /**
-   * alpha_up (thrust rising), s, > 0.
-   */
-  float alpha_up;
-  /**
-   * alpha_down (thrust falling), s, > 0.
-   */
-  float alpha_down;
-} rotormix_motor_time_constants;
-
-/**
- * The desired body rates and their derivative from the high-level controller (body frame).
- */
-typedef struct rotormix_rate_setpoint {
-  /**
-   * omega_des, rad/s.
-   */
-  float rate[3];
-  /**
-   * d(omega_des)/dt, rad/s^2 (feed-forward; zero when the high level gives none).
-   */
-  float rate_derivative[3];
-} rotormix_rate_setpoint;
-
-/**
- * The rotor-thrust and torque estimator of eq. (7) (section III). Opaque storage: initialize with
- * `rotormix_torque_estimator_init`.
- */
-typedef struct rotormix_torque_estimator {
-  uint64_t _tag;
-  uint64_t _data[5];
-} rotormix_torque_estimator;
-
-/**
- * The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
- * commands, with its torque-estimator state. Opaque storage: initialize with
- * `rotormix_pipeline_init`.
- */
-typedef struct rotormix_pipeline {
-  uint64_t _tag;
-  uint64_t _data[80];
-} rotormix_pipeline;
-
-/**
- * Everything a pipeline needs; `rotormix_pipeline_init` validates it.
- */
-typedef struct rotormix_pipeline_config {
-  /**
-   * Vehicle mass m, kg.
-   */
-  float mass;
-  /**
-   * Diagonal inertia J (x, y, z), kg m^2.
-   */
-  float inertia[3];
-  /**
-   * Geometry (initialized object, copied).
-   */
-  struct rotormix_airframe airframe;
-  /**
-   * Rotors (initialized object, copied).
-   */
-  struct rotormix_rotor_set rotors;
-  /**
-   * Motor time constants for the torque estimator (eq. 7).
-   */
-  struct rotormix_motor_time_constants motor;
-  /**
-   * Control period, s.
-   */
-  float sample_time;
-  /**
-   * Body-rate controller (initialized object, copied).
-   */
-  struct rotormix_rate_controller controller;
-  /**
-   * Thrust mixer (initialized object, copied).
-   */
-  struct rotormix_mixer mixer;
-  /**
-   * Saturation scheme.
-   */
-  struct rotormix_saturation_config saturation;
-} rotormix_pipeline_config;
-
-/**
- * One control tick's inputs.
- */
-typedef struct rotormix_pipeline_input {
-  /**
-   * omega_des and its derivative from the high-level controller, body frame.
-   */
-  struct rotormix_rate_setpoint setpoint;
-  /**
-   * Desired mass-normalized collective thrust c_des, m/s^2.
-   */
-  float collective_thrust;
-  /**
-   * Measured body rates (gyro), rad/s.
-   */
-  float rate[3];
-} rotormix_pipeline_input;
-
-/**
- * One control tick's outputs.
- */
-typedef struct rotormix_pipeline_output {
-  /**
-   * Motor commands u_i in [u_min, u_max], always finite. On NON_FINITE_INPUT: the safe
-   * commands (the last valid ones; u_min before the first valid tick).
-   */
-  float commands[4];
-  /**
-   * The rotor thrusts the commands are meant to produce, N (0 on a fault).
-   */
-  float thrusts[4];
-  /**
-   * The mixer inputs: eta_des (N m) from the rate controller and m c_des (N) (0 on a fault).
-   */
-  struct rotormix_wrench desired;
-  /**
-   * The wrench the thrusts achieve (kappa of the mix), N m and N (0 on a fault).
-   */
-  struct rotormix_wrench achieved;
-  /**
-   * `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0 on a fault).
-   */
-  uint8_t stages;
-  /**
-   * Mixer iterations run (0 on a fault).
-   */
-  uint8_t iterations;
-} rotormix_pipeline_output;
-
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
 
 /**
- * Builds and validates a rotor model from `params` into `model`.
+ * The paper's quad X with arm length `arm_length` m, numbered and signed as in eq. (1): rotor 1
+ * front left (+x, +y), 2 front right, 3 rear right, 4 rear left; drag-torque signs (+1, -1, +1, -1).
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_GEOMETRY (arm_length <= 0).
+ */
+rotormix_status rotormix_airframe_init_quad_x(struct rotormix_airframe *airframe,
+                                              float arm_length);
+
+/**
+ * Any quadrotor: rotor positions x_i, y_i (4 values each, m, body frame relative to the centre of
+ * mass) and drag-torque directions s_i (4 values, +1 or -1) about body z.
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_GEOMETRY (roll, pitch, yaw and collective
+ * thrust not independent, or a direction other than +1/-1).
+ */
+rotormix_status rotormix_airframe_init_rotors(struct rotormix_airframe *airframe,
+                                              const float *x,
+                                              const float *y,
+                                              const float *directions);
+
+/**
+ * The wrench of eqs. (1)-(2) that 4 thrusts (N) produce with coefficients kappa_i (4 values, m).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_airframe_wrench(const struct rotormix_airframe *airframe,
+                                         const float *thrusts,
+                                         const float *kappa,
+                                         struct rotormix_wrench *wrench);
+
+/**
+ * The allocation matrix A(kappa) of eqs. (1)-(2), 16 values row-major (rows eta_x, eta_y, eta_z,
+ * F; columns rotors 1-4), so that [eta; F] = A f.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_airframe_allocation(const struct rotormix_airframe *airframe,
+                                             const float *kappa,
+                                             float *matrix);
+
+/**
+ * K_lqr of eq. (11) from the continuous-time Riccati equation for the body-rate system (9) with
+ * diagonal inertia J (3 values, kg m^2), motor time constant alpha (s, eq. 8) and weights (10).
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA; and the core's INVALID_WEIGHTS,
+ * INVALID_TIME_CONSTANT, SINGULAR, RICCATI_NO_CONVERGENCE.
+ */
+rotormix_status rotormix_lqr_gain_continuous(const float *inertia,
+                                             float alpha,
+                                             const struct rotormix_lqr_weights *weights,
+                                             struct rotormix_lqr_gain *gain);
+
+/**
+ * As `rotormix_lqr_gain_continuous`, from the discrete-time Riccati equation of system (9)
+ * sampled with zero-order hold at `sample_time` s.
+ *
+ * Errors: as `rotormix_lqr_gain_continuous`, and the core's INVALID_SAMPLE_TIME.
+ */
+rotormix_status rotormix_lqr_gain_discrete(const float *inertia,
+                                           float alpha,
+                                           const struct rotormix_lqr_weights *weights,
+                                           float sample_time,
+                                           struct rotormix_lqr_gain *gain);
+
+/**
+ * The one-shot mixer: constant kappa (m, e.g. kappa at hover thrust), A(kappa)^-1 precomputed.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (airframe); NON_FINITE_PARAMETER; INVALID_DRAG_TORQUE
+ * (kappa <= 0); SINGULAR.
+ */
+rotormix_status rotormix_mixer_init_one_shot(struct rotormix_mixer *mixer,
+                                             const struct rotormix_airframe *airframe,
+                                             float kappa);
+
+/**
+ * The iterative mixer of section IV: `iterations` (1 to ROTORMIX_MAX_ITERATIONS; the paper uses 3)
+ * kappa/solve steps starting from equal thrusts (eq. 13). It stops early when a solution
+ * saturates (section V-A) unless `always_iterate` is true.
+ *
+ * Errors: NULL_POINTER; INVALID_ITERATIONS.
+ */
+rotormix_status rotormix_mixer_init_iterative(struct rotormix_mixer *mixer,
+                                              uint8_t iterations,
+                                              bool always_iterate);
+
+/**
+ * Solves eqs. (1)-(2) for the desired wrench (torque N m, collective thrust N) with this mixer.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_mixer_solve(const struct rotormix_mixer *mixer,
+                                     const struct rotormix_airframe *airframe,
+                                     const struct rotormix_rotor_set *rotors,
+                                     const struct rotormix_wrench *desired,
+                                     struct rotormix_mix *mix);
+
+/**
+ * Like `rotormix_mixer_solve`, and also the wrench the mixed thrusts actually achieve with
+ * kappa_i = kappa(f_i) (eq. 5), which shows the one-shot mixer's yaw-torque error.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_mixer_mix(const struct rotormix_mixer *mixer,
+                                   const struct rotormix_airframe *airframe,
+                                   const struct rotormix_rotor_set *rotors,
+                                   const struct rotormix_wrench *desired,
+                                   struct rotormix_mixer_output *output);
+
+/**
+ * Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
+ * (m g / 4 per rotor) and the safe commands at u_min. The objects inside `config` are copied.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (an object inside config); INVALID_ARGUMENT (unknown
+ * saturation scheme); NON_FINITE_PARAMETER; INVALID_MASS; INVALID_TIME_CONSTANT;
+ * INVALID_SAMPLE_TIME; INVALID_ASSURED_YAW_TORQUE.
+ */
+rotormix_status rotormix_pipeline_init(struct rotormix_pipeline *pipeline,
+                                       const struct rotormix_pipeline_config *config);
+
+/**
+ * One control tick: rate controller (eq. 12) -> mixer (eq. 13) -> Algorithm 1 -> motor commands
+ * u_i = u(f_i / gamma_i). Advances the torque estimator.
+ *
+ * Fault behaviour: on non-finite inputs (or a non-finite result) it returns NON_FINITE_INPUT and
+ * writes the safe commands (the last valid commands; u_min before the first valid tick) to
+ * `output->commands`, zeroes the other output fields and leaves the estimator untouched. Motor
+ * commands are always finite and inside [u_min, u_max].
+ *
+ * Errors: NULL_POINTER (pipeline or output NULL: nothing written; input NULL: the safe commands
+ * are written as for a fault); NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_pipeline_step(struct rotormix_pipeline *pipeline,
+                                       const struct rotormix_pipeline_input *input,
+                                       struct rotormix_pipeline_output *output);
+
+/**
+ * Restarts the torque estimate from 4 rotor thrusts (N), e.g. after the motors were off.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_pipeline_reset(struct rotormix_pipeline *pipeline, const float *thrusts);
+
+/**
+ * The torque estimator's current thrust estimates (4 values, N).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_pipeline_estimated_thrusts(const struct rotormix_pipeline *pipeline,
+                                                    float *thrusts);
+
+/**
+ * The LQR body-rate controller of eq. (12), with K_lqr synthesized from J (3 values, kg m^2), the
+ * mean of the motor time constants (eq. 8) and the weights (10). `synthesis` is a
+ * `rotormix_gain_synthesis` value; `sample_time` (s) is used by DISCRETE only.
+ *
+ * Errors: NULL_POINTER; INVALID_ARGUMENT (unknown synthesis); NON_FINITE_PARAMETER;
+ * INVALID_INERTIA; INVALID_TIME_CONSTANT; and the core's synthesis errors (see
+ * `rotormix_lqr_gain_continuous`).
+ */
+rotormix_status rotormix_rate_controller_init_lqr(struct rotormix_rate_controller *controller,
+                                                  const float *inertia,
+                                                  const struct rotormix_motor_time_constants *motor,
+                                                  const struct rotormix_lqr_weights *weights,
+                                                  uint32_t synthesis,
+                                                  float sample_time);
+
+/**
+ * The LQR body-rate controller of eq. (12) with a given gain K_lqr and inertia J (3 values).
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA.
+ */
+rotormix_status rotormix_rate_controller_init_lqr_gain(struct rotormix_rate_controller *controller,
+                                                       const float *inertia,
+                                                       const struct rotormix_lqr_gain *gain);
+
+/**
+ * The proportional body-rate controller (the paper's cases (a), (b)): eta = J K_p (omega_des -
+ * omega) + omega x J omega + J d(omega_des)/dt, with gains K_p (3 values, 1/s, > 0) and J (3
+ * values, kg m^2).
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA; INVALID_GAIN.
+ */
+rotormix_status rotormix_rate_controller_init_proportional(struct rotormix_rate_controller *controller,
+                                                           const float *inertia,
+                                                           const float *gains);
+
+/**
+ * The gain K_lqr of an LQR controller.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ARGUMENT (a proportional controller).
+ */
+rotormix_status rotormix_rate_controller_gain(const struct rotormix_rate_controller *controller,
+                                              struct rotormix_lqr_gain *gain);
+
+/**
+ * The desired body torque (3 values, N m) of eq. (12) for the setpoint, the measured rates
+ * (3 values, rad/s) and the estimated torque (3 values, N m; ignored by the proportional
+ * controller but still required non-NULL).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rate_controller_torque(const struct rotormix_rate_controller *controller,
+                                                const struct rotormix_rate_setpoint *setpoint,
+                                                const float *rate,
+                                                const float *torque_estimate,
+                                                float *torque);
+
+/**
+ * The rotor-thrust estimator of eq. (7) for sample time `sample_time` s, starting from `initial`
+ * thrusts (4 values, N).
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_TIME_CONSTANT; INVALID_SAMPLE_TIME.
+ */
+rotormix_status rotormix_torque_estimator_init(struct rotormix_torque_estimator *estimator,
+                                               const struct rotormix_motor_time_constants *motor,
+                                               float sample_time,
+                                               const float *initial);
+
+/**
+ * Restarts the estimate from 4 thrusts (N).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_torque_estimator_reset(struct rotormix_torque_estimator *estimator,
+                                                const float *thrusts);
+
+/**
+ * Advances the estimate by one sample time with the 4 thrusts (N) commanded for it (eq. 7).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (the estimate is left unchanged).
+ */
+rotormix_status rotormix_torque_estimator_step(struct rotormix_torque_estimator *estimator,
+                                               const float *commanded);
+
+/**
+ * The estimated thrusts (4 values, N).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_torque_estimator_thrusts(const struct rotormix_torque_estimator *estimator,
+                                                  float *thrusts);
+
+/**
+ * The estimated body torque (3 values, N m) by eq. (1) from the estimated thrusts, with
+ * kappa_i = kappa(f_i).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_torque_estimator_torque(const struct rotormix_torque_estimator *estimator,
+                                                 const struct rotormix_airframe *airframe,
+                                                 const struct rotormix_rotor_set *rotors,
+                                                 float *torque);
+
+/**
+ * Builds and validates a rotor model from `params` into `model`. As for a model file, a thrust map
+ * that falls only below its vertex u* = -k1 / (2 k2) inside [u_min, u_max] (as real thrust-stand
+ * fits do near idle) is accepted on its increasing part: the command range starts just above u*
+ * (`rotormix_rotor_model_limits` reports it).
  *
  * Errors: NULL_POINTER; INVALID_ARGUMENT (unknown torque_model); NON_FINITE_PARAMETER;
- * INVALID_COMMAND_RANGE (u_min >= u_max); THRUST_NOT_MONOTONIC (f(u) not strictly increasing on
- * [u_min, u_max], eq. 3); INVALID_THRUST_RANGE (f(u_max) <= 0, or f_min >= f_max after
- * rounding); INVALID_DRAG_TORQUE (tau or kappa
- * not positive where the thrust is, eqs. 4-5).
+ * INVALID_COMMAND_RANGE (u_min >= u_max); THRUST_NOT_MONOTONIC (f(u) not strictly increasing at
+ * u_max, or falling at u_min with no vertex inside the range, eq. 3); INVALID_THRUST_RANGE
+ * (f(u_max) <= 0, or f_min >= f_max after rounding); INVALID_DRAG_TORQUE (tau or kappa not
+ * positive where the thrust is, eqs. 4-5).
  */
 rotormix_status rotormix_rotor_model_init(struct rotormix_rotor_model *model,
                                           const struct rotormix_rotor_params *params);
@@ -802,91 +1055,6 @@ rotormix_status rotormix_rotor_set_kappa(const struct rotormix_rotor_set *set,
                                          float *kappa);
 
 /**
- * The paper's quad X with arm length `arm_length` m, numbered and signed as in eq. (1): rotor 1
- * front left (+x, +y), 2 front right, 3 rear right, 4 rear left; drag-torque signs (+1, -1, +1, -1).
- *
- * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_GEOMETRY (arm_length <= 0).
- */
-rotormix_status rotormix_airframe_init_quad_x(struct rotormix_airframe *airframe,
-                                              float arm_length);
-
-/**
- * Any quadrotor: rotor positions x_i, y_i (4 values each, m, body frame relative to the centre of
- * mass) and drag-torque directions s_i (4 values, +1 or -1) about body z.
- *
- * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_GEOMETRY (roll, pitch, yaw and collective
- * thrust not independent, or a direction other than +1/-1).
- */
-rotormix_status rotormix_airframe_init_rotors(struct rotormix_airframe *airframe,
-                                              const float *x,
-                                              const float *y,
-                                              const float *directions);
-
-/**
- * The wrench of eqs. (1)-(2) that 4 thrusts (N) produce with coefficients kappa_i (4 values, m).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_airframe_wrench(const struct rotormix_airframe *airframe,
-                                         const float *thrusts,
-                                         const float *kappa,
-                                         struct rotormix_wrench *wrench);
-
-/**
- * The allocation matrix A(kappa) of eqs. (1)-(2), 16 values row-major (rows eta_x, eta_y, eta_z,
- * F; columns rotors 1-4), so that [eta; F] = A f.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_airframe_allocation(const struct rotormix_airframe *airframe,
-                                             const float *kappa,
-                                             float *matrix);
-
-/**
- * The one-shot mixer: constant kappa (m, e.g. kappa at hover thrust), A(kappa)^-1 precomputed.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED (airframe); NON_FINITE_PARAMETER; INVALID_DRAG_TORQUE
- * (kappa <= 0); SINGULAR.
- */
-rotormix_status rotormix_mixer_init_one_shot(struct rotormix_mixer *mixer,
-                                             const struct rotormix_airframe *airframe,
-                                             float kappa);
-
-/**
- * The iterative mixer of section IV: `iterations` (1 to ROTORMIX_MAX_ITERATIONS; the paper uses 3)
- * kappa/solve steps starting from equal thrusts (eq. 13). It stops early when a solution
- * saturates (section V-A) unless `always_iterate` is true.
- *
- * Errors: NULL_POINTER; INVALID_ITERATIONS.
- */
-rotormix_status rotormix_mixer_init_iterative(struct rotormix_mixer *mixer,
-                                              uint8_t iterations,
-                                              bool always_iterate);
-
-/**
- * Solves eqs. (1)-(2) for the desired wrench (torque N m, collective thrust N) with this mixer.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_mixer_solve(const struct rotormix_mixer *mixer,
-                                     const struct rotormix_airframe *airframe,
-                                     const struct rotormix_rotor_set *rotors,
-                                     const struct rotormix_wrench *desired,
-                                     struct rotormix_mix *mix);
-
-/**
- * Like `rotormix_mixer_solve`, and also the wrench the mixed thrusts actually achieve with
- * kappa_i = kappa(f_i) (eq. 5), which shows the one-shot mixer's yaw-torque error.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_mixer_mix(const struct rotormix_mixer *mixer,
-                                   const struct rotormix_airframe *airframe,
-                                   const struct rotormix_rotor_set *rotors,
-                                   const struct rotormix_wrench *desired,
-                                   struct rotormix_mixer_output *output);
-
-/**
  * Brings a mix inside the rotor limits with Algorithm 1 (or plain clipping); `desired` is the
  * wrench the mix was solved for. The output's `stages` holds ROTORMIX_STAGE_* bits.
  *
@@ -900,175 +1068,6 @@ rotormix_status rotormix_saturate(const struct rotormix_saturation_config *confi
                                   const struct rotormix_wrench *desired,
                                   const struct rotormix_mix *mix,
                                   struct rotormix_saturation_output *output);
-
-/**
- * K_lqr of eq. (11) from the continuous-time Riccati equation for the body-rate system (9) with
- * diagonal inertia J (3 values, kg m^2), motor time constant alpha (s, eq. 8) and weights (10).
- *
- * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA; and the core's INVALID_WEIGHTS,
- * INVALID_TIME_CONSTANT, SINGULAR, RICCATI_NO_CONVERGENCE.
- */
-rotormix_status rotormix_lqr_gain_continuous(const float *inertia,
-                                             float alpha,
-                                             const struct rotormix_lqr_weights *weights,
-                                             struct rotormix_lqr_gain *gain);
-
-/**
- * As `rotormix_lqr_gain_continuous`, from the discrete-time Riccati equation of system (9)
- * sampled with zero-order hold at `sample_time` s.
- *
- * Errors: as `rotormix_lqr_gain_continuous`, and the core's INVALID_SAMPLE_TIME.
- */
-rotormix_status rotormix_lqr_gain_discrete(const float *inertia,
-                                           float alpha,
-                                           const struct rotormix_lqr_weights *weights,
-                                           float sample_time,
-                                           struct rotormix_lqr_gain *gain);
-
-/**
- * The LQR body-rate controller of eq. (12), with K_lqr synthesized from J (3 values, kg m^2), the
- * mean of the motor time constants (eq. 8) and the weights (10). `synthesis` is a
- * `rotormix_gain_synthesis` value; `sample_time` (s) is used by DISCRETE only.
- *
- * Errors: NULL_POINTER; INVALID_ARGUMENT (unknown synthesis); NON_FINITE_PARAMETER;
- * INVALID_INERTIA; INVALID_TIME_CONSTANT; and the core's synthesis errors (see
- * `rotormix_lqr_gain_continuous`).
- */
-rotormix_status rotormix_rate_controller_init_lqr(struct rotormix_rate_controller *controller,
-                                                  const float *inertia,
-                                                  const struct rotormix_motor_time_constants *motor,
-                                                  const struct rotormix_lqr_weights *weights,
-                                                  uint32_t synthesis,
-                                                  float sample_time);
-
-/**
- * The LQR body-rate controller of eq. (12) with a given gain K_lqr and inertia J (3 values).
- *
- * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA.
- */
-rotormix_status rotormix_rate_controller_init_lqr_gain(struct rotormix_rate_controller *controller,
-                                                       const float *inertia,
-                                                       const struct rotormix_lqr_gain *gain);
-
-/**
- * The proportional body-rate controller (the paper's cases (a), (b)): eta = J K_p (omega_des -
- * omega) + omega x J omega + J d(omega_des)/dt, with gains K_p (3 values, 1/s, > 0) and J (3
- * values, kg m^2).
- *
- * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA; INVALID_GAIN.
- */
-rotormix_status rotormix_rate_controller_init_proportional(struct rotormix_rate_controller *controller,
-                                                           const float *inertia,
-                                                           const float *gains);
-
-/**
- * The gain K_lqr of an LQR controller.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ARGUMENT (a proportional controller).
- */
-rotormix_status rotormix_rate_controller_gain(const struct rotormix_rate_controller *controller,
-                                              struct rotormix_lqr_gain *gain);
-
-/**
- * The desired body torque (3 values, N m) of eq. (12) for the setpoint, the measured rates
- * (3 values, rad/s) and the estimated torque (3 values, N m; ignored by the proportional
- * controller but still required non-NULL).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_rate_controller_torque(const struct rotormix_rate_controller *controller,
-                                                const struct rotormix_rate_setpoint *setpoint,
-                                                const float *rate,
-                                                const float *torque_estimate,
-                                                float *torque);
-
-/**
- * The rotor-thrust estimator of eq. (7) for sample time `sample_time` s, starting from `initial`
- * thrusts (4 values, N).
- *
- * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_TIME_CONSTANT; INVALID_SAMPLE_TIME.
- */
-rotormix_status rotormix_torque_estimator_init(struct rotormix_torque_estimator *estimator,
-                                               const struct rotormix_motor_time_constants *motor,
-                                               float sample_time,
-                                               const float *initial);
-
-/**
- * Restarts the estimate from 4 thrusts (N).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_torque_estimator_reset(struct rotormix_torque_estimator *estimator,
-                                                const float *thrusts);
-
-/**
- * Advances the estimate by one sample time with the 4 thrusts (N) commanded for it (eq. 7).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (the estimate is left unchanged).
- */
-rotormix_status rotormix_torque_estimator_step(struct rotormix_torque_estimator *estimator,
-                                               const float *commanded);
-
-/**
- * The estimated thrusts (4 values, N).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED.
- */
-rotormix_status rotormix_torque_estimator_thrusts(const struct rotormix_torque_estimator *estimator,
-                                                  float *thrusts);
-
-/**
- * The estimated body torque (3 values, N m) by eq. (1) from the estimated thrusts, with
- * kappa_i = kappa(f_i).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED.
- */
-rotormix_status rotormix_torque_estimator_torque(const struct rotormix_torque_estimator *estimator,
-                                                 const struct rotormix_airframe *airframe,
-                                                 const struct rotormix_rotor_set *rotors,
-                                                 float *torque);
-
-/**
- * Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
- * (m g / 4 per rotor) and the safe commands at u_min. The objects inside `config` are copied.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED (an object inside config); INVALID_ARGUMENT (unknown
- * saturation scheme); NON_FINITE_PARAMETER; INVALID_MASS; INVALID_INERTIA;
- * INVALID_TIME_CONSTANT; INVALID_SAMPLE_TIME; INVALID_ASSURED_YAW_TORQUE.
- */
-rotormix_status rotormix_pipeline_init(struct rotormix_pipeline *pipeline,
-                                       const struct rotormix_pipeline_config *config);
-
-/**
- * One control tick: rate controller (eq. 12) -> mixer (eq. 13) -> Algorithm 1 -> motor commands
- * u_i = u(f_i / gamma_i). Advances the torque estimator.
- *
- * Fault behaviour: on non-finite inputs (or a non-finite result) it returns NON_FINITE_INPUT and
- * writes the safe commands (the last valid commands; u_min before the first valid tick) to
- * `output->commands`, zeroes the other output fields and leaves the estimator untouched. Motor
- * commands are always finite and inside [u_min, u_max].
- *
- * Errors: NULL_POINTER (pipeline or output NULL: nothing written; input NULL: the safe commands
- * are written as for a fault); NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_pipeline_step(struct rotormix_pipeline *pipeline,
-                                       const struct rotormix_pipeline_input *input,
-                                       struct rotormix_pipeline_output *output);
-
-/**
- * Restarts the torque estimate from 4 rotor thrusts (N), e.g. after the motors were off.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_pipeline_reset(struct rotormix_pipeline *pipeline, const float *thrusts);
-
-/**
- * The torque estimator's current thrust estimates (4 values, N).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED.
- */
-rotormix_status rotormix_pipeline_estimated_thrusts(const struct rotormix_pipeline *pipeline,
-                                                    float *thrusts);
 
 /**
  * The C name (`"ROTORMIX_STATUS_..."`) of a status code, as a static NUL-terminated string.

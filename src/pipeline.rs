@@ -10,7 +10,7 @@
 use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
 use crate::mixer::MixerKind;
-use crate::rate_control::{validate_inertia, MotorTimeConstants, RateController, RateSetpoint, TorqueEstimator};
+use crate::rate_control::{MotorTimeConstants, RateController, RateSetpoint, TorqueEstimator};
 use crate::rotor::{RotorSet, ROTORS};
 use crate::saturation::{Saturation, Stages};
 use crate::scalar::all_finite;
@@ -22,8 +22,6 @@ use nalgebra::Vector3;
 pub struct PipelineConfig<T: Real> {
     /// Vehicle mass m, kg (converts c to collective thrust m c, eq. 2).
     pub mass: T,
-    /// Diagonal inertia J, kg m².
-    pub inertia: Vector3<T>,
     /// Rotor geometry and directions (eq. 1).
     pub airframe: Airframe<T>,
     /// Rotor model, fitness factors and limits (eqs. 3–5).
@@ -93,7 +91,6 @@ impl<T: Real> Pipeline<T> {
         if config.mass <= T::zero() {
             return Err(Error::InvalidMass);
         }
-        validate_inertia(&config.inertia)?;
         let hover = [config.mass * T::lit(crate::GRAVITY / ROTORS as f64); ROTORS];
         let estimator = TorqueEstimator::new(&config.motor, config.sample_time, hover)?;
         let safe = [config.rotors.model().command_range().0; ROTORS];
@@ -217,7 +214,7 @@ mod tests {
         c.sample_time = -1.0;
         assert_eq!(Pipeline::new(c).unwrap_err(), Error::InvalidSampleTime);
         let mut c = reference::paper_pipeline_config::<f64>(0.001).unwrap();
-        c.inertia.z = f64::NAN;
+        c.mass = f64::NAN;
         assert_eq!(Pipeline::new(c).unwrap_err(), Error::NonFiniteParameter);
     }
 

@@ -85,7 +85,6 @@ pub fn paper_pipeline_config<T: Real>(sample_time: f64) -> Result<PipelineConfig
     let controller = LqrRateController::new(v.inertia, &v.motor, &paper_lqr_weights(), GainSynthesis::Continuous)?;
     Ok(PipelineConfig {
         mass: v.mass,
-        inertia: v.inertia,
         airframe: v.airframe,
         rotors: v.rotors,
         motor: v.motor,

@@ -446,6 +446,9 @@ impl<T: Real> RotorSet<T> {
 }
 
 /// One thrust-stand measurement: a command and the thrust and drag torque it produced.
+///
+/// `repr(C)`, so that the C ABI's array of samples is this type's slice without a copy.
+#[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StandSample<T> {
     /// Motor command u.

@@ -402,7 +402,6 @@ pub mod c_abi {
             }
             let mut c: PipelineConfig = core::mem::MaybeUninit::zeroed().assume_init();
             c.mass = 0.503;
-            c.inertia = [2.5e-3, 2.5e-3, 4.0e-3];
             ok(rotormix_airframe_init_quad_x(&mut c.airframe, 0.17));
             ok(rotormix_rotor_set_init_uniform(&mut c.rotors, &model));
             c.motor = MotorTimeConstants { alpha_up: 0.011, alpha_down: 0.027 };
@@ -410,7 +409,8 @@ pub mod c_abi {
             let w: rotormix::lqr::LqrWeights<f32> = rotormix::reference::paper_lqr_weights();
             let a = |v: &nalgebra::Vector3<f32>| [v.x, v.y, v.z];
             let weights = LqrWeights { q_rate: a(&w.q_rate), q_torque: a(&w.q_torque), r: a(&w.r) };
-            ok(rotormix_rate_controller_init_lqr(&mut c.controller, c.inertia.as_ptr(), &c.motor, &weights, 0, 0.0));
+            let inertia = [2.5e-3_f32, 2.5e-3, 4.0e-3];
+            ok(rotormix_rate_controller_init_lqr(&mut c.controller, inertia.as_ptr(), &c.motor, &weights, 0, 0.0));
             ok(rotormix_mixer_init_iterative(&mut c.mixer, 3, false));
             c.saturation = SaturationConfig { scheme: SaturationScheme::Prioritizing as u32, assured_yaw_torque: 0.01 };
             c

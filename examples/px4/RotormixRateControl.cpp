@@ -46,12 +46,10 @@ bool RotormixRateControl::configure() {
         return false;
     }
 
-    static rotormix_pipeline_config config; // 584 bytes: keep it off the work-queue stack
+    static rotormix_pipeline_config config; // 576 bytes: keep it off the work-queue stack
     memset(&config, 0, sizeof(config));
     config.mass = _mass;
-    config.inertia[0] = 2.5e-3f;
-    config.inertia[1] = 2.5e-3f;
-    config.inertia[2] = 4.0e-3f;
+    const float inertia[3] = {2.5e-3f, 2.5e-3f, 4.0e-3f}; // kg m^2, for the LQR synthesis
     config.motor = {0.011f, 0.027f}; // alpha_up, alpha_down, s (eq. 7)
     config.sample_time = kSampleTime;
 
@@ -59,7 +57,7 @@ bool RotormixRateControl::configure() {
     rotormix_lqr_weights weights{};
     const float kp[3] = {20.f, 20.f, 10.f};
     for (int i = 0; i < 3; i++) {
-        const float jk = config.inertia[i] * kp[i];
+        const float jk = inertia[i] * kp[i];
         weights.q_rate[i] = jk * jk;
         weights.q_torque[i] = 1e-6f;
         weights.r[i] = 1.f;
@@ -70,7 +68,7 @@ bool RotormixRateControl::configure() {
 
     return ok(rotormix_airframe_init_quad_x(&config.airframe, 0.17f), "airframe") &&
            ok(rotormix_rotor_set_init(&config.rotors, &model, fitness), "rotor set") &&
-           ok(rotormix_rate_controller_init_lqr(&config.controller, config.inertia, &config.motor, &weights,
+           ok(rotormix_rate_controller_init_lqr(&config.controller, inertia, &config.motor, &weights,
                                                 ROTORMIX_GAIN_SYNTHESIS_DISCRETE, kSampleTime),
               "LQR synthesis") &&
            ok(rotormix_mixer_init_iterative(&config.mixer, 3, false), "mixer") &&

@@ -103,7 +103,7 @@ fuzz_target!(|data: &[u8]| {
         assert!(documented(rotormix_rotor_kappa(&model, probe, &mut x)));
         let mut c: PipelineConfig = zeroed();
         c.mass = if fuzz_config { f.next() } else { 0.503 };
-        c.inertia = if fuzz_config {
+        let inertia: [f32; 3] = if fuzz_config {
             f.arr()
         } else {
             [2.5e-3, 2.5e-3, 4.0e-3]
@@ -127,7 +127,7 @@ fuzz_target!(|data: &[u8]| {
         let s = match kind % 3 {
             0 => rotormix_rate_controller_init_lqr(
                 &mut c.controller,
-                c.inertia.as_ptr(),
+                inertia.as_ptr(),
                 &c.motor,
                 &weights,
                 0,
@@ -135,7 +135,7 @@ fuzz_target!(|data: &[u8]| {
             ),
             1 => rotormix_rate_controller_init_lqr(
                 &mut c.controller,
-                c.inertia.as_ptr(),
+                inertia.as_ptr(),
                 &c.motor,
                 &weights,
                 1,
@@ -143,7 +143,7 @@ fuzz_target!(|data: &[u8]| {
             ),
             _ => rotormix_rate_controller_init_proportional(
                 &mut c.controller,
-                c.inertia.as_ptr(),
+                inertia.as_ptr(),
                 [20.0_f32, 20.0, 10.0].as_ptr(),
             ),
         };

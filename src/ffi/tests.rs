@@ -46,7 +46,7 @@ fn published_sizes_are_pinned() {
     assert_eq!(size_of::<RateController>(), 120);
     assert_eq!(size_of::<TorqueEstimator>(), 48);
     assert_eq!(size_of::<Pipeline>(), 648);
-    assert_eq!(size_of::<PipelineConfig>(), 584);
+    assert_eq!(size_of::<PipelineConfig>(), 576);
     assert_eq!(align_of::<Pipeline>(), 8);
     assert_eq!(size_of::<Status>(), 4);
 }
@@ -72,14 +72,20 @@ unsafe fn reference_config() -> PipelineConfig {
     assert_eq!(rotormix_rotor_model_init(&mut model, &paper_params()), Status::Ok);
     let mut c: PipelineConfig = uninit();
     c.mass = 0.503;
-    c.inertia = [2.5e-3, 2.5e-3, 4.0e-3];
     assert_eq!(rotormix_airframe_init_quad_x(&mut c.airframe, 0.17), Status::Ok);
     assert_eq!(rotormix_rotor_set_init_uniform(&mut c.rotors, &model), Status::Ok);
     c.motor = MotorTimeConstants { alpha_up: 0.011, alpha_down: 0.027 };
     c.sample_time = 0.001;
     let w: crate::lqr::LqrWeights<f32> = reference::paper_lqr_weights();
     let weights = LqrWeights { q_rate: arr3(&w.q_rate), q_torque: arr3(&w.q_torque), r: arr3(&w.r) };
-    let s = rotormix_rate_controller_init_lqr(&mut c.controller, c.inertia.as_ptr(), &c.motor, &weights, 0, 0.0);
+    let s = rotormix_rate_controller_init_lqr(
+        &mut c.controller,
+        [2.5e-3, 2.5e-3, 4.0e-3].as_ptr(),
+        &c.motor,
+        &weights,
+        0,
+        0.0,
+    );
     assert_eq!(s, Status::Ok);
     assert_eq!(rotormix_mixer_init_iterative(&mut c.mixer, 3, false), Status::Ok);
     c.saturation = SaturationConfig { scheme: SaturationScheme::Prioritizing as u32, assured_yaw_torque: 0.01 };
@@ -115,7 +121,8 @@ fn rotor_functions_match_the_core_and_check_their_arguments() {
         assert_eq!(rotormix_rotor_thrust(&m, 0.3, &mut x), Status::NotInitialized);
         p.torque_model = 5;
         assert_eq!(rotormix_rotor_model_init(&mut m, &p), Status::InvalidArgument);
-        // f(u) = 1e-30 u + 1e30 is increasing, but f(u_min) == f(u_max) in f32: an empty range.
+        // f(u) = 1e-30 u + 1e30 is increasing, but f(u_min) == f(u_max) in f32: an empty range,
+        // refused by the core.
         let flat = RotorParams {
             thrust: Quadratic { k2: 0.0, k1: 1e-30, k0: 1e30 },
             torque_model: TorqueModel::ConstantKappa as u32,
@@ -123,6 +130,17 @@ fn rotor_functions_match_the_core_and_check_their_arguments() {
             ..paper_params()
         };
         assert_eq!(rotormix_rotor_model_init(&mut m, &flat), Status::InvalidThrustRange);
+        // A map that dips near idle is used on its increasing part, as the model file's is.
+        let dip = RotorParams { thrust: Quadratic { k2: 0.22725, k1: -0.08345, k0: 0.03429 }, u_min: 0.0, ..flat };
+        let t = crate::rotor::Quadratic::new(0.22725, -0.08345, 0.03429);
+        let core_dip =
+            crate::rotor::RotorModel::on_increasing_part(t, crate::rotor::DragTorqueMap::ConstantKappa(0.01), 0.0, 1.0)
+                .unwrap();
+        assert_eq!(rotormix_rotor_model_init(&mut m, &dip), Status::Ok);
+        let mut lim = RotorLimits::default();
+        assert_eq!(rotormix_rotor_model_limits(&m, &mut lim), Status::Ok);
+        assert_eq!((lim.u_min, lim.u_max), core_dip.command_range());
+        assert!(lim.u_min > 0.18);
         assert_eq!(rotormix_rotor_model_init(null_mut(), &p), Status::NullPointer);
         assert_eq!(rotormix_rotor_model_init(&mut m, null()), Status::NullPointer);
     }
@@ -245,5 +263,28 @@ fn mixing_saturation_and_gains_match_the_core() {
         for (x, y) in a.k.iter().flatten().zip(b.k.iter().flatten()) {
             assert!((x - y).abs() <= 4.0 * f32::EPSILON * y.abs().max(1e-6), "{x} vs {y}");
         }
+    }
+}
+
+#[test]
+fn fit_rotor_is_the_core_fit() {
+    let m = reference::paper_rotor_model::<f32>().unwrap();
+    let samples: [StandSample; 9] = core::array::from_fn(|k| {
+        let u = -1.0 + 0.25 * k as f32;
+        let e = if k % 2 == 0 { 1e-3 } else { -1e-3 };
+        StandSample { command: u, thrust: m.thrust(u) + e, torque: m.drag_torque(u) - 0.02 * e }
+    });
+    let core_samples =
+        samples.map(|s| crate::rotor::StandSample { command: s.command, thrust: s.thrust, torque: s.torque });
+    let expected = crate::rotor::fit_rotor(&core_samples).unwrap();
+    let mut fit = RotorFit::default();
+    unsafe {
+        assert_eq!(rotormix_fit_rotor(samples.as_ptr(), samples.len() as u32, &mut fit), Status::Ok);
+        assert_eq!(fit.thrust.poly, from_core_quadratic(expected.thrust.poly));
+        assert_eq!(fit.torque.poly, from_core_quadratic(expected.torque.poly));
+        assert_eq!((fit.thrust.rms, fit.torque.max_abs), (expected.thrust.rms, expected.torque.max_abs));
+        assert_eq!(fit.thrust.samples, 9);
+        assert_eq!(rotormix_fit_rotor(samples.as_ptr(), 0, &mut fit), Status::NotEnoughSamples);
+        assert_eq!(rotormix_fit_rotor(null(), 3, &mut fit), Status::NullPointer);
     }
 }

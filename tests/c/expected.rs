@@ -133,6 +133,14 @@ fn main() {
         "EXP_NOT_MONOTONIC_STATUS",
         RotorModel::new(q([-1.0, 0.5, 1.0]), DragTorqueMap::Polynomial(q(torque)), -1.0, 1.0).map(|_| ()),
     );
+    // A thrust map that dips below its vertex (u* = 0.184) near idle: used on its increasing part.
+    let dip = [0.22725_f32, -0.08345, 0.03429];
+    o.a("IN_DIP_THRUST_POLY", &dip);
+    let dipped = RotorModel::on_increasing_part(q(dip), DragTorqueMap::ConstantKappa(0.006), 0.0, 1.0).unwrap();
+    o.a(
+        "EXP_DIP_LIMITS",
+        &[dipped.command_range().0, dipped.command_range().1, dipped.thrust_min(), dipped.thrust_max()],
+    );
     o.status(
         "EXP_BAD_KAPPA_STATUS",
         RotorModel::new(q(thrust), DragTorqueMap::ConstantKappa(-0.01), -1.0, 1.0).map(|_| ()),

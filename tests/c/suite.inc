@@ -104,7 +104,7 @@ static void test_layout(void) {
     CHECK(sizeof(rotormix_rotor_model) == 72 && sizeof(rotormix_rotor_set) == 152);
     CHECK(sizeof(rotormix_airframe) == 168 && sizeof(rotormix_mixer) == 104);
     CHECK(sizeof(rotormix_rate_controller) == 120 && sizeof(rotormix_torque_estimator) == 48);
-    CHECK(sizeof(rotormix_pipeline) == 648 && sizeof(rotormix_pipeline_config) == 584);
+    CHECK(sizeof(rotormix_pipeline) == 648 && sizeof(rotormix_pipeline_config) == 576);
     CHECK(sizeof(rotormix_pipeline_input) == 40 && sizeof(rotormix_pipeline_output) == 68);
     CHECK(sizeof(rotormix_status) == 4);
 }
@@ -217,7 +217,7 @@ static void test_rotor(void) {
     p = paper_params();
     p.thrust.k1 = NAN;
     CHECK_STATUS(rotormix_rotor_model_init(&narrow, &p), ROTORMIX_STATUS_NON_FINITE_PARAMETER);
-    /* Increasing, but f(u_min) == f(u_max) after f32 rounding: refused by the C layer. */
+    /* Increasing, but f(u_min) == f(u_max) after f32 rounding: an empty thrust range. */
     p = paper_params();
     p.thrust.k2 = 0.0f;
     p.thrust.k1 = 1e-30f;
@@ -228,6 +228,20 @@ static void test_rotor(void) {
     p = paper_params();
     p.torque_model = 7;
     CHECK_STATUS(rotormix_rotor_model_init(&narrow, &p), ROTORMIX_STATUS_INVALID_ARGUMENT);
+    /* A thrust map that dips below its vertex near idle is used on its increasing part, as a model
+     * file's is: the command range starts just above the vertex. */
+    p = paper_params();
+    p.thrust.k2 = IN_DIP_THRUST_POLY[0];
+    p.thrust.k1 = IN_DIP_THRUST_POLY[1];
+    p.thrust.k0 = IN_DIP_THRUST_POLY[2];
+    p.u_min = 0.0f;
+    p.torque_model = ROTORMIX_TORQUE_MODEL_CONSTANT_KAPPA;
+    p.kappa = 0.006f;
+    CHECK_STATUS(rotormix_rotor_model_init(&narrow, &p), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_rotor_model_limits(&narrow, &lim), ROTORMIX_STATUS_OK);
+    l4[0] = lim.u_min; l4[1] = lim.u_max; l4[2] = lim.f_min; l4[3] = lim.f_max;
+    CHECK_A(l4, EXP_DIP_LIMITS, 4);
+    CHECK(lim.u_min > 0.18f);
 
     /* NULL pointers, uninitialized objects and NaN inputs; the output is not written. */
     p = paper_params();
@@ -674,10 +688,8 @@ static void test_estimator(void) {
 }
 
 static void reference_config(rotormix_pipeline_config *c) {
-    int i;
     memset(c, 0, sizeof *c);
     c->mass = IN_MASS;
-    for (i = 0; i < 3; i++) c->inertia[i] = IN_INERTIA[i];
     c->airframe = g_frame; /* objects are copied by assignment */
     c->rotors = g_uniform;
     c->motor = g_motor;
@@ -787,9 +799,6 @@ static void test_pipeline(void) {
     bad = cfg;
     bad.mass = NAN;
     CHECK_STATUS(rotormix_pipeline_init(&q, &bad), ROTORMIX_STATUS_NON_FINITE_PARAMETER);
-    bad = cfg;
-    bad.inertia[2] = 1.0f;
-    CHECK_STATUS(rotormix_pipeline_init(&q, &bad), ROTORMIX_STATUS_INVALID_INERTIA);
     bad = cfg;
     bad.motor.alpha_up = 0.0f;
     CHECK_STATUS(rotormix_pipeline_init(&q, &bad), ROTORMIX_STATUS_INVALID_TIME_CONSTANT);

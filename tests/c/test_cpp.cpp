@@ -12,7 +12,7 @@ static_assert(std::is_standard_layout<rotormix_pipeline>::value && std::is_trivi
               "objects are plain storage, copyable by assignment or memcpy");
 static_assert(std::is_trivially_copyable<rotormix_pipeline_config>::value, "config is plain data");
 static_assert(sizeof(rotormix_pipeline) == 648 && alignof(rotormix_pipeline) == 8, "published pipeline storage");
-static_assert(sizeof(rotormix_pipeline_config) == 584 && alignof(rotormix_pipeline_config) == 8, "published config");
+static_assert(sizeof(rotormix_pipeline_config) == 576 && alignof(rotormix_pipeline_config) == 8, "published config");
 static_assert(sizeof(rotormix_rotor_model) == 72 && sizeof(rotormix_rotor_set) == 152, "published storage");
 static_assert(sizeof(rotormix_airframe) == 168 && sizeof(rotormix_mixer) == 104, "published storage");
 static_assert(sizeof(rotormix_rate_controller) == 120 && sizeof(rotormix_torque_estimator) == 48, "published storage");

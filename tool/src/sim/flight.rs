@@ -118,7 +118,6 @@ impl ControllerConfig {
         };
         let config = PipelineConfig {
             mass: v.mass,
-            inertia: v.inertia,
             airframe: v.airframe,
             rotors,
             motor: v.motor,

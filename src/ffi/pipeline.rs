@@ -1,0 +1,171 @@
+//! The whole low-level controller (sections II-V) in one call per tick.
+
+use super::airframe::from_core_wrench;
+use super::rate_control::to_core_setpoint;
+use super::saturation::to_core_saturation;
+use super::*;
+use crate::pipeline as pl;
+
+/// The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
+/// commands, with its torque-estimator state. Opaque storage: initialize with
+/// `rotormix_pipeline_init`.
+#[repr(C)]
+pub struct Pipeline {
+    _tag: u64,
+    _data: [u64; 80],
+}
+
+/// Everything a pipeline needs; `rotormix_pipeline_init` validates it.
+#[repr(C)]
+pub struct PipelineConfig {
+    /// Vehicle mass m, kg.
+    pub mass: f32,
+    /// Geometry (initialized object, copied).
+    pub airframe: Airframe,
+    /// Rotors (initialized object, copied).
+    pub rotors: RotorSet,
+    /// Motor time constants for the torque estimator (eq. 7).
+    pub motor: MotorTimeConstants,
+    /// Control period, s.
+    pub sample_time: f32,
+    /// Body-rate controller (initialized object, copied).
+    pub controller: RateController,
+    /// Thrust mixer (initialized object, copied).
+    pub mixer: Mixer,
+    /// Saturation scheme.
+    pub saturation: SaturationConfig,
+}
+
+/// One control tick's inputs.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct PipelineInput {
+    /// omega_des and its derivative from the high-level controller, body frame.
+    pub setpoint: RateSetpoint,
+    /// Desired mass-normalized collective thrust c_des, m/s^2.
+    pub collective_thrust: f32,
+    /// Measured body rates (gyro), rad/s.
+    pub rate: [f32; 3],
+}
+
+/// One control tick's outputs.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct PipelineOutput {
+    /// Motor commands u_i in [u_min, u_max], always finite. On NON_FINITE_INPUT: the safe
+    /// commands (the last valid ones; u_min before the first valid tick).
+    pub commands: [f32; 4],
+    /// The rotor thrusts the commands are meant to produce, N (0 on a fault).
+    pub thrusts: [f32; 4],
+    /// The mixer inputs: eta_des (N m) from the rate controller and m c_des (N) (0 on a fault).
+    pub desired: Wrench,
+    /// The wrench the thrusts achieve (kappa of the mix), N m and N (0 on a fault).
+    pub achieved: Wrench,
+    /// `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0 on a fault).
+    pub stages: u8,
+    /// Mixer iterations run (0 on a fault).
+    pub iterations: u8,
+}
+
+opaque!(Pipeline, pl::Pipeline<f32>, 0x524d_5049_5045_4c07);
+
+/// Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
+/// (m g / 4 per rotor) and the safe commands at u_min. The objects inside `config` are copied.
+///
+/// Errors: NULL_POINTER; NOT_INITIALIZED (an object inside config); INVALID_ARGUMENT (unknown
+/// saturation scheme); NON_FINITE_PARAMETER; INVALID_MASS; INVALID_TIME_CONSTANT;
+/// INVALID_SAMPLE_TIME; INVALID_ASSURED_YAW_TORQUE.
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_pipeline_init(pipeline: *mut Pipeline, config: *const PipelineConfig) -> Status {
+    let Ok(c) = read(config) else {
+        return Status::NullPointer;
+    };
+    init(pipeline, || {
+        let config = pl::PipelineConfig {
+            mass: c.mass,
+            airframe: *get(&c.airframe)?,
+            rotors: *get(&c.rotors)?,
+            motor: to_core_motor(&c.motor)?,
+            sample_time: c.sample_time,
+            controller: *get(&c.controller)?,
+            mixer: *get(&c.mixer)?,
+            saturation: to_core_saturation(&c.saturation)?,
+        };
+        pl::Pipeline::new(config).map_err(core_err)
+    })
+}
+
+/// One control tick: rate controller (eq. 12) -> mixer (eq. 13) -> Algorithm 1 -> motor commands
+/// u_i = u(f_i / gamma_i). Advances the torque estimator.
+///
+/// Fault behaviour: on non-finite inputs (or a non-finite result) it returns NON_FINITE_INPUT and
+/// writes the safe commands (the last valid commands; u_min before the first valid tick) to
+/// `output->commands`, zeroes the other output fields and leaves the estimator untouched. Motor
+/// commands are always finite and inside [u_min, u_max].
+///
+/// Errors: NULL_POINTER (pipeline or output NULL: nothing written; input NULL: the safe commands
+/// are written as for a fault); NOT_INITIALIZED; NON_FINITE_INPUT.
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_pipeline_step(
+    pipeline: *mut Pipeline,
+    input: *const PipelineInput,
+    output: *mut PipelineOutput,
+) -> Status {
+    run(|| {
+        let p = get_mut(pipeline)?;
+        let o = out(output)?;
+        let (i, null_input) = match read(input) {
+            Ok(i) => (*i, false),
+            // A NaN input takes the core's fault path: the safe commands, the state untouched.
+            Err(_) => (PipelineInput { collective_thrust: f32::NAN, ..PipelineInput::default() }, true),
+        };
+        let core_input = pl::PipelineInput {
+            setpoint: to_core_setpoint(&i.setpoint),
+            collective_thrust: i.collective_thrust,
+            rate: vec3(i.rate),
+        };
+        match p.step(&core_input) {
+            Ok(r) => {
+                o.write(PipelineOutput {
+                    commands: r.commands,
+                    thrusts: r.thrusts,
+                    desired: from_core_wrench(&r.desired),
+                    achieved: from_core_wrench(&r.achieved),
+                    stages: r.stages.0,
+                    iterations: r.iterations,
+                });
+                Ok(())
+            }
+            Err(fault) => {
+                o.write(PipelineOutput { commands: fault.commands, ..PipelineOutput::default() });
+                Err(if null_input { Status::NullPointer } else { fault.error.into() })
+            }
+        }
+    })
+}
+
+/// Restarts the torque estimate from 4 rotor thrusts (N), e.g. after the motors were off.
+///
+/// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_pipeline_reset(pipeline: *mut Pipeline, thrusts: *const f32) -> Status {
+    run(|| {
+        let p = get_mut(pipeline)?;
+        let f = read_array::<4>(thrusts)?;
+        input_finite(&f)?;
+        p.reset(f);
+        Ok(())
+    })
+}
+
+/// The torque estimator's current thrust estimates (4 values, N).
+///
+/// Errors: NULL_POINTER; NOT_INITIALIZED.
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_pipeline_estimated_thrusts(pipeline: *const Pipeline, thrusts: *mut f32) -> Status {
+    run(|| {
+        let p = get(pipeline)?;
+        out(thrusts)?.cast::<[f32; 4]>().write(*p.estimator().thrusts());
+        Ok(())
+    })
+}
