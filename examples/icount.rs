@@ -46,13 +46,26 @@ const KERNELS: &[&str] = &[
     "pipeline/ffi_step/fig9",
     "lqr/gain_continuous",
     "lqr/gain_discrete_1ms",
+    "hotpath/rust/const/unsat",
+    "hotpath/rust/const/sat",
+    "hotpath/rust/kappa/unsat",
+    "hotpath/rust/kappa/sat",
+    #[cfg(feature = "ffi")]
+    "hotpath/c/const/unsat",
+    #[cfg(feature = "ffi")]
+    "hotpath/c/const/sat",
+    #[cfg(feature = "ffi")]
+    "hotpath/c/kappa/unsat",
+    #[cfg(feature = "ffi")]
+    "hotpath/c/kappa/sat",
 ];
 
-/// Calls `f` on the table's entries in turn, `calls` times; the same loop as the criterion suite.
+/// Calls `f` on the table's entries in turn, `calls` times; the same loop as the criterion suite
+/// (`N` is a power of two).
 #[inline(never)]
-fn cycle<X, R>(calls: usize, table: &[X; TABLE], mut f: impl FnMut(&X) -> R) {
+fn cycle<X, R, const N: usize>(calls: usize, table: &[X; N], mut f: impl FnMut(&X) -> R) {
     for i in 0..calls {
-        black_box(f(black_box(&table[i & (TABLE - 1)])));
+        black_box(f(black_box(&table[i & (N - 1)])));
     }
 }
 
@@ -131,7 +144,48 @@ fn run<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
                 }
             })
         }
+        k if k.starts_with("hotpath/") => hotpath::<T>(k, calls)?,
         other => return Err(format!("unknown kernel {other:?}; `list` shows them")),
+    }
+    Ok(())
+}
+
+/// `hotpath/{rust,c}/{const,kappa}/{unsat,sat}`: one allocation (mixer, Algorithm 1, commands) per
+/// call on the PX4-comparison setup (`common::hotpath`), through the Rust API or the one C call
+/// (f32 only).
+fn hotpath<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
+    use common::hotpath::{allocator, demands, Kappa};
+    if core::any::type_name::<T>() != "f32" {
+        return Err("the hot-path comparison is f32 only".into());
+    }
+    let parts: Vec<&str> = kernel.split('/').collect();
+    let kappa = Kappa::ALL.into_iter().find(|k| parts.get(2) == Some(&k.name())).ok_or(kernel)?;
+    let set = match parts.get(3) {
+        Some(&"unsat") => 0,
+        Some(&"sat") => 1,
+        _ => return Err(kernel.into()),
+    };
+    let table = demands()[set];
+    // The allocator is black_box'ed on every call, as a control loop's state is between ticks, so
+    // that nothing of a call is hoisted out of the loop; the C function is called through a
+    // black_box'ed pointer, as a C caller calls it (never inlined).
+    match parts.get(1) {
+        Some(&"rust") => {
+            let a = allocator(kappa);
+            cycle(calls, &table, |w| black_box(&a).allocate(w));
+        }
+        #[cfg(feature = "ffi")]
+        Some(&"c") => {
+            let table = table.map(|w| common::c_abi::wrench(&w));
+            let allocate = black_box(rotormix::ffi::rotormix_allocate as common::c_abi::AllocateFn);
+            // SAFETY: the allocator is initialized before use; all pointers are to live locals.
+            unsafe {
+                let a = common::c_abi::allocator(kappa);
+                let mut out = rotormix::ffi::Allocation::default();
+                cycle(calls, &table, |w| allocate(black_box(&a), w, &mut out));
+            }
+        }
+        _ => return Err(kernel.into()),
     }
     Ok(())
 }

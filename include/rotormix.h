@@ -239,6 +239,40 @@ typedef uint32_t rotormix_gain_synthesis;
 #endif // __cplusplus
 
 /**
+ * The hot-path form of kappa(f) (the `form` field of `rotormix_kappa_fit`; see
+ * `rotormix::rotor::kappa`).
+ */
+enum rotormix_kappa_fit_form
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * The constant-kappa model.
+   */
+  ROTORMIX_KAPPA_FIT_FORM_CONSTANT = 0,
+  /**
+   * One polynomial in f over the thrust range (eq. 5f).
+   */
+  ROTORMIX_KAPPA_FIT_FORM_POLYNOMIAL = 1,
+  /**
+   * Degree-4 polynomials on intervals graded towards the thrust map's vertex (eq. 5s).
+   */
+  ROTORMIX_KAPPA_FIT_FORM_SEGMENTED = 2,
+  /**
+   * Eq. (5) itself: no fit met the tolerance of 1e-6.
+   */
+  ROTORMIX_KAPPA_FIT_FORM_EXACT = 3,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum rotormix_kappa_fit_form rotormix_kappa_fit_form;
+#else
+typedef uint32_t rotormix_kappa_fit_form;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
  * Rotor geometry and drag-torque directions (eqs. 1-2). Opaque storage: initialize with
  * `rotormix_airframe_init_quad_x` or `rotormix_airframe_init_rotors`.
  */
@@ -306,7 +340,7 @@ typedef struct rotormix_mixer {
  */
 typedef struct rotormix_rotor_set {
   uint64_t _tag;
-  uint64_t _data[18];
+  uint64_t _data[159];
 } rotormix_rotor_set;
 
 /**
@@ -352,7 +386,7 @@ typedef struct rotormix_mixer_output {
  */
 typedef struct rotormix_pipeline {
   uint64_t _tag;
-  uint64_t _data[80];
+  uint64_t _data[207];
 } rotormix_pipeline;
 
 /**
@@ -494,6 +528,46 @@ typedef struct rotormix_pipeline_output {
 } rotormix_pipeline_output;
 
 /**
+ * Control allocation in one call per tick: desired wrench -> thrust mixer (eq. 13) -> Algorithm 1
+ * -> motor commands, for a flight stack with its own rate controller. Opaque storage: initialize
+ * with `rotormix_allocator_init`.
+ */
+typedef struct rotormix_allocator {
+  uint64_t _tag;
+  uint64_t _data[191];
+} rotormix_allocator;
+
+/**
+ * What one allocation produced (`rotormix_allocate`).
+ */
+typedef struct rotormix_allocation {
+  /**
+   * Motor commands u_i in [u_min, u_max], finite.
+   */
+  float commands[4];
+  /**
+   * The rotor thrusts the commands are meant to produce, N.
+   */
+  float thrusts[4];
+  /**
+   * The wrench the thrusts achieve (kappa of the mix), N m and N.
+   */
+  struct rotormix_wrench achieved;
+  /**
+   * What the saturation gave up: desired minus achieved wrench, N m and N.
+   */
+  struct rotormix_wrench unallocated;
+  /**
+   * `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0: the mix was feasible).
+   */
+  uint8_t stages;
+  /**
+   * Mixer iterations run.
+   */
+  uint8_t iterations;
+} rotormix_allocation;
+
+/**
  * The rotor-thrust and torque estimator of eq. (7) (section III). Opaque storage: initialize with
  * `rotormix_torque_estimator_init`.
  */
@@ -508,7 +582,7 @@ typedef struct rotormix_torque_estimator {
  */
 typedef struct rotormix_rotor_model {
   uint64_t _tag;
-  uint64_t _data[8];
+  uint64_t _data[127];
 } rotormix_rotor_model;
 
 /**
@@ -581,6 +655,25 @@ typedef struct rotormix_rotor_limits {
    */
   float f_max;
 } rotormix_rotor_limits;
+
+/**
+ * The hot-path form of kappa(f) of a rotor model and its stated error.
+ */
+typedef struct rotormix_kappa_fit {
+  /**
+   * A `rotormix_kappa_fit_form` value.
+   */
+  uint32_t form;
+  /**
+   * The polynomial's degree (POLYNOMIAL) or the number of intervals (SEGMENTED); else 0.
+   */
+  uint32_t pieces;
+  /**
+   * The stated maximum relative error |kappa_fit(f) - kappa(f)| / kappa(f) against eq. (5) over
+   * the thrust range (0 for CONSTANT and EXACT).
+   */
+  float max_error;
+} rotormix_kappa_fit;
 
 /**
  * One thrust-stand measurement (the paper's Figs. 3-4).
@@ -810,6 +903,30 @@ rotormix_status rotormix_pipeline_estimated_thrusts(const struct rotormix_pipeli
                                                     float *thrusts);
 
 /**
+ * Initializes `allocator` from initialized objects (copied) and a saturation scheme.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (airframe, rotors or mixer); INVALID_ARGUMENT (unknown
+ * saturation scheme); NON_FINITE_PARAMETER / INVALID_ASSURED_YAW_TORQUE (assured yaw torque NaN or
+ * < 0).
+ */
+rotormix_status rotormix_allocator_init(struct rotormix_allocator *allocator,
+                                        const struct rotormix_airframe *airframe,
+                                        const struct rotormix_rotor_set *rotors,
+                                        const struct rotormix_mixer *mixer,
+                                        const struct rotormix_saturation_config *saturation);
+
+/**
+ * Allocates the desired wrench (body torque N m, collective thrust N) in one call: thrust mixer
+ * (eq. 13), Algorithm 1 (section V), motor commands u_i = u(f_i / gamma_i). `allocation` gets the
+ * commands, the thrusts, the achieved and the unallocated wrench and the stages that acted.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (the desired wrench; nothing is written).
+ */
+rotormix_status rotormix_allocate(const struct rotormix_allocator *allocator,
+                                  const struct rotormix_wrench *desired,
+                                  struct rotormix_allocation *allocation);
+
+/**
  * The LQR body-rate controller of eq. (12), with K_lqr synthesized from J (3 values, kg m^2), the
  * mean of the motor time constants (eq. 8) and the weights (10). `synthesis` is a
  * `rotormix_gain_synthesis` value; `sample_time` (s) is used by DISCRETE only.
@@ -988,6 +1105,24 @@ rotormix_status rotormix_rotor_command(const struct rotormix_rotor_model *model,
 rotormix_status rotormix_rotor_kappa(const struct rotormix_rotor_model *model,
                                      float f,
                                      float *kappa);
+
+/**
+ * kappa(f) as the mixer evaluates it, m: the model's fit (within its stated error of eq. 5, see
+ * `rotormix_rotor_model_kappa_fit`), held constant below max(f_min, 2 % f_max) and above f_max.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_fitted_kappa(const struct rotormix_rotor_model *model,
+                                            float f,
+                                            float *kappa);
+
+/**
+ * Which form of kappa(f) the mixer uses for this model, and its stated error against eq. (5).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_rotor_model_kappa_fit(const struct rotormix_rotor_model *model,
+                                               struct rotormix_kappa_fit *fit);
 
 /**
  * Fits f(u) (eq. 3) and tau(u) (eq. 4) to `count` thrust-stand samples by least squares (the

@@ -5,6 +5,7 @@
 #   scripts/icount.sh                 # all kernels, f32 and f64
 #   scripts/icount.sh pipeline/       # kernels whose name contains "pipeline/"
 #   TYPES=f32 scripts/icount.sh mixer # f32 only
+#   TYPES=f32 scripts/icount.sh hotpath   # the PX4-comparison setup: hotpath/{rust,c}/{const,kappa}/{unsat,sat}
 #
 # Method: `examples/icount.rs` runs one kernel on the same input tables as `benches/core.rs`, in
 # the same black_box'ed cycling loop. Each kernel runs twice under callgrind, with N1 and N2 calls
@@ -47,7 +48,8 @@ printf '\n'
 "$BIN" list | grep -v '^noop$' | grep -F -- "$FILTER" | while read -r kernel; do
     printf '%-48s' "$kernel"
     for ty in $TYPES; do
-        if [[ "$kernel" == *ffi_step* && "$ty" == f64 ]]; then printf '%12s %10s' "-" "-"; continue; fi
+        # The C ABI and the PX4-comparison setup are f32 only.
+        if [[ ( "$kernel" == *ffi_step* || "$kernel" == hotpath/* ) && "$ty" == f64 ]]; then printf '%12s %10s' "-" "-"; continue; fi
         gross=$(per_call "$kernel" "$ty")
         net=$(awk -v g="$gross" -v n="${NOOP[$ty]}" 'BEGIN { printf "%.0f", g - n }')
         printf '%12s %10s' "$gross" "$net"

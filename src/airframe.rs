@@ -14,7 +14,7 @@
 
 use crate::error::{check_finite, Error};
 use crate::rotor::ROTORS;
-use crate::scalar::sum4;
+use crate::scalar::lanes::Lanes;
 use crate::Real;
 use nalgebra::{Matrix3, Matrix3x4, Matrix4, Vector3};
 
@@ -42,14 +42,18 @@ impl<T: Real> Wrench<T> {
 /// The geometry of a quadrotor and the structure of its allocation, precomputed once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Airframe<T: Real> {
-    positions: [[T; 2]; ROTORS],
+    /// Rotor positions x_i and y_i, m (four rotors side by side, as the hot path reads them).
+    x: [T; ROTORS],
+    y: [T; ROTORS],
     directions: [T; ROTORS],
-    /// Particular solution map: f_p = P [η_x, η_y, F] (minimum-norm, 4×3).
-    particular: [[T; 3]; ROTORS],
+    /// Particular solution map f_p = P [η_x, η_y, F] (minimum-norm, 4×3), by columns.
+    particular: [[T; ROTORS]; 3],
     /// Null vector n of the roll, pitch and thrust rows, signed so that s_i n_i > 0.
     null: [T; ROTORS],
     /// s_i n_i: the yaw row's weights on λ (times κ_i).
     yaw_null: [T; ROTORS],
+    /// 1 / n_i (every n_i is nonzero, since s_i n_i > 0).
+    inv_null: [T; ROTORS],
 }
 
 impl<T: Real> Airframe<T> {
@@ -95,16 +99,18 @@ impl<T: Real> Airframe<T> {
         }
         let bbt: Matrix3<T> = b * b.transpose();
         let p = b.transpose() * bbt.try_inverse().ok_or(Error::InvalidGeometry)?;
-        let particular: [[T; 3]; ROTORS] = core::array::from_fn(|i| [p[(i, 0)], p[(i, 1)], p[(i, 2)]]);
-        if particular.iter().any(|row| row[2] <= T::zero()) {
+        let particular: [[T; ROTORS]; 3] = core::array::from_fn(|c| core::array::from_fn(|i| p[(i, c)]));
+        if particular[2].iter().any(|&p| p <= T::zero()) {
             return Err(Error::InvalidGeometry);
         }
-        Ok(Self { positions, directions, particular, null, yaw_null })
+        let inv_null = null.map(|v| T::one() / v);
+        let (x, y) = (positions.map(|p| p[0]), positions.map(|p| p[1]));
+        Ok(Self { x, y, directions, particular, null, yaw_null, inv_null })
     }
 
     /// Rotor positions (x_i, y_i), m, body frame.
-    pub fn positions(&self) -> &[[T; 2]; ROTORS] {
-        &self.positions
+    pub fn positions(&self) -> [[T; 2]; ROTORS] {
+        core::array::from_fn(|i| [self.x[i], self.y[i]])
     }
 
     /// Drag-torque directions s_i (±1) of eq. (1).
@@ -116,8 +122,8 @@ impl<T: Real> Airframe<T> {
     /// η_z and F, so that `[η; F] = A(κ) f`.
     pub fn allocation(&self, kappa: &[T; ROTORS]) -> Matrix4<T> {
         Matrix4::from_fn(|r, c| match r {
-            0 => self.positions[c][1],
-            1 => -self.positions[c][0],
+            0 => self.y[c],
+            1 => -self.x[c],
             2 => self.directions[c] * kappa[c],
             _ => T::one(),
         })
@@ -126,15 +132,10 @@ impl<T: Real> Airframe<T> {
     /// The wrench that thrusts `f_i` (N) produce with coefficients κ_i (m), eqs. (1)–(2).
     #[inline]
     pub fn wrench(&self, thrusts: &[T; ROTORS], kappa: &[T; ROTORS]) -> Wrench<T> {
-        let (mut tx, mut ty, mut tz, mut f) = (T::zero(), T::zero(), T::zero(), T::zero());
-        for i in 0..ROTORS {
-            let fi = thrusts[i];
-            tx += self.positions[i][1] * fi;
-            ty -= self.positions[i][0] * fi;
-            tz += self.directions[i] * kappa[i] * fi;
-            f += fi;
-        }
-        Wrench::new(Vector3::new(tx, ty, tz), f)
+        let f = T::X4::load(thrusts);
+        let (x, y, s) = (T::X4::load(&self.x), T::X4::load(&self.y), T::X4::load(&self.directions));
+        let w = T::X4::sums(y * f, -(x * f), s * T::X4::load(kappa) * f, f).store();
+        Wrench::new(Vector3::new(w[0], w[1], w[2]), w[3])
     }
 
     /// Yaw torque η_z = Σ s_i κ_i f_i (N m), the third row of eq. (1).
@@ -146,10 +147,15 @@ impl<T: Real> Airframe<T> {
     /// The particular solution f_p = P [η_x, η_y, F] of the roll, pitch and thrust rows (N).
     #[inline(always)]
     pub(crate) fn particular(&self, w: &Wrench<T>) -> [T; ROTORS] {
-        core::array::from_fn(|i| {
-            let p = &self.particular[i];
-            p[0] * w.torque.x + p[1] * w.torque.y + p[2] * w.collective_thrust
-        })
+        let (p, s) = (&self.particular, T::X4::splat);
+        let (px, py, pf) = (T::X4::load(&p[0]), T::X4::load(&p[1]), T::X4::load(&p[2]));
+        (px * s(w.torque.x) + py * s(w.torque.y) + pf * s(w.collective_thrust)).store()
+    }
+
+    /// f_p + λ n (N).
+    #[inline(always)]
+    pub(crate) fn along_null(&self, fp: &[T; ROTORS], lambda: T) -> [T; ROTORS] {
+        (T::X4::load(fp) + T::X4::splat(lambda) * T::X4::load(&self.null)).store()
     }
 
     /// The null vector n (the yaw direction of thrust space, roll, pitch and F unchanged).
@@ -158,12 +164,29 @@ impl<T: Real> Airframe<T> {
         &self.null
     }
 
+    /// The yaw row's weights on λ, s_i n_i (each > 0).
+    #[inline(always)]
+    pub(crate) fn yaw_null(&self) -> &[T; ROTORS] {
+        &self.yaw_null
+    }
+
+    /// The λ interval on which every f_p,i + λ n_i lies in `[lower_i, upper_i]` (empty, lower end
+    /// above upper end, when there is none). For a NaN f_p,i the ends are not reliable (a NaN
+    /// thrust is clipped by Algorithm 1's last stage).
+    #[inline(always)]
+    pub(crate) fn null_interval(&self, fp: &[T; ROTORS], lower: &[T; ROTORS], upper: &[T; ROTORS]) -> (T, T) {
+        let (fp, inv) = (T::X4::load(fp), T::X4::load(&self.inv_null));
+        let a = (T::X4::load(lower) - fp) * inv;
+        let b = (T::X4::load(upper) - fp) * inv;
+        (a.min(b).max_lane(), a.max(b).min_lane())
+    }
+
     /// Per rotor, the change of f_i per newton of collective thrust with roll and pitch kept
     /// (the column of P for F): the direction of Algorithm 1's collective-thrust shift, 1/4 each for
     /// a symmetric quad X.
     #[inline(always)]
     pub(crate) fn thrust_direction(&self, i: usize) -> T {
-        self.particular[i][2]
+        self.particular[2][i]
     }
 
     /// The yaw torque along the line f_p + λ n is `c0 + λ d` with c0 = Σ s_i κ_i f_p,i and
@@ -173,9 +196,9 @@ impl<T: Real> Airframe<T> {
     /// computed once, and summed pairwise so that the four products reduce as a tree.
     #[inline(always)]
     pub(crate) fn yaw_line(&self, fp: &[T; ROTORS], kappa: &[T; ROTORS]) -> (T, T) {
-        let c0 = sum4(core::array::from_fn(|i| kappa[i] * (self.directions[i] * fp[i])));
-        let d = sum4(core::array::from_fn(|i| kappa[i] * self.yaw_null[i]));
-        (c0, d)
+        let k = T::X4::load(kappa);
+        let sfp = T::X4::load(&self.directions) * T::X4::load(fp);
+        T::X4::sum2(k * sfp, k * T::X4::load(&self.yaw_null))
     }
 }
 
@@ -248,8 +271,8 @@ mod tests {
         assert_eq!(Airframe::from_rotors(line, [1.0, -1.0, 1.0, -1.0]), Err(Error::InvalidGeometry));
         // Same spin direction on adjacent rotors of a quad X: yaw and roll couple, no yaw authority.
         let x = Airframe::quad_x(0.2_f64).unwrap();
-        assert_eq!(Airframe::from_rotors(*x.positions(), [1.0, 1.0, -1.0, -1.0]), Err(Error::InvalidGeometry));
-        assert_eq!(Airframe::from_rotors(*x.positions(), [1.0, 2.0, -1.0, -1.0]), Err(Error::InvalidGeometry));
+        assert_eq!(Airframe::from_rotors(x.positions(), [1.0, 1.0, -1.0, -1.0]), Err(Error::InvalidGeometry));
+        assert_eq!(Airframe::from_rotors(x.positions(), [1.0, 2.0, -1.0, -1.0]), Err(Error::InvalidGeometry));
         assert_eq!(Airframe::quad_x(0.0_f64), Err(Error::InvalidGeometry));
         assert_eq!(Airframe::quad_x(f64::NAN), Err(Error::NonFiniteParameter));
     }

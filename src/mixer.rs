@@ -8,10 +8,21 @@
 //! The solve uses the split of [`crate::airframe`]: the roll, pitch and thrust rows do not involve
 //! κ, so their particular solution f_p is computed once per call, and each iteration only sets the
 //! multiple λ of the null vector from the yaw row: λ = (η_z − Σ s_i κ_i f_p,i) / Σ s_i κ_i n_i.
+//!
+//! κ is the hot-path form of eq. (5), the rotor model's [`crate::rotor::kappa::KappaFit`] (within its
+//! stated error of eq. 5; eq. 5 itself where no fit met the tolerance). Along the line f_p + λ n
+//! the fit's polynomial form (eq. 5f) makes both sums polynomials in λ,
+//! Σ s_i κ_i f_p,i = C(λ) and Σ s_i κ_i n_i = D(λ) (eq. 13λ), whose coefficients are computed once
+//! per call; every iteration after the first is then λ ← (η_z − C(λ)) / D(λ), one scalar division,
+//! as long as no rotor's κ is held at a limit (else that iteration evaluates κ rotor by rotor).
+//! Whether a solution saturates is λ leaving the interval on which every f_i is within its
+//! limits, also computed once per call. [`MixerOutput::achieved`] uses eq. (5) itself.
 
 use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
-use crate::rotor::{RotorSet, ROTORS};
+use crate::rotor::kappa::{horner, COEFFS};
+use crate::rotor::{KappaJob, RotorSet, ROTORS};
+use crate::scalar::lanes::Lanes;
 use crate::Real;
 use nalgebra::{Matrix4, Vector4};
 
@@ -35,12 +46,12 @@ pub struct Mix<T: Real> {
     pub iterations: u8,
 }
 
-/// A mix and the wrench its thrusts actually achieve, with κ evaluated at those thrusts (eq. 5).
+/// A mix and the wrench its thrusts actually achieve, with κ evaluated at those thrusts by eq. (5).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MixerOutput<T: Real> {
     /// The mix.
     pub mix: Mix<T>,
-    /// The wrench of eqs. (1)–(2) at the mixed thrusts with κ_i = κ(f_i).
+    /// The wrench of eqs. (1)–(2) at the mixed thrusts with κ_i = κ(f_i) of eq. (5).
     pub achieved: Wrench<T>,
 }
 
@@ -53,18 +64,11 @@ pub(crate) fn thrusts_for_yaw<T: Real>(
     yaw: T,
 ) -> [T; ROTORS] {
     let (c0, d) = frame.yaw_line(fp, kappa);
-    along_null(frame, fp, (yaw - c0) / d)
-}
-
-/// f_p + λ n.
-#[inline(always)]
-pub(crate) fn along_null<T: Real>(frame: &Airframe<T>, fp: &[T; ROTORS], lambda: T) -> [T; ROTORS] {
-    let n = frame.null();
-    core::array::from_fn(|i| fp[i] + lambda * n[i])
+    frame.along_null(fp, (yaw - c0) / d)
 }
 
 fn achieved<T: Real>(frame: &Airframe<T>, rotors: &RotorSet<T>, mix: Mix<T>) -> MixerOutput<T> {
-    MixerOutput { mix, achieved: frame.wrench(&mix.thrusts, &rotors.kappa(&mix.thrusts)) }
+    MixerOutput { mix, achieved: frame.wrench(&mix.thrusts, &rotors.kappa_exact(&mix.thrusts)) }
 }
 
 /// The one-shot mixer: κ constant for all rotors, the inverse of A(κ) of eqs. (1)–(2) precomputed.
@@ -148,25 +152,129 @@ impl IterativeMixer {
     /// Solves (1)–(2) iteratively for the desired wrench `w` (torque N m, collective thrust N).
     #[inline]
     pub fn solve<T: Real>(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, w: &Wrench<T>) -> Mix<T> {
-        let fp = frame.particular(w);
-        // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
-        let mut thrusts = [w.collective_thrust * T::lit(0.25); ROTORS];
-        let mut kappa = [T::zero(); ROTORS];
-        let mut done = 0;
-        while done < self.iterations {
-            kappa = rotors.kappa(&thrusts);
-            thrusts = thrusts_for_yaw(frame, &fp, &kappa, w.torque.z);
-            done += 1;
-            if self.stop_when_saturated && rotors.saturated(&thrusts) {
-                break;
+        struct Solve<'a, T: Real>(&'a IterativeMixer, &'a Airframe<T>, &'a RotorSet<T>, &'a Wrench<T>);
+        impl<T: Real> KappaJob<T> for Solve<'_, T> {
+            type Output = Mix<T>;
+            fn run(self, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> Mix<T> {
+                self.0.iterate::<T, 1, false>(self.1, self.2, self.3, kappa)
+            }
+            fn run_polynomial<const D: usize>(self) -> Mix<T> {
+                let rotors = self.2;
+                self.0.iterate::<T, D, true>(self.1, rotors, self.3, |f| rotors.polynomial_kappa::<D>(f))
             }
         }
-        Mix { thrusts, kappa, particular: fp, iterations: done }
+        rotors.with_kappa(Solve(self, frame, rotors, w))
+    }
+
+    /// The iteration of section IV with the four-rotor κ `kappa`; with `POLY` that κ is eq. (5f) of
+    /// degree `D` and the iterations along the null line use eq. (13λ).
+    #[inline(always)]
+    fn iterate<T: Real, const D: usize, const POLY: bool>(
+        &self,
+        frame: &Airframe<T>,
+        rotors: &RotorSet<T>,
+        w: &Wrench<T>,
+        kappa_of: impl Fn(&[T; ROTORS]) -> [T; ROTORS],
+    ) -> Mix<T> {
+        let fp = frame.particular(w);
+        let yaw = w.torque.z;
+        let feasible = frame.null_interval(&fp, rotors.lower(), rotors.upper());
+        let within = |l: T, (lo, hi): (T, T)| lo <= l && l <= hi;
+        // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
+        let mut kappa = kappa_of(&[w.collective_thrust * T::lit(0.25); ROTORS]);
+        let (c0, d) = frame.yaw_line(&fp, &kappa);
+        let mut lambda = (yaw - c0) / d;
+        let mut done = 1;
+        // Eq. (13λ), built at the first iteration along the line that can use it; and the λ at
+        // which the κ of the last solve is still to be evaluated (it used eq. 13λ).
+        let mut line: Option<(LinePolynomial<T>, (T, T))> = None;
+        let mut kappa_at = None;
+        while done < self.iterations && !(self.stop_when_saturated && !within(lambda, feasible)) {
+            let poly = if POLY {
+                let (p, unclamped) = *line.get_or_insert_with(|| LinePolynomial::new::<D>(frame, rotors, &fp));
+                within(lambda, unclamped).then_some(p)
+            } else {
+                None
+            };
+            let (c0, d) = match poly {
+                Some(p) => {
+                    kappa_at = Some(lambda);
+                    p.at::<D>(lambda)
+                }
+                None => {
+                    kappa_at = None;
+                    kappa = kappa_of(&frame.along_null(&fp, lambda));
+                    frame.yaw_line(&fp, &kappa)
+                }
+            };
+            lambda = (yaw - c0) / d;
+            done += 1;
+        }
+        if let Some(l) = kappa_at {
+            kappa = kappa_of(&frame.along_null(&fp, l));
+        }
+        Mix { thrusts: frame.along_null(&fp, lambda), kappa, particular: fp, iterations: done }
     }
 
     /// The mix and the wrench it actually achieves with κ evaluated at the final thrusts.
     pub fn mix<T: Real>(&self, frame: &Airframe<T>, rotors: &RotorSet<T>, w: &Wrench<T>) -> MixerOutput<T> {
         achieved(frame, rotors, self.solve(frame, rotors, w))
+    }
+}
+
+/// Eq. (13λ): the yaw line's sums along f_p + λ n as polynomials in λ,
+/// C(λ) = Σ s_i κ_i(f_p,i + λ n_i) f_p,i and D(λ) = Σ s_i κ_i(f_p,i + λ n_i) n_i, for the polynomial
+/// κ fit (eq. 5f), valid while no κ_i is held at a limit.
+#[derive(Clone, Copy, Debug)]
+struct LinePolynomial<T> {
+    c: [T; COEFFS],
+    d: [T; COEFFS],
+}
+
+impl<T: Real> LinePolynomial<T> {
+    /// The coefficients for the particular solution `fp`, and the λ interval on which every rotor's
+    /// κ_i is its polynomial (no clamp).
+    #[inline(always)]
+    fn new<const D: usize>(frame: &Airframe<T>, rotors: &RotorSet<T>, fp: &[T; ROTORS]) -> (Self, (T, T)) {
+        let (a, lower, upper) = rotors.kappa_polynomial();
+        let l = T::X4::load;
+        let (x, n) = (l(fp), l(frame.null()));
+        // Per rotor, κ_i(f_p,i + λ n_i) = Σ_m b_m λ^m: the Taylor coefficients of κ_i at f_p,i
+        // (repeated synthetic division), times n_i^m.
+        let mut b: [T::X4; COEFFS] = core::array::from_fn(|k| l(&a[k]));
+        for m in 0..D {
+            for k in (m..D).rev() {
+                b[k] = b[k] + x * b[k + 1];
+            }
+        }
+        let mut scale = T::X4::splat(T::one());
+        for bm in b.iter_mut().take(D + 1) {
+            *bm = *bm * scale;
+            scale = scale * n;
+        }
+        // C_m = Σ_i s_i f_p,i b_m,i and D_m = Σ_i s_i n_i b_m,i, two m at a time.
+        let (w, v) = (l(frame.directions()) * x, l(frame.yaw_null()));
+        let (mut c, mut d) = ([T::zero(); COEFFS], [T::zero(); COEFFS]);
+        let zero = T::X4::splat(T::zero());
+        let mut m = 0;
+        while m <= D {
+            let next = if m < D { b[m + 1] } else { zero };
+            let s = T::X4::sums(b[m] * w, next * w, b[m] * v, next * v).store();
+            c[m] = s[0];
+            d[m] = s[2];
+            if m < D {
+                c[m + 1] = s[1];
+                d[m + 1] = s[3];
+            }
+            m += 2;
+        }
+        (Self { c, d }, frame.null_interval(fp, lower, upper))
+    }
+
+    /// (C(λ), D(λ)).
+    #[inline(always)]
+    fn at<const D: usize>(&self, lambda: T) -> (T, T) {
+        (horner::<T, D>(&self.c, lambda), horner::<T, D>(&self.d, lambda))
     }
 }
 
@@ -194,7 +302,8 @@ impl<T: Real> MixerKind<T> {
 pub(crate) mod tests {
     use super::*;
     use crate::reference;
-    use crate::rotor::RotorSet;
+    use crate::rotor::kappa::KappaForm;
+    use crate::rotor::{DragTorqueMap, Quadratic, RotorModel, RotorSet};
     use approx::assert_relative_eq;
     use nalgebra::Vector3;
 
@@ -264,6 +373,51 @@ pub(crate) mod tests {
             proptest::prop_assert!((a.torque.x - tx).abs() <= tol(tx) && (a.torque.y - ty).abs() <= tol(ty));
             proptest::prop_assert!((a.torque.z - tz).abs() <= tol(tz), "yaw {} vs {}", a.torque.z, tz);
             proptest::prop_assert!((a.collective_thrust - thrust).abs() <= tol(thrust));
+        }
+    }
+
+    /// The paper's iteration literally (section IV): from equal thrusts (eq. 13), κ_i = κ(f_i) with
+    /// the rotors' hot-path κ, then the 4×4 system A(κ) f = [η; F] of eqs. (1)–(2) solved anew.
+    fn literal_iteration(frame: &Airframe<f64>, rotors: &RotorSet<f64>, w: &Wrench<f64>, n: u8) -> [f64; 4] {
+        let mut f = [w.collective_thrust / 4.0; 4];
+        for _ in 0..n {
+            let a = frame.allocation(&rotors.kappa(&f)).try_inverse().unwrap();
+            let v = a * Vector4::new(w.torque.x, w.torque.y, w.torque.z, w.collective_thrust);
+            f = [v[0], v[1], v[2], v[3]];
+        }
+        f
+    }
+
+    proptest::proptest! {
+        /// The structured solve (null line, eq. 13λ where the fit is a polynomial) is the paper's
+        /// iteration, for every form of the κ fit, fitness factors and geometry included.
+        #[test]
+        fn structured_solve_is_the_literal_iteration(
+            gamma in proptest::array::uniform4(0.8f64..1.0),
+            tx in -0.3f64..0.3, ty in -0.3f64..0.3, tz in -0.02f64..0.02, thrust in 0.5f64..4.0,
+            n in 1u8..6,
+        ) {
+            let q = Quadratic::new;
+            let linear_torque = q(0.01, 0.045, 0.0);
+            let rotors = [
+                (q(0.0, 1.0, 0.0), linear_torque, 0.0, KappaForm::Polynomial { degree: 1 }),
+                (q(0.02, 1.0, 0.0), linear_torque, 0.0, KappaForm::Polynomial { degree: 3 }),
+                (q(0.5, 1.1, 1.2), q(0.00903, 0.01929, 0.01956), -1.0, KappaForm::Segmented { segments: 19, per_octave: 2 }),
+                (q(0.22725, -0.08345, 0.03429), q(0.0015, -0.0002, 0.0003), 0.0, KappaForm::Exact),
+            ];
+            let frame = Airframe::from_rotors([[0.12, 0.2], [0.1, -0.2], [-0.14, -0.18], [-0.1, 0.22]], [1.0, -1.0, 1.0, -1.0]).unwrap();
+            for (t, torque, u_min, form) in rotors {
+                let m = RotorModel::on_increasing_part(t, DragTorqueMap::Polynomial(torque), u_min, 1.0).unwrap();
+                proptest::prop_assert_eq!(m.kappa_fit().form(), form);
+                let set = RotorSet::new(m, gamma).unwrap();
+                let w = Wrench::new(Vector3::new(tx, ty, tz), thrust * m.thrust_max());
+                let mix = IterativeMixer::new(n).unwrap().always_iterate().solve(&frame, &set, &w);
+                let literal = literal_iteration(&frame, &set, &w, n);
+                for i in 0..4 {
+                    proptest::prop_assert!((mix.thrusts[i] - literal[i]).abs() <= 1e-9 * (1.0 + literal[i].abs()),
+                        "{:?}: {:?} vs {:?}", m.kappa_fit().form(), mix.thrusts, literal);
+                }
+            }
         }
     }
 

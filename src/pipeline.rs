@@ -6,6 +6,9 @@
 //! Non-finite inputs never reach the motors: [`Pipeline::step`] returns a [`Fault`] carrying the
 //! safe commands, which are the last commands that passed every check (at start-up, `u_min` on all
 //! rotors: motors idle), and leaves the torque estimator untouched.
+//!
+//! [`Allocator`] is the allocation half of a tick on its own (desired wrench → mixer → Algorithm 1
+//! → motor commands), for a flight stack that keeps its own rate controller.
 
 use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
@@ -36,6 +39,84 @@ pub struct PipelineConfig<T: Real> {
     pub mixer: MixerKind<T>,
     /// Saturation scheme.
     pub saturation: Saturation<T>,
+}
+
+/// Control allocation in one call per tick: the desired wrench (body torque η_des N m, collective
+/// thrust F = m c N) → thrust mixer (eq. 13, section IV) → Algorithm 1 (section V) → motor commands
+/// u_i = u(f_i / γ_i) (eq. 3 inverted). The same path as [`Pipeline::step`] after its rate
+/// controller. The parts are validated by their own constructors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Allocator<T: Real> {
+    /// Rotor geometry and directions (eq. 1).
+    pub airframe: Airframe<T>,
+    /// Rotor model, fitness factors and limits (eqs. 3–5).
+    pub rotors: RotorSet<T>,
+    /// Thrust mixer.
+    pub mixer: MixerKind<T>,
+    /// Saturation scheme.
+    pub saturation: Saturation<T>,
+}
+
+/// What one allocation produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Allocation<T: Real> {
+    /// Motor commands u_i in `[u_min, u_max]`, finite.
+    pub commands: [T; ROTORS],
+    /// The rotor thrusts the commands are meant to produce, N.
+    pub thrusts: [T; ROTORS],
+    /// The wrench the thrusts achieve (κ of the mix), N m and N.
+    pub achieved: Wrench<T>,
+    /// What the saturation gave up: the desired minus the achieved wrench, N m and N.
+    pub unallocated: Wrench<T>,
+    /// Which stages of Algorithm 1 acted.
+    pub stages: Stages,
+    /// Mixer iterations run.
+    pub iterations: u8,
+}
+
+impl<T: Real> Allocator<T> {
+    /// An allocator from its validated parts.
+    pub fn new(airframe: Airframe<T>, rotors: RotorSet<T>, mixer: MixerKind<T>, saturation: Saturation<T>) -> Self {
+        Self { airframe, rotors, mixer, saturation }
+    }
+
+    /// Allocates the desired wrench `desired` (N m, N). A non-finite wrench (or result) is refused
+    /// with [`Error::NonFiniteInput`].
+    #[inline]
+    pub fn allocate(&self, desired: &Wrench<T>) -> Result<Allocation<T>, Error> {
+        allocate(&self.airframe, &self.rotors, &self.mixer, &self.saturation, desired)
+    }
+}
+
+/// Mixer, Algorithm 1 and motor commands for `desired`, the parts of an [`Allocator`] or a
+/// [`PipelineConfig`].
+#[inline(always)]
+fn allocate<T: Real>(
+    frame: &Airframe<T>,
+    rotors: &RotorSet<T>,
+    mixer: &MixerKind<T>,
+    saturation: &Saturation<T>,
+    desired: &Wrench<T>,
+) -> Result<Allocation<T>, Error> {
+    if !desired.is_finite() {
+        return Err(Error::NonFiniteInput);
+    }
+    let mix = mixer.solve(frame, rotors, desired);
+    let sat = saturation.apply(frame, rotors, desired, &mix);
+    let commands = rotors.commands(&sat.thrusts);
+    if !all_finite(&commands) || !all_finite(&sat.thrusts) {
+        return Err(Error::NonFiniteInput);
+    }
+    let (a, d) = (&sat.achieved, desired);
+    let unallocated = Wrench::new(d.torque - a.torque, d.collective_thrust - a.collective_thrust);
+    Ok(Allocation {
+        commands,
+        thrusts: sat.thrusts,
+        achieved: sat.achieved,
+        unallocated,
+        stages: sat.stages,
+        iterations: mix.iterations,
+    })
 }
 
 /// One tick's inputs.
@@ -135,21 +216,19 @@ impl<T: Real> Pipeline<T> {
         let torque_estimate = self.estimator.torque(&c.airframe, &c.rotors);
         let torque = c.controller.torque(sp, &input.rate, &torque_estimate);
         let desired = Wrench::new(torque, c.mass * input.collective_thrust);
-        let mix = c.mixer.solve(&c.airframe, &c.rotors, &desired);
-        let sat = c.saturation.apply(&c.airframe, &c.rotors, &desired, &mix);
-        let commands = c.rotors.commands(&sat.thrusts);
-        if !all_finite(&commands) || !all_finite(&sat.thrusts) {
-            return Err(self.fault(Error::NonFiniteInput));
-        }
-        self.estimator.step(&sat.thrusts);
-        self.safe = commands;
+        let a = match allocate(&c.airframe, &c.rotors, &c.mixer, &c.saturation, &desired) {
+            Ok(a) => a,
+            Err(e) => return Err(self.fault(e)),
+        };
+        self.estimator.step(&a.thrusts);
+        self.safe = a.commands;
         Ok(PipelineOutput {
-            commands,
-            thrusts: sat.thrusts,
+            commands: a.commands,
+            thrusts: a.thrusts,
             desired,
-            achieved: sat.achieved,
-            stages: sat.stages,
-            iterations: mix.iterations,
+            achieved: a.achieved,
+            stages: a.stages,
+            iterations: a.iterations,
         })
     }
 
@@ -216,6 +295,25 @@ mod tests {
         let mut c = reference::paper_pipeline_config::<f64>(0.001).unwrap();
         c.mass = f64::NAN;
         assert_eq!(Pipeline::new(c).unwrap_err(), Error::NonFiniteParameter);
+    }
+
+    #[test]
+    fn allocator_is_the_pipeline_after_its_rate_controller() {
+        let c = reference::paper_pipeline_config::<f64>(0.001).unwrap();
+        let allocator = Allocator::new(c.airframe, c.rotors, c.mixer, c.saturation);
+        let mut p = pipeline();
+        let mut i = hover_input();
+        for yaw_rate in [0.0, 0.2, 50.0] {
+            i.setpoint.rate.z = yaw_rate;
+            let out = p.step(&i).unwrap();
+            let a = allocator.allocate(&out.desired).unwrap();
+            assert_eq!((a.commands, a.thrusts, a.achieved), (out.commands, out.thrusts, out.achieved));
+            assert_eq!((a.stages, a.iterations), (out.stages, out.iterations));
+            assert_eq!(a.unallocated.torque, out.desired.torque - out.achieved.torque);
+            assert_eq!(a.stages.has(Stages::YAW), yaw_rate > 10.0, "{:?}", a.stages);
+        }
+        let nan = Wrench::new(Vector3::new(0.0, f64::NAN, 0.0), 5.0);
+        assert_eq!(allocator.allocate(&nan), Err(Error::NonFiniteInput));
     }
 
     #[test]

@@ -6,9 +6,13 @@
 //! `[-1, 1]` there); thrust `f` in N along body +z; drag torque `τ` in N m (magnitude; its sign about
 //! body z is the rotor's direction in eq. (1)); κ in m (τ = κ f).
 
+pub mod kappa;
+
 use crate::error::{check_finite, Error};
+use crate::scalar::lanes::Lanes;
 use crate::scalar::{clamp, finite, max};
 use crate::Real;
+use kappa::{horner, KappaFit, KappaForm, COEFFS};
 use nalgebra::{Matrix3, Vector3};
 
 /// A quadratic polynomial `p(u) = k2 u² + k1 u + k0`: the thrust map f(u) of eq. (3) in N, or the
@@ -70,13 +74,7 @@ impl<T: Real> Quadratic<T> {
     /// below the vertex) is treated as zero. The caller clamps the result to the command range.
     #[inline(always)]
     pub fn increasing_root(&self, y: T) -> T {
-        let (num, den) = self.increasing_root_fraction(y);
-        // den = k1 + √D > 0 unless k1 = D = 0 (p is flat there: no root); den = 2 k2 > 0 otherwise.
-        if den > T::zero() {
-            num / den
-        } else {
-            T::zero()
-        }
+        root_of(self.increasing_root_fraction(y))
     }
 
     /// The increasing root of `p(u) = y` as a fraction `num / den`, without the division: the
@@ -120,6 +118,19 @@ impl<T: Real> Quadratic<T> {
     }
 }
 
+/// `num / den`, or 0 where `den` is not positive: den = k1 + √D > 0 unless k1 = D = 0 (the map is
+/// flat there: no root), den = 2 k2 > 0 otherwise. Both are computed, so four of them run as one
+/// vector select.
+#[inline(always)]
+fn root_of<T: Real>((num, den): (T, T)) -> T {
+    let q = num / den;
+    if den > T::zero() {
+        q
+    } else {
+        T::zero()
+    }
+}
+
 /// How the drag torque of a rotor depends on its command: the polynomial of eq. (4) (κ varies with
 /// thrust, Fig. 4), or the constant-κ model of the earlier literature (τ = κ f).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -145,6 +156,8 @@ pub struct RotorModel<T> {
     f_max: T,
     /// κ is evaluated at `max(f, kappa_floor)`: below it eq. (5) divides by a vanishing thrust.
     kappa_floor: T,
+    /// The hot-path form of κ(f) on `[kappa_floor, f_max]` ([`kappa`]).
+    kappa_fit: KappaFit<T>,
 }
 
 /// Fraction of `f_max` below which κ(f) is held constant (see [`RotorModel::kappa`]).
@@ -181,8 +194,12 @@ impl<T: Real> RotorModel<T> {
             return Err(Error::InvalidThrustRange);
         }
         let kappa_floor = max(f_min, f_max * T::lit(KAPPA_FLOOR_FRACTION));
-        let model = Self { thrust, torque, u_min, u_max, f_min, f_max, kappa_floor };
+        let kappa_fit = KappaFit::constant();
+        let mut model = Self { thrust, torque, u_min, u_max, f_min, f_max, kappa_floor, kappa_fit };
         model.check_drag_torque()?;
+        if let DragTorqueMap::Polynomial(p) = torque {
+            model.kappa_fit = KappaFit::build(&thrust, &p, kappa_floor, f_max);
+        }
         Ok(model)
     }
 
@@ -224,7 +241,9 @@ impl<T: Real> RotorModel<T> {
     }
 
     /// The same rotor with its usable thrust narrowed to `[f_min, f_max]` N (e.g. the paper's Fig. 9
-    /// experiment: 0.8 N and 1.6 N). The limits must lie within what the rotor can produce.
+    /// experiment: 0.8 N and 1.6 N). The limits must lie within what the rotor can produce. κ is
+    /// then held at its value at the new f_max above it; the κ fit keeps its range (which contains
+    /// the new one) and its stated error.
     pub fn with_thrust_limits(mut self, f_min: T, f_max: T) -> Result<Self, Error> {
         check_finite(&[f_min, f_max])?;
         let lo = max(self.thrust.eval(self.u_min), T::zero());
@@ -272,19 +291,33 @@ impl<T: Real> RotorModel<T> {
         }
     }
 
-    /// κ(f) = τ(u(f)) / f (eq. 5) for the polynomial drag torque `p`, held constant below
-    /// `kappa_floor`, with u(f) = n / d from `root` (one of the forms of
+    /// κ(f) as the hot path evaluates it: the model's [`KappaFit`] (eq. 5f or 5s, within
+    /// [`KappaFit::max_error`] of eq. 5), or eq. (5) itself where no fit met the tolerance; held
+    /// constant outside `[kappa_floor, f_max]` as [`RotorModel::kappa`] is. m.
+    #[inline(always)]
+    pub fn fitted_kappa(&self, f: T) -> T {
+        let fit = &self.kappa_fit;
+        let x = clamp(f, self.kappa_floor, self.f_max);
+        match (fit.form(), self.torque) {
+            (KappaForm::Polynomial { .. }, _) => {
+                horner::<T, { kappa::KAPPA_FIT_MAX_DEGREE }>(fit.polynomial_coeffs(), x)
+            }
+            (KappaForm::Segmented { .. }, _) => fit.segmented(x),
+            _ => self.kappa(f),
+        }
+    }
+
+    /// The hot-path form of κ(f) and its stated error ([`kappa`]).
+    pub fn kappa_fit(&self) -> &KappaFit<T> {
+        &self.kappa_fit
+    }
+
+    /// κ(f) = τ(u(f)) / f (eq. 5) for the polynomial drag torque `p`, held constant outside
+    /// `[kappa_floor, f_max]`, with u(f) = n / d from `root` (one of the forms of
     /// [`Quadratic::increasing_root_fraction`]).
-    ///
-    /// τ(n/d) / f = (n (k2 n + k1 d) + k0 d²) / (d² f): one division instead of two, which shortens
-    /// the dependency chain of each mixer iteration. On `[kappa_floor, f_max]` the root lies
-    /// inside the command range, so no clamp is needed.
     #[inline(always)]
     fn polynomial_kappa(&self, p: &Quadratic<T>, f: T, root: impl Fn(&Quadratic<T>, T) -> (T, T)) -> T {
-        let f = clamp(f, self.kappa_floor, self.f_max);
-        let (n, d) = root(&self.thrust, f);
-        let dd = d * d;
-        (n * (p.k2 * n + p.k1 * d) + p.k0 * dd) / (dd * f)
+        kappa_eq5(&self.thrust, p, clamp(f, self.kappa_floor, self.f_max), root)
     }
 
     /// The thrust map of eq. (3).
@@ -313,8 +346,37 @@ impl<T: Real> RotorModel<T> {
     }
 }
 
+/// κ(f) = τ(u(f)) / f (eq. 5) for the thrust map `thrust` and the drag-torque polynomial `p`, at a
+/// thrust `f` inside the thrust range, with u(f) = n / d from `root` (one of the forms of
+/// [`Quadratic::increasing_root_fraction`]).
+///
+/// τ(n/d) / f = (n (k2 n + k1 d) + k0 d²) / (d² f): one division instead of two. On the thrust range
+/// the root lies inside the command range, so no clamp is needed.
+#[inline(always)]
+pub(crate) fn kappa_eq5<T: Real>(
+    thrust: &Quadratic<T>,
+    p: &Quadratic<T>,
+    f: T,
+    root: impl Fn(&Quadratic<T>, T) -> (T, T),
+) -> T {
+    let (n, d) = root(thrust, f);
+    let dd = d * d;
+    (n * (p.k2 * n + p.k1 * d) + p.k0 * dd) / (dd * f)
+}
+
 /// Number of rotors of a quadrotor; the mixers solve eqs. (1)–(2) for exactly four thrusts.
 pub const ROTORS: usize = 4;
+
+/// Work that needs the four-rotor κ of a [`RotorSet`] in the form its model's κ fit resolved to
+/// ([`RotorSet::with_kappa`]).
+pub(crate) trait KappaJob<T> {
+    /// The job's result.
+    type Output;
+    /// The job with `kappa`, κ_i(f_i) for four thrusts.
+    fn run(self, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> Self::Output;
+    /// The job with eq. (5f) of degree `D` ([`RotorSet::polynomial_kappa`], [`RotorSet::kappa_polynomial`]).
+    fn run_polynomial<const D: usize>(self) -> Self::Output;
+}
 
 /// The four rotors of a quadrotor: one [`RotorModel`] (all rotors share the motor type) and a rotor
 /// fitness factor γ_i per rotor, relating the true thrust to the load-cell thrust, f_i = γ_i f̃(u_i)
@@ -329,6 +391,11 @@ pub struct RotorSet<T> {
     upper: [T; ROTORS],
     /// [`LIMIT_TOLERANCE`] γ_i f_max, N.
     tolerance: [T; ROTORS],
+    /// γ_i kappa_floor, N: below it κ_i is held (above γ_i f_max too).
+    kappa_lower: [T; ROTORS],
+    /// Eq. (5f) with each rotor's fitness folded in, κ_i(f) = κ̃(f / γ_i) = Σ_k lanes[k][i] f^k, for
+    /// the polynomial form of the model's κ fit (zero otherwise).
+    kappa_lanes: [[T; ROTORS]; COEFFS],
 }
 
 /// Thrust-limit violations up to this fraction of a rotor's upper limit count as rounding, not
@@ -353,13 +420,19 @@ impl<T: Real> RotorSet<T> {
     /// The set for validated fitness factors; the per-rotor limits are precomputed here.
     fn with_fitness(model: RotorModel<T>, fitness: [T; ROTORS]) -> Self {
         let upper = fitness.map(|g| g * model.thrust_max());
+        let inv_fitness = fitness.map(|g| T::one() / g);
+        let a = model.kappa_fit.polynomial_coeffs();
+        // a_k (f / γ)^k = (a_k / γ^k) f^k.
+        let kappa_lanes = core::array::from_fn(|k| inv_fitness.map(|inv| (0..k).fold(a[k], |c, _| c * inv)));
         Self {
             model,
             fitness,
-            inv_fitness: fitness.map(|g| T::one() / g),
+            inv_fitness,
             lower: fitness.map(|g| g * model.thrust_min()),
             upper,
             tolerance: upper.map(|hi| hi * T::lit(LIMIT_TOLERANCE)),
+            kappa_lower: fitness.map(|g| g * model.kappa_floor),
+            kappa_lanes,
         }
     }
 
@@ -391,9 +464,72 @@ impl<T: Real> RotorSet<T> {
         &self.tolerance
     }
 
-    /// κ_i(f_i) = κ(f_i / γ_i) for every rotor (eq. 5), m.
+    /// κ_i(f_i) = κ(f_i / γ_i) for every rotor as the hot path evaluates it (the model's κ fit,
+    /// [`RotorModel::fitted_kappa`]), m.
     #[inline(always)]
     pub fn kappa(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        struct Evaluate<'a, T>(&'a RotorSet<T>, &'a [T; ROTORS]);
+        impl<T: Real> KappaJob<T> for Evaluate<'_, T> {
+            type Output = [T; ROTORS];
+            fn run(self, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> [T; ROTORS] {
+                kappa(self.1)
+            }
+            fn run_polynomial<const D: usize>(self) -> [T; ROTORS] {
+                self.0.polynomial_kappa::<D>(self.1)
+            }
+        }
+        self.with_kappa(Evaluate(self, thrusts))
+    }
+
+    /// Runs `job` with the four-rotor κ of the model's form, chosen here once, so that the job's
+    /// code is compiled for that form alone: eq. (5f) of each degree (through
+    /// [`KappaJob::run_polynomial`]), eq. (5s), eq. (5) in either root form, or a constant.
+    #[inline(always)]
+    pub(crate) fn with_kappa<J: KappaJob<T>>(&self, job: J) -> J::Output {
+        let m = &self.model;
+        match (m.kappa_fit.form(), m.torque) {
+            (_, DragTorqueMap::ConstantKappa(k)) => job.run(|_| [k; ROTORS]),
+            (KappaForm::Polynomial { degree: 1 }, _) => job.run_polynomial::<1>(),
+            (KappaForm::Polynomial { degree: 2 }, _) => job.run_polynomial::<2>(),
+            (KappaForm::Polynomial { degree: 3 }, _) => job.run_polynomial::<3>(),
+            (KappaForm::Polynomial { .. }, _) => job.run_polynomial::<4>(),
+            (KappaForm::Segmented { .. }, _) => {
+                job.run(|f| self.per_rotor(f, |f| m.kappa_fit.segmented(clamp(f, m.kappa_floor, m.f_max))))
+            }
+            (_, DragTorqueMap::Polynomial(p)) if m.thrust.conjugate_form() => {
+                job.run(|f| self.per_rotor(f, |f| m.polynomial_kappa(&p, f, Quadratic::conjugate_root_fraction)))
+            }
+            (_, DragTorqueMap::Polynomial(p)) => {
+                job.run(|f| self.per_rotor(f, |f| m.polynomial_kappa(&p, f, Quadratic::direct_root_fraction)))
+            }
+        }
+    }
+
+    /// Eq. (5f) of degree `D` for every rotor, κ_i clamped as [`RotorModel::kappa`] holds it.
+    #[inline(always)]
+    pub(crate) fn polynomial_kappa<const D: usize>(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        let (l, a) = (T::X4::load, &self.kappa_lanes);
+        let f = l(thrusts).clamp(l(&self.kappa_lower), l(&self.upper));
+        let mut acc = l(&a[D]);
+        let mut k = D;
+        while k > 0 {
+            k -= 1;
+            acc = acc * f + l(&a[k]);
+        }
+        acc.store()
+    }
+
+    /// The polynomial form of the κ fit with the fitness folded in, if the model uses it: its
+    /// coefficients per rotor (`[k][i]` multiplies f_i^k) and, per rotor, the thrusts between which
+    /// it holds without a clamp (γ_i kappa_floor, γ_i f_max).
+    #[inline(always)]
+    pub(crate) fn kappa_polynomial(&self) -> (&[[T; ROTORS]; COEFFS], &[T; ROTORS], &[T; ROTORS]) {
+        (&self.kappa_lanes, &self.kappa_lower, &self.upper)
+    }
+
+    /// κ_i(f_i) = κ(f_i / γ_i) for every rotor by eq. (5) itself (the reference), m.
+    #[inline(always)]
+    pub fn kappa_exact(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
         // The torque map and the root form are chosen once for all four rotors, which then run as
         // one straight-line (vectorizable) block without per-lane selects.
         let m = &self.model;
@@ -408,10 +544,27 @@ impl<T: Real> RotorSet<T> {
         }
     }
 
-    /// Motor commands u_i = u(f_i / γ_i), each clamped to the command range.
+    /// Motor commands u_i = u(f_i / γ_i), each clamped to the command range (the same values as
+    /// [`RotorModel::command`], with the root form of eq. (3)'s inverse chosen once for all four:
+    /// for a linear map, u = (f − k0) / k1 without the square root).
     #[inline(always)]
     pub fn commands(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
-        self.per_rotor(thrusts, |f| self.model.command(f))
+        let (t, s) = (&self.model.thrust, T::X4::splat);
+        let f = T::X4::load(thrusts) * T::X4::load(&self.inv_fitness);
+        let u = if t.k2 == T::zero() {
+            (f - s(t.k0)) / s(t.k1)
+        } else {
+            // Quadratic::increasing_root for four thrusts: D = max(k1² − 4 k2 (k0 − f), 0).
+            let sqrt_d = (s(t.k1 * t.k1) - s(T::lit(4.0) * t.k2) * (s(t.k0) - f)).max(s(T::zero())).sqrt();
+            let (num, den) = if t.conjugate_form() {
+                let rise = f - s(t.k0);
+                (rise + rise, s(t.k1) + sqrt_d)
+            } else {
+                (sqrt_d - s(t.k1), s(t.k2 + t.k2))
+            };
+            den.where_positive(num / den)
+        };
+        u.clamp(s(self.model.u_min), s(self.model.u_max)).store()
     }
 
     /// `[g(f_1 / γ_1), …, g(f_4 / γ_4)]`: a rotor function of the load-cell thrust, for every rotor.
@@ -435,13 +588,13 @@ impl<T: Real> RotorSet<T> {
     /// The four tests are combined with `|`, not short-circuited, so they run as one vector compare.
     #[inline(always)]
     pub fn saturated(&self, thrusts: &[T; ROTORS]) -> bool {
-        (0..ROTORS).fold(false, |any, i| any | (thrusts[i] > self.upper[i]) | (thrusts[i] < self.lower[i]))
+        T::X4::load(thrusts).any_outside(T::X4::load(&self.lower), T::X4::load(&self.upper))
     }
 
     /// `true` when every thrust lies in its rotor's `[γ_i f_min, γ_i f_max]` (a NaN thrust does not).
     #[inline(always)]
     pub fn within_limits(&self, thrusts: &[T; ROTORS]) -> bool {
-        (0..ROTORS).fold(true, |all, i| all & (thrusts[i] >= self.lower[i]) & (thrusts[i] <= self.upper[i]))
+        T::X4::load(thrusts).all_within(T::X4::load(&self.lower), T::X4::load(&self.upper))
     }
 }
 
@@ -658,7 +811,7 @@ mod tests {
     }
 
     proptest::proptest! {
-        /// The four-rotor κ (root form chosen once per call) is eq. (5) literally, rotor by rotor,
+        /// The four-rotor exact κ (root form chosen once per call) is eq. (5) literally, rotor by rotor,
         /// for both root forms; below the floor it holds κ there.
         #[test]
         fn rotor_set_kappa_is_eq_5_for_both_root_forms(
@@ -668,7 +821,7 @@ mod tests {
             for m in [ardrone(), direct_form_rotor()] {
                 let set = RotorSet::new(m, gamma).unwrap();
                 let thrusts: [f64; 4] = core::array::from_fn(|i| gamma[i] * (m.thrust_min() + w[i] * (m.thrust_max() - m.thrust_min())));
-                let kappa = set.kappa(&thrusts);
+                let kappa = set.kappa_exact(&thrusts);
                 for i in 0..4 {
                     let f = (thrusts[i] / gamma[i]).max(m.kappa_floor);
                     let t = m.thrust_map();

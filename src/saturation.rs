@@ -21,7 +21,7 @@
 
 use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
-use crate::mixer::{along_null, thrusts_for_yaw, Mix};
+use crate::mixer::{thrusts_for_yaw, Mix};
 use crate::rotor::{RotorSet, ROTORS};
 use crate::scalar::{clamp, finite, sign};
 use crate::Real;
@@ -183,7 +183,7 @@ pub fn yaw_torque_saturation<T: Real>(
     if s * yaw < assured_yaw_torque {
         Some((thrusts_for_yaw(frame, fp, &mix.kappa, s * assured_yaw_torque), true))
     } else {
-        let mut f = along_null(frame, fp, lambda);
+        let mut f = frame.along_null(fp, lambda);
         f[j] = limit; // exactly, not up to rounding
         Some((f, false))
     }

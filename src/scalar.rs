@@ -4,10 +4,15 @@
 //! NaN (unlike `f32::clamp`, which panics when its bounds are NaN), so that they are safe on the
 //! firmware's hot path.
 
+pub mod lanes;
+
+use lanes::Lanes;
 use nalgebra::RealField;
 
 /// A floating-point scalar the core can compute in: implemented for `f32` and `f64`.
 pub trait Real: RealField + Copy {
+    /// Four of these side by side, one per rotor ([`lanes`]).
+    type X4: Lanes<Self>;
     /// Converts a literal constant (written in `f64`) to this type, rounding as `as` does.
     fn lit(x: f64) -> Self;
     /// Converts this value to `f64` exactly (`f32` widens losslessly).
@@ -20,9 +25,23 @@ pub trait Real: RealField + Copy {
     fn sqrt_hw(self) -> Self {
         self.sqrt()
     }
+    /// Mantissa bits held by [`Real::octave_key`] (23 for `f32`, 20 for `f64`).
+    const OCTAVE_KEY_MANTISSA: u32;
+    /// The top 32 bits of the IEEE representation (sign, exponent, leading mantissa bits) as a
+    /// signed integer. For non-negative values it grows with the value, and `key >> (m - s)` (m =
+    /// [`Real::OCTAVE_KEY_MANTISSA`]) numbers the intervals that split every octave `[2^e, 2^(e+1))`
+    /// into `2^s` equal parts: a graded table index computed without a logarithm.
+    fn octave_key(self) -> i32;
+    /// The value whose top 32 representation bits are `key` and whose other bits are 0: the lower
+    /// end of the interval [`Real::octave_key`] numbers.
+    fn from_octave_key(key: i32) -> Self;
 }
 
 impl Real for f32 {
+    #[cfg(target_arch = "x86_64")]
+    type X4 = lanes::F32x4;
+    #[cfg(not(target_arch = "x86_64"))]
+    type X4 = lanes::Arr4<f32>;
     #[inline(always)]
     fn lit(x: f64) -> Self {
         x as f32
@@ -61,9 +80,19 @@ impl Real for f32 {
             <f32 as nalgebra::ComplexField>::sqrt(self)
         }
     }
+    const OCTAVE_KEY_MANTISSA: u32 = 23;
+    #[inline(always)]
+    fn octave_key(self) -> i32 {
+        self.to_bits() as i32
+    }
+    #[inline(always)]
+    fn from_octave_key(key: i32) -> Self {
+        f32::from_bits(key as u32)
+    }
 }
 
 impl Real for f64 {
+    type X4 = lanes::Arr4<f64>;
     #[inline(always)]
     fn lit(x: f64) -> Self {
         x
@@ -71,6 +100,15 @@ impl Real for f64 {
     #[inline(always)]
     fn to_f64(self) -> f64 {
         self
+    }
+    const OCTAVE_KEY_MANTISSA: u32 = 20;
+    #[inline(always)]
+    fn octave_key(self) -> i32 {
+        (self.to_bits() >> 32) as i32
+    }
+    #[inline(always)]
+    fn from_octave_key(key: i32) -> Self {
+        f64::from_bits(((key as u32) as u64) << 32)
     }
 }
 
@@ -82,10 +120,11 @@ pub fn finite<T: Real>(x: T) -> bool {
     (x - x) == T::zero()
 }
 
-/// `true` when every element is finite.
+/// `true` when every element is finite (all tested, no short circuit, so that a short array is
+/// one vector compare).
 #[inline(always)]
 pub fn all_finite<T: Real>(xs: &[T]) -> bool {
-    xs.iter().all(|&x| finite(x))
+    xs.iter().fold(true, |all, &x| all & finite(x))
 }
 
 /// The larger of `a` and `b`; `b` when they are unordered (NaN). Never panics.
@@ -151,5 +190,22 @@ mod tests {
         assert_eq!(min(1.0_f32, 2.0), 1.0);
         assert_eq!(sign(-3.0_f64), -1.0);
         assert_eq!(sign(0.0_f64), 1.0);
+    }
+
+    #[test]
+    fn octave_keys_number_graded_intervals() {
+        // Two parts per octave: [1, 1.5) and [1.5, 2) are neighbours, and so are [0.75, 1) and [1, 1.5).
+        let k = |x: f64, sub: u32| {
+            (x.octave_key() >> (f64::OCTAVE_KEY_MANTISSA - sub), (x as f32).octave_key() >> (23 - sub))
+        };
+        for sub in 0..3 {
+            let (a, b) = k(1.0, sub);
+            assert_eq!(k(1.0 + 0.99 / (1 << sub) as f64, sub), (a, b));
+            assert_eq!(k(1.0 + 1.0 / (1 << sub) as f64, sub), (a + 1, b + 1));
+            assert_eq!(k(1.0 - 1e-6, sub), (a - 1, b - 1));
+        }
+        assert_eq!(f64::from_octave_key(1.5_f64.octave_key()), 1.5);
+        assert_eq!(f32::from_octave_key(0.75_f32.octave_key()), 0.75);
+        assert!((-1.0_f32).octave_key() < 0 && f32::NAN.octave_key() > f32::INFINITY.octave_key());
     }
 }

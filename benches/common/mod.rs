@@ -417,6 +417,51 @@ pub mod c_abi {
         }
     }
 
+    /// `rotormix_allocate`'s type, to call it through a pointer as a C caller does.
+    pub type AllocateFn = unsafe extern "C" fn(*const Allocator, *const Wrench, *mut Allocation) -> Status;
+
+    /// The hot-path comparison's allocator (`super::hotpath::allocator`), through the C ABI.
+    pub unsafe fn allocator(kappa: super::hotpath::Kappa) -> Allocator {
+        // SAFETY (whole function): as in `config`.
+        unsafe {
+            let (torque_model, torque, k) = match kappa.map() {
+                rotormix::rotor::DragTorqueMap::ConstantKappa(k) => {
+                    (TorqueModel::ConstantKappa, Quadratic::default(), k)
+                }
+                rotormix::rotor::DragTorqueMap::Polynomial(p) => {
+                    (TorqueModel::Polynomial, Quadratic { k2: p.k2, k1: p.k1, k0: p.k0 }, 0.0)
+                }
+            };
+            let params = RotorParams {
+                thrust: Quadratic { k2: 0.0, k1: 1.0, k0: 0.0 },
+                torque_model: torque_model as u32,
+                torque,
+                kappa: k,
+                u_min: 0.0,
+                u_max: 1.0,
+            };
+            let mut model: RotorModel = core::mem::MaybeUninit::zeroed().assume_init();
+            ok(rotormix_rotor_model_init(&mut model, &params));
+            let mut set: RotorSet = core::mem::MaybeUninit::zeroed().assume_init();
+            ok(rotormix_rotor_set_init_uniform(&mut set, &model));
+            let mut frame: Airframe = core::mem::MaybeUninit::zeroed().assume_init();
+            let (x, y) = ([1.0_f32, 1.0, -1.0, -1.0], [1.0_f32, -1.0, -1.0, 1.0]);
+            let dirs = [1.0_f32, -1.0, 1.0, -1.0];
+            ok(rotormix_airframe_init_rotors(&mut frame, x.as_ptr(), y.as_ptr(), dirs.as_ptr()));
+            let mut mixer: Mixer = core::mem::MaybeUninit::zeroed().assume_init();
+            ok(rotormix_mixer_init_iterative(&mut mixer, 3, false));
+            let sat = SaturationConfig { scheme: SaturationScheme::Prioritizing as u32, assured_yaw_torque: 0.0 };
+            let mut a: Allocator = core::mem::MaybeUninit::zeroed().assume_init();
+            ok(rotormix_allocator_init(&mut a, &frame, &set, &mixer, &sat));
+            a
+        }
+    }
+
+    /// A core wrench as the C ABI's.
+    pub fn wrench(w: &rotormix::airframe::Wrench<f32>) -> Wrench {
+        Wrench { torque: [w.torque.x, w.torque.y, w.torque.z], collective_thrust: w.collective_thrust }
+    }
+
     pub fn input(i: &rotormix::pipeline::PipelineInput<f32>) -> PipelineInput {
         let a = |v: &nalgebra::Vector3<f32>| [v.x, v.y, v.z];
         PipelineInput {
@@ -424,5 +469,92 @@ pub mod c_abi {
             collective_thrust: i.collective_thrust,
             rate: a(&i.rate),
         }
+    }
+}
+
+/// The hot-path comparison with PX4's control allocator (`scripts/px4-compare.sh` builds the same
+/// setup in C++): a quad X with rotors at (±1, ±1) m, drag-torque signs as in eq. (1), 1 N full
+/// thrust per rotor with the linear thrust map f(u) = u on [0, 1]; a constant κ of 0.05 m, or
+/// τ(u) = 0.05 (0.9 u + 0.2 u²) N m, which gives κ(f) = 0.045 + 0.01 f (0.05 at hover, ±10 % at the
+/// ends); the iterative mixer with 3 iterations and Algorithm 1 with η_z,assured = 0 (yaw gives way
+/// first, as in PX4's airmode 1). Inputs: [`HOTPATH`] desired wrenches drawn from one seed, either
+/// all unsaturated or all saturating under both κ models.
+pub mod hotpath {
+    use super::Rng;
+    use nalgebra::Vector3;
+    use rotormix::airframe::{Airframe, Wrench};
+    use rotormix::mixer::{IterativeMixer, MixerKind};
+    use rotormix::pipeline::Allocator;
+    use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, RotorSet};
+    use rotormix::saturation::Saturation;
+
+    /// Desired wrenches per input set (a power of two: the cycling index is masked).
+    pub const HOTPATH: usize = 1024;
+    /// The seed of both input sets.
+    pub const HOTPATH_SEED: u64 = 0x0005_EED0_F0B1_A5ED;
+
+    /// The two κ models.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum Kappa {
+        /// κ = 0.05 m.
+        Constant,
+        /// τ(u) = 0.05 (0.9 u + 0.2 u²) N m (eq. 4), κ(f) by eq. (5).
+        Polynomial,
+    }
+
+    impl Kappa {
+        /// Both, in benchmark order.
+        pub const ALL: [Kappa; 2] = [Kappa::Constant, Kappa::Polynomial];
+
+        /// The benchmark name part.
+        pub fn name(self) -> &'static str {
+            match self {
+                Kappa::Constant => "const",
+                Kappa::Polynomial => "kappa",
+            }
+        }
+
+        /// The drag-torque map.
+        pub fn map(self) -> DragTorqueMap<f32> {
+            match self {
+                Kappa::Constant => DragTorqueMap::ConstantKappa(0.05),
+                Kappa::Polynomial => DragTorqueMap::Polynomial(Quadratic::new(0.01, 0.045, 0.0)),
+            }
+        }
+    }
+
+    /// The allocator of the comparison for a κ model.
+    pub fn allocator(kappa: Kappa) -> Allocator<f32> {
+        let frame = Airframe::from_rotors([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]], [1.0, -1.0, 1.0, -1.0])
+            .expect("quad X");
+        let model = RotorModel::new(Quadratic::new(0.0, 1.0, 0.0), kappa.map(), 0.0, 1.0).expect("rotor model");
+        let saturation = Saturation::prioritizing(0.0).expect("Algorithm 1");
+        Allocator::new(frame, RotorSet::uniform(model), MixerKind::Iterative(IterativeMixer::default()), saturation)
+    }
+
+    /// The two input sets (unsaturated, saturating), drawn from [`HOTPATH_SEED`]: torques and
+    /// collective thrust uniform in a box (narrow for the first set, wide for the second), kept
+    /// when Algorithm 1 does not act (first set) or acts (second set) under both κ models.
+    pub fn demands() -> [[Wrench<f32>; HOTPATH]; 2] {
+        let allocators = Kappa::ALL.map(allocator);
+        let mut rng = Rng::new(HOTPATH_SEED);
+        let zero = Wrench::new(Vector3::zeros(), 0.0);
+        let mut sets = [[zero; HOTPATH]; 2];
+        for (set, saturating) in sets.iter_mut().zip([false, true]) {
+            // Box half-widths (η_x, η_y, η_z in N m) and collective-thrust range (N).
+            let (t, tz, lo, hi) = if saturating { (1.2, 0.2, 0.4, 3.8) } else { (0.3, 0.02, 1.2, 2.8) };
+            let mut n = 0;
+            while n < HOTPATH {
+                let draw = [rng.uniform() * t, rng.uniform() * t, rng.uniform() * tz, rng.uniform()];
+                let f = lo + (hi - lo) * 0.5 * (1.0 + draw[3]);
+                let w = Wrench::new(Vector3::new(draw[0] as f32, draw[1] as f32, draw[2] as f32), f as f32);
+                let acts = allocators.map(|a| a.allocate(&w).map(|r| !r.stages.none()));
+                if acts == [Ok(saturating); 2] {
+                    set[n] = w;
+                    n += 1;
+                }
+            }
+        }
+        sets
     }
 }

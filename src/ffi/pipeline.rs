@@ -1,6 +1,7 @@
-//! The whole low-level controller (sections II-V) in one call per tick.
+//! The whole low-level controller (sections II-V) in one call per tick, and its allocation half
+//! (desired wrench to motor commands) in one call per tick.
 
-use super::airframe::from_core_wrench;
+use super::airframe::{from_core_wrench, to_core_wrench};
 use super::rate_control::to_core_setpoint;
 use super::saturation::to_core_saturation;
 use super::*;
@@ -12,7 +13,34 @@ use crate::pipeline as pl;
 #[repr(C)]
 pub struct Pipeline {
     _tag: u64,
-    _data: [u64; 80],
+    _data: [u64; 207],
+}
+
+/// Control allocation in one call per tick: desired wrench -> thrust mixer (eq. 13) -> Algorithm 1
+/// -> motor commands, for a flight stack with its own rate controller. Opaque storage: initialize
+/// with `rotormix_allocator_init`.
+#[repr(C)]
+pub struct Allocator {
+    _tag: u64,
+    _data: [u64; 191],
+}
+
+/// What one allocation produced (`rotormix_allocate`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Allocation {
+    /// Motor commands u_i in [u_min, u_max], finite.
+    pub commands: [f32; 4],
+    /// The rotor thrusts the commands are meant to produce, N.
+    pub thrusts: [f32; 4],
+    /// The wrench the thrusts achieve (kappa of the mix), N m and N.
+    pub achieved: Wrench,
+    /// What the saturation gave up: desired minus achieved wrench, N m and N.
+    pub unallocated: Wrench,
+    /// `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0: the mix was feasible).
+    pub stages: u8,
+    /// Mixer iterations run.
+    pub iterations: u8,
 }
 
 /// Everything a pipeline needs; `rotormix_pipeline_init` validates it.
@@ -68,6 +96,7 @@ pub struct PipelineOutput {
 }
 
 opaque!(Pipeline, pl::Pipeline<f32>, 0x524d_5049_5045_4c07);
+opaque!(Allocator, pl::Allocator<f32>, 0x524d_414c_4c4f_4308);
 
 /// Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
 /// (m g / 4 per rotor) and the safe commands at u_min. The objects inside `config` are copied.
@@ -166,6 +195,55 @@ pub unsafe extern "C" fn rotormix_pipeline_estimated_thrusts(pipeline: *const Pi
     run(|| {
         let p = get(pipeline)?;
         out(thrusts)?.cast::<[f32; 4]>().write(*p.estimator().thrusts());
+        Ok(())
+    })
+}
+
+/// Initializes `allocator` from initialized objects (copied) and a saturation scheme.
+///
+/// Errors: NULL_POINTER; NOT_INITIALIZED (airframe, rotors or mixer); INVALID_ARGUMENT (unknown
+/// saturation scheme); NON_FINITE_PARAMETER / INVALID_ASSURED_YAW_TORQUE (assured yaw torque NaN or
+/// < 0).
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_allocator_init(
+    allocator: *mut Allocator,
+    airframe: *const Airframe,
+    rotors: *const RotorSet,
+    mixer: *const Mixer,
+    saturation: *const SaturationConfig,
+) -> Status {
+    if saturation.is_null() {
+        return Status::NullPointer;
+    }
+    init(allocator, || {
+        let s = to_core_saturation(read(saturation)?)?;
+        Ok(pl::Allocator::new(*get(airframe)?, *get(rotors)?, *get(mixer)?, s))
+    })
+}
+
+/// Allocates the desired wrench (body torque N m, collective thrust N) in one call: thrust mixer
+/// (eq. 13), Algorithm 1 (section V), motor commands u_i = u(f_i / gamma_i). `allocation` gets the
+/// commands, the thrusts, the achieved and the unallocated wrench and the stages that acted.
+///
+/// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (the desired wrench; nothing is written).
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_allocate(
+    allocator: *const Allocator,
+    desired: *const Wrench,
+    allocation: *mut Allocation,
+) -> Status {
+    run(|| {
+        let (a, w) = (get(allocator)?, read(desired)?);
+        let o = out(allocation)?;
+        let r = a.allocate(&to_core_wrench(w)).map_err(core_err)?;
+        o.write(Allocation {
+            commands: r.commands,
+            thrusts: r.thrusts,
+            achieved: from_core_wrench(&r.achieved),
+            unallocated: from_core_wrench(&r.unallocated),
+            stages: r.stages.0,
+            iterations: r.iterations,
+        });
         Ok(())
     })
 }

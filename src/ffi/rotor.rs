@@ -46,6 +46,34 @@ pub struct RotorParams {
     pub u_max: f32,
 }
 
+/// The hot-path form of kappa(f) (the `form` field of `rotormix_kappa_fit`; see
+/// `rotormix::rotor::kappa`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KappaFitForm {
+    /// The constant-kappa model.
+    Constant = 0,
+    /// One polynomial in f over the thrust range (eq. 5f).
+    Polynomial = 1,
+    /// Degree-4 polynomials on intervals graded towards the thrust map's vertex (eq. 5s).
+    Segmented = 2,
+    /// Eq. (5) itself: no fit met the tolerance of 1e-6.
+    Exact = 3,
+}
+
+/// The hot-path form of kappa(f) of a rotor model and its stated error.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct KappaFit {
+    /// A `rotormix_kappa_fit_form` value.
+    pub form: u32,
+    /// The polynomial's degree (POLYNOMIAL) or the number of intervals (SEGMENTED); else 0.
+    pub pieces: u32,
+    /// The stated maximum relative error |kappa_fit(f) - kappa(f)| / kappa(f) against eq. (5) over
+    /// the thrust range (0 for CONSTANT and EXACT).
+    pub max_error: f32,
+}
+
 /// The command range and thrust limits of a rotor model.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -101,7 +129,7 @@ pub struct RotorFit {
 #[repr(C)]
 pub struct RotorModel {
     _tag: u64,
-    _data: [u64; 8],
+    _data: [u64; 127],
 }
 
 /// Four rotors of one model with fitness factors gamma_i (section II). Opaque storage: initialize
@@ -109,7 +137,7 @@ pub struct RotorModel {
 #[repr(C)]
 pub struct RotorSet {
     _tag: u64,
-    _data: [u64; 18],
+    _data: [u64; 159],
 }
 
 opaque!(RotorModel, ro::RotorModel<f32>, 0x524d_524f_544f_5201);
@@ -255,6 +283,34 @@ pub unsafe extern "C" fn rotormix_rotor_kappa(model: *const RotorModel, f: f32, 
     rotor_scalar(model, f, kappa, ro::RotorModel::kappa)
 }
 
+/// kappa(f) as the mixer evaluates it, m: the model's fit (within its stated error of eq. 5, see
+/// `rotormix_rotor_model_kappa_fit`), held constant below max(f_min, 2 % f_max) and above f_max.
+///
+/// Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_rotor_fitted_kappa(model: *const RotorModel, f: f32, kappa: *mut f32) -> Status {
+    rotor_scalar(model, f, kappa, ro::RotorModel::fitted_kappa)
+}
+
+/// Which form of kappa(f) the mixer uses for this model, and its stated error against eq. (5).
+///
+/// Errors: NULL_POINTER; NOT_INITIALIZED.
+#[no_mangle]
+pub unsafe extern "C" fn rotormix_rotor_model_kappa_fit(model: *const RotorModel, fit: *mut KappaFit) -> Status {
+    run(|| {
+        let m = get(model)?;
+        let f = m.kappa_fit();
+        let (form, pieces) = match f.form() {
+            ro::kappa::KappaForm::Constant => (KappaFitForm::Constant, 0),
+            ro::kappa::KappaForm::Polynomial { degree } => (KappaFitForm::Polynomial, degree as u32),
+            ro::kappa::KappaForm::Segmented { segments, .. } => (KappaFitForm::Segmented, segments as u32),
+            ro::kappa::KappaForm::Exact => (KappaFitForm::Exact, 0),
+        };
+        out(fit)?.write(KappaFit { form: form as u32, pieces, max_error: f.max_error() });
+        Ok(())
+    })
+}
+
 /// Fits f(u) (eq. 3) and tau(u) (eq. 4) to `count` thrust-stand samples by least squares (the
 /// paper's Figs. 3-4). Build a model from the result with `rotormix_rotor_model_init`.
 ///
@@ -381,7 +437,7 @@ pub unsafe extern "C" fn rotormix_rotor_set_kappa(
         let f = read_array::<4>(thrusts)?;
         let o = out(kappa)?;
         input_finite(&f)?;
-        o.cast::<[f32; 4]>().write(s.kappa(&f));
+        o.cast::<[f32; 4]>().write(s.kappa_exact(&f));
         Ok(())
     })
 }

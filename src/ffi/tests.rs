@@ -39,14 +39,16 @@ fn status_codes_map_one_to_one_onto_core_errors() {
 #[test]
 fn published_sizes_are_pinned() {
     // The ABI: changing one of these is a breaking change of the C interface.
-    assert_eq!(size_of::<RotorModel>(), 72);
-    assert_eq!(size_of::<RotorSet>(), 152);
+    assert_eq!(size_of::<RotorModel>(), 1024);
+    assert_eq!(size_of::<RotorSet>(), 1280);
     assert_eq!(size_of::<Airframe>(), 168);
     assert_eq!(size_of::<Mixer>(), 104);
     assert_eq!(size_of::<RateController>(), 120);
     assert_eq!(size_of::<TorqueEstimator>(), 48);
-    assert_eq!(size_of::<Pipeline>(), 648);
-    assert_eq!(size_of::<PipelineConfig>(), 576);
+    assert_eq!(size_of::<Pipeline>(), 1664);
+    assert_eq!(size_of::<PipelineConfig>(), 1704);
+    assert_eq!(size_of::<Allocator>(), 1536);
+    assert_eq!(size_of::<Allocation>(), 68);
     assert_eq!(align_of::<Pipeline>(), 8);
     assert_eq!(size_of::<Status>(), 4);
 }

@@ -11,7 +11,7 @@ use rotormix::airframe::{Airframe, Wrench};
 use rotormix::ffi;
 use rotormix::lqr::{body_rate_gain_continuous, body_rate_gain_discrete, LqrWeights};
 use rotormix::mixer::{IterativeMixer, MixerKind, OneShotMixer};
-use rotormix::pipeline::{Pipeline, PipelineInput, PipelineOutput};
+use rotormix::pipeline::{Allocator, Pipeline, PipelineInput, PipelineOutput};
 use rotormix::rate_control::{
     GainSynthesis, LqrRateController, MotorTimeConstants, ProportionalRateController, RateSetpoint, TorqueEstimator,
 };
@@ -97,7 +97,10 @@ fn main() {
         Pipeline,
         PipelineConfig,
         PipelineInput,
-        PipelineOutput
+        PipelineOutput,
+        Allocator,
+        Allocation,
+        KappaFit
     );
 
     // ---- Rotor model (the reference vehicle's, eqs. 3-5).
@@ -114,6 +117,12 @@ fn main() {
     o.f("EXP_DRAG_TORQUE", model.drag_torque(u));
     o.f("EXP_COMMAND", model.command(f));
     o.f("EXP_KAPPA", model.kappa(f));
+    o.f("EXP_FITTED_KAPPA", model.fitted_kappa(f));
+    o.f("EXP_KAPPA_FIT_ERROR", model.kappa_fit().max_error());
+    let rotormix::rotor::kappa::KappaForm::Segmented { segments, .. } = model.kappa_fit().form() else {
+        panic!("the reference rotor's kappa fit is segmented: {:?}", model.kappa_fit().form())
+    };
+    o.u("EXP_KAPPA_FIT_PIECES", segments as u64);
     o.f("EXP_COMMAND_HIGH", model.command(100.0));
     o.a("EXP_LIMITS", &[model.command_range().0, model.command_range().1, model.thrust_min(), model.thrust_max()]);
     let narrowed = model.with_thrust_limits(0.8, 1.6).unwrap();
@@ -170,7 +179,7 @@ fn main() {
     o.a("IN_COMMANDS", &commands);
     o.a("EXP_SET_COMMANDS", &set.commands(&thrusts));
     o.a("EXP_SET_THRUSTS", &set.thrusts(&commands));
-    o.a("EXP_SET_KAPPA", &set.kappa(&thrusts));
+    o.a("EXP_SET_KAPPA", &set.kappa_exact(&thrusts));
     o.a("EXP_SET_LOWER", set.lower());
     o.a("EXP_SET_UPPER", set.upper());
     o.status("EXP_BAD_FITNESS_STATUS", RotorSet::new(model, [1.0, 0.0, 1.0, 1.0]).map(|_| ()));
@@ -193,7 +202,7 @@ fn main() {
     o.a("IN_DIRS", &dirs);
     let hframe = Airframe::from_rotors(core::array::from_fn(|i| [hx[i], hy[i]]), dirs).unwrap();
     o.wrench("EXP_H_WRENCH", &hframe.wrench(&thrusts, &kappa));
-    o.status("EXP_BAD_DIRS_STATUS", Airframe::from_rotors(*frame.positions(), [1.0, 1.0, -1.0, -1.0]).map(|_| ()));
+    o.status("EXP_BAD_DIRS_STATUS", Airframe::from_rotors(frame.positions(), [1.0, 1.0, -1.0, -1.0]).map(|_| ()));
     o.status("EXP_BAD_ARM_STATUS", Airframe::quad_x(0.0_f32).map(|_| ()));
 
     // ---- Mixers (eq. 13) and Algorithm 1, on the uniform reference rotors.
@@ -229,6 +238,19 @@ fn main() {
     o.a("EXP_CLIP_THRUSTS", &c.thrusts);
     o.u("EXP_CLIP_STAGES", c.stages.0 as u64);
     o.status("EXP_BAD_ASSURED_STATUS", Saturation::prioritizing(-0.01_f32).map(|_| ()));
+    // The one-call allocator with the same parts.
+    let allocator =
+        Allocator::new(frame, uniform, MixerKind::Iterative(iterative), Saturation::prioritizing(0.01_f32).unwrap());
+    let a = allocator.allocate(&w).unwrap();
+    o.a("EXP_ALLOC_COMMANDS", &a.commands);
+    o.a("EXP_ALLOC_THRUSTS", &a.thrusts);
+    o.wrench("EXP_ALLOC_ACHIEVED", &a.achieved);
+    o.u("EXP_ALLOC_ITERATIONS", a.iterations as u64);
+    assert!(a.stages.none());
+    let a = allocator.allocate(&ws).unwrap();
+    o.a("EXP_ALLOC_SAT_COMMANDS", &a.commands);
+    o.wrench("EXP_ALLOC_SAT_UNALLOCATED", &a.unallocated);
+    assert_eq!(a.stages, s.stages);
     o.status("EXP_BAD_ITER_STATUS", IterativeMixer::new(0).map(|_| ()));
     o.status("EXP_BAD_ONESHOT_STATUS", OneShotMixer::new(&frame, 0.0).map(|_| ()));
 

@@ -100,11 +100,15 @@ static void test_layout(void) {
     CHECK_LAYOUT(rotormix_pipeline_config, PipelineConfig);
     CHECK_LAYOUT(rotormix_pipeline_input, PipelineInput);
     CHECK_LAYOUT(rotormix_pipeline_output, PipelineOutput);
+    CHECK_LAYOUT(rotormix_allocator, Allocator);
+    CHECK_LAYOUT(rotormix_allocation, Allocation);
+    CHECK_LAYOUT(rotormix_kappa_fit, KappaFit);
     /* The published sizes (the ABI): a change here is an ABI break. */
-    CHECK(sizeof(rotormix_rotor_model) == 72 && sizeof(rotormix_rotor_set) == 152);
+    CHECK(sizeof(rotormix_rotor_model) == 1024 && sizeof(rotormix_rotor_set) == 1280);
     CHECK(sizeof(rotormix_airframe) == 168 && sizeof(rotormix_mixer) == 104);
     CHECK(sizeof(rotormix_rate_controller) == 120 && sizeof(rotormix_torque_estimator) == 48);
-    CHECK(sizeof(rotormix_pipeline) == 648 && sizeof(rotormix_pipeline_config) == 576);
+    CHECK(sizeof(rotormix_pipeline) == 1664 && sizeof(rotormix_pipeline_config) == 1704);
+    CHECK(sizeof(rotormix_allocator) == 1536 && sizeof(rotormix_allocation) == 68);
     CHECK(sizeof(rotormix_pipeline_input) == 40 && sizeof(rotormix_pipeline_output) == 68);
     CHECK(sizeof(rotormix_status) == 4);
 }
@@ -158,6 +162,7 @@ static void test_rotor(void) {
     rotormix_rotor_params p = paper_params(), back;
     rotormix_rotor_model m, narrow, zeroed;
     rotormix_rotor_limits lim;
+    rotormix_kappa_fit kfit;
     float x = 0.0f, l4[4];
 
     memset(&zeroed, 0, sizeof zeroed);
@@ -172,6 +177,18 @@ static void test_rotor(void) {
     CHECK_F(x, EXP_COMMAND_HIGH);
     CHECK_STATUS(rotormix_rotor_kappa(&m, IN_F, &x), ROTORMIX_STATUS_OK);
     CHECK_F(x, EXP_KAPPA);
+    /* The hot-path kappa: the reference rotor's segmented fit, within its stated error of eq. (5). */
+    CHECK_STATUS(rotormix_rotor_fitted_kappa(&m, IN_F, &x), ROTORMIX_STATUS_OK);
+    CHECK_F(x, EXP_FITTED_KAPPA);
+    CHECK(absf(x - EXP_KAPPA) <= EXP_KAPPA_FIT_ERROR * EXP_KAPPA + 1e-9f);
+    CHECK_STATUS(rotormix_rotor_model_kappa_fit(&m, &kfit), ROTORMIX_STATUS_OK);
+    CHECK(kfit.form == ROTORMIX_KAPPA_FIT_FORM_SEGMENTED && kfit.pieces == EXP_KAPPA_FIT_PIECES);
+    CHECK(kfit.max_error == EXP_KAPPA_FIT_ERROR && kfit.max_error <= 1e-6f);
+    CHECK_STATUS(rotormix_rotor_model_kappa_fit(NULL, &kfit), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_rotor_model_kappa_fit(&m, NULL), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_rotor_model_kappa_fit(&zeroed, &kfit), ROTORMIX_STATUS_NOT_INITIALIZED);
+    CHECK_STATUS(rotormix_rotor_fitted_kappa(&m, NAN, &x), ROTORMIX_STATUS_NON_FINITE_INPUT);
+    CHECK_STATUS(rotormix_rotor_fitted_kappa(&zeroed, IN_F, &x), ROTORMIX_STATUS_NOT_INITIALIZED);
     CHECK_STATUS(rotormix_rotor_model_limits(&m, &lim), ROTORMIX_STATUS_OK);
     l4[0] = lim.u_min; l4[1] = lim.u_max; l4[2] = lim.f_min; l4[3] = lim.f_max;
     CHECK_A(l4, EXP_LIMITS, 4);
@@ -201,6 +218,8 @@ static void test_rotor(void) {
     CHECK_F(x, EXP_CONST_DRAG_TORQUE);
     CHECK_STATUS(rotormix_rotor_model_params(&narrow, &back), ROTORMIX_STATUS_OK);
     CHECK(back.torque_model == ROTORMIX_TORQUE_MODEL_CONSTANT_KAPPA && back.kappa == 0.016f);
+    CHECK_STATUS(rotormix_rotor_model_kappa_fit(&narrow, &kfit), ROTORMIX_STATUS_OK);
+    CHECK(kfit.form == ROTORMIX_KAPPA_FIT_FORM_CONSTANT && kfit.pieces == 0 && kfit.max_error == 0.0f);
 
     /* Invalid configuration: the reason is in the status, and the object becomes uninitialized. */
     p.kappa = -0.01f;
@@ -853,6 +872,57 @@ static void test_pipeline(void) {
     CHECK_STATUS(rotormix_pipeline_estimated_thrusts(&zeroed, f4), ROTORMIX_STATUS_NOT_INITIALIZED);
 }
 
+static void test_allocator(void) {
+    rotormix_allocator a, zeroed;
+    rotormix_mixer iterative;
+    rotormix_saturation_config sat, bad;
+    rotormix_allocation out;
+    rotormix_wrench w = wrench_from(IN_W), ws = wrench_from(IN_W_SAT), wnan = wrench_from(IN_W);
+    rotormix_rotor_set zset;
+    float a4[4];
+    memset(&zeroed, 0, sizeof zeroed);
+    memset(&zset, 0, sizeof zset);
+    wnan.collective_thrust = NAN;
+    sat.scheme = ROTORMIX_SATURATION_SCHEME_PRIORITIZING;
+    sat.assured_yaw_torque = IN_ASSURED;
+    CHECK_STATUS(rotormix_mixer_init_iterative(&iterative, 3, false), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_allocator_init(&a, &g_frame, &g_uniform, &iterative, &sat), ROTORMIX_STATUS_OK);
+
+    /* One call: mixer, Algorithm 1, motor commands, achieved and unallocated wrench. */
+    CHECK_STATUS(rotormix_allocate(&a, &w, &out), ROTORMIX_STATUS_OK);
+    CHECK_A(out.commands, EXP_ALLOC_COMMANDS, 4);
+    CHECK_A(out.thrusts, EXP_ALLOC_THRUSTS, 4);
+    wrench_to(&out.achieved, a4);
+    CHECK_A(a4, EXP_ALLOC_ACHIEVED, 4);
+    CHECK(out.stages == 0 && out.iterations == EXP_ALLOC_ITERATIONS);
+    CHECK_STATUS(rotormix_allocate(&a, &ws, &out), ROTORMIX_STATUS_OK);
+    CHECK_A(out.commands, EXP_ALLOC_SAT_COMMANDS, 4);
+    wrench_to(&out.unallocated, a4);
+    CHECK_A(a4, EXP_ALLOC_SAT_UNALLOCATED, 4);
+    CHECK(out.stages == EXP_SAT_STAGES && (out.stages & ROTORMIX_STAGE_YAW) != 0);
+
+    /* Errors: nothing is written. */
+    out.commands[0] = 42.0f;
+    CHECK_STATUS(rotormix_allocate(&a, &wnan, &out), ROTORMIX_STATUS_NON_FINITE_INPUT);
+    CHECK(out.commands[0] == 42.0f);
+    CHECK_STATUS(rotormix_allocate(NULL, &w, &out), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_allocate(&a, NULL, &out), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_allocate(&a, &w, NULL), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_allocate(&zeroed, &w, &out), ROTORMIX_STATUS_NOT_INITIALIZED);
+    bad = sat;
+    bad.assured_yaw_torque = -1.0f;
+    CHECK_STATUS(rotormix_allocator_init(&zeroed, &g_frame, &g_uniform, &iterative, &bad), ROTORMIX_STATUS_INVALID_ASSURED_YAW_TORQUE);
+    CHECK_STATUS(rotormix_allocate(&zeroed, &w, &out), ROTORMIX_STATUS_NOT_INITIALIZED);
+    bad.scheme = 7;
+    CHECK_STATUS(rotormix_allocator_init(&zeroed, &g_frame, &g_uniform, &iterative, &bad), ROTORMIX_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(rotormix_allocator_init(&zeroed, &g_frame, &zset, &iterative, &sat), ROTORMIX_STATUS_NOT_INITIALIZED);
+    CHECK_STATUS(rotormix_allocator_init(NULL, &g_frame, &g_uniform, &iterative, &sat), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_allocator_init(&zeroed, NULL, &g_uniform, &iterative, &sat), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_allocator_init(&zeroed, &g_frame, NULL, &iterative, &sat), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_allocator_init(&zeroed, &g_frame, &g_uniform, NULL, &sat), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_allocator_init(&zeroed, &g_frame, &g_uniform, &iterative, NULL), ROTORMIX_STATUS_NULL_POINTER);
+}
+
 static int run_suite(const char *language) {
     test_layout();
     test_status();
@@ -864,6 +934,7 @@ static int run_suite(const char *language) {
     test_lqr_and_controllers();
     test_estimator();
     test_pipeline();
+    test_allocator();
     printf("rotormix %s test\n", language);
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed == 0 ? 0 : 1;

@@ -1,0 +1,318 @@
+//! Four values side by side, one per rotor: the per-rotor work of the hot path written once for
+//! all four rotors.
+//!
+//! [`Lanes`] is what that code computes with. For `f32` on x86-64 it is [`F32x4`], one SSE
+//! register (SSE2 is part of the x86-64 baseline, so no feature detection is needed); everywhere
+//! else it is [`Arr4`], four scalars the compiler vectorizes where it can (the Cortex-M4F's FPU is
+//! scalar anyway). Both give the same results: every operation is the scalar one lane by lane,
+//! with the NaN behaviour of [`super::min`] and [`super::max`] (the second operand when unordered),
+//! and sums are taken in one fixed order, (x0 + x2) + (x1 + x3).
+
+use super::{finite, Real};
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Four values of `T`, one per rotor (see the module documentation).
+pub trait Lanes<T: Copy>:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// All four lanes `x`.
+    fn splat(x: T) -> Self;
+    /// The lanes of an array.
+    fn load(a: &[T; 4]) -> Self;
+    /// The lanes as an array.
+    fn store(self) -> [T; 4];
+    /// Lane-wise [`super::min`].
+    fn min(self, other: Self) -> Self;
+    /// Lane-wise [`super::max`].
+    fn max(self, other: Self) -> Self;
+    /// Lane-wise `if self > 0 { if_positive } else { 0 }`.
+    fn where_positive(self, if_positive: Self) -> Self;
+    /// Lane-wise [`Real::sqrt_hw`].
+    fn sqrt(self) -> Self;
+    /// The sum of the lanes, (x0 + x2) + (x1 + x3).
+    fn sum(self) -> T;
+    /// The smallest lane, by [`super::min`] in the order of [`Lanes::sum`].
+    fn min_lane(self) -> T;
+    /// The largest lane, by [`super::max`] in the order of [`Lanes::sum`].
+    fn max_lane(self) -> T;
+    /// `[a.sum(), b.sum(), c.sum(), d.sum()]`, computed together.
+    fn sums(a: Self, b: Self, c: Self, d: Self) -> Self;
+    /// `true` when every lane is finite.
+    fn all_finite(self) -> bool;
+    /// `true` when every lane lies in `[lo, hi]` (a NaN lane does not).
+    fn all_within(self, lo: Self, hi: Self) -> bool;
+    /// `true` when some lane lies outside `[lo, hi]` (a NaN lane does not).
+    fn any_outside(self, lo: Self, hi: Self) -> bool;
+
+    /// Lane-wise [`super::clamp`]: `lo` for a NaN lane.
+    #[inline(always)]
+    fn clamp(self, lo: Self, hi: Self) -> Self {
+        self.max(lo).min(hi)
+    }
+
+    /// `(a.sum(), b.sum())`.
+    #[inline(always)]
+    fn sum2(a: Self, b: Self) -> (T, T) {
+        let s = Self::sums(a, b, a, b).store();
+        (s[0], s[1])
+    }
+}
+
+/// Four scalars as [`Lanes`]: the portable form.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Arr4<T>(pub [T; 4]);
+
+macro_rules! lanewise {
+    ($ty:ident, $trait:ident, $fn:ident, $op:tt) => {
+        impl<T: Real> $trait for $ty<T> {
+            type Output = Self;
+            #[inline(always)]
+            fn $fn(self, o: Self) -> Self {
+                Self(core::array::from_fn(|i| self.0[i] $op o.0[i]))
+            }
+        }
+    };
+}
+lanewise!(Arr4, Add, add, +);
+lanewise!(Arr4, Sub, sub, -);
+lanewise!(Arr4, Mul, mul, *);
+lanewise!(Arr4, Div, div, /);
+
+impl<T: Real> Neg for Arr4<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self(self.0.map(|x| -x))
+    }
+}
+
+impl<T: Real> Lanes<T> for Arr4<T> {
+    #[inline(always)]
+    fn splat(x: T) -> Self {
+        Self([x; 4])
+    }
+    #[inline(always)]
+    fn load(a: &[T; 4]) -> Self {
+        Self(*a)
+    }
+    #[inline(always)]
+    fn store(self) -> [T; 4] {
+        self.0
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| super::min(self.0[i], o.0[i])))
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        Self(core::array::from_fn(|i| super::max(self.0[i], o.0[i])))
+    }
+    #[inline(always)]
+    fn where_positive(self, p: Self) -> Self {
+        Self(core::array::from_fn(|i| if self.0[i] > T::zero() { p.0[i] } else { T::zero() }))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Self(self.0.map(T::sqrt_hw))
+    }
+    #[inline(always)]
+    fn sum(self) -> T {
+        let x = self.0;
+        (x[0] + x[2]) + (x[1] + x[3])
+    }
+    #[inline(always)]
+    fn min_lane(self) -> T {
+        let x = self.0;
+        super::min(super::min(x[0], x[2]), super::min(x[1], x[3]))
+    }
+    #[inline(always)]
+    fn max_lane(self) -> T {
+        let x = self.0;
+        super::max(super::max(x[0], x[2]), super::max(x[1], x[3]))
+    }
+    #[inline(always)]
+    fn sums(a: Self, b: Self, c: Self, d: Self) -> Self {
+        Self([a.sum(), b.sum(), c.sum(), d.sum()])
+    }
+    #[inline(always)]
+    fn all_finite(self) -> bool {
+        self.0.iter().fold(true, |all, &x| all & finite(x))
+    }
+    #[inline(always)]
+    fn all_within(self, lo: Self, hi: Self) -> bool {
+        (0..4).fold(true, |all, i| all & (self.0[i] >= lo.0[i]) & (self.0[i] <= hi.0[i]))
+    }
+    #[inline(always)]
+    fn any_outside(self, lo: Self, hi: Self) -> bool {
+        (0..4).fold(false, |any, i| any | (self.0[i] < lo.0[i]) | (self.0[i] > hi.0[i]))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub use sse::F32x4;
+
+/// Four `f32` in one SSE register.
+#[cfg(target_arch = "x86_64")]
+mod sse {
+    use super::Lanes;
+    use core::arch::x86_64::*;
+    use core::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Four `f32` in one SSE register ([`Lanes`] for `f32` on x86-64).
+    #[derive(Clone, Copy, Debug)]
+    pub struct F32x4(__m128);
+
+    // SAFETY (every `unsafe` block below): the intrinsics used are SSE and SSE2, which every x86-64
+    // processor has (they are enabled for the target by default); loads and stores go through
+    // references to `[f32; 4]`, so they are in bounds (the unaligned forms are used).
+
+    macro_rules! sse_op {
+        ($trait:ident, $fn:ident, $intrinsic:ident) => {
+            impl $trait for F32x4 {
+                type Output = Self;
+                #[inline(always)]
+                fn $fn(self, o: Self) -> Self {
+                    Self(unsafe { $intrinsic(self.0, o.0) })
+                }
+            }
+        };
+    }
+    sse_op!(Add, add, _mm_add_ps);
+    sse_op!(Sub, sub, _mm_sub_ps);
+    sse_op!(Mul, mul, _mm_mul_ps);
+    sse_op!(Div, div, _mm_div_ps);
+
+    impl Neg for F32x4 {
+        type Output = Self;
+        #[inline(always)]
+        fn neg(self) -> Self {
+            Self(unsafe { _mm_xor_ps(self.0, _mm_set1_ps(-0.0)) })
+        }
+    }
+
+    /// `[a + c, b + d, a + c, b + d]` of `[a, b, c, d]` (the first half of a horizontal sum).
+    #[inline(always)]
+    fn fold_halves(x: __m128) -> __m128 {
+        unsafe { _mm_add_ps(x, _mm_movehl_ps(x, x)) }
+    }
+
+    impl Lanes<f32> for F32x4 {
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            Self(unsafe { _mm_set1_ps(x) })
+        }
+        #[inline(always)]
+        fn load(a: &[f32; 4]) -> Self {
+            Self(unsafe { _mm_loadu_ps(a.as_ptr()) })
+        }
+        #[inline(always)]
+        fn store(self) -> [f32; 4] {
+            let mut a = [0.0; 4];
+            unsafe { _mm_storeu_ps(a.as_mut_ptr(), self.0) };
+            a
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            // minps returns its second operand when the two are unordered, as `scalar::min` does.
+            Self(unsafe { _mm_min_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            Self(unsafe { _mm_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn where_positive(self, p: Self) -> Self {
+            Self(unsafe { _mm_and_ps(_mm_cmpgt_ps(self.0, _mm_setzero_ps()), p.0) })
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            // sqrtps is correctly rounded, as f32::sqrt is.
+            Self(unsafe { _mm_sqrt_ps(self.0) })
+        }
+        #[inline(always)]
+        fn sum(self) -> f32 {
+            unsafe {
+                let h = fold_halves(self.0);
+                _mm_cvtss_f32(_mm_add_ss(h, _mm_shuffle_ps::<0b01>(h, h)))
+            }
+        }
+        #[inline(always)]
+        fn min_lane(self) -> f32 {
+            unsafe {
+                let h = _mm_min_ps(self.0, _mm_movehl_ps(self.0, self.0));
+                _mm_cvtss_f32(_mm_min_ss(h, _mm_shuffle_ps::<0b01>(h, h)))
+            }
+        }
+        #[inline(always)]
+        fn max_lane(self) -> f32 {
+            unsafe {
+                let h = _mm_max_ps(self.0, _mm_movehl_ps(self.0, self.0));
+                _mm_cvtss_f32(_mm_max_ss(h, _mm_shuffle_ps::<0b01>(h, h)))
+            }
+        }
+        #[inline(always)]
+        fn sums(a: Self, b: Self, c: Self, d: Self) -> Self {
+            unsafe {
+                // [a0 + a2, b0 + b2, a1 + a3, b1 + b3] and the same for c, d; then add the pairs.
+                let ab = _mm_add_ps(_mm_unpacklo_ps(a.0, b.0), _mm_unpackhi_ps(a.0, b.0));
+                let cd = _mm_add_ps(_mm_unpacklo_ps(c.0, d.0), _mm_unpackhi_ps(c.0, d.0));
+                Self(_mm_add_ps(_mm_movelh_ps(ab, cd), _mm_movehl_ps(cd, ab)))
+            }
+        }
+        #[inline(always)]
+        fn all_finite(self) -> bool {
+            unsafe { _mm_movemask_ps(_mm_cmpeq_ps(_mm_sub_ps(self.0, self.0), _mm_setzero_ps())) == 0b1111 }
+        }
+        #[inline(always)]
+        fn all_within(self, lo: Self, hi: Self) -> bool {
+            unsafe { _mm_movemask_ps(_mm_and_ps(_mm_cmpge_ps(self.0, lo.0), _mm_cmple_ps(self.0, hi.0))) == 0b1111 }
+        }
+        #[inline(always)]
+        fn any_outside(self, lo: Self, hi: Self) -> bool {
+            unsafe { _mm_movemask_ps(_mm_or_ps(_mm_cmplt_ps(self.0, lo.0), _mm_cmpgt_ps(self.0, hi.0))) != 0 }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The SSE form gives the portable form's results, NaN and infinities included.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn sse_lanes_are_the_portable_lanes() {
+        let cases: [[f32; 4]; 5] = [
+            [1.5, -2.25, 3.0e-3, 7.0e5],
+            [f32::NAN, 1.0, -1.0, 0.0],
+            [f32::INFINITY, -0.0, 2.0, f32::NEG_INFINITY],
+            [0.1, 0.2, 0.3, 0.4],
+            [-5.0, 5.0, f32::NAN, 1e-30],
+        ];
+        let bits = |a: [f32; 4]| a.map(f32::to_bits);
+        for a in cases {
+            for b in cases {
+                let (p, q) = (Arr4(a), Arr4(b));
+                let (x, y) = (F32x4::load(&a), F32x4::load(&b));
+                assert_eq!(bits((x + y).store()), bits((p + q).store()));
+                assert_eq!(bits((x * y - x / y).store()), bits((p * q - p / q).store()));
+                assert_eq!(bits(x.min(y).store()), bits(p.min(q).store()), "{a:?} {b:?}");
+                assert_eq!(bits(x.max(y).store()), bits(p.max(q).store()));
+                assert_eq!(
+                    bits(x.clamp(y, y + F32x4::splat(1.0)).store()),
+                    bits(p.clamp(q, q + Arr4::splat(1.0)).store())
+                );
+                assert_eq!(bits(x.where_positive(y).store()), bits(p.where_positive(q).store()));
+                assert_eq!(bits((-x).store()), bits((-p).store()));
+                assert_eq!(bits(x.sqrt().store()), bits(p.sqrt().store()));
+                assert_eq!(x.sum().to_bits(), p.sum().to_bits());
+                assert_eq!(x.min_lane().to_bits(), p.min_lane().to_bits());
+                assert_eq!(x.max_lane().to_bits(), p.max_lane().to_bits());
+                assert_eq!(bits(F32x4::sums(x, y, y, x).store()), bits(Arr4::sums(p, q, q, p).store()));
+                assert_eq!(x.all_finite(), p.all_finite());
+                assert_eq!(x.all_within(y, y + F32x4::splat(2.0)), p.all_within(q, q + Arr4::splat(2.0)));
+                assert_eq!(x.any_outside(y, y + F32x4::splat(2.0)), p.any_outside(q, q + Arr4::splat(2.0)));
+            }
+        }
+    }
+}
