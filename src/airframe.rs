@@ -54,6 +54,8 @@ pub struct Airframe<T: Real> {
     yaw_null: [T; ROTORS],
     /// 1 / n_i (every n_i is nonzero, since s_i n_i > 0).
     inv_null: [T; ROTORS],
+    /// 1 / P_i,F (every one is positive).
+    inv_thrust_direction: [T; ROTORS],
 }
 
 impl<T: Real> Airframe<T> {
@@ -104,8 +106,9 @@ impl<T: Real> Airframe<T> {
             return Err(Error::InvalidGeometry);
         }
         let inv_null = null.map(|v| T::one() / v);
+        let inv_thrust_direction = particular[2].map(|p| T::one() / p);
         let (x, y) = (positions.map(|p| p[0]), positions.map(|p| p[1]));
-        Ok(Self { x, y, directions, particular, null, yaw_null, inv_null })
+        Ok(Self { x, y, directions, particular, null, yaw_null, inv_null, inv_thrust_direction })
     }
 
     /// Rotor positions (x_i, y_i), m, body frame.
@@ -164,6 +167,27 @@ impl<T: Real> Airframe<T> {
         &self.null
     }
 
+    /// 1 / n_i.
+    #[inline(always)]
+    pub(crate) fn inv_null(&self) -> &[T; ROTORS] {
+        &self.inv_null
+    }
+
+    /// 1 / P_i,F per rotor, where P_i,F (the column of P for F) is the change of f_i per newton of
+    /// collective thrust with roll and pitch kept: the direction of Algorithm 1's collective-thrust
+    /// shift, 1/4 each for a symmetric quad X.
+    #[inline(always)]
+    pub(crate) fn inv_thrust_direction(&self) -> &[T; ROTORS] {
+        &self.inv_thrust_direction
+    }
+
+    /// `thrusts + shift P_F`: the thrusts with the collective thrust changed by `shift` N, roll and
+    /// pitch kept (N).
+    #[inline(always)]
+    pub(crate) fn along_thrust(&self, thrusts: &[T; ROTORS], shift: T) -> [T; ROTORS] {
+        (T::X4::load(thrusts) + T::X4::splat(shift) * T::X4::load(&self.particular[2])).store()
+    }
+
     /// The yaw row's weights on λ, s_i n_i (each > 0).
     #[inline(always)]
     pub(crate) fn yaw_null(&self) -> &[T; ROTORS] {
@@ -179,14 +203,6 @@ impl<T: Real> Airframe<T> {
         let a = (T::X4::load(lower) - fp) * inv;
         let b = (T::X4::load(upper) - fp) * inv;
         (a.min(b).max_lane(), a.max(b).min_lane())
-    }
-
-    /// Per rotor, the change of f_i per newton of collective thrust with roll and pitch kept
-    /// (the column of P for F): the direction of Algorithm 1's collective-thrust shift, 1/4 each for
-    /// a symmetric quad X.
-    #[inline(always)]
-    pub(crate) fn thrust_direction(&self, i: usize) -> T {
-        self.particular[2][i]
     }
 
     /// The yaw torque along the line f_p + λ n is `c0 + λ d` with c0 = Σ s_i κ_i f_p,i and
@@ -248,7 +264,7 @@ mod tests {
         let frame = Airframe::quad_x(0.2_f64).unwrap();
         assert_eq!(*frame.null(), [1.0, -1.0, 1.0, -1.0]);
         for i in 0..4 {
-            assert_relative_eq!(frame.thrust_direction(i), 0.25, epsilon = 1e-15);
+            assert_relative_eq!(frame.inv_thrust_direction()[i], 4.0, epsilon = 1e-13);
         }
         let w = Wrench::new(Vector3::new(0.1, -0.05, 0.0), 5.0);
         let fp = frame.particular(&w);

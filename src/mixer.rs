@@ -55,18 +55,6 @@ pub struct MixerOutput<T: Real> {
     pub achieved: Wrench<T>,
 }
 
-/// The thrusts on the line f_p + λ n whose yaw torque with coefficients κ is `yaw` (N m).
-#[inline(always)]
-pub(crate) fn thrusts_for_yaw<T: Real>(
-    frame: &Airframe<T>,
-    fp: &[T; ROTORS],
-    kappa: &[T; ROTORS],
-    yaw: T,
-) -> [T; ROTORS] {
-    let (c0, d) = frame.yaw_line(fp, kappa);
-    frame.along_null(fp, (yaw - c0) / d)
-}
-
 fn achieved<T: Real>(frame: &Airframe<T>, rotors: &RotorSet<T>, mix: Mix<T>) -> MixerOutput<T> {
     MixerOutput { mix, achieved: frame.wrench(&mix.thrusts, &rotors.kappa_exact(&mix.thrusts)) }
 }
@@ -179,7 +167,8 @@ impl IterativeMixer {
         let fp = frame.particular(w);
         let yaw = w.torque.z;
         let feasible = frame.null_interval(&fp, rotors.lower(), rotors.upper());
-        let within = |l: T, (lo, hi): (T, T)| lo <= l && l <= hi;
+        // Both ends tested (no short circuit): one branch on the outcome, not one per end.
+        let within = |l: T, (lo, hi): (T, T)| (lo <= l) & (l <= hi);
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let mut kappa = kappa_of(&[w.collective_thrust * T::lit(0.25); ROTORS]);
         let (c0, d) = frame.yaw_line(&fp, &kappa);

@@ -272,10 +272,12 @@ impl<T: Real> RotorModel<T> {
     }
 
     /// The command `u(f)` that produces thrust `f` N: the increasing root of eq. (3), clamped to
-    /// `[u_min, u_max]`. A NaN thrust gives `u_min`.
+    /// `[u_min, u_max]` (for a linear map, u = (f − k0) (1 / k1)). A NaN thrust gives `u_min`.
     #[inline(always)]
     pub fn command(&self, f: T) -> T {
-        clamp(self.thrust.increasing_root(f), self.u_min, self.u_max)
+        let t = &self.thrust;
+        let u = if t.k2 == T::zero() { (f - t.k0) * (T::one() / t.k1) } else { t.increasing_root(f) };
+        clamp(u, self.u_min, self.u_max)
     }
 
     /// The drag-torque coefficient κ(f) of eq. (5), in m: τ(u(f)) / f.
@@ -300,7 +302,7 @@ impl<T: Real> RotorModel<T> {
         let x = clamp(f, self.kappa_floor, self.f_max);
         match (fit.form(), self.torque) {
             (KappaForm::Polynomial { .. }, _) => {
-                horner::<T, { kappa::KAPPA_FIT_MAX_DEGREE }>(fit.polynomial_coeffs(), x)
+                horner::<T, { kappa::KAPPA_FIT_MAX_DEGREE }>(&fit.polynomial_coeffs(), x)
             }
             (KappaForm::Segmented { .. }, _) => fit.segmented(x),
             _ => self.kappa(f),
@@ -493,9 +495,7 @@ impl<T: Real> RotorSet<T> {
             (KappaForm::Polynomial { degree: 2 }, _) => job.run_polynomial::<2>(),
             (KappaForm::Polynomial { degree: 3 }, _) => job.run_polynomial::<3>(),
             (KappaForm::Polynomial { .. }, _) => job.run_polynomial::<4>(),
-            (KappaForm::Segmented { .. }, _) => {
-                job.run(|f| self.per_rotor(f, |f| m.kappa_fit.segmented(clamp(f, m.kappa_floor, m.f_max))))
-            }
+            (KappaForm::Segmented { .. }, _) => job.run(|f| self.segmented_kappa(f)),
             (_, DragTorqueMap::Polynomial(p)) if m.thrust.conjugate_form() => {
                 job.run(|f| self.per_rotor(f, |f| m.polynomial_kappa(&p, f, Quadratic::conjugate_root_fraction)))
             }
@@ -503,6 +503,18 @@ impl<T: Real> RotorSet<T> {
                 job.run(|f| self.per_rotor(f, |f| m.polynomial_kappa(&p, f, Quadratic::direct_root_fraction)))
             }
         }
+    }
+
+    /// Eq. (5s) for every rotor, κ_i clamped as [`RotorModel::kappa`] holds it: the four rows are
+    /// looked up, transposed into lanes and evaluated side by side.
+    #[inline(always)]
+    fn segmented_kappa(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        let (m, l, s) = (&self.model, T::X4::load, T::X4::splat);
+        let f = (l(thrusts) * l(&self.inv_fitness)).clamp(s(m.kappa_floor), s(m.f_max));
+        let x = f.store();
+        let r = T::X4::rows6([0, 1, 2, 3].map(|i| m.kappa_fit.row(x[i])));
+        let t = f - r[0];
+        ((((r[5] * t + r[4]) * t + r[3]) * t + r[2]) * t + r[1]).store()
     }
 
     /// Eq. (5f) of degree `D` for every rotor, κ_i clamped as [`RotorModel::kappa`] holds it.
@@ -552,7 +564,8 @@ impl<T: Real> RotorSet<T> {
         let (t, s) = (&self.model.thrust, T::X4::splat);
         let f = T::X4::load(thrusts) * T::X4::load(&self.inv_fitness);
         let u = if t.k2 == T::zero() {
-            (f - s(t.k0)) / s(t.k1)
+            // 1 / k1 does not wait for the thrusts: only a multiplication is left on their path.
+            (f - s(t.k0)) * s(T::one() / t.k1)
         } else {
             // Quadratic::increasing_root for four thrusts: D = max(k1² − 4 k2 (k0 − f), 0).
             let sqrt_d = (s(t.k1 * t.k1) - s(T::lit(4.0) * t.k2) * (s(t.k0) - f)).max(s(T::zero())).sqrt();

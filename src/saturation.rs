@@ -21,9 +21,10 @@
 
 use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
-use crate::mixer::{thrusts_for_yaw, Mix};
+use crate::mixer::Mix;
 use crate::rotor::{RotorSet, ROTORS};
-use crate::scalar::{clamp, finite, sign};
+use crate::scalar::lanes::Lanes;
+use crate::scalar::sign;
 use crate::Real;
 
 /// Which stages of Algorithm 1 acted on a mix, as bit flags (stable values, shared with the C ABI).
@@ -86,7 +87,7 @@ impl<T: Real> Saturation<T> {
     }
 
     /// Brings the mix inside the rotor limits; `desired` is the wrench the mix was solved for.
-    #[inline]
+    #[inline(always)]
     pub fn apply(
         &self,
         frame: &Airframe<T>,
@@ -115,48 +116,54 @@ impl<T: Real> Saturation<T> {
         }
         let (clipped, acted) = thrust_clipping(rotors, &thrusts);
         thrusts = clipped;
-        if acted {
-            stages |= Stages::CLIPPING;
-        }
+        stages |= acted as u8 * Stages::CLIPPING;
         SaturationOutput { thrusts, stages: Stages(stages), achieved: frame.wrench(&thrusts, &mix.kappa) }
     }
 }
 
 /// The limit violations of a set of thrusts, beyond rounding ([`RotorSet::limit_tolerance`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Violations<T> {
-    /// The rotor that violates its limits the most, and the limit it violates (N).
-    worst: Option<(usize, T)>,
+#[derive(Clone, Copy, Debug)]
+struct Violations<T: Real> {
+    /// The rotor that violates its limits the most (the first of equal ones), if `any`.
+    worst: usize,
+    /// Per rotor, the limit it violates or comes closest to violating (N).
+    limit: T::X4,
+    /// Some rotor violates a limit beyond rounding.
+    any: bool,
     /// Some rotor lies above its upper limit.
     upper: bool,
     /// Some rotor lies below its lower limit.
     lower: bool,
 }
 
-/// One pass over the rotors: which limits are violated, and by whom the most.
+/// One pass over the four rotors side by side, without a branch per rotor: which limits are
+/// violated beyond rounding, and by whom the most (the first of equal ones; a NaN thrust
+/// violates nothing).
 #[inline(always)]
-fn violations<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Violations<T> {
-    let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
-    let mut v = Violations { worst: None, upper: false, lower: false };
-    let mut worst_violation = T::zero();
-    for i in 0..ROTORS {
-        let (above, below) = (thrusts[i] - hi[i], lo[i] - thrusts[i]);
-        v.upper |= above > tol[i];
-        v.lower |= below > tol[i];
-        let (violation, limit) = if above > T::zero() { (above, hi[i]) } else { (below, lo[i]) };
-        if violation > worst_violation && violation > tol[i] {
-            worst_violation = violation;
-            v.worst = Some((i, limit));
-        }
+fn violations<T: Real>(rotors: &RotorSet<T>, f: T::X4) -> Violations<T> {
+    let l = T::X4::load;
+    let (lo, hi, tol) = (l(rotors.lower()), l(rotors.upper()), l(rotors.limit_tolerance()));
+    let zero = T::X4::splat(T::zero());
+    let (above, below) = (f - hi, lo - f);
+    let violation = above.select_gt(zero, above, below);
+    // Violations beyond rounding, 0 elsewhere (the tolerance is positive).
+    let beyond = violation.select_gt(tol, violation, zero);
+    let most = beyond.gt_bits(zero) & beyond.eq_bits(T::X4::splat(beyond.max_lane()));
+    Violations {
+        worst: (most.trailing_zeros() & 3) as usize,
+        limit: above.select_gt(zero, hi, lo),
+        any: most != 0,
+        upper: above.gt_bits(tol) != 0,
+        lower: below.gt_bits(tol) != 0,
     }
-    v
 }
 
 /// The rotor that violates its thrust limits the most, and the limit it violates (N); `None` when
 /// every thrust is inside its limits (up to rounding).
 #[inline(always)]
 pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<(usize, T)> {
-    violations(rotors, thrusts).worst
+    let v = violations(rotors, T::X4::load(thrusts));
+    v.any.then(|| (v.worst, v.limit.store()[v.worst]))
 }
 
 /// Stage 1, yaw-torque saturation (section V-A). Returns the new thrusts and whether the assured yaw
@@ -173,19 +180,22 @@ pub fn yaw_torque_saturation<T: Real>(
     if desired_yaw_torque.abs() <= assured_yaw_torque {
         return None;
     }
-    let (j, limit) = most_violating(rotors, &mix.thrusts)?;
+    let l = T::X4::load;
+    let v = violations(rotors, l(&mix.thrusts));
+    if !v.any {
+        return None;
+    }
     let fp = &mix.particular;
-    // f_j = f_p,j + λ n_j = γ_j f_limit fixes λ; the yaw row then gives η_z.
-    let lambda = (limit - fp[j]) / frame.null()[j];
+    // f_j = f_p,j + λ n_j = γ_j f_limit fixes λ (computed for every rotor side by side, then rotor
+    // j's taken); the yaw row then gives η_z.
+    let lambda = ((v.limit - l(fp)) * l(frame.inv_null())).store()[v.worst];
     let (c0, d) = frame.yaw_line(fp, &mix.kappa);
-    let yaw = c0 + lambda * d;
     let s = sign(desired_yaw_torque);
-    if s * yaw < assured_yaw_torque {
-        Some((thrusts_for_yaw(frame, fp, &mix.kappa, s * assured_yaw_torque), true))
+    if s * (c0 + lambda * d) < assured_yaw_torque {
+        Some((frame.along_null(fp, (s * assured_yaw_torque - c0) / d), true))
     } else {
-        let mut f = frame.along_null(fp, lambda);
-        f[j] = limit; // exactly, not up to rounding
-        Some((f, false))
+        // f_j = the limit exactly, not up to rounding (set as a lane, not stored into memory).
+        Some((l(&frame.along_null(fp, lambda)).replace_lane(v.worst, v.limit).store(), false))
     }
 }
 
@@ -197,15 +207,16 @@ pub fn collective_thrust_saturation<T: Real>(
     rotors: &RotorSet<T>,
     thrusts: &[T; ROTORS],
 ) -> Option<[T; ROTORS]> {
-    let v = violations(rotors, thrusts);
-    if v.upper && v.lower {
+    let l = T::X4::load;
+    let f = l(thrusts);
+    let v = violations(rotors, f);
+    if !v.any || (v.upper && v.lower) {
         return None;
     }
-    let (j, limit) = v.worst?;
-    let shift = (limit - thrusts[j]) / frame.thrust_direction(j);
-    let mut f: [T; ROTORS] = core::array::from_fn(|i| thrusts[i] + shift * frame.thrust_direction(i));
-    f[j] = limit; // exactly, not up to rounding
-    Some(f)
+    // The shift that puts rotor j at its limit, computed for every rotor side by side.
+    let shift = ((v.limit - f) * l(frame.inv_thrust_direction())).store()[v.worst];
+    Some(l(&frame.along_thrust(thrusts, shift)).replace_lane(v.worst, v.limit).store())
+    // f_j exactly
 }
 
 /// Stage 3, thrust clipping (section V-C). Returns the clipped thrusts and whether the clipping
@@ -213,11 +224,11 @@ pub fn collective_thrust_saturation<T: Real>(
 /// to the rotor's lower limit.
 #[inline]
 pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> ([T; ROTORS], bool) {
-    let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
-    let clipped: [T; ROTORS] = core::array::from_fn(|i| clamp(thrusts[i], lo[i], hi[i]));
-    let acted =
-        (0..ROTORS).fold(false, |acted, i| acted | !finite(thrusts[i]) | ((clipped[i] - thrusts[i]).abs() > tol[i]));
-    (clipped, acted)
+    let l = T::X4::load;
+    let f = l(thrusts);
+    let clipped = f.clamp(l(rotors.lower()), l(rotors.upper()));
+    let acted = !f.all_finite() | ((clipped - f).abs().gt_bits(l(rotors.limit_tolerance())) != 0);
+    (clipped.store(), acted)
 }
 
 #[cfg(test)]

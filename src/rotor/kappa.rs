@@ -44,6 +44,9 @@ pub const KAPPA_FIT_MAX_SEGMENTS: usize = 32;
 /// Coefficients per polynomial.
 pub(crate) const COEFFS: usize = KAPPA_FIT_MAX_DEGREE + 1;
 
+/// Values per table row: the centre c_j and the coefficients a_j0 to a_j4.
+pub(crate) const ROW: usize = COEFFS + 1;
+
 /// Intervals per octave of the segmented fit: 2^0 to 2^3, the fewest that meet the tolerance (a
 /// pole needs more than a square-root branch point).
 const MAX_SUB_OCTAVE_BITS: u32 = 3;
@@ -81,10 +84,9 @@ pub enum KappaForm {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KappaFit<T> {
     form: KappaForm,
-    /// Polynomial: row 0 holds a_k of f^k. Segmented: row j holds a_jk of (f − c_j)^k.
-    coeffs: [[T; COEFFS]; KAPPA_FIT_MAX_SEGMENTS],
-    /// Segmented: the centres c_j, N.
-    centres: [T; KAPPA_FIT_MAX_SEGMENTS],
+    /// Row j: the centre c_j (N) and a_j0 to a_j4 of (f − c_j)^k (segmented); row 0 with centre 0
+    /// holds a_k of f^k (polynomial).
+    rows: [[T; ROW]; KAPPA_FIT_MAX_SEGMENTS],
     /// Segmented: the singular point f_s, N; the interval of f is numbered by the key of f − f_s.
     base: T,
     /// Segmented: the interval number of row 0 (which also takes every lower one).
@@ -130,23 +132,29 @@ impl<T: Real> KappaFit<T> {
 
     /// The whole-range polynomial's coefficients a_0..a_4 of f^k (eq. 5f).
     #[inline(always)]
-    pub(crate) fn polynomial_coeffs(&self) -> &[T; COEFFS] {
-        &self.coeffs[0]
+    pub(crate) fn polynomial_coeffs(&self) -> [T; COEFFS] {
+        core::array::from_fn(|k| self.rows[0][k + 1])
     }
 
     /// Eq. (5s) at a load-cell thrust `f` already clamped to the fitted range.
     #[inline(always)]
     pub(crate) fn segmented(&self, f: T) -> T {
+        let row = self.row(f);
+        horner_row::<T, KAPPA_FIT_MAX_DEGREE>(row, f - row[0])
+    }
+
+    /// The row of eq. (5s) for a load-cell thrust `f` already clamped to the fitted range.
+    #[inline(always)]
+    pub(crate) fn row(&self, f: T) -> &[T; ROW] {
         let key = (f - self.base).octave_key().wrapping_shr(self.shift);
-        let row = (key.saturating_sub(self.first).max(0).min(self.last) as usize).min(KAPPA_FIT_MAX_SEGMENTS - 1);
-        horner::<T, KAPPA_FIT_MAX_DEGREE>(&self.coeffs[row], f - self.centres[row])
+        let row = key.saturating_sub(self.first).max(0).min(self.last) as usize;
+        &self.rows[row & (KAPPA_FIT_MAX_SEGMENTS - 1)]
     }
 
     fn empty(form: KappaForm, max_error: T) -> Self {
         Self {
             form,
-            coeffs: [[T::zero(); COEFFS]; KAPPA_FIT_MAX_SEGMENTS],
-            centres: [T::zero(); KAPPA_FIT_MAX_SEGMENTS],
+            rows: [[T::zero(); ROW]; KAPPA_FIT_MAX_SEGMENTS],
             base: T::zero(),
             first: 0,
             last: 0,
@@ -158,8 +166,8 @@ impl<T: Real> KappaFit<T> {
     /// Eq. (5f) of degree `d` on `[a, b]`, if it meets the tolerance.
     fn polynomial(d: u8, a: f64, b: f64, exact: &impl Fn(f64) -> f64) -> Option<Self> {
         let mut fit = Self::empty(KappaForm::Polynomial { degree: d }, T::zero());
-        fit.coeffs[0] = chebyshev_fit(exact, a, b, d as usize, 0.0).map(T::lit);
-        let eval = |f: T| horner::<T, KAPPA_FIT_MAX_DEGREE>(&fit.coeffs[0], f);
+        fit.rows[0] = row(0.0, chebyshev_fit(exact, a, b, d as usize, 0.0));
+        let eval = |f: T| horner_row::<T, KAPPA_FIT_MAX_DEGREE>(&fit.rows[0], f);
         let error = worst_error(&eval, exact, a, b, 16 * CHECKS);
         fit.accept(error)
     }
@@ -190,9 +198,9 @@ impl<T: Real> KappaFit<T> {
         let starts: [f64; KAPPA_FIT_MAX_SEGMENTS + 1] =
             core::array::from_fn(|row| fit.row_start(row as i32, floor, f_max));
         let intervals = starts.windows(2).take(rows);
-        for ((lo_hi, centre), coeffs) in intervals.clone().zip(fit.centres.iter_mut()).zip(fit.coeffs.iter_mut()) {
-            *centre = T::lit(0.5 * (lo_hi[0] + lo_hi[1]));
-            *coeffs = chebyshev_fit(exact, lo_hi[0], lo_hi[1], KAPPA_FIT_MAX_DEGREE, centre.to_f64()).map(T::lit);
+        for (lo_hi, r) in intervals.clone().zip(fit.rows.iter_mut()) {
+            let centre = T::lit(0.5 * (lo_hi[0] + lo_hi[1])).to_f64();
+            *r = row(centre, chebyshev_fit(exact, lo_hi[0], lo_hi[1], KAPPA_FIT_MAX_DEGREE, centre));
         }
         let segment = |f| fit.segmented(f);
         let error = intervals.fold(0.0, |e, lo_hi| max(e, worst_error(&segment, exact, lo_hi[0], lo_hi[1], CHECKS)));
@@ -218,6 +226,23 @@ impl<T: Real> KappaFit<T> {
             self
         })
     }
+}
+
+/// A table row from a centre and the coefficients about it.
+fn row<T: Real>(centre: f64, a: [f64; COEFFS]) -> [T; ROW] {
+    core::array::from_fn(|k| T::lit(if k == 0 { centre } else { a[k - 1] }))
+}
+
+/// Σ row[k + 1] x^k for k ≤ `D` (Horner's scheme on a table row).
+#[inline(always)]
+pub(crate) fn horner_row<T: Real, const D: usize>(row: &[T; ROW], x: T) -> T {
+    let mut acc = row[D + 1];
+    let mut k = D;
+    while k > 0 {
+        k -= 1;
+        acc = acc * x + row[k + 1];
+    }
+    acc
 }
 
 /// Σ a_k x^k for k ≤ `D` (Horner's scheme).

@@ -29,6 +29,19 @@ pub trait Lanes<T: Copy>:
     fn where_positive(self, if_positive: Self) -> Self;
     /// Lane-wise [`Real::sqrt_hw`].
     fn sqrt(self) -> Self;
+    /// Lane-wise `if self > other { a } else { b }` (`b` where unordered).
+    fn select_gt(self, other: Self, a: Self, b: Self) -> Self;
+    /// Bit i set where lane i of `self` is greater than that of `other` (not where unordered).
+    fn gt_bits(self, other: Self) -> u32;
+    /// Bit i set where lane i of `self` equals that of `other` (not where unordered).
+    fn eq_bits(self, other: Self) -> u32;
+    /// Four rows of six values transposed: lane i of output k is `rows[i][k]`.
+    fn rows6(rows: [&[T; 6]; 4]) -> [Self; 6];
+    /// The lanes with lane `j & 3` taken from `other`, as a mask rather than a store into memory
+    /// (which a following vector load would have to wait for).
+    fn replace_lane(self, j: usize, other: Self) -> Self;
+    /// Lane-wise absolute value.
+    fn abs(self) -> Self;
     /// The sum of the lanes, (x0 + x2) + (x1 + x3).
     fn sum(self) -> T;
     /// The smallest lane, by [`super::min`] in the order of [`Lanes::sum`].
@@ -114,6 +127,31 @@ impl<T: Real> Lanes<T> for Arr4<T> {
     #[inline(always)]
     fn sqrt(self) -> Self {
         Self(self.0.map(T::sqrt_hw))
+    }
+    #[inline(always)]
+    fn select_gt(self, o: Self, a: Self, b: Self) -> Self {
+        Self(core::array::from_fn(|i| if self.0[i] > o.0[i] { a.0[i] } else { b.0[i] }))
+    }
+    #[inline(always)]
+    fn gt_bits(self, o: Self) -> u32 {
+        (0..4).fold(0, |bits, i| bits | (((self.0[i] > o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
+    fn eq_bits(self, o: Self) -> u32 {
+        (0..4).fold(0, |bits, i| bits | (((self.0[i] == o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Self(self.0.map(|x| x.abs()))
+    }
+    #[inline(always)]
+    fn rows6(rows: [&[T; 6]; 4]) -> [Self; 6] {
+        core::array::from_fn(|k| Self(rows.map(|r| r[k])))
+    }
+    #[inline(always)]
+    fn replace_lane(mut self, j: usize, other: Self) -> Self {
+        self.0[j & 3] = other.0[j & 3];
+        self
     }
     #[inline(always)]
     fn sum(self) -> T {
@@ -230,6 +268,52 @@ mod sse {
             Self(unsafe { _mm_sqrt_ps(self.0) })
         }
         #[inline(always)]
+        fn select_gt(self, o: Self, a: Self, b: Self) -> Self {
+            unsafe {
+                let m = _mm_cmpgt_ps(self.0, o.0);
+                Self(_mm_or_ps(_mm_and_ps(m, a.0), _mm_andnot_ps(m, b.0)))
+            }
+        }
+        #[inline(always)]
+        fn gt_bits(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmpgt_ps(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn eq_bits(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmpeq_ps(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Self(unsafe { _mm_andnot_ps(_mm_set1_ps(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn replace_lane(self, j: usize, other: Self) -> Self {
+            unsafe {
+                let m = _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_set_epi32(3, 2, 1, 0), _mm_set1_epi32((j & 3) as i32)));
+                Self(_mm_or_ps(_mm_and_ps(m, other.0), _mm_andnot_ps(m, self.0)))
+            }
+        }
+        #[inline(always)]
+        fn rows6(rows: [&[f32; 6]; 4]) -> [Self; 6] {
+            unsafe {
+                // Values 0-3 and 2-5 of every row (two in-bounds unaligned loads), each four
+                // transposed; of the second four only 4 and 5 are new.
+                let lo = rows.map(|r| _mm_loadu_ps(r.as_ptr()));
+                let hi = rows.map(|r| _mm_loadu_ps(r.as_ptr().add(2)));
+                let (t0, t1) = (_mm_unpacklo_ps(lo[0], lo[1]), _mm_unpacklo_ps(lo[2], lo[3]));
+                let (t2, t3) = (_mm_unpackhi_ps(lo[0], lo[1]), _mm_unpackhi_ps(lo[2], lo[3]));
+                let (u0, u1) = (_mm_unpackhi_ps(hi[0], hi[1]), _mm_unpackhi_ps(hi[2], hi[3]));
+                [
+                    Self(_mm_movelh_ps(t0, t1)),
+                    Self(_mm_movehl_ps(t1, t0)),
+                    Self(_mm_movelh_ps(t2, t3)),
+                    Self(_mm_movehl_ps(t3, t2)),
+                    Self(_mm_movelh_ps(u0, u1)),
+                    Self(_mm_movehl_ps(u1, u0)),
+                ]
+            }
+        }
+        #[inline(always)]
         fn sum(self) -> f32 {
             unsafe {
                 let h = fold_halves(self.0);
@@ -305,6 +389,18 @@ mod tests {
                 assert_eq!(bits(x.where_positive(y).store()), bits(p.where_positive(q).store()));
                 assert_eq!(bits((-x).store()), bits((-p).store()));
                 assert_eq!(bits(x.sqrt().store()), bits(p.sqrt().store()));
+                assert_eq!(bits(x.select_gt(y, x + y, x - y).store()), bits(p.select_gt(q, p + q, p - q).store()));
+                assert_eq!((x.gt_bits(y), x.eq_bits(y)), (p.gt_bits(q), p.eq_bits(q)));
+                assert_eq!(bits(x.abs().store()), bits(p.abs().store()));
+                for j in 0..6 {
+                    assert_eq!(bits(x.replace_lane(j, y).store()), bits(p.replace_lane(j, q).store()));
+                }
+                let rows: [[f32; 6]; 4] =
+                    core::array::from_fn(|i| core::array::from_fn(|k| a[k % 4] + (i * 10 + k) as f32));
+                let refs = [&rows[0], &rows[1], &rows[2], &rows[3]];
+                for (sse, portable) in F32x4::rows6(refs).iter().zip(Arr4::rows6(refs)) {
+                    assert_eq!(bits(sse.store()), bits(portable.store()));
+                }
                 assert_eq!(x.sum().to_bits(), p.sum().to_bits());
                 assert_eq!(x.min_lane().to_bits(), p.min_lane().to_bits());
                 assert_eq!(x.max_lane().to_bits(), p.max_lane().to_bits());
