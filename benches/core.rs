@@ -17,11 +17,11 @@ use std::hint::black_box;
 use std::time::Duration;
 
 /// Runs `f` on the table's entries in turn; the entry is `black_box`ed so nothing is folded away,
-/// and the masked index needs no bounds check.
-fn cycle<X, R>(b: &mut Bencher, table: &[X; TABLE], mut f: impl FnMut(&X) -> R) {
+/// and the masked index needs no bounds check (`N` is a power of two).
+fn cycle<X, R, const N: usize>(b: &mut Bencher, table: &[X; N], mut f: impl FnMut(&X) -> R) {
     let mut i = 0usize;
     b.iter(|| {
-        let x = black_box(&table[i & (TABLE - 1)]);
+        let x = black_box(&table[i & (N - 1)]);
         i = i.wrapping_add(1);
         f(x)
     });
@@ -149,6 +149,36 @@ mod ffi_bench {
     }
 }
 
+/// The PX4-comparison setup (`common::hotpath`: quad X at (±1, ±1) m, 1 N linear rotors, constant
+/// κ or κ(f), 3-iteration mixer, Algorithm 1): one allocation per call through the Rust API, and
+/// (feature `ffi`) through the one C call, on the unsaturated and the saturating set. The
+/// allocator is `black_box`ed on every call and the C function called through a `black_box`ed
+/// pointer, as in `examples/icount.rs`. Ids `hotpath/{rust,c}/{const,kappa}/{unsat,sat}`.
+fn hotpath(c: &mut Criterion) {
+    use common::hotpath::{allocator, demands, Kappa};
+    let mut g = c.benchmark_group("hotpath");
+    let sets = demands();
+    for kappa in Kappa::ALL {
+        for (set, name) in sets.iter().zip(["unsat", "sat"]) {
+            let a = allocator(kappa);
+            g.bench_function(format!("rust/{}/{name}", kappa.name()), |b| cycle(b, set, |w| black_box(&a).allocate(w)));
+            #[cfg(feature = "ffi")]
+            {
+                use rotormix::ffi::{rotormix_allocate, Allocation};
+                let table = set.map(|w| common::c_abi::wrench(&w));
+                let allocate = black_box(rotormix_allocate as common::c_abi::AllocateFn);
+                // SAFETY: the allocator is initialized before use; all pointers are to live locals.
+                let a = unsafe { common::c_abi::allocator(kappa) };
+                let mut out = Allocation::default();
+                g.bench_function(format!("c/{}/{name}", kappa.name()), |b| {
+                    cycle(b, &table, |w| unsafe { allocate(black_box(&a), w, &mut out) })
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
 /// LQR gain synthesis (eqs. 9–11): continuous (as in the paper) and discrete (1 ms ZOH).
 fn lqr<T: Real>(c: &mut Criterion, ty: &str) {
     let mut g = c.benchmark_group("lqr");
@@ -174,6 +204,7 @@ fn suite<T: Real>(c: &mut Criterion, ty: &str) {
 }
 
 fn all(c: &mut Criterion) {
+    hotpath(c);
     suite::<f32>(c, "f32");
     #[cfg(feature = "ffi")]
     ffi_bench::pipeline(c, &Fixture::<f32>::new());

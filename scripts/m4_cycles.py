@@ -32,6 +32,10 @@ KERNELS = [
     "mixer/one_shot",
     "pipeline/step/fig9",
     "algorithm1/mix3_and_saturation/fig9",
+    "hotpath/rust/const/unsat",
+    "hotpath/rust/const/sat",
+    "hotpath/rust/kappa/unsat",
+    "hotpath/rust/kappa/sat",
 ]
 CALLS = 256
 MHZ = 168.0

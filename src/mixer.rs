@@ -170,7 +170,7 @@ impl IterativeMixer {
         // Both ends tested (no short circuit): one branch on the outcome, not one per end.
         let within = |l: T, (lo, hi): (T, T)| (lo <= l) & (l <= hi);
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
-        let mut kappa = kappa_of(&[w.collective_thrust * T::lit(0.25); ROTORS]);
+        let mut kappa = rotors.kappa_equal(w.collective_thrust * T::lit(0.25), &kappa_of);
         let (c0, d) = frame.yaw_line(&fp, &kappa);
         let mut lambda = (yaw - c0) / d;
         let mut done = 1;
@@ -178,7 +178,7 @@ impl IterativeMixer {
         // which the κ of the last solve is still to be evaluated (it used eq. 13λ).
         let mut line: Option<(LinePolynomial<T>, (T, T))> = None;
         let mut kappa_at = None;
-        while done < self.iterations && !(self.stop_when_saturated && !within(lambda, feasible)) {
+        while done < self.iterations && (!self.stop_when_saturated || within(lambda, feasible)) {
             let poly = if POLY {
                 let (p, unclamped) = *line.get_or_insert_with(|| LinePolynomial::new::<D>(frame, rotors, &fp));
                 within(lambda, unclamped).then_some(p)

@@ -398,6 +398,8 @@ pub struct RotorSet<T> {
     /// Eq. (5f) with each rotor's fitness folded in, κ_i(f) = κ̃(f / γ_i) = Σ_k lanes[k][i] f^k, for
     /// the polynomial form of the model's κ fit (zero otherwise).
     kappa_lanes: [[T; ROTORS]; COEFFS],
+    /// Every γ_i is 1: equal thrusts give equal κ_i, which are then one evaluation.
+    unit_fitness: bool,
 }
 
 /// Thrust-limit violations up to this fraction of a rotor's upper limit count as rounding, not
@@ -435,6 +437,7 @@ impl<T: Real> RotorSet<T> {
             tolerance: upper.map(|hi| hi * T::lit(LIMIT_TOLERANCE)),
             kappa_lower: fitness.map(|g| g * model.kappa_floor),
             kappa_lanes,
+            unit_fitness: fitness.iter().all(|&g| g == T::one()),
         }
     }
 
@@ -446,6 +449,17 @@ impl<T: Real> RotorSet<T> {
     /// The fitness factors γ_i.
     pub fn fitness(&self) -> [T; ROTORS] {
         self.fitness
+    }
+
+    /// κ_i for four equal thrusts `f` N ([`RotorSet::kappa`] of `[f; 4]`): with unit fitness
+    /// factors one evaluation ([`RotorModel::fitted_kappa`], the same value), else four.
+    #[inline(always)]
+    pub(crate) fn kappa_equal(&self, f: T, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> [T; ROTORS] {
+        if self.unit_fitness {
+            [self.model.fitted_kappa(f); ROTORS]
+        } else {
+            kappa(&[f; ROTORS])
+        }
     }
 
     /// Lower thrust limits γ_i f_min, N.

@@ -536,15 +536,20 @@ pub mod hotpath {
     /// collective thrust uniform in a box (narrow for the first set, wide for the second), kept
     /// when Algorithm 1 does not act (first set) or acts (second set) under both κ models.
     pub fn demands() -> [[Wrench<f32>; HOTPATH]; 2] {
+        first_demands()
+    }
+
+    /// The first `N` demands of each set of [`demands`].
+    pub fn first_demands<const N: usize>() -> [[Wrench<f32>; N]; 2] {
         let allocators = Kappa::ALL.map(allocator);
         let mut rng = Rng::new(HOTPATH_SEED);
         let zero = Wrench::new(Vector3::zeros(), 0.0);
-        let mut sets = [[zero; HOTPATH]; 2];
+        let mut sets = [[zero; N]; 2];
         for (set, saturating) in sets.iter_mut().zip([false, true]) {
             // Box half-widths (η_x, η_y, η_z in N m) and collective-thrust range (N).
             let (t, tz, lo, hi) = if saturating { (1.2, 0.2, 0.4, 3.8) } else { (0.3, 0.02, 1.2, 2.8) };
             let mut n = 0;
-            while n < HOTPATH {
+            while n < N {
                 let draw = [rng.uniform() * t, rng.uniform() * t, rng.uniform() * tz, rng.uniform()];
                 let f = lo + (hi - lo) * 0.5 * (1.0 + draw[3]);
                 let w = Wrench::new(Vector3::new(draw[0] as f32, draw[1] as f32, draw[2] as f32), f as f32);

@@ -107,6 +107,8 @@ pub extern "C" fn m4_main() -> ! {
         let table = inputs::<f32>(s);
         let wrenches = desired_wrenches(s, &table);
         let cfg = common::config::<f32>(s);
+        let fit = cfg.rotors.model().kappa_fit();
+        println!("m4 scenario={} kappa_fit={:?} max_error={:e}", s.name(), fit.form(), fit.max_error());
         let mut p = rotormix::pipeline::Pipeline::new(cfg).expect("pipeline");
         let t = run(&table, |i| p.step(i));
         meter.report(&format_name("pipeline/step/", s), t);
@@ -121,6 +123,24 @@ pub extern "C" fn m4_main() -> ! {
                 .expect("one-shot mixer");
             let t = run(&wrenches, |w| one_shot.thrusts(w));
             meter.report("mixer/one_shot", t);
+        }
+    }
+    // The PX4-comparison setup (the first 256 demands of each set of benches/common, module hotpath).
+    let sets = common::hotpath::first_demands::<TABLE>();
+    for kappa in common::hotpath::Kappa::ALL {
+        let a = common::hotpath::allocator(kappa);
+        for (set, name) in sets.iter().zip(["unsat", "sat"]) {
+            let t = run(set, |w| a.allocate(w));
+            let mut n = Name { buf: [0; 64], len: 0 };
+            for part in ["hotpath/rust/", kappa.name(), "/", name] {
+                for &b in part.as_bytes() {
+                    if let Some(slot) = n.buf.get_mut(n.len) {
+                        *slot = b;
+                        n.len += 1;
+                    }
+                }
+            }
+            meter.report(&n, t);
         }
     }
     println!("m4 done");

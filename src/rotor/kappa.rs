@@ -27,7 +27,7 @@
 //! [`super::RotorModel::kappa`]: it is the reference, and what the paper describes.
 
 use super::{kappa_eq5, Quadratic};
-use crate::scalar::max;
+use crate::scalar::{finite, max};
 use crate::Real;
 use nalgebra::ComplexField;
 
@@ -146,9 +146,10 @@ impl<T: Real> KappaFit<T> {
     /// The row of eq. (5s) for a load-cell thrust `f` already clamped to the fitted range.
     #[inline(always)]
     pub(crate) fn row(&self, f: T) -> &[T; ROW] {
+        // Within the fitted range the key is at most the last row's (the key grows with f); below
+        // the first row it is clamped to it, and the mask keeps any index in bounds.
         let key = (f - self.base).octave_key().wrapping_shr(self.shift);
-        let row = key.saturating_sub(self.first).max(0).min(self.last) as usize;
-        &self.rows[row & (KAPPA_FIT_MAX_SEGMENTS - 1)]
+        &self.rows[key.wrapping_sub(self.first).max(0) as usize & (KAPPA_FIT_MAX_SEGMENTS - 1)]
     }
 
     fn empty(form: KappaForm, max_error: T) -> Self {
@@ -179,7 +180,7 @@ impl<T: Real> KappaFit<T> {
         // else f = 0 (eq. 5 divides by f).
         let vertex = if thrust.k2 > 0.0 { thrust.k0 - thrust.k1 * thrust.k1 / (4.0 * thrust.k2) } else { 0.0 };
         let base = T::lit(max(vertex, 0.0));
-        if !(base < floor) {
+        if base >= floor || !finite(base) {
             return None; // the range starts at the singular point: no graded table reaches it
         }
         let shift = T::OCTAVE_KEY_MANTISSA - sub;

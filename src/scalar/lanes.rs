@@ -173,6 +173,10 @@ impl<T: Real> Lanes<T> for Arr4<T> {
         Self([a.sum(), b.sum(), c.sum(), d.sum()])
     }
     #[inline(always)]
+    fn sum2(a: Self, b: Self) -> (T, T) {
+        (a.sum(), b.sum())
+    }
+    #[inline(always)]
     fn all_finite(self) -> bool {
         self.0.iter().fold(true, |all, &x| all & finite(x))
     }
