@@ -2,8 +2,8 @@
 //!
 //! The reader walks the spanned TOML tree, so every error names the file, the line and column and
 //! the key path, e.g. `nominal.toml:14:12: motor.alpha_up: must be a finite number`. After the
-//! keys, the model is checked physically by the core ([`VehicleModel::vehicle`], also with its
-//! `[effects.*]` tables applied) and a refusal names the key responsible. Unknown keys are refused
+//! keys, the model is checked physically ([`VehicleModel::validate`], also with its `[effects.*]`
+//! tables applied) and a refusal names the key responsible. Unknown keys are refused
 //! (a typo must not silently fall back to a default).
 
 use super::{DragSpec, Geometry, MotorSpec, RotorSpec, VehicleModel};
@@ -33,9 +33,10 @@ pub fn read(path: &Path) -> Result<VehicleModel, FormatError> {
 /// Checks: TOML syntax; no unknown keys; `mass`, `inertia` (3), `[motor]` `thrust` (3), exactly
 /// one of `torque` (3) and `kappa`, `alpha_up`, `alpha_down`, `u_min`, `u_max`, optional
 /// `fitness` (N) and `v_ref`; exactly one of `arm_length` and `[[rotor]]` (`position` [x, y],
-/// `direction` ±1); N = 4 (the core mixes quadrotors only); `[effects.<id>]` tables through
-/// [`Effect::from_parameters`]; and the core's physical validation of the nominal and the
-/// effect-corrected model.
+/// `direction` ±1; N = the number of tables); `[effects.<id>]` tables through
+/// [`Effect::from_parameters`] (per-rotor parameters against N); and the physical validation
+/// ([`VehicleModel::validate`]: the core's for N = 4, the same checks with the N-rotor geometry
+/// otherwise) of the nominal and the effect-corrected model.
 pub fn parse(text: &str, name: &str) -> Result<VehicleModel, FormatError> {
     let doc = DeTable::parse(text).map_err(|e| {
         let err = FormatError::file(name, format!("invalid TOML: {}", e.message()));
@@ -177,11 +178,6 @@ fn read_model(root: &Table<'_, '_, '_>) -> Result<VehicleModel, FormatError> {
         Geometry::ArmLength(_) => ROTORS,
         Geometry::Rotors(r) => r.len(),
     };
-    if rotors != ROTORS {
-        return Err(
-            root.error("rotor", format!("{rotors} [[rotor]] tables: the core supports quadrotors only (4 rotors)"))
-        );
-    }
     let motor = read_motor(&root.table("motor")?, rotors)?;
     let effects = match root.get("effects") {
         Some(v) => read_effects(&root.sub("effects", v)?, rotors)?,
@@ -317,10 +313,10 @@ fn effect_replacing(key: &str) -> Option<&'static str> {
     })
 }
 
-/// The core's physical validation ([`VehicleModel::vehicle`]; a thrust fit that dips below its
-/// vertex near idle is used on its increasing part, see `docs/formats.md`).
+/// The physical validation ([`VehicleModel::validate`]; a thrust fit that dips below its vertex
+/// near idle is used on its increasing part, see `docs/formats.md`).
 fn physically_valid(model: &VehicleModel) -> Result<(), rotormix::Error> {
-    model.vehicle().map(drop)
+    model.validate()
 }
 
 fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), FormatError> {

@@ -2,8 +2,10 @@
 //! the core's validated types. Reading and writing the TOML file lives in [`mod@file`].
 
 pub mod file;
+pub mod multirotor;
 
 use crate::physics::effects::Effect;
+use multirotor::MultirotorGeometry;
 use nalgebra::Vector3;
 use rotormix::airframe::Airframe;
 use rotormix::rate_control::{validate_inertia, MotorTimeConstants};
@@ -114,7 +116,8 @@ impl VehicleModel {
         RotorModel::on_increasing_part(Quadratic::from_array(m.thrust), drag, m.u_min, m.u_max)
     }
 
-    /// The core's airframe (eqs. 1–2). Only quadrotors are supported by the core mixers.
+    /// The core's airframe (eqs. 1–2); the core's mixers take quadrotors only, so any N ≠ 4 is
+    /// [`rotormix::Error::InvalidGeometry`] here (see [`VehicleModel::multirotor_geometry`]).
     pub fn airframe(&self) -> Result<Airframe<f64>, rotormix::Error> {
         match &self.geometry {
             Geometry::ArmLength(l) => Airframe::quad_x(*l),
@@ -125,21 +128,49 @@ impl VehicleModel {
         }
     }
 
+    /// The geometry of eqs. (1)–(2) for any N with a constant κ ([`MultirotorGeometry`]).
+    pub fn multirotor_geometry(&self) -> Result<MultirotorGeometry, rotormix::Error> {
+        let (positions, directions) = match &self.geometry {
+            Geometry::ArmLength(_) => {
+                let a = self.airframe()?;
+                (a.positions().to_vec(), a.directions().to_vec())
+            }
+            Geometry::Rotors(r) => (r.iter().map(|r| r.position).collect(), r.iter().map(|r| r.direction).collect()),
+        };
+        MultirotorGeometry::new(positions, directions)
+    }
+
     /// Fitness factors γ_i (1 where the model gives none).
     pub fn fitness(&self) -> Vec<f64> {
         self.motor.fitness.clone().unwrap_or_else(|| vec![1.0; self.rotor_count()])
     }
 
-    /// The whole vehicle as the core's validated types (nominal values; apply
-    /// [`VehicleModel::effective`] first for the effect-corrected ones).
-    pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
+    /// The fitness factors, checked: one per rotor, each in (0, 2] ([`rotormix::Error::InvalidFitness`]).
+    fn checked_fitness(&self) -> Result<Vec<f64>, rotormix::Error> {
+        let fitness = self.fitness();
+        if fitness.len() != self.rotor_count() || !fitness.iter().all(|&g| g > 0.0 && g <= 2.0) {
+            return Err(rotormix::Error::InvalidFitness);
+        }
+        Ok(fitness)
+    }
+
+    /// The checked diagonal inertia (kg m²), after checking the mass (kg).
+    fn checked_body(&self) -> Result<Vector3<f64>, rotormix::Error> {
         let inertia = Vector3::from(self.inertia);
         validate_inertia(&inertia)?;
         if !(self.mass.is_finite() && self.mass > 0.0) {
             return Err(rotormix::Error::InvalidMass);
         }
-        let fitness = self.fitness();
-        let fitness: [f64; ROTORS] = fitness.as_slice().try_into().map_err(|_| rotormix::Error::InvalidFitness)?;
+        Ok(inertia)
+    }
+
+    /// The whole quadrotor as the core's validated types (nominal values; apply
+    /// [`VehicleModel::effective`] first for the effect-corrected ones). N = 4 only; see
+    /// [`VehicleModel::validate`] for any N.
+    pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
+        let inertia = self.checked_body()?;
+        let fitness: [f64; ROTORS] =
+            self.checked_fitness()?.as_slice().try_into().map_err(|_| rotormix::Error::InvalidGeometry)?;
         Ok(Vehicle {
             mass: self.mass,
             inertia,
@@ -147,6 +178,21 @@ impl VehicleModel {
             rotors: RotorSet::new(self.rotor_model()?, fitness)?,
             motor: MotorTimeConstants::new(self.motor.alpha_up, self.motor.alpha_down)?,
         })
+    }
+
+    /// The physical check of a model with any number of rotors: for N = 4 the core's
+    /// ([`VehicleModel::vehicle`]); otherwise mass, inertia, the [`MultirotorGeometry`], the rotor
+    /// model, the time constants and the fitness factors, each as the core checks them.
+    pub fn validate(&self) -> Result<(), rotormix::Error> {
+        if self.rotor_count() == ROTORS {
+            return self.vehicle().map(drop);
+        }
+        self.checked_body()?;
+        self.checked_fitness()?;
+        self.multirotor_geometry()?;
+        self.rotor_model()?;
+        MotorTimeConstants::new(self.motor.alpha_up, self.motor.alpha_down)?;
+        Ok(())
     }
 
     /// The paper's reference vehicle ([`rotormix::reference`]) as a model file.

@@ -1,14 +1,17 @@
-//! The closed loop: plant, sensors, high-level controller at its rate, and the rotormix
-//! [`Pipeline`] as the low-level controller at a fixed rate, flying a [`Reference`]. Returns the
-//! spec's [`Recording`] (what the vehicle's logger would write) and a ground-truth log.
+//! The closed loop: plant, sensors, high-level controller at its rate, and the low-level controller
+//! at a fixed rate, flying a [`Reference`]. Returns the spec's [`Recording`] (what the vehicle's
+//! logger would write) and a ground-truth log. The low-level controller ([`LowLevel`]) is the
+//! rotormix [`Pipeline`] for a quadrotor and the simulator's N-rotor controller
+//! ([`MultirotorController`]) for any other rotor count.
 //!
 //! Per low-level tick at time t: the IMU and motion capture sample the true state (noise, the
 //! model's sensor biases); the controllers see them after their latencies; every
 //! `ticks_per_high_level` ticks the high-level controller updates ω_des, ω̇_des and c_des, which
-//! are held in between; the pipeline turns them and the gyro into motor commands; the commands
+//! are held in between; the low-level controller turns them and the gyro into motor commands; the commands
 //! go to the plant (through `motor_delay`), and the plant is integrated to the next tick.
 
 use super::high_level::{HighLevelController, HighLevelGains, HighLevelOutput, StateEstimate};
+use super::multirotor::{MultirotorConfig, MultirotorController};
 use super::noise::{GaussMarkov, Rng};
 use super::plant::{rotor_layout, Crash, Disturbance, Plant, PlantOptions, PlantState};
 use super::sensors::{DelayLine, ImuSample, MocapSample, SensorNoise, Sensors, Timing};
@@ -21,9 +24,9 @@ use rotormix::lqr::LqrWeights;
 use rotormix::mixer::{IterativeMixer, MixerKind, OneShotMixer};
 use rotormix::pipeline::{Pipeline, PipelineConfig, PipelineInput};
 use rotormix::rate_control::{
-    GainSynthesis, LqrRateController, ProportionalRateController, RateController, RateSetpoint,
+    GainSynthesis, LqrRateController, MotorTimeConstants, ProportionalRateController, RateController, RateSetpoint,
 };
-use rotormix::rotor::RotorSet;
+use rotormix::rotor::{RotorSet, ROTORS};
 use rotormix::saturation::Saturation;
 use rotormix::GRAVITY;
 
@@ -36,7 +39,8 @@ pub enum RateControl {
     Proportional(Vector3<f64>),
 }
 
-/// The thrust mixer.
+/// The thrust mixer (quadrotors; the N-rotor controller uses a constant κ, see
+/// [`MultirotorController`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mixing {
     /// The iterative mixer of section IV with this many iterations.
@@ -45,7 +49,8 @@ pub enum Mixing {
     OneShot,
 }
 
-/// The saturation scheme.
+/// The saturation scheme (for N ≠ 4: [`MultirotorController`]'s rule, without an assured yaw torque,
+/// or clipping).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SaturationMode {
     /// Algorithm 1 with this assured yaw torque, N m.
@@ -89,23 +94,64 @@ impl Default for ControllerConfig {
 }
 
 impl ControllerConfig {
-    /// The pipeline for flying `flown` at low-level period `sample_time` s.
+    /// The vehicle model the controller believes in for flying `flown`.
+    fn belief(&self, flown: &VehicleModel) -> VehicleModel {
+        self.model.clone().unwrap_or_else(|| flown.nominal())
+    }
+
+    /// The body-rate controller for inertia J (kg m²) and motor time constants (eq. 7).
+    fn rate_controller(
+        &self,
+        inertia: Vector3<f64>,
+        motor: &MotorTimeConstants<f64>,
+    ) -> Result<RateController<f64>, rotormix::Error> {
+        Ok(match self.rate_control {
+            RateControl::Lqr(w) => {
+                RateController::Lqr(LqrRateController::new(inertia, motor, &w, GainSynthesis::Continuous)?)
+            }
+            RateControl::Proportional(k) => RateController::Proportional(ProportionalRateController::new(inertia, k)?),
+        })
+    }
+
+    /// The low-level controller for flying `flown` at period `sample_time` s: the core's
+    /// [`Pipeline`] for four rotors, the simulator's [`MultirotorController`] otherwise. The
+    /// believed model must have as many rotors as the flown one.
+    pub fn low_level(&self, flown: &VehicleModel, sample_time: f64) -> Result<LowLevel, SimError> {
+        let belief = self.belief(flown);
+        if belief.rotor_count() != flown.rotor_count() {
+            return Err(SimError::Model(rotormix::Error::InvalidGeometry));
+        }
+        if belief.rotor_count() == ROTORS {
+            return self.pipeline(flown, sample_time).map(|p| LowLevel::Quadrotor(Box::new(p)));
+        }
+        belief.validate()?;
+        let motor = MotorTimeConstants::new(belief.motor.alpha_up, belief.motor.alpha_down)?;
+        let mut rotor = belief.rotor_model()?;
+        if let Some((lo, hi)) = self.thrust_limits {
+            rotor = rotor.with_thrust_limits(lo, hi)?;
+        }
+        let config = MultirotorConfig {
+            mass: belief.mass,
+            geometry: belief.multirotor_geometry()?,
+            rotor,
+            fitness: belief.fitness(),
+            motor,
+            sample_time,
+            controller: self.rate_controller(Vector3::from(belief.inertia), &motor)?,
+            saturation: self.saturation,
+        };
+        Ok(LowLevel::Multirotor(MultirotorController::new(config)?))
+    }
+
+    /// The pipeline for flying the quadrotor `flown` at low-level period `sample_time` s.
     pub fn pipeline(&self, flown: &VehicleModel, sample_time: f64) -> Result<Pipeline<f64>, SimError> {
-        let belief = self.model.clone().unwrap_or_else(|| flown.nominal());
-        let v = belief.vehicle()?;
+        let v = self.belief(flown).vehicle()?;
         let mut map = *v.rotors.model();
         if let Some((lo, hi)) = self.thrust_limits {
             map = map.with_thrust_limits(lo, hi)?;
         }
         let rotors = RotorSet::new(map, v.rotors.fitness())?;
-        let controller = match self.rate_control {
-            RateControl::Lqr(w) => {
-                RateController::Lqr(LqrRateController::new(v.inertia, &v.motor, &w, GainSynthesis::Continuous)?)
-            }
-            RateControl::Proportional(k) => {
-                RateController::Proportional(ProportionalRateController::new(v.inertia, k)?)
-            }
-        };
+        let controller = self.rate_controller(v.inertia, &v.motor)?;
         let mixer = match self.mixing {
             Mixing::Iterative(n) => MixerKind::Iterative(IterativeMixer::new(n)?),
             Mixing::OneShot => {
@@ -128,6 +174,29 @@ impl ControllerConfig {
             saturation,
         };
         Ok(Pipeline::new(config)?)
+    }
+}
+
+/// The low-level controller of a flight.
+#[derive(Clone, Debug)]
+pub enum LowLevel {
+    /// The rotormix pipeline (quadrotors).
+    Quadrotor(Box<Pipeline<f64>>),
+    /// The simulator's N-rotor controller (N ≠ 4).
+    Multirotor(MultirotorController),
+}
+
+impl LowLevel {
+    /// One tick: the motor commands and the saturation stages that acted ([`rotormix::saturation::Stages`]
+    /// bits), or, for a refused tick, the safe commands that were sent instead.
+    pub fn step(&mut self, input: &PipelineInput<f64>) -> Result<(Vec<f64>, u8), Vec<f64>> {
+        match self {
+            LowLevel::Quadrotor(p) => match p.step(input) {
+                Ok(o) => Ok((o.commands.to_vec(), o.stages.0)),
+                Err(f) => Err(f.commands.to_vec()),
+            },
+            LowLevel::Multirotor(c) => c.step(input).map(|o| (o.commands, o.stages.0)),
+        }
     }
 }
 
@@ -253,7 +322,7 @@ pub struct Flight {
     pub crash: Option<Crash>,
     /// Low-level ticks on which any stage of Algorithm 1 acted.
     pub saturated_ticks: usize,
-    /// Low-level ticks the pipeline refused (non-finite inputs; safe commands were sent).
+    /// Low-level ticks the low-level controller refused (non-finite inputs; safe commands were sent).
     pub faults: usize,
 }
 
@@ -348,7 +417,7 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
     let n = cfg.model.rotor_count();
     let hover = effective.mass * GRAVITY / n as f64;
     let mut plant = Plant::new(&cfg.model, cfg.plant, PlantState::at_rest(r0.position, r0.yaw, vec![hover; n]))?;
-    let mut pipeline = cfg.controller.pipeline(&cfg.model, period)?;
+    let mut low_level = cfg.controller.low_level(&cfg.model, period)?;
     let mut sensors = Sensors::new(cfg.noise, plant.gyro_offset(), plant.acc_offset(), cfg.seed);
     let mut disturbances = Disturbances::new(cfg);
     let (mut imu_line, mut mocap_line) = (DelayLine::new(timing.imu_latency), DelayLine::new(timing.mocap_latency));
@@ -383,11 +452,11 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
             collective_thrust: hl.collective_thrust,
             rate: imu_seen.gyro,
         };
-        let (u, stages) = match pipeline.step(&input) {
-            Ok(o) => (o.commands, o.stages.0),
-            Err(f) => {
+        let (u, stages) = match low_level.step(&input) {
+            Ok(o) => o,
+            Err(safe) => {
                 faults += 1;
-                (f.commands, 0)
+                (safe, 0)
             }
         };
         saturated_ticks += usize::from(stages != 0);

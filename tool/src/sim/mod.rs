@@ -1,6 +1,7 @@
-//! The quadrotor simulator (std only, feature `tool`): a plant that flies any vehicle model of the
-//! spec with its `[effects.*]`, sensors and controller timing, a high-level controller, reference
-//! trajectories, the closed loop around the rotormix [`rotormix::pipeline::Pipeline`], open-loop
+//! The multirotor simulator: a plant that flies any vehicle model of the spec with its
+//! `[effects.*]`, sensors and controller timing, a high-level controller, reference trajectories,
+//! the closed loop around the rotormix [`rotormix::pipeline::Pipeline`] (quadrotors) or the
+//! simulator's N-rotor low-level controller ([`multirotor`], N ≠ 4), open-loop
 //! re-simulation for the diagnosis, and the paper's experiments.
 //!
 //! Frames and units as in the crate docs: SI, world z up, body x forward / y left / z up,
@@ -19,6 +20,7 @@ pub mod experiments;
 pub mod flight;
 pub mod high_level;
 pub mod motors;
+pub mod multirotor;
 pub mod noise;
 pub mod plant;
 pub mod resim;
