@@ -182,10 +182,12 @@ impl Finding {
         effect_from(&self.effect, &self.parameters, self.windows.as_deref(), rotors)
     }
 
-    /// The rotor count implied by the parameters (the length of `fitness`, else 4).
+    /// The rotor count implied by the parameters: the length of `fitness`, else at least the
+    /// faulty `rotor`'s number, else 4 (a report does not carry N).
     fn rotors(&self) -> usize {
-        match self.parameters.get("fitness") {
-            Some(Param::Array(a)) => a.len(),
+        match (self.parameters.get("fitness"), self.parameters.get("rotor")) {
+            (Some(Param::Array(a)), _) => a.len(),
+            (_, Some(&Param::Number(r))) if r.fract() == 0.0 && r > ROTORS as f64 && r <= u16::MAX as f64 => r as usize,
             _ => ROTORS,
         }
     }

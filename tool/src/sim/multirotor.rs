@@ -121,8 +121,7 @@ impl MultirotorController {
         let torque = self.controller.torque(sp, &input.rate, &estimate);
         let desired = Wrench::new(torque, self.mass * input.collective_thrust);
         let (thrusts, stages) = self.allocate(&desired);
-        let commands: Vec<f64> =
-            thrusts.iter().zip(&self.fitness).map(|(&f, &g)| self.rotor.command(f / g)).collect();
+        let commands: Vec<f64> = thrusts.iter().zip(&self.fitness).map(|(&f, &g)| self.rotor.command(f / g)).collect();
         if !commands.iter().chain(&thrusts).all(|x| x.is_finite()) {
             return Err(self.safe.clone());
         }
@@ -141,7 +140,8 @@ impl MultirotorController {
 
     /// Step 3 of the module documentation: the thrusts and the [`Stages`] bits that acted.
     fn allocate(&self, w: &Wrench<f64>) -> (Vec<f64>, u8) {
-        let solve = |torque: Vector3<f64>, thrust: f64| self.geometry.minimum_norm(&Wrench::new(torque, thrust), self.kappa);
+        let solve =
+            |torque: Vector3<f64>, thrust: f64| self.geometry.minimum_norm(&Wrench::new(torque, thrust), self.kappa);
         let full = solve(w.torque, w.collective_thrust);
         if self.within_limits(&full) {
             return (full, 0);
@@ -197,7 +197,7 @@ impl MultirotorController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rotormix::rate_control::{LqrRateController, GainSynthesis, RateSetpoint};
+    use rotormix::rate_control::{GainSynthesis, LqrRateController, RateSetpoint};
     use rotormix::rotor::{DragTorqueMap, Quadratic};
 
     fn hexa() -> MultirotorController {
@@ -208,12 +208,17 @@ mod tests {
             })
             .collect();
         let directions = (0..6).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
-        let rotor = RotorModel::new(Quadratic::new(4.0, 4.0, 0.0), DragTorqueMap::ConstantKappa(0.016), 0.0, 1.0)
-            .unwrap();
+        let rotor =
+            RotorModel::new(Quadratic::new(4.0, 4.0, 0.0), DragTorqueMap::ConstantKappa(0.016), 0.0, 1.0).unwrap();
         let inertia = Vector3::new(0.02, 0.02, 0.035);
         let motor = MotorTimeConstants::new(0.02, 0.03).unwrap();
-        let lqr = LqrRateController::new(inertia, &motor, &rotormix::reference::paper_lqr_weights(), GainSynthesis::Continuous)
-            .unwrap();
+        let lqr = LqrRateController::new(
+            inertia,
+            &motor,
+            &rotormix::reference::paper_lqr_weights(),
+            GainSynthesis::Continuous,
+        )
+        .unwrap();
         MultirotorController::new(MultirotorConfig {
             mass: 1.5,
             geometry: MultirotorGeometry::new(positions, directions).unwrap(),

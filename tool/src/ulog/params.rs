@@ -33,8 +33,8 @@ pub fn nominal_model(params: &BTreeMap<String, f64>) -> (VehicleModel, Vec<Strin
 }
 
 /// The nominal model a PX4 user has from the log's parameters:
-/// * geometry from `CA_ROTOR_COUNT`, `CA_ROTORi_PX/PY` (FRD → FLU: y negated; `PZ` is not used
-///   by the planar model);
+/// * N rotors from `CA_ROTOR_COUNT` (else [`NominalOptions::rotors`], else 4), their geometry from
+///   `CA_ROTORi_PX/PY` (FRD → FLU: y negated; `PZ` is not used by the planar model);
 /// * drag-torque directions from the sign of `CA_ROTORi_KM` (PX4: KM > 0 for a rotor spinning
 ///   counter-clockwise seen from above, whose reaction torque is +KM·f about FRD z, i.e. −KM·f
 ///   about FLU z: spec `direction = −sign(KM)`) and `kappa` = mean |KM|, m;
@@ -58,19 +58,25 @@ pub fn nominal_model_with(params: &BTreeMap<String, f64>, opts: &NominalOptions)
         }
     };
 
-    // Geometry and yaw moment ratios.
-    let quad_x = |i: usize| -> ([f64; 2], f64) {
-        // PX4 quad X order: 1 front right CCW, 2 back left CCW, 3 front left CW, 4 back right CW.
-        let a = ASSUMED_ARM / std::f64::consts::SQRT_2;
-        let frd = [[a, a], [-a, -a], [a, -a], [-a, a]][i % 4];
-        let km = [PX4_DEFAULT_KM, PX4_DEFAULT_KM, -PX4_DEFAULT_KM, -PX4_DEFAULT_KM][i % 4];
-        ([frd[0], -frd[1]], km)
+    // Geometry and yaw moment ratios where the log has none: PX4's quad X for four rotors, else
+    // the rotors evenly on a circle counter-clockwise from the front, directions alternating.
+    let default_rotor = |i: usize| -> ([f64; 2], f64) {
+        if n == 4 {
+            // PX4 quad X order: 1 front right CCW, 2 back left CCW, 3 front left CW, 4 back right CW.
+            let a = ASSUMED_ARM / std::f64::consts::SQRT_2;
+            let frd = [[a, a], [-a, -a], [a, -a], [-a, a]][i];
+            let km = [PX4_DEFAULT_KM, PX4_DEFAULT_KM, -PX4_DEFAULT_KM, -PX4_DEFAULT_KM][i];
+            return ([frd[0], -frd[1]], km);
+        }
+        let angle = std::f64::consts::TAU * i as f64 / n as f64;
+        let km = if i % 2 == 0 { PX4_DEFAULT_KM } else { -PX4_DEFAULT_KM };
+        ([ASSUMED_ARM * angle.cos(), ASSUMED_ARM * angle.sin()], km)
     };
     let mut rotors = Vec::with_capacity(n);
     let mut kms = Vec::with_capacity(n);
     let (mut missing_pos, mut missing_km) = (false, false);
     for i in 0..n {
-        let (default_pos, default_km) = quad_x(i);
+        let (default_pos, default_km) = default_rotor(i);
         let pos = match (p(&format!("CA_ROTOR{i}_PX")), p(&format!("CA_ROTOR{i}_PY"))) {
             (Some(x), Some(y)) => [x, -y],
             _ => {
@@ -88,15 +94,23 @@ pub fn nominal_model_with(params: &BTreeMap<String, f64>, opts: &NominalOptions)
         kms.push(km);
         rotors.push(RotorSpec { position: pos, direction: if km > 0.0 { -1.0 } else { 1.0 } });
     }
-    if missing_pos {
-        assumed.push(format!(
+    match (missing_pos, n == 4) {
+        (true, true) => assumed.push(format!(
             "rotor positions: PX4 quad X order (1 front right, 2 back left, 3 front left, 4 back right) with arm length {ASSUMED_ARM} m (no CA_ROTORi_PX/PY parameters)"
-        ));
+        )),
+        (true, false) => assumed.push(format!(
+            "rotor positions: {n} rotors evenly on a circle of radius {ASSUMED_ARM} m, rotor 1 in front, numbered counter-clockwise seen from above (no CA_ROTORi_PX/PY parameters; check against the airframe)"
+        )),
+        (false, _) => {}
     }
-    if missing_km {
-        assumed.push(format!(
+    match (missing_km, n == 4) {
+        (true, true) => assumed.push(format!(
             "rotor directions: PX4 quad X (1, 2 counter-clockwise; 3, 4 clockwise) with |KM| = {PX4_DEFAULT_KM} m (no CA_ROTORi_KM parameters)"
-        ));
+        )),
+        (true, false) => assumed.push(format!(
+            "rotor directions: alternating, rotor 1 counter-clockwise, with |KM| = {PX4_DEFAULT_KM} m (no CA_ROTORi_KM parameters)"
+        )),
+        (false, _) => {}
     }
     let kappa = kms.iter().map(|k| k.abs()).sum::<f64>() / n as f64;
     if kms.iter().any(|k| (k.abs() - kappa).abs() > 0.01 * kappa) {

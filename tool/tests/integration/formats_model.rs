@@ -121,14 +121,20 @@ fn rotor_tables_are_checked() {
         let table = format!("\n[[rotor]]\nposition = [0.1, 0.1]\ndirection = {dir}\n");
         paper_text().replace("arm_length = 0.17\n", "") + &table.repeat(n)
     };
+    // Any N is read; six rotors on one spot cannot roll, pitch or yaw.
     let e = parse(&rotors(6, "1"), "hexa.toml").unwrap_err().to_string();
-    assert!(e.contains("hexa.toml:13:1: rotor: 6 [[rotor]] tables: the core supports quadrotors only"), "{e}");
+    assert!(e.contains("hexa.toml:13:1: rotor: physically impossible: rotor geometry cannot"), "{e}");
+    let three = parse(&rotors(3, "1"), "tri.toml").unwrap_err().to_string();
+    assert!(three.contains("rotor: physically impossible: rotor geometry cannot"), "{three}");
     let e = parse(&rotors(4, "2"), "m.toml").unwrap_err().to_string();
     assert_eq!(e, "m.toml:15:13: rotor[1].direction: must be 1 or -1, got 2");
     let e = parse(&rotors(4, "1"), "m.toml").unwrap_err().to_string();
     assert!(e.contains("rotor: physically impossible: rotor geometry cannot"), "{e}");
     let e = error_with("u_max = 1.0", "u_max = 1.0\nfitness = [1.0, 0.9]");
     assert!(e.contains("motor.fitness: needs 4 values, got 2"), "{e}");
+    let hexa = std::fs::read_to_string(fixture("hexarotor.toml")).unwrap();
+    let e = parse(&hexa.replace("u_max = 1\n", "u_max = 1\nfitness = [1, 1, 1, 1]\n"), "hexa.toml").unwrap_err();
+    assert!(e.to_string().contains("motor.fitness: needs 6 values, got 4"), "{e}");
 }
 
 #[test]

@@ -23,6 +23,7 @@ mod html_report;
 mod sim_cli;
 mod sim_effects;
 mod sim_experiments;
+mod sim_multirotor;
 mod sim_physics;
 mod sim_resim;
 mod stand_fit;

@@ -293,3 +293,48 @@ fn nominal_model_from_control_allocation_parameters() {
     assert!(yaw < 0.0, "{yaw}");
     m.vehicle().unwrap();
 }
+
+#[test]
+fn nominal_model_of_a_hexarotor_has_six_rotors() {
+    // A hexarotor X in PX4's control-allocation parameters (FRD positions, KM signs alternating).
+    let mut p = BTreeMap::new();
+    let rotors = [
+        (0.0, 0.275, -0.05),
+        (0.0, -0.275, 0.05),
+        (0.238, -0.1375, -0.05),
+        (-0.238, 0.1375, 0.05),
+        (0.238, 0.1375, 0.05),
+        (-0.238, -0.1375, -0.05),
+    ];
+    p.insert("CA_ROTOR_COUNT".to_string(), 6.0);
+    for (i, (x, y, km)) in rotors.iter().enumerate() {
+        p.insert(format!("CA_ROTOR{i}_PX"), *x);
+        p.insert(format!("CA_ROTOR{i}_PY"), *y);
+        p.insert(format!("CA_ROTOR{i}_KM"), *km);
+    }
+    p.insert("MPC_THR_HOVER".into(), 0.35);
+    let (m, assumed) = ulog::nominal_model(&p);
+    assert_eq!(m.rotor_count(), 6);
+    let rs = match &m.geometry {
+        rotormix_tool::model::Geometry::Rotors(r) => r.clone(),
+        g => panic!("{g:?}"),
+    };
+    assert_eq!(rs[2].position, [0.238, 0.1375]);
+    assert_eq!(rs.iter().map(|r| r.direction).collect::<Vec<_>>(), vec![1.0, -1.0, 1.0, -1.0, -1.0, 1.0]);
+    // Six rotors at normalised thrust 0.35 carry the weight.
+    let f = m.motor.thrust;
+    assert!((6.0 * (f[0] + f[1]) * 0.35 - m.mass * GRAVITY).abs() < 1e-9);
+    assert!(!assumed.join("\n").contains("rotor positions:"), "{assumed:?}");
+    m.validate().unwrap();
+    // The model file reads back as the same six-rotor model.
+    let text = rotormix_tool::model::file::to_toml_string(&m);
+    assert_eq!(rotormix_tool::model::file::parse(&text, "hexa.toml").unwrap(), m);
+
+    // Without positions (an older log with --rotors 6): a regular hexagon, said so.
+    let opts = ulog::NominalOptions { rotors: Some(6), ..Default::default() };
+    let (m, assumed) = ulog::nominal_model_with(&BTreeMap::new(), &opts);
+    assert_eq!(m.rotor_count(), 6);
+    let all = assumed.join("\n");
+    assert!(all.contains("6 rotors evenly on a circle") && all.contains("directions: alternating"), "{all}");
+    m.validate().unwrap();
+}
