@@ -383,29 +383,54 @@ pub fn to_toml_string_with_comments(model: &VehicleModel, comments: &[&str]) -> 
         }
     }
     for e in &model.effects {
-        let _ = write!(s, "\n[effects.{}]\n", e.id());
-        for (k, v) in e.parameters() {
-            let _ = writeln!(s, "{k} = {}", param_text(&v));
-        }
+        s.push('\n');
+        s.push_str(&effect_table(e));
+    }
+    s
+}
+
+/// One `[effects.<id>]` table as a model file has it, in the spec's parameter names.
+pub fn effect_table(e: &Effect) -> String {
+    let mut s = format!("[effects.{}]\n", e.id());
+    for (k, v) in e.parameters() {
+        let _ = writeln!(s, "{k} = {}", param_text(&v));
     }
     s
 }
 
 fn write_motor(s: &mut String, m: &MotorSpec) {
-    let _ = write!(s, "\n[motor]\nthrust = {}   # N, f(u) = k2 u^2 + k1 u + k0\n", arr(&m.thrust));
-    let _ = match m.drag {
-        DragSpec::Torque(t) => writeln!(s, "torque = {}   # N m, tau(u)", arr(&t)),
-        DragSpec::Kappa(k) => writeln!(s, "kappa = {}   # m, tau = kappa f", num(k)),
+    s.push('\n');
+    s.push_str(&motor_table(m, &[]));
+}
+
+/// The `[motor]` table as a model file has it. The keys in `unknown`, each with its reason, are
+/// written as comments `# key = ?   # unit: reason` for the user to fill in (e.g. the time
+/// constants, which a static thrust stand cannot measure); their values in `m` are not written.
+pub fn motor_table(m: &MotorSpec, unknown: &[(&str, &str)]) -> String {
+    let mut s = String::from("[motor]\n");
+    let mut line = |key: &str, value: String, comment: &str| {
+        let _ = match unknown.iter().find(|(k, _)| *k == key) {
+            Some((_, why)) => writeln!(s, "# {key} = ?   # {comment}: {why}"),
+            None if comment.is_empty() => writeln!(s, "{key} = {value}"),
+            None => writeln!(s, "{key} = {value}   # {comment}"),
+        };
     };
-    let _ = writeln!(s, "alpha_up = {}   # s", num(m.alpha_up));
-    let _ = writeln!(s, "alpha_down = {}   # s", num(m.alpha_down));
-    let _ = writeln!(s, "u_min = {}\nu_max = {}", num(m.u_min), num(m.u_max));
+    line("thrust", arr(&m.thrust), "N, f(u) = k2 u^2 + k1 u + k0");
+    match m.drag {
+        DragSpec::Torque(t) => line("torque", arr(&t), "N m, tau(u)"),
+        DragSpec::Kappa(k) => line("kappa", num(k), "m, tau = kappa f"),
+    }
+    line("alpha_up", num(m.alpha_up), "s");
+    line("alpha_down", num(m.alpha_down), "s");
+    line("u_min", num(m.u_min), "");
+    line("u_max", num(m.u_max), "");
     if let Some(f) = &m.fitness {
-        let _ = writeln!(s, "fitness = {}", arr(f));
+        line("fitness", arr(f), "");
     }
     if let Some(v) = m.v_ref {
-        let _ = writeln!(s, "v_ref = {}   # V", num(v));
+        line("v_ref", num(v), "V");
     }
+    s
 }
 
 /// Writes a model to a TOML file atomically (see [`to_toml_string`]).

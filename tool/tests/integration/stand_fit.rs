@@ -2,6 +2,8 @@
 //! their residuals, units and separators are understood, and malformed files are refused with
 //! file, line and column.
 
+use rotormix_tool::model::{DragSpec, VehicleModel};
+use rotormix_tool::physics::effects::Effect;
 use rotormix_tool::stand::{self, ColumnChoice, StandOptions};
 
 /// Deterministic noise in [-1, 1].
@@ -63,8 +65,20 @@ fn fits_reproduce_the_polynomials_within_their_residuals() {
     assert!(fit.battery_sag.is_none());
     let toml = fit.motor_toml("synthetic.csv");
     assert!(toml.contains("[motor]") && toml.contains("thrust = [") && toml.contains("torque = ["), "{toml}");
+    // With the time constants filled in, the table is a model file's `[motor]` table.
+    let m = model_with(&toml);
+    assert_eq!(m.motor.thrust, fit.thrust.poly.to_array());
+    assert_eq!(m.motor.drag, DragSpec::Torque(fit.torque.unwrap().poly.to_array()));
     let spec = fit.motor_spec(0.02, 0.03, 0.0);
     assert_eq!(spec.thrust, fit.thrust.poly.to_array());
+}
+
+/// A model file around a fitted `[motor]` table, its time constants filled in.
+fn model_with(motor_toml: &str) -> VehicleModel {
+    let filled =
+        motor_toml.replace("# alpha_up = ?", "alpha_up = 0.02").replace("# alpha_down = ?", "alpha_down = 0.03");
+    let text = format!("mass = 1.0\ninertia = [0.01, 0.01, 0.02]\narm_length = 0.2\n{filled}");
+    rotormix_tool::model::file::parse(&text, "fitted.toml").unwrap_or_else(|e| panic!("{e}\n{text}"))
 }
 
 #[test]
@@ -100,7 +114,11 @@ fn battery_sag_exponent_is_recovered_from_revisited_commands() {
         let want = eval([0.2, 0.05, 0.0], u) * scale;
         assert!((fit.thrust.poly.eval(u) - want).abs() < 0.01 * want, "u = {u}");
     }
-    assert!(fit.motor_toml("cf.csv").contains("[effects.battery_sag]"));
+    let toml = fit.motor_toml("cf.csv");
+    assert!(toml.contains("[effects.battery_sag]") && toml.contains("# kappa = ?"), "{toml}");
+    let m = model_with(&toml.replace("# kappa = ?", "kappa = 0.01"));
+    assert_eq!(m.motor.v_ref, Some(b.v_ref));
+    assert_eq!(m.effects, vec![Effect::BatterySag { v_ref: b.v_ref, exponent: b.exponent }]);
 }
 
 #[test]
