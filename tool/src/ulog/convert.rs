@@ -3,6 +3,7 @@
 use super::frames::{frd_to_flu, nlerp, px4_attitude_to_spec};
 use super::{Topic, ULogData, ULogError};
 use crate::recording::Recording;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// The clock the recording is sampled on.
 #[derive(Clone, Debug, PartialEq)]
@@ -122,9 +123,9 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
     let qs: Vec<&[f64]> = (0..4).map(|i| att.require(&format!("q[{i}]"))).collect::<Result<_, _>>()?;
     let mut qcols: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(t_att.len())).collect();
     for (((&w, &x), &y), &z) in qs[0].iter().zip(qs[1]).zip(qs[2]).zip(qs[3]) {
-        let q = px4_attitude_to_spec([w, x, y, z]).unwrap_or([f64::NAN; 4]);
-        for (c, col) in qcols.iter_mut().enumerate() {
-            col.push(q[c]);
+        let q = px4_attitude_to_spec(&Quaternion::new(w, x, y, z)).map_or([f64::NAN; 4], |q| [q.w, q.i, q.j, q.k]);
+        for (col, c) in qcols.iter_mut().zip(q) {
+            col.push(c);
         }
     }
     let q = Series::new("vehicle_attitude.q", t_att, qcols, Interp::Quaternion, gap)?;
@@ -294,9 +295,16 @@ impl Series {
             }
             Interp::Quaternion => {
                 let s = (t - self.t[a]) / (self.t[i] - self.t[a]);
-                let q0 = [self.v[0][a], self.v[1][a], self.v[2][a], self.v[3][a]];
-                let q1 = [self.v[0][i], self.v[1][i], self.v[2][i], self.v[3][i]];
-                Some(nlerp(q0, q1, s).to_vec())
+                let at = |k: usize| {
+                    UnitQuaternion::new_unchecked(Quaternion::new(
+                        self.v[0][k],
+                        self.v[1][k],
+                        self.v[2][k],
+                        self.v[3][k],
+                    ))
+                };
+                let q = nlerp(&at(a), &at(i), s);
+                Some(vec![q.w, q.i, q.j, q.k])
             }
         }
     }
@@ -463,7 +471,7 @@ fn flip(mut cols: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
             *x = -*x;
         }
     }
-    debug_assert_eq!(frd_to_flu([1.0, 1.0, 1.0]), [1.0, -1.0, -1.0]);
+    debug_assert_eq!(frd_to_flu(&Vector3::repeat(1.0)), Vector3::new(1.0, -1.0, -1.0));
     cols
 }
 

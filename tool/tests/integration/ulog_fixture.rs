@@ -2,7 +2,8 @@
 //! `tests/fixtures/ulog/`): a real CubeOrange (PX4 v1.11, standard VTOL) armed on the ground for
 //! 6.5 s. It is a parser fixture, not flight physics: the checks are about layout, units and frames.
 
-use rotormix_tool::ulog::{self, frames, Clock, ConvertOptions, MotorSource};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use rotormix_tool::ulog::{self, Clock, ConvertOptions, MotorSource};
 use std::path::PathBuf;
 
 fn fixture() -> PathBuf {
@@ -86,11 +87,9 @@ fn converts_to_the_spec_frames() {
     // Attitude consistent with the accelerometer: R(q) acc points up in the world, on every row.
     let mut worst = 0.0f64;
     for k in 0..r.len() {
-        let q = [r.q[0][k], r.q[1][k], r.q[2][k], r.q[3][k]];
-        let a = [r.acc[0][k], r.acc[1][k], r.acc[2][k]];
-        let w = frames::rotate(q, a);
-        let n = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-        worst = worst.max((w[2] / n).clamp(-1.0, 1.0).acos().to_degrees());
+        let q = UnitQuaternion::new_normalize(Quaternion::new(r.q[0][k], r.q[1][k], r.q[2][k], r.q[3][k]));
+        let w = q * Vector3::new(r.acc[0][k], r.acc[1][k], r.acc[2][k]);
+        worst = worst.max((w.z / w.norm()).clamp(-1.0, 1.0).acos().to_degrees());
     }
     eprintln!("largest angle between R(q) acc and world up: {worst:.2} deg");
     assert!(worst < 5.0, "{worst} deg");

@@ -1,32 +1,44 @@
 //! PX4 → spec frame conversion on synthetic quaternions and vectors, and the ULog → recording
 //! mapping (timestamps, interpolation, gaps, PWM ranges, nominal model) on synthetic logs.
 
+use nalgebra::{Quaternion, Unit, UnitQuaternion, Vector3};
 use rotormix::GRAVITY;
-use rotormix_tool::ulog::frames::{
-    frd_to_flu, from_axis_angle, ned_to_nwu, px4_attitude_to_spec, rotate, rotate_inverse,
-};
+use rotormix_tool::ulog::frames::{frd_to_flu, ned_to_nwu, px4_attitude_to_spec};
 use rotormix_tool::ulog::{self, Clock, ConvertOptions, MotorSource, Topic, ULogData};
 use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
 
-fn close(a: [f64; 3], b: [f64; 3], tol: f64) {
+fn close(a: Vector3<f64>, b: [f64; 3], tol: f64) {
     for i in 0..3 {
         assert!((a[i] - b[i]).abs() < tol, "{a:?} vs {b:?}");
     }
 }
 
+/// PX4's quaternion of a rotation by `angle` (rad) about `axis` (FRD/NED).
+fn px4_rotation(axis: [f64; 3], angle: f64) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Unit::new_normalize(Vector3::from(axis)), angle)
+}
+
+fn rotate(q: UnitQuaternion<f64>, v: [f64; 3]) -> Vector3<f64> {
+    q * Vector3::from(v)
+}
+
+fn spec(q: UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    px4_attitude_to_spec(q.quaternion()).unwrap()
+}
+
 #[test]
 fn identity_attitude_stays_identity() {
-    let q = px4_attitude_to_spec([1.0, 0.0, 0.0, 0.0]).unwrap();
-    assert_eq!(q, [1.0, 0.0, 0.0, 0.0]);
+    let q = px4_attitude_to_spec(&Quaternion::new(1.0, 0.0, 0.0, 0.0)).unwrap();
+    assert_eq!(q, UnitQuaternion::identity());
 }
 
 #[test]
 fn yaw_90_nose_east() {
     // PX4: yaw +90° about NED down = nose east.
-    let q_px4 = from_axis_angle([0.0, 0.0, 1.0], FRAC_PI_2);
+    let q_px4 = px4_rotation([0.0, 0.0, 1.0], FRAC_PI_2);
     close(rotate(q_px4, [1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], 1e-12); // east in NED
-    let q = px4_attitude_to_spec(q_px4).unwrap();
+    let q = spec(q_px4);
     // Spec (NWU): nose points east = −y; body left (FLU +y) points north.
     close(rotate(q, [1.0, 0.0, 0.0]), [0.0, -1.0, 0.0], 1e-12);
     close(rotate(q, [0.0, 1.0, 0.0]), [1.0, 0.0, 0.0], 1e-12);
@@ -36,7 +48,7 @@ fn yaw_90_nose_east() {
 #[test]
 fn roll_30_right_wing_down() {
     let a = 30f64.to_radians();
-    let q = px4_attitude_to_spec(from_axis_angle([1.0, 0.0, 0.0], a)).unwrap();
+    let q = spec(px4_rotation([1.0, 0.0, 0.0], a));
     // The right wing (FLU −y) goes down, the left wing up.
     close(rotate(q, [0.0, -1.0, 0.0]), [0.0, -a.cos(), -a.sin()], 1e-12);
     close(rotate(q, [0.0, 1.0, 0.0]), [0.0, a.cos(), a.sin()], 1e-12);
@@ -45,7 +57,7 @@ fn roll_30_right_wing_down() {
 #[test]
 fn pitch_20_nose_up() {
     let a = 20f64.to_radians();
-    let q = px4_attitude_to_spec(from_axis_angle([0.0, 1.0, 0.0], a)).unwrap();
+    let q = spec(px4_rotation([0.0, 1.0, 0.0], a));
     close(rotate(q, [1.0, 0.0, 0.0]), [a.cos(), 0.0, a.sin()], 1e-12);
 }
 
@@ -54,14 +66,13 @@ fn accelerometer_at_rest_reads_up_in_the_world_for_any_attitude() {
     for (axis, angle) in
         [([1.0, 0.0, 0.0], 0.4), ([0.0, 1.0, 0.0], -0.7), ([0.6, 0.0, 0.8], 2.0), ([0.0, 0.0, 1.0], 1.0)]
     {
-        let q_px4 = from_axis_angle(axis, angle);
+        let q_px4 = px4_rotation(axis, angle);
         // PX4 accelerometer at rest: specific force = R^T (−g e_down) in FRD.
-        let acc_frd = rotate_inverse(q_px4, [0.0, 0.0, -GRAVITY]);
-        let acc = frd_to_flu(acc_frd);
-        let q = px4_attitude_to_spec(q_px4).unwrap();
-        close(rotate(q, acc), [0.0, 0.0, GRAVITY], 1e-9);
+        let acc_frd = q_px4.inverse_transform_vector(&Vector3::new(0.0, 0.0, -GRAVITY));
+        let acc = frd_to_flu(&acc_frd);
+        close(spec(q_px4) * acc, [0.0, 0.0, GRAVITY], 1e-9);
         // World vectors: NED down is NWU −z.
-        close(ned_to_nwu([0.0, 0.0, 1.0]), [0.0, 0.0, -1.0], 1e-15);
+        close(ned_to_nwu(&Vector3::z()), [0.0, 0.0, -1.0], 1e-15);
     }
 }
 
@@ -110,7 +121,8 @@ fn synthetic() -> ULogData {
         ],
     );
     let att_t: Vec<f64> = (0..210).map(|k| t0 - 5e4 + k as f64 * 1e4).collect();
-    let q = from_axis_angle([0.0, 0.0, 1.0], FRAC_PI_2);
+    let q = px4_rotation([0.0, 0.0, 1.0], FRAC_PI_2);
+    let q = [q.w, q.i, q.j, q.k];
     let att = topic(
         "vehicle_attitude",
         vec![
@@ -158,15 +170,15 @@ fn synthetic_log_maps_units_frames_and_sample_times() {
         let t = r.t[k];
         assert!((r.u[2][k] - (0.6 + 1e-2 * t)).abs() < 1e-12);
         // Gyro value at the motor time from timestamp_sample: FRD (t, 2t, 3t) -> FLU (t, -2t, -3t).
-        close([r.gyro[0][k], r.gyro[1][k], r.gyro[2][k]], [t, -2.0 * t, -3.0 * t], 1e-9);
-        close([r.acc[0][k], r.acc[1][k], r.acc[2][k]], [0.0, 0.0, GRAVITY], 1e-12);
-        let q = [r.q[0][k], r.q[1][k], r.q[2][k], r.q[3][k]];
+        close(Vector3::new(r.gyro[0][k], r.gyro[1][k], r.gyro[2][k]), [t, -2.0 * t, -3.0 * t], 1e-9);
+        close(Vector3::new(r.acc[0][k], r.acc[1][k], r.acc[2][k]), [0.0, 0.0, GRAVITY], 1e-12);
+        let q = UnitQuaternion::new_normalize(Quaternion::new(r.q[0][k], r.q[1][k], r.q[2][k], r.q[3][k]));
         close(rotate(q, [1.0, 0.0, 0.0]), [0.0, -1.0, 0.0], 1e-9);
         let pos = r.pos.as_ref().unwrap();
         // No land detector: height relative to the first sample (z = −5 NED throughout).
-        close([pos[0][k], pos[1][k], pos[2][k]], [t, -2.0, 0.0], 1e-9);
+        close(Vector3::new(pos[0][k], pos[1][k], pos[2][k]), [t, -2.0, 0.0], 1e-9);
         let vel = r.vel.as_ref().unwrap();
-        close([vel[0][k], vel[1][k], vel[2][k]], [1.0, -0.5, 0.25], 1e-12);
+        close(Vector3::new(vel[0][k], vel[1][k], vel[2][k]), [1.0, -0.5, 0.25], 1e-12);
     }
     assert!(r.vbat.is_none() && r.w.is_none());
     assert!(c.notes.iter().any(|n| n.contains("timestamp_sample")));
