@@ -1,4 +1,5 @@
-//! `rotormix experiments --quick` writes its tables and plots.
+//! `rotormix experiments --quick` writes its tables and plots (the plots need a system font for
+//! their labels; `.ci/run` installs one).
 #[test]
 fn quick_experiments_write_tables_and_plots() {
     let dir = std::env::temp_dir().join(format!("rotormix-experiments-{}", std::process::id()));
@@ -7,7 +8,7 @@ fn quick_experiments_write_tables_and_plots() {
         assert!(report.contains(needle), "missing {needle}");
     }
     for f in ["fig6_back_and_forth.svg", "fig7_tracking_errors.svg", "fig9_prioritizing.svg", "fig9_clipping.svg"] {
-        assert!(dir.join(f).exists() || std::env::var("CI").is_ok(), "{f} not written");
+        assert!(dir.join(f).exists(), "{f} not written");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
