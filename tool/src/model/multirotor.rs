@@ -92,27 +92,33 @@ fn allocation(positions: &[[f64; 2]], directions: &[f64], kappa: f64) -> DMatrix
     })
 }
 
+/// A hexarotor X of arm length `arm` m for tests: rotors every 60° counter-clockwise from 30°,
+/// directions alternating.
+#[cfg(test)]
+pub(crate) fn hexa_x(arm: f64) -> MultirotorGeometry {
+    let positions = (0..6)
+        .map(|i| {
+            let a = (30.0 + 60.0 * i as f64).to_radians();
+            [arm * a.cos(), arm * a.sin()]
+        })
+        .collect();
+    MultirotorGeometry::new(positions, alternating(6)).unwrap()
+}
+
+#[cfg(test)]
+fn alternating(n: usize) -> Vec<f64> {
+    (0..n).map(|i| if i.is_multiple_of(2) { 1.0 } else { -1.0 }).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use nalgebra::Vector3;
 
-    /// A hexarotor X: rotors every 60° from the front, alternating directions.
-    fn hexa(arm: f64) -> MultirotorGeometry {
-        let positions = (0..6)
-            .map(|i| {
-                let a = (30.0 + 60.0 * i as f64).to_radians();
-                [arm * a.cos(), arm * a.sin()]
-            })
-            .collect();
-        let directions = (0..6).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
-        MultirotorGeometry::new(positions, directions).unwrap()
-    }
-
     #[test]
     fn minimum_norm_thrusts_produce_the_wrench() {
-        let g = hexa(0.2);
+        let g = hexa_x(0.2);
         let w = Wrench::new(Vector3::new(0.05, -0.03, 0.01), 12.0);
         let f = g.minimum_norm(&w, 0.016);
         let back = g.wrench(&f, 0.016);
@@ -142,9 +148,9 @@ mod tests {
         // Fewer than four rotors; all rotors on one line (no roll torque); equal directions (no yaw).
         assert_eq!(MultirotorGeometry::new(vec![[0.1, 0.0]; 3], vec![1.0; 3]), Err(Error::InvalidGeometry));
         let line: Vec<[f64; 2]> = (0..6).map(|i| [0.1 * i as f64 - 0.25, 0.0]).collect();
-        let alt: Vec<f64> = (0..6).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let alt = alternating(6);
         assert_eq!(MultirotorGeometry::new(line, alt.clone()), Err(Error::InvalidGeometry));
-        let g = hexa(0.2);
+        let g = hexa_x(0.2);
         assert_eq!(MultirotorGeometry::new(g.positions.clone(), vec![1.0; 6]), Err(Error::InvalidGeometry));
         assert_eq!(MultirotorGeometry::new(g.positions.clone(), vec![1.0; 5]), Err(Error::InvalidGeometry));
         let mut nan = g.positions.clone();

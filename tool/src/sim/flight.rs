@@ -140,7 +140,7 @@ impl ControllerConfig {
             controller: self.rate_controller(Vector3::from(belief.inertia), &motor)?,
             saturation: self.saturation,
         };
-        Ok(LowLevel::Multirotor(MultirotorController::new(config)?))
+        Ok(LowLevel::Multirotor(Box::new(MultirotorController::new(config)?)))
     }
 
     /// The pipeline for flying the quadrotor `flown` at low-level period `sample_time` s.
@@ -183,7 +183,7 @@ pub enum LowLevel {
     /// The rotormix pipeline (quadrotors).
     Quadrotor(Box<Pipeline<f64>>),
     /// The simulator's N-rotor controller (N ≠ 4).
-    Multirotor(MultirotorController),
+    Multirotor(Box<MultirotorController>),
 }
 
 impl LowLevel {

@@ -201,13 +201,6 @@ mod tests {
     use rotormix::rotor::{DragTorqueMap, Quadratic};
 
     fn hexa() -> MultirotorController {
-        let positions = (0..6)
-            .map(|i| {
-                let a = (30.0 + 60.0 * i as f64).to_radians();
-                [0.2 * a.cos(), 0.2 * a.sin()]
-            })
-            .collect();
-        let directions = (0..6).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
         let rotor =
             RotorModel::new(Quadratic::new(4.0, 4.0, 0.0), DragTorqueMap::ConstantKappa(0.016), 0.0, 1.0).unwrap();
         let inertia = Vector3::new(0.02, 0.02, 0.035);
@@ -221,7 +214,7 @@ mod tests {
         .unwrap();
         MultirotorController::new(MultirotorConfig {
             mass: 1.5,
-            geometry: MultirotorGeometry::new(positions, directions).unwrap(),
+            geometry: crate::model::multirotor::hexa_x(0.2),
             rotor,
             fitness: vec![1.0, 1.0, 0.9, 1.0, 1.0, 1.0],
             motor,

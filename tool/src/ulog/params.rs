@@ -69,7 +69,7 @@ pub fn nominal_model_with(params: &BTreeMap<String, f64>, opts: &NominalOptions)
             return ([frd[0], -frd[1]], km);
         }
         let angle = std::f64::consts::TAU * i as f64 / n as f64;
-        let km = if i % 2 == 0 { PX4_DEFAULT_KM } else { -PX4_DEFAULT_KM };
+        let km = if i.is_multiple_of(2) { PX4_DEFAULT_KM } else { -PX4_DEFAULT_KM };
         ([ASSUMED_ARM * angle.cos(), ASSUMED_ARM * angle.sin()], km)
     };
     let mut rotors = Vec::with_capacity(n);
