@@ -1,4 +1,7 @@
-//! The `rotormix` command-line tool: a thin dispatcher over `rotormix_tool::cli`.
+//! The `rotormix` command-line tool: parses the command line ([`args`]) and dispatches to
+//! `rotormix_tool::cli`.
+mod args;
+
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,29 +26,29 @@ enum Command {
         quick: bool,
     },
     /// Convert a PX4 ULog into a recording CSV (and a nominal model from its parameters).
-    Convert(rotormix_tool::cli::convert::ConvertArgs),
+    Convert(args::Convert),
     /// Generate a blind case: a simulated flight with effects concealed, its nominal model and a sealed answer.
-    Conceal(rotormix_tool::cli::conceal::ConcealArgs),
+    Conceal(args::Conceal),
     /// Diagnose a recording against its vehicle model: what differs, where, which physics, fitted.
-    Diagnose(rotormix_tool::cli::diagnose::DiagnoseArgs),
+    Diagnose(args::Diagnose),
     /// Fit the rotor thrust and drag-torque polynomials (eqs. 3-4) to thrust-stand data.
-    FitRotor(rotormix_tool::cli::fit_rotor::FitRotorArgs),
+    FitRotor(args::FitRotor),
     /// Diagnose concealed cases blind and compare with their sealed answers.
-    Score(rotormix_tool::cli::score::ScoreArgs),
+    Score(args::Score),
     /// Generate the blind suite (rotormix conceal) and score it.
-    Suite(rotormix_tool::cli::score::SuiteArgs),
+    Suite(args::Suite),
 }
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         None => rotormix_tool::cli::demo::run(std::path::Path::new("target/rotormix-demo")).map_err(Into::into),
         Some(Command::Experiments { out, quick }) => rotormix_tool::cli::experiments::run(&out, quick).map(|_| ()),
-        Some(Command::Convert(args)) => rotormix_tool::cli::convert::run(&args).map_err(Into::into),
-        Some(Command::Conceal(args)) => rotormix_tool::cli::conceal::run(&args).map_err(Into::into),
-        Some(Command::Diagnose(args)) => rotormix_tool::cli::diagnose::run(&args).map_err(Into::into),
-        Some(Command::FitRotor(args)) => rotormix_tool::cli::fit_rotor::run(&args).map_err(Into::into),
-        Some(Command::Score(args)) => rotormix_tool::cli::score::run(&args).map_err(Into::into),
-        Some(Command::Suite(args)) => rotormix_tool::cli::score::run_suite_cmd(&args).map_err(Into::into),
+        Some(Command::Convert(a)) => rotormix_tool::cli::convert::run(&a.into()).map_err(Into::into),
+        Some(Command::Conceal(a)) => rotormix_tool::cli::conceal::run(&a.into()).map_err(Into::into),
+        Some(Command::Diagnose(a)) => rotormix_tool::cli::diagnose::run(&a.into()).map_err(Into::into),
+        Some(Command::FitRotor(a)) => rotormix_tool::cli::fit_rotor::run(&a.into()).map_err(Into::into),
+        Some(Command::Score(a)) => rotormix_tool::cli::score::run(&a.into()).map_err(Into::into),
+        Some(Command::Suite(a)) => rotormix_tool::cli::score::run_suite_cmd(&a.into()).map_err(Into::into),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,24 +6,19 @@ use crate::conceal::{self, ConcealSpec, Noise, Selection, ANSWER_FILE, NOMINAL_F
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Arguments of `rotormix conceal`.
-#[derive(Clone, Debug, clap::Args)]
+/// The arguments of `rotormix conceal` as plain data (the binary parses them from the command line).
+#[derive(Clone, Debug)]
 pub struct ConcealArgs {
     /// Directory for recording.csv, nominal.toml and the sealed answer.json (created if needed).
-    #[arg(long)]
     pub out: PathBuf,
     /// Effect to conceal (repeatable, or comma separated); `none` for a null case. Default: one
     /// drawn at random.
-    #[arg(long = "effect", value_name = "ID", value_delimiter = ',')]
     pub effects: Vec<String>,
     /// Seed fixing the whole case (default: drawn from the clock and printed).
-    #[arg(long)]
     pub seed: Option<u64>,
     /// Sensor noise: clean (motion-capture grade) or vibrating.
-    #[arg(long, default_value = "clean")]
     pub noise: String,
     /// Replace a case already in DIR (an existing answer.json).
-    #[arg(long)]
     pub force: bool,
 }
 

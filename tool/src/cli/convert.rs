@@ -6,37 +6,28 @@ use crate::recording::Recording;
 use crate::ulog::{self, Clock, ConvertOptions, HeightReference, ImuSource, MotorSource, NominalOptions};
 use std::path::{Path, PathBuf};
 
-/// Arguments of `rotormix convert`.
-#[derive(Clone, Debug, clap::Args)]
+/// The arguments of `rotormix convert` as plain data (the binary parses them from the command line).
+#[derive(Clone, Debug)]
 pub struct ConvertArgs {
     /// The PX4 ULog file.
     pub input: PathBuf,
     /// The recording CSV to write (spec section 1).
-    #[arg(short, long)]
     pub output: PathBuf,
     /// Also write a nominal model built from the log's parameters (spec section 2).
-    #[arg(long)]
     pub model_out: Option<PathBuf>,
     /// Resample on a uniform clock, Hz (default: the motor-command timestamps).
-    #[arg(long)]
     pub rate: Option<f64>,
     /// Number of rotors (default: CA_ROTOR_COUNT, else the channels of actuator_motors, else 4).
-    #[arg(long)]
     pub rotors: Option<usize>,
     /// Take motor commands from these actuator_outputs channels (1-based, rotor order), e.g. 5,6,7,8.
-    #[arg(long, value_delimiter = ',')]
     pub motor_channels: Option<Vec<usize>>,
     /// actuator_outputs instance to read the commands from (with --motor-channels).
-    #[arg(long, default_value_t = 0)]
     pub outputs_instance: u8,
     /// IMU source: auto, sensor-combined or vehicle (vehicle_angular_velocity / vehicle_acceleration).
-    #[arg(long, default_value = "auto")]
     pub imu: String,
     /// pos_z reference: takeoff (height above the take-off point), dist-bottom or origin.
-    #[arg(long, default_value = "takeoff")]
     pub height: String,
     /// Vehicle mass for the nominal model, kg (PX4 has no mass parameter).
-    #[arg(long)]
     pub mass: Option<f64>,
 }
 

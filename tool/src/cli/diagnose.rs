@@ -22,34 +22,27 @@ use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Arguments of `rotormix diagnose`.
-#[derive(Clone, Debug, clap::Args)]
+/// The arguments of `rotormix diagnose` as plain data (the binary parses them from the command line).
+#[derive(Clone, Debug)]
 pub struct DiagnoseArgs {
     /// The recording: a spec CSV, or a PX4 ULog (`.ulg`, converted in memory).
     pub recording: PathBuf,
     /// The vehicle model the simulation uses (TOML, spec section 2); required for a CSV recording.
     /// Without it a ULog is diagnosed against the nominal model built from its parameters.
-    #[arg(long)]
     pub model: Option<PathBuf>,
     /// Write the diagnosis report (JSON, spec section 3).
-    #[arg(long)]
     pub json: Option<PathBuf>,
     /// Write the corrected model: the nominal model plus the findings' `[effects.*]` tables.
-    #[arg(long)]
     pub write_model: Option<PathBuf>,
     /// Write plots (SVG), report.html, report.json and corrected.toml into this directory.
-    #[arg(long)]
     pub out: Option<PathBuf>,
     /// ULog without --model only: the vehicle mass for the nominal model, kg (PX4 has none).
-    #[arg(long)]
     pub mass: Option<f64>,
     /// ULog only: resample on a uniform clock, Hz (default: the motor-command timestamps, or a
     /// uniform 250 Hz when the motor commands are logged slower than 100 Hz).
-    #[arg(long)]
     pub rate: Option<f64>,
     /// ULog only: take the motor commands from these actuator_outputs channels (1-based, rotor
     /// order), e.g. 5,6,7,8.
-    #[arg(long, value_delimiter = ',')]
     pub motor_channels: Option<Vec<usize>>,
 }
 

@@ -5,29 +5,23 @@ use crate::stand::{self, ColumnChoice, StandFit, StandOptions, StandTable};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-/// Arguments of `rotormix fit-rotor`.
-#[derive(Clone, Debug, clap::Args)]
+/// The arguments of `rotormix fit-rotor` as plain data (the binary parses them from the command line).
+#[derive(Clone, Debug)]
 pub struct FitRotorArgs {
     /// The stand file (RCbenchmark/Tyto CSV, Crazyflie system-id CSV, or a whitespace table).
     pub stand: PathBuf,
     /// Columns, as `u=NAME[:UNIT],thrust=...,torque=...,voltage=...` (NAME: header text or
     /// 1-based index; UNIT e.g. us, %, pwm16, N, gf, kgf, Nm, kgfcm, V).
-    #[arg(long)]
     pub columns: Option<String>,
     /// Raw command values that map to u = 0 and u = 1, e.g. 1000,2000 (µs).
-    #[arg(long)]
     pub u_range: Option<String>,
     /// Rotors measured together (thrust and torque are divided by it), e.g. 4 for a whole Crazyflie.
-    #[arg(long, default_value_t = 1.0)]
     pub rotors: f64,
     /// Leave out rows below this fraction of the largest thrust (motor stopped / spin-up).
-    #[arg(long, default_value_t = 0.02)]
     pub min_thrust: f64,
     /// Write thrust and κ(f) figures (SVG) into this folder.
-    #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Write the `[motor]` table (and `[effects.battery_sag]`) to this TOML file.
-    #[arg(long)]
     pub model_out: Option<PathBuf>,
 }
 

@@ -1,4 +1,5 @@
-//! The command-line tool's subcommands, one module each; `src/main.rs` only dispatches.
+//! The command-line tool's subcommands, one module each, with plain argument structs; the binary
+//! (`src/main.rs`, `src/args.rs`) parses the command line into them and dispatches.
 
 pub mod conceal;
 pub mod convert;

@@ -5,23 +5,20 @@ use crate::conceal::{generate, producible, write_case, ConcealSpec, Noise, Selec
 use crate::score::{case_line, score_case, scoreboard, CaseScore};
 use std::path::{Path, PathBuf};
 
-/// Arguments of `rotormix score`.
-#[derive(Clone, Debug, clap::Args)]
+/// The arguments of `rotormix score` as plain data (the binary parses them from the command line).
+#[derive(Clone, Debug)]
 pub struct ScoreArgs {
     /// Case directories written by `rotormix conceal` (recording.csv, nominal.toml, answer.json).
-    #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
 }
 
-/// Arguments of `rotormix suite`.
-#[derive(Clone, Debug, clap::Args)]
+/// The arguments of `rotormix suite` as plain data (the binary parses them from the command line).
+#[derive(Clone, Debug)]
 pub struct SuiteArgs {
     /// Directory for the generated cases (one sub-directory per case).
-    #[arg(long, default_value = "target/blind-suite")]
     pub out: PathBuf,
     /// The full suite (every effect at both noise levels, null and two-effect cases); without it,
     /// the fast subset CI runs.
-    #[arg(long)]
     pub full: bool,
 }
 
