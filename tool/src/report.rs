@@ -8,7 +8,7 @@
 //! readable.
 
 use crate::io::{self, FormatError};
-use crate::physics::effects::{Effect, EffectError, ParamValue, Window, EFFECT_IDS};
+use crate::physics::effects::{Effect, EffectError, EffectKind, ParamValue, Window};
 use rotormix::rotor::ROTORS;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -132,8 +132,9 @@ pub struct Report {
     pub ignored_columns: Vec<String>,
 }
 
-/// The effect `id` from its parameters in report form and, for `external_force`, its `windows`
-/// (the inverse of [`Finding::parameters_of`]); `rotors` sizes per-rotor parameters.
+/// The effect `id` from its parameters in report form and, for an effect that carries windows
+/// (`external_force`), its `windows` (the inverse of [`Finding::parameters_of`]); `rotors` sizes
+/// per-rotor parameters.
 pub fn effect_from(
     id: &str,
     parameters: &BTreeMap<String, Param>,
@@ -157,8 +158,8 @@ pub fn effect_from(
 }
 
 impl Finding {
-    /// The parameters of `effect` in report form, and its `windows` (for `external_force`, which
-    /// carries them as a parameter).
+    /// The parameters of `effect` in report form, and its `windows` (for an effect that carries
+    /// them as a parameter: `external_force`).
     pub fn parameters_of(effect: &Effect) -> (BTreeMap<String, Param>, Option<Vec<Window>>) {
         let mut windows = None;
         let mut params = BTreeMap::new();
@@ -180,6 +181,16 @@ impl Finding {
     /// passed on, which only `external_force` uses).
     pub fn to_effect(&self, rotors: usize) -> Result<Effect, EffectError> {
         effect_from(&self.effect, &self.parameters, self.windows.as_deref(), rotors)
+    }
+
+    /// The effect this finding names, if its id is of the catalogue.
+    pub fn kind(&self) -> Option<EffectKind> {
+        EffectKind::from_id(&self.effect)
+    }
+
+    /// The unit of parameter `name` (empty for dimensionless ones and unknown effects).
+    pub fn unit(&self, name: &str) -> &'static str {
+        self.kind().map_or("", |k| k.unit(name))
     }
 
     /// The rotor count implied by the parameters (the length of `fitness`, else 4).
@@ -298,10 +309,9 @@ fn check_channels(key: &str, names: &[String]) -> Result<(), String> {
 }
 
 fn check_effect_id(key: &str, id: &str) -> Result<(), String> {
-    if EFFECT_IDS.contains(&id) {
-        Ok(())
-    } else {
-        Err(format!("{key}: unknown effect `{id}` (expected one of {})", EFFECT_IDS.join(", ")))
+    match EffectKind::from_id(id) {
+        Some(_) => Ok(()),
+        None => Err(format!("{key}: unknown effect `{id}` (expected one of {})", EffectKind::id_list())),
     }
 }
 

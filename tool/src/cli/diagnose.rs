@@ -248,7 +248,7 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
             f.channels.join(", ")
         );
         for (k, v) in &f.parameters {
-            let unit = crate::diagnose::report::unit(&f.effect, k);
+            let unit = f.unit(k);
             let _ = writeln!(s, "     {k} = {} {unit}", param_text(v, f.uncertainty.get(k)));
         }
         let _ = writeln!(s, "     windows: {}", windows_text(&f.windows, 4));

@@ -2,6 +2,7 @@
 //! `rotormix suite --out DIR [--full]` (generate the blind suite, then score it).
 
 use crate::conceal::{generate, producible, write_case, ConcealSpec, Noise, Selection};
+use crate::physics::effects::EffectKind;
 use crate::score::{case_line, score_case, scoreboard, CaseScore};
 use std::path::{Path, PathBuf};
 
@@ -47,38 +48,38 @@ pub struct SuiteCase {
     pub spec: ConcealSpec,
 }
 
-fn ids(list: &[&'static str]) -> Selection {
+fn effects(list: &[EffectKind]) -> Selection {
     Selection::Effects(list.to_vec())
 }
 
 /// The cases of the suite: every producible effect at both noise levels, three null and three
 /// two-effect cases per noise level (`full`); or a fast subset of five cases.
 pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
-    let pairs: [[&'static str; 2]; 3] =
-        [["rotor_drag", "motor_delay"], ["mass", "com_offset"], ["battery_sag", "rotor_fitness"]];
+    use EffectKind::{BatterySag, ComOffset, Mass, MotorDelay, RotorDrag, RotorFitness};
+    let pairs = [[RotorDrag, MotorDelay], [Mass, ComOffset], [BatterySag, RotorFitness]];
     let mut out = Vec::new();
     let mut push = |name: String, effects: Selection, seed: u64, noise: Noise| {
         out.push(SuiteCase { name, spec: ConcealSpec { effects, seed, noise } });
     };
     if !full {
-        push("rotor_drag-clean".into(), ids(&["rotor_drag"]), SUITE_SEEDS[0], Noise::Clean);
-        push("motor_delay-vibrating".into(), ids(&["motor_delay"]), SUITE_SEEDS[1], Noise::Vibrating);
-        push("mass-clean".into(), ids(&["mass"]), SUITE_SEEDS[2], Noise::Clean);
+        push("rotor_drag-clean".into(), effects(&[RotorDrag]), SUITE_SEEDS[0], Noise::Clean);
+        push("motor_delay-vibrating".into(), effects(&[MotorDelay]), SUITE_SEEDS[1], Noise::Vibrating);
+        push("mass-clean".into(), effects(&[Mass]), SUITE_SEEDS[2], Noise::Clean);
         push("null-vibrating".into(), Selection::Null, SUITE_SEEDS[3], Noise::Vibrating);
-        push("pair-rotor_drag+motor_delay-clean".into(), ids(&pairs[0]), SUITE_SEEDS[4], Noise::Clean);
+        push("pair-rotor_drag+motor_delay-clean".into(), effects(&pairs[0]), SUITE_SEEDS[4], Noise::Clean);
         return out;
     }
-    for (k, id) in producible().iter().enumerate() {
+    for (k, &kind) in producible().iter().enumerate() {
         for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
             let seed = SUITE_SEEDS[(k + n) % SUITE_SEEDS.len()] ^ (k as u64 * 0x1000_0001);
-            push(format!("{id}-{}", noise.name()), ids(&[id]), seed, noise);
+            push(format!("{kind}-{}", noise.name()), effects(&[kind]), seed, noise);
         }
     }
     for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
         for i in 0..3 {
             push(format!("null{i}-{}", noise.name()), Selection::Null, SUITE_SEEDS[i + 3 * n] ^ 0xAB, noise);
             let p = pairs[i];
-            push(format!("pair-{}+{}-{}", p[0], p[1], noise.name()), ids(&p), SUITE_SEEDS[7 - i - n] ^ 0xCD, noise);
+            push(format!("pair-{}+{}-{}", p[0], p[1], noise.name()), effects(&p), SUITE_SEEDS[7 - i - n] ^ 0xCD, noise);
         }
     }
     out

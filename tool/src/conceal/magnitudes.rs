@@ -3,7 +3,7 @@
 
 use super::vehicle::{quadratic_through, shape_points, sign, uniform, VehicleDraw};
 use crate::model::{DragSpec, VehicleModel};
-use crate::physics::effects::{Effect, Window};
+use crate::physics::effects::{Effect, EffectKind, Window};
 use crate::sim::noise::Rng;
 use rotormix::rotor::Quadratic;
 use rotormix::GRAVITY;
@@ -12,48 +12,49 @@ use std::f64::consts::TAU;
 /// Reference propeller diameter of the `rotor_inertia` range, m (8").
 pub const ROTOR_INERTIA_REFERENCE_DIAMETER: f64 = 0.2;
 
-/// The effect `id` drawn for vehicle `v` on a flight of `duration` s.
-pub fn draw(id: &str, v: &VehicleDraw, duration: f64, rng: &mut Rng) -> Effect {
+/// The effect `kind` drawn for vehicle `v` on a flight of `duration` s.
+pub fn draw(kind: EffectKind, v: &VehicleDraw, duration: f64, rng: &mut Rng) -> Effect {
+    use EffectKind as K;
     let nominal = v.model();
-    match id {
-        "rotor_drag" => {
+    match kind {
+        K::RotorDrag => {
             Effect::RotorDrag { dx: uniform(rng, 0.3, 0.6), dy: uniform(rng, 0.3, 0.6), dz: uniform(rng, 0.0, 0.05) }
         }
-        "body_drag" => Effect::BodyDrag { cd: uniform(rng, 0.005, 0.01) },
-        "drag_torque_curve" => drag_torque_curve(&nominal, rng),
-        "thrust_curve" => thrust_curve(&nominal, rng),
-        "motor_asymmetry" => {
+        K::BodyDrag => Effect::BodyDrag { cd: uniform(rng, 0.005, 0.01) },
+        K::DragTorqueCurve => drag_torque_curve(&nominal, rng),
+        K::ThrustCurve => thrust_curve(&nominal, rng),
+        K::MotorAsymmetry => {
             let alpha_up = v.alpha_up * uniform(rng, 0.7, 1.0);
             Effect::MotorAsymmetry { alpha_up, alpha_down: alpha_up * uniform(rng, 1.5, 3.0) }
         }
-        "motor_delay" => Effect::MotorDelay { delay: uniform(rng, 0.005, 0.025) },
-        "rotor_fitness" => {
+        K::MotorDelay => Effect::MotorDelay { delay: uniform(rng, 0.005, 0.025) },
+        K::RotorFitness => {
             let mut fitness = vec![1.0; 4];
             fitness[pick(rng, 4)] = uniform(rng, 0.85, 0.95);
             Effect::RotorFitness { fitness }
         }
-        "rotor_fault" => Effect::RotorFault {
+        K::RotorFault => Effect::RotorFault {
             rotor: pick(rng, 4) + 1,
             onset: uniform(rng, 0.25, 0.75) * duration,
             gamma: 1.0 - uniform(rng, 0.10, 0.25),
         },
-        "battery_sag" => Effect::BatterySag { v_ref: v.v_ref, exponent: uniform(rng, 1.3, 2.0) },
-        "ground_effect" => Effect::GroundEffect { rotor_radius: v.rotor_radius },
-        "com_offset" => {
+        K::BatterySag => Effect::BatterySag { v_ref: v.v_ref, exponent: uniform(rng, 1.3, 2.0) },
+        K::GroundEffect => Effect::GroundEffect { rotor_radius: v.rotor_radius },
+        K::ComOffset => {
             let (r, a) = (uniform(rng, 0.005, 0.015), uniform(rng, 0.0, TAU));
             Effect::ComOffset { x: r * a.cos(), y: r * a.sin() }
         }
-        "external_force" => {
+        K::ExternalForce => {
             let (f, a) = (uniform(rng, 0.05, 0.15) * v.mass * GRAVITY, uniform(rng, 0.0, TAU));
             let fz = uniform(rng, -0.02, 0.02) * v.mass * GRAVITY;
             let windows = (rng.uniform() < 0.5).then(|| force_windows(duration, rng));
             Effect::ExternalForce { force: [f * a.cos(), f * a.sin(), fz], windows }
         }
-        "mass" => Effect::Mass { mass: v.mass * (1.0 + uniform(rng, 0.02, 0.15)) },
-        "inertia" => inertia(v.inertia, rng),
-        "gyro_bias" => Effect::GyroBias { bias: [0; 3].map(|_| sign(rng) * uniform(rng, 0.002, 0.02)) },
-        "acc_bias" => Effect::AccBias { bias: [0; 3].map(|_| sign(rng) * uniform(rng, 0.05, 0.3)) },
-        _ => {
+        K::Mass => Effect::Mass { mass: v.mass * (1.0 + uniform(rng, 0.02, 0.15)) },
+        K::Inertia => inertia(v.inertia, rng),
+        K::GyroBias => Effect::GyroBias { bias: [0; 3].map(|_| sign(rng) * uniform(rng, 0.002, 0.02)) },
+        K::AccBias => Effect::AccBias { bias: [0; 3].map(|_| sign(rng) * uniform(rng, 0.05, 0.3)) },
+        K::RotorInertia => {
             // J_r ∝ m_prop D² with m_prop ∝ D²: the effects table's range holds for 8" propellers.
             let scale = ((2.0 * v.rotor_radius) / ROTOR_INERTIA_REFERENCE_DIAMETER).powi(4).clamp(0.1, 1.5);
             Effect::RotorInertia { j_rotor: uniform(rng, 1e-5, 5e-5) * scale }

@@ -18,7 +18,7 @@ pub mod vehicle;
 
 use crate::io::{self, FormatError};
 use crate::model::VehicleModel;
-use crate::physics::effects::{Effect, EffectError, Window, EFFECT_IDS};
+use crate::physics::effects::{Effect, EffectError, EffectKind, Window};
 use crate::recording::Recording;
 use crate::report::{effect_from, Finding, Param};
 use crate::sim::experiments::lqr_weights_for;
@@ -102,8 +102,8 @@ pub enum Selection {
     Random,
     /// None: a null case, where the nominal model is the truth.
     Null,
-    /// Exactly these (spec ids, no repeats).
-    Effects(Vec<&'static str>),
+    /// Exactly these (no repeats).
+    Effects(Vec<EffectKind>),
 }
 
 impl Selection {
@@ -117,13 +117,13 @@ impl Selection {
         if ids.iter().any(|i| i == "none") {
             return if ids.len() == 1 { Ok(Selection::Null) } else { Err(ConcealError::NoneWithEffects) };
         }
-        let mut out: Vec<&'static str> = Vec::new();
+        let mut out: Vec<EffectKind> = Vec::new();
         for id in ids {
-            let Some(&known) = producible().iter().find(|&&k| k == id.as_str()) else {
+            let Some(known) = EffectKind::from_id(id).filter(|k| producible().contains(k)) else {
                 return Err(ConcealError::UnknownEffect(id.clone()));
             };
             if out.contains(&known) {
-                return Err(ConcealError::DuplicateEffect(known.to_string()));
+                return Err(ConcealError::DuplicateEffect(known));
             }
             out.push(known);
         }
@@ -131,10 +131,10 @@ impl Selection {
     }
 }
 
-/// The effect ids the simulator can produce and so the generator can conceal: all 17 of the
+/// The effects the simulator can produce and so the generator can conceal: all 17 of the
 /// catalogue, in the spec's order.
-pub fn producible() -> &'static [&'static str] {
-    &EFFECT_IDS
+pub fn producible() -> &'static [EffectKind] {
+    &EffectKind::ALL
 }
 
 /// What case to generate.
@@ -154,7 +154,7 @@ pub enum ConcealError {
     /// Not an effect id of the catalogue.
     UnknownEffect(String),
     /// The same effect asked for twice.
-    DuplicateEffect(String),
+    DuplicateEffect(EffectKind),
     /// `none` together with effect ids.
     NoneWithEffects,
     /// The simulator refused the vehicle or controller.
@@ -171,7 +171,8 @@ impl fmt::Display for ConcealError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ConcealError::UnknownEffect(id) => {
-                write!(f, "unknown effect `{id}` (known: {}, or `none` for a null case)", producible().join(", "))
+                let known: Vec<&str> = producible().iter().map(|k| k.id()).collect();
+                write!(f, "unknown effect `{id}` (known: {}, or `none` for a null case)", known.join(", "))
             }
             ConcealError::DuplicateEffect(id) => write!(f, "effect `{id}` given more than once"),
             ConcealError::NoneWithEffects => write!(f, "`--effect none` (a null case) cannot be combined with effects"),
@@ -205,8 +206,8 @@ impl From<FormatError> for ConcealError {
 /// windows where it acts (`null`: throughout).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AnswerEffect {
-    /// Spec id.
-    pub effect: String,
+    /// The effect (its spec id in the JSON).
+    pub effect: EffectKind,
     /// Parameters with their spec names (as in a report's finding; `windows` of `external_force`
     /// is under [`AnswerEffect::windows`] instead).
     pub parameters: BTreeMap<String, Param>,
@@ -222,14 +223,14 @@ impl AnswerEffect {
         if let Effect::RotorFault { onset, .. } = e {
             windows = Some(vec![[*onset, duration]]);
         }
-        Self { effect: e.id().to_string(), parameters, windows }
+        Self { effect: e.kind(), parameters, windows }
     }
 
-    /// The effect back (with its windows for `external_force`; a rotor fault's window is its
-    /// onset, which is a parameter already).
+    /// The effect back (with its windows for an effect that carries them, `external_force`; a
+    /// rotor fault's window is its onset, which is a parameter already).
     pub fn to_effect(&self) -> Result<Effect, EffectError> {
-        let windows = self.windows.as_deref().filter(|_| self.effect == "external_force");
-        effect_from(&self.effect, &self.parameters, windows, 4)
+        let windows = self.windows.as_deref().filter(|_| self.effect.has_windows());
+        effect_from(self.effect.id(), &self.parameters, windows, 4)
     }
 }
 
@@ -287,9 +288,9 @@ pub struct Answer {
 }
 
 impl Answer {
-    /// The concealed effect ids.
-    pub fn ids(&self) -> Vec<&str> {
-        self.effects.iter().map(|e| e.effect.as_str()).collect()
+    /// The concealed effects.
+    pub fn kinds(&self) -> Vec<EffectKind> {
+        self.effects.iter().map(|e| e.effect).collect()
     }
 
     /// `true` for a null case.
@@ -328,7 +329,7 @@ pub struct Case {
 /// Generates a case. Deterministic in `spec`.
 pub fn generate(spec: &ConcealSpec) -> Result<Case, ConcealError> {
     let mut pick = Rng::new(spec.seed ^ 0x5EED_0FC0_9CEA_0001_u64);
-    let mut ids: Vec<&'static str> = match &spec.effects {
+    let mut kinds: Vec<EffectKind> = match &spec.effects {
         Selection::Random => {
             let all = producible();
             vec![all[((pick.uniform() * all.len() as f64) as usize).min(all.len() - 1)]]
@@ -336,11 +337,11 @@ pub fn generate(spec: &ConcealSpec) -> Result<Case, ConcealError> {
         Selection::Null => Vec::new(),
         Selection::Effects(v) => v.clone(),
     };
-    ids.sort_by_key(|id| EFFECT_IDS.iter().position(|k| k == id));
+    kinds.sort();
     let mut rejected = Vec::new();
     for attempt in 0..MAX_ATTEMPTS {
         let mut rng = Rng::new(spec.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(attempt + 1));
-        match attempt_case(spec, &ids, attempt, &mut rng)? {
+        match attempt_case(spec, &kinds, attempt, &mut rng)? {
             Ok(mut case) => {
                 case.answer.flight.rejected = rejected;
                 return Ok(case);
@@ -380,12 +381,12 @@ fn thrust_share(long: bool) -> f64 {
 /// One attempt: `Ok(Err(reason))` when the drawn vehicle did not fly the case well.
 fn attempt_case(
     spec: &ConcealSpec,
-    ids: &[&'static str],
+    kinds: &[EffectKind],
     attempt: u64,
     rng: &mut Rng,
 ) -> Result<Result<Case, String>, ConcealError> {
-    let long = ids.contains(&"battery_sag");
-    let fast = ids.contains(&"body_drag") || rng.uniform() < 0.5;
+    let long = kinds.contains(&EffectKind::BatterySag);
+    let fast = kinds.contains(&EffectKind::BodyDrag) || rng.uniform() < 0.5;
     let mut v = vehicle::draw(rng);
     let tw = v.thrust_to_weight * thrust_share(long);
     let ah = horizontal_accel(tw);
@@ -404,7 +405,7 @@ fn attempt_case(
         v.capacity_as = v.hover_current * duration * vehicle::uniform(rng, 1.7, 2.0);
     }
     let nominal = v.model();
-    let effects: Vec<Effect> = ids.iter().map(|id| magnitudes::draw(id, &v, duration, rng)).collect();
+    let effects: Vec<Effect> = kinds.iter().map(|&k| magnitudes::draw(k, &v, duration, rng)).collect();
     let truth = VehicleModel { effects, ..nominal.clone() };
     truth.effective().vehicle().map_err(SimError::from)?;
     let plant = PlantOptions { k_f: v.k_f, battery: v.battery(), ..PlantOptions::default() };

@@ -11,7 +11,7 @@ use super::residuals::{design, measured, residuals, valid_rows, Residuals};
 use super::samples::Samples;
 use super::select::{explain, LinState, Selection};
 use super::*;
-use crate::physics::effects::ParamValue;
+use crate::physics::effects::{EffectKind, ParamValue};
 use nalgebra::DMatrix;
 use std::cell::Cell;
 
@@ -53,9 +53,9 @@ pub fn diagnose_samples(
         ));
     }
     hyps.retain(|h| {
-        let present = model.effects.iter().any(|e| e.id() == h.id);
+        let present = model.effect(h.kind).is_some();
         if present {
-            notes.push(format!("the model already carries `{}`: not refitted", h.id));
+            notes.push(format!("the model already carries `{}`: not refitted", h.kind));
         }
         !present
     });
@@ -106,7 +106,7 @@ fn conclude(
     strict.locate_floor = opts.unexplained_floor;
     let left = locate(ctx.samples, &after.residual, noise_model(before), &regs, &strict, opts.unexplained_excess);
     let unexplained = unexplained(&left);
-    let confounded = sel.confounded.iter().map(|(a, b)| confound(a, b)).collect();
+    let confounded = sel.confounded.iter().map(|&(a, b)| confound(a, b)).collect();
     let verdict = if findings.is_empty() && unexplained.is_empty() { Verdict::Consistent } else { Verdict::Mismatch };
     Ok(Diagnosis {
         verdict,
@@ -276,7 +276,7 @@ fn signature_windows(eng: &Engine<'_>, ctx: &Context<'_>, contribution: &[f64]) 
 
 /// The gyro-bias finding from attitude drift, when significant and plausible.
 fn gyro_finding(ctx: &Context<'_>, opts: &Options) -> Option<Finding> {
-    if ctx.model.effects.iter().any(|e| e.id() == "gyro_bias") {
+    if ctx.model.effect(EffectKind::GyroBias).is_some() {
         return None;
     }
     let fit = gyro_bias::fit(ctx.samples, opts.drift_window_s, opts.folds)?;
@@ -312,11 +312,8 @@ fn unexplained(left: &Located) -> Vec<Unexplained> {
         .collect()
 }
 
-fn confound(kept: &str, other: &str) -> Confounded {
-    Confounded {
-        effects: vec![kept.to_string(), other.to_string()],
-        summary: super::conclude_text::separating_manoeuvre(kept, other),
-    }
+fn confound(kept: EffectKind, other: EffectKind) -> Confounded {
+    Confounded { effects: vec![kept, other], summary: super::conclude_text::separating_manoeuvre(kept, other) }
 }
 
 /// All hypotheses of a recording (for tools that list them).

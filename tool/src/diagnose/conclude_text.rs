@@ -2,7 +2,7 @@
 //! separates two confounded hypotheses.
 
 use super::hypotheses::Context;
-use crate::physics::effects::{ground_effect_factor, Effect};
+use crate::physics::effects::{ground_effect_factor, Effect, EffectKind};
 use rotormix::rotor::Quadratic;
 use rotormix::GRAVITY;
 
@@ -133,43 +133,44 @@ fn slope_change(ctx: &Context<'_>, q: Quadratic<f64>) -> f64 {
 }
 
 /// Which manoeuvre would separate two hypotheses that explain this recording equally well.
-pub fn separating_manoeuvre(a: &str, b: &str) -> String {
-    let pair = |x: &str, y: &str| (a == x && b == y) || (a == y && b == x);
-    let (how, why) = if pair("mass", "thrust_curve") || pair("mass", "rotor_fitness") {
+pub fn separating_manoeuvre(a: EffectKind, b: EffectKind) -> String {
+    use EffectKind::*;
+    let pair = |x: EffectKind, y: EffectKind| (a == x && b == y) || (a == y && b == x);
+    let (how, why) = if pair(Mass, ThrustCurve) || pair(Mass, RotorFitness) {
         (
             "roll and pitch doublets at several thrust levels",
             "a thrust-map error also scales the torques, a mass error does not",
         )
-    } else if pair("mass", "acc_bias") || pair("thrust_curve", "acc_bias") {
+    } else if pair(Mass, AccBias) || pair(ThrustCurve, AccBias) {
         (
             "thrust changes and tilted flight",
             "a mass or thrust error scales with thrust, an accelerometer bias is constant in the body frame",
         )
-    } else if pair("mass", "external_force") || pair("thrust_curve", "external_force") {
+    } else if pair(Mass, ExternalForce) || pair(ThrustCurve, ExternalForce) {
         ("thrust changes and tilted flight", "a mass or thrust error scales with thrust, a world-fixed force does not")
-    } else if pair("rotor_drag", "external_force") {
+    } else if pair(RotorDrag, ExternalForce) {
         (
             "out-and-back legs, or a yaw turn at speed",
             "drag follows the velocity, a wind force stays fixed in the world",
         )
-    } else if pair("rotor_drag", "body_drag") {
+    } else if pair(RotorDrag, BodyDrag) {
         ("flight over a wider speed range (above about 8 m/s)", "body drag grows with v², rotor drag with v")
-    } else if pair("com_offset", "rotor_fitness") {
+    } else if pair(ComOffset, RotorFitness) {
         ("yaw manoeuvres", "a weak rotor also loses drag torque, a centre-of-mass offset has no yaw part")
-    } else if pair("external_force", "acc_bias") {
+    } else if pair(ExternalForce, AccBias) {
         ("yaw turns in hover", "a world-fixed force rotates in the body frame, a sensor bias does not")
-    } else if pair("battery_sag", "mass") || pair("battery_sag", "thrust_curve") {
+    } else if pair(BatterySag, Mass) || pair(BatterySag, ThrustCurve) {
         ("a whole battery pack with throttle punches", "sag tracks the voltage, a mass or map error does not")
-    } else if pair("ground_effect", "thrust_curve") || pair("ground_effect", "mass") {
+    } else if pair(GroundEffect, ThrustCurve) || pair(GroundEffect, Mass) {
         ("hover at several heights, close to the ground and above two rotor radii", "ground effect fades with height")
-    } else if pair("motor_delay", "motor_asymmetry") {
+    } else if pair(MotorDelay, MotorAsymmetry) {
         (
             "square-wave commands in both directions",
             "a delay shifts rises and falls alike, asymmetry changes their shapes",
         )
-    } else if pair("drag_torque_curve", "rotor_inertia") || pair("drag_torque_curve", "inertia") {
+    } else if pair(DragTorqueCurve, RotorInertia) || pair(DragTorqueCurve, Inertia) {
         ("yaw steps at several thrust levels", "the drag-torque slope changes with thrust, inertia does not")
-    } else if pair("rotor_fault", "external_force") {
+    } else if pair(RotorFault, ExternalForce) {
         ("(already in the data) the torque channels", "a rotor fault changes the torques, an external force does not")
     } else {
         ("a manoeuvre that excites their regressors differently", "see docs/diagnosis.md")

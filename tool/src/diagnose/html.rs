@@ -7,7 +7,7 @@
 //! re-simulation plots; the corrected model (TOML); ignored columns, assumptions and notes.
 
 use super::plots::{Plot, PlotKind};
-use super::report::{param_text, unit, windows_text};
+use super::report::{param_text, windows_text};
 use super::Diagnosis;
 use crate::report::{Report, Verdict};
 use std::fmt::Write as _;
@@ -243,13 +243,14 @@ fn findings(h: &mut String, r: &Report, d: &Diagnosis, plots: &[Plot]) {
                 "<tr><td><code>{}</code></td><td>{}</td><td>{}</td></tr>",
                 escape(k),
                 escape(&param_text(v, f.uncertainty.get(k))),
-                unit(&f.effect, k)
+                f.unit(k)
             );
         }
         h.push_str("</table>\n");
         // Plots are indexed by the diagnosis's finding order, the report's by `explains`: match
-        // them by effect id (one finding per effect).
-        let same = |k: &PlotKind| matches!(k, PlotKind::Finding(j) if d.findings.get(*j).is_some_and(|x| x.effect.id() == f.effect));
+        // them by effect (one finding per effect).
+        let kind = f.kind();
+        let same = |k: &PlotKind| matches!(k, PlotKind::Finding(j) if d.findings.get(*j).is_some_and(|x| Some(x.effect.kind()) == kind));
         if let Some(plot) = plots.iter().find(|p| same(&p.kind)) {
             figure(h, plot);
         }

@@ -32,7 +32,7 @@ pub mod select;
 pub mod signal;
 
 use crate::model::VehicleModel;
-use crate::physics::effects::{Effect, ParamValue, Window};
+use crate::physics::effects::{Effect, EffectKind, ParamValue, Window};
 use crate::recording::Recording;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -293,8 +293,8 @@ pub struct Unexplained {
 /// Hypotheses this recording cannot tell apart.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Confounded {
-    /// Effect ids (the one kept first).
-    pub effects: Vec<String>,
+    /// The effects (the one kept first).
+    pub effects: Vec<EffectKind>,
     /// Which manoeuvre would separate them.
     pub summary: String,
 }

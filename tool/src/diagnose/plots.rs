@@ -14,6 +14,7 @@
 
 use super::{Channel, Diagnosis};
 use crate::model::VehicleModel;
+use crate::physics::effects::EffectKind;
 use crate::recording::Recording;
 use crate::sim::{resimulate, ResimOptions};
 use plotters::coord::Shift;
@@ -150,23 +151,26 @@ pub fn residuals(d: &Diagnosis) -> Result<Plot, String> {
 }
 
 /// The (channel, regressor) pairs that show an effect's signature, in order of preference.
-pub fn signature(id: &str) -> &'static [(Channel, &'static str)] {
+pub fn signature(kind: EffectKind) -> &'static [(Channel, &'static str)] {
     use Channel::*;
-    match id {
-        "rotor_drag" | "body_drag" => {
+    use EffectKind as K;
+    match kind {
+        K::RotorDrag | K::BodyDrag => {
             &[(AccX, "body velocity x"), (AccY, "body velocity y"), (AccZ, "body velocity z")]
         }
-        "drag_torque_curve" => &[(DwZ, "thrust level")],
-        "thrust_curve" | "mass" => &[(AccZ, "thrust level")],
-        "motor_asymmetry" | "motor_delay" => &[(AccZ, "sign of the thrust change")],
-        "rotor_inertia" => &[(DwZ, "sign of the thrust change")],
-        "rotor_fitness" | "com_offset" => &[(DwX, "thrust level"), (DwY, "thrust level"), (DwZ, "thrust level")],
-        "rotor_fault" => &[(DwX, "time"), (DwY, "time"), (AccZ, "time")],
-        "battery_sag" => &[(AccZ, "battery voltage")],
-        "ground_effect" => &[(AccZ, "1/height²")],
-        "external_force" | "acc_bias" => &[(AccX, "time"), (AccY, "time"), (AccZ, "time")],
-        "gyro_bias" => &[(DwX, "time"), (DwY, "time"), (DwZ, "time")],
-        _ => &[],
+        K::DragTorqueCurve => &[(DwZ, "thrust level")],
+        K::ThrustCurve | K::Mass => &[(AccZ, "thrust level")],
+        K::MotorAsymmetry | K::MotorDelay => &[(AccZ, "sign of the thrust change")],
+        K::RotorInertia => &[(DwZ, "sign of the thrust change")],
+        K::RotorFitness | K::ComOffset => &[(DwX, "thrust level"), (DwY, "thrust level"), (DwZ, "thrust level")],
+        K::RotorFault => &[(DwX, "time"), (DwY, "time"), (AccZ, "time")],
+        K::BatterySag => &[(AccZ, "battery voltage")],
+        K::GroundEffect => &[(AccZ, "1/height²")],
+        K::ExternalForce | K::AccBias => &[(AccX, "time"), (AccY, "time"), (AccZ, "time")],
+        K::GyroBias => &[(DwX, "time"), (DwY, "time"), (DwZ, "time")],
+        // Its residual follows the commanded torque, which is not a regressor of the series: the
+        // panels use what the locate stage found.
+        K::Inertia => &[],
     }
 }
 
@@ -176,7 +180,7 @@ pub fn signature(id: &str) -> &'static [(Channel, &'static str)] {
 pub fn finding_panels(d: &Diagnosis, i: usize) -> Vec<(Channel, &'static str)> {
     let f = &d.findings[i];
     let has = |name: &str| d.series.regressors.iter().any(|(n, _)| *n == name);
-    let sig = signature(f.effect.id());
+    let sig = signature(f.effect.kind());
     let mut out = Vec::new();
     for &c in &f.channels {
         let r = sig

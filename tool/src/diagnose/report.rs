@@ -31,8 +31,8 @@ pub fn to_report(d: &Diagnosis, recording: &str, model: &str, ignored_columns: &
                 parameters,
                 uncertainty: uncertainty(&f.uncertainty),
                 channels: f.channels.iter().map(|c| c.name().to_string()).collect(),
-                // `external_force` carries its windows as a parameter: the report's `windows` are
-                // those, so that the finding reads back as the same effect.
+                // An effect that carries windows as a parameter (`external_force`) gives the
+                // report's `windows`, so that the finding reads back as the same effect.
                 windows: effect_windows.or_else(|| f.windows.clone()),
                 explains: if f.explains.is_nan() { 0.0 } else { f.explains.clamp(0.0, 1.0) },
                 summary: f.summary.clone(),
@@ -51,7 +51,10 @@ pub fn to_report(d: &Diagnosis, recording: &str, model: &str, ignored_columns: &
     let confounded = d
         .confounded
         .iter()
-        .map(|c| report::Confounded { effects: c.effects.clone(), summary: c.summary.clone() })
+        .map(|c| report::Confounded {
+            effects: c.effects.iter().map(|k| k.id().to_string()).collect(),
+            summary: c.summary.clone(),
+        })
         .collect();
     let mut r = Report {
         format: FORMAT.to_string(),
@@ -83,24 +86,6 @@ fn uncertainty(u: &BTreeMap<&'static str, ParamValue>) -> BTreeMap<String, Param
             Some((k.to_string(), p))
         })
         .collect()
-}
-
-/// The unit of parameter `name` of effect `id` (empty for dimensionless ones).
-pub fn unit(id: &str, name: &str) -> &'static str {
-    match (id, name) {
-        ("rotor_drag", _) => "1/s",
-        ("body_drag", _) => "kg/m",
-        ("drag_torque_curve", _) => "N m",
-        ("thrust_curve", _) | ("external_force", _) => "N",
-        ("motor_asymmetry", _) | ("motor_delay", _) | ("rotor_fault", "onset") => "s",
-        ("battery_sag", "v_ref") => "V",
-        ("ground_effect", _) | ("com_offset", _) => "m",
-        ("mass", _) => "kg",
-        ("inertia", _) | ("rotor_inertia", _) => "kg m²",
-        ("gyro_bias", _) => "rad/s",
-        ("acc_bias", _) => "m/s²",
-        _ => "",
-    }
 }
 
 /// `x` with enough decimals for an uncertainty `u` (two significant digits of `u`), or four

@@ -7,7 +7,7 @@ use super::engine::{apply_step, delta_bounds, effects_of, Engine, Selected};
 use super::hypotheses::{aero, rotors, Context, Hypothesis};
 use super::lsq::{Bounds, FoldStats, CH};
 use super::Options;
-use crate::physics::effects::Window;
+use crate::physics::effects::{Effect, EffectKind, Window};
 
 /// A hypothesis linearised at its own best fit on the current residual: r_new ≈ r − offset − X δ.
 #[derive(Clone)]
@@ -88,7 +88,7 @@ pub struct Selection {
     /// Scores of every hypothesis in the first round (against the nominal model).
     pub screening: Vec<Score>,
     /// Pairs of hypotheses that explain the data about equally well: (kept, alternative).
-    pub confounded: Vec<(String, String)>,
+    pub confounded: Vec<(EffectKind, EffectKind)>,
 }
 
 impl Engine<'_> {
@@ -200,7 +200,7 @@ pub fn explain(
     for round in 0..opts.max_effects {
         let base_cv = eng.cv_state(&state);
         let mut pool: Vec<Candidate> =
-            cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.id == c.sel.hyp.id)).cloned().collect();
+            cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.kind == c.sel.hyp.kind)).cloned().collect();
         pool.extend(time_limited(eng, ctx, &state, &cands));
         let mut scored: Vec<(Score, Candidate, Cv)> = pool
             .into_iter()
@@ -249,7 +249,7 @@ fn surrogate_check(st: &LinState, c: &Candidate, cv: &Cv) -> Option<String> {
     if let Err(e) = (c.sel.hyp.check)(&theta) {
         return Some(e);
     }
-    c.sel.hyp.pinned(&theta, &physical_bounds(c.sel.hyp.id)).then(|| "pinned at a bound of the search".to_string())
+    c.sel.hyp.pinned(&theta).then(|| "pinned at a bound of the search".to_string())
 }
 
 fn mark(screening: &mut [Score], s: &Score) {
@@ -271,7 +271,7 @@ fn try_add(
     sel.push(c.sel.clone());
     // Start from the joint linear solution, with the Jacobian it was computed from.
     let mut sel = apply_step(&sel, &joint.full);
-    if c.sel.hyp.id == "rotor_fault" {
+    if c.sel.hyp.kind == EffectKind::RotorFault {
         sel = refine_onset(eng, sel);
     }
     let cols: Vec<Vec<f64>> = st.cols.iter().chain(&c.cols).cloned().collect();
@@ -316,7 +316,7 @@ fn without(sel: &[Selected], cols: &[Vec<f64>], drop: &[usize]) -> (Vec<Selected
 /// scanned onset, that explains the data best (the scan works on the thinned fit rows).
 fn refine_onset(eng: &Engine<'_>, mut sel: Vec<Selected>) -> Vec<Selected> {
     let Some(last) = sel.last() else { return sel };
-    let crate::physics::effects::Effect::RotorFault { rotor, onset, .. } = last.effect() else { return sel };
+    let Effect::RotorFault { rotor, onset, .. } = last.effect() else { return sel };
     let t = &eng.samples.t;
     let k = t.partition_point(|&x| x < onset);
     let stride = eng.design.rows.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(1);
@@ -352,31 +352,19 @@ fn acceptance(eng: &Engine<'_>, st: &LinState, score: &Score, opts: &Options) ->
     if score.delta_bic >= 0.0 {
         return Some("the information criterion does not improve".into());
     }
-    if score.folds_improved + opts.folds_allowed_worse < eng.design.folds && !time_limited_label(&score.label) {
+    let time_limited = st.sel.last().is_some_and(|s| s.hyp.windows.is_some());
+    if score.folds_improved + opts.folds_allowed_worse < eng.design.folds && !time_limited {
         return Some(format!("improves only {} of {} held-out folds", score.folds_improved, eng.design.folds));
     }
     for s in &st.sel {
         if let Err(e) = (s.hyp.check)(&s.theta) {
             return Some(format!("{}: {e}", s.hyp.label));
         }
-        if s.hyp.pinned(&s.theta, &physical_bounds(s.hyp.id)) {
+        if s.hyp.pinned(&s.theta) {
             return Some(format!("{}: pinned at a bound of the search", s.hyp.label));
         }
     }
     None
-}
-
-fn time_limited_label(label: &str) -> bool {
-    label.contains("windowed") || label.starts_with("rotor_fault")
-}
-
-/// Which parameters of an effect have physical (not search) bounds, so landing there is fine.
-fn physical_bounds(id: &str) -> Vec<bool> {
-    match id {
-        "rotor_drag" => vec![true; 3],
-        "body_drag" | "motor_delay" | "rotor_inertia" | "ground_effect" => vec![true],
-        _ => Vec::new(),
-    }
 }
 
 /// Alternatives that explained the data nearly as well as the accepted candidate but add
@@ -388,18 +376,18 @@ fn confounds(
     c: &Candidate,
     scored: &[(Score, Candidate, Cv)],
     opts: &Options,
-) -> Vec<(String, String)> {
+) -> Vec<(EffectKind, EffectKind)> {
     let after = eng.cv_state(next);
     let mut out = Vec::new();
     for (o, oc, _) in scored {
-        let same = oc.sel.hyp.id == c.sel.hyp.id || next.sel.iter().any(|x| x.hyp.id == oc.sel.hyp.id);
+        let same = oc.sel.hyp.kind == c.sel.hyp.kind || next.sel.iter().any(|x| x.hyp.kind == oc.sel.hyp.kind);
         if same || o.gain < opts.confound_ratio * s.gain || o.rejected.is_some() {
             continue;
         }
         let cv = eng.cv_with(next, oc);
         let extra = eng.score(&o.label, oc.sel.theta.len(), &after, &cv, opts);
         if extra.gain < extra.threshold {
-            out.push((c.sel.hyp.id.to_string(), oc.sel.hyp.id.to_string()));
+            out.push((c.sel.hyp.kind, oc.sel.hyp.kind));
         }
     }
     out
@@ -409,13 +397,17 @@ fn confounds(
 /// thrust) and an external force acting within windows.
 fn time_limited(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, cands: &[Candidate]) -> Vec<Candidate> {
     let mut out = Vec::new();
-    if let Some(fit) = cands.iter().find(|c| c.sel.hyp.id == "rotor_fitness") {
-        if !st.sel.iter().any(|s| s.hyp.id == "rotor_fault") {
+    let selected = |kind: EffectKind| st.sel.iter().any(|s| s.hyp.kind == kind);
+    if let Some(fit) = cands.iter().find(|c| c.sel.hyp.kind == EffectKind::RotorFitness) {
+        if !selected(EffectKind::RotorFault) {
             out.extend(fault_candidate(eng, ctx, st, fit));
         }
     }
-    if let Some(force) = cands.iter().find(|c| c.sel.hyp.label == "external_force") {
-        if !st.sel.iter().any(|s| s.hyp.id == "external_force") {
+    // The force acting throughout, whose windowed variant this is.
+    if let Some(force) =
+        cands.iter().find(|c| c.sel.hyp.kind == EffectKind::ExternalForce && c.sel.hyp.windows.is_none())
+    {
+        if !selected(EffectKind::ExternalForce) {
             out.extend(windowed_force(eng, ctx, st, force));
         }
     }

@@ -8,7 +8,7 @@
 
 use super::{DragSpec, Geometry, MotorSpec, RotorSpec, VehicleModel};
 use crate::io::{self, FormatError};
-use crate::physics::effects::{Effect, EffectError, ParamValue};
+use crate::physics::effects::{Effect, EffectError, EffectKind, ParamValue};
 use rotormix::rotor::ROTORS;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -304,15 +304,15 @@ fn key_of(e: rotormix::Error, m: &VehicleModel) -> &'static str {
     }
 }
 
-/// The effect that replaces the model value at `key`, if any.
-fn effect_replacing(key: &str) -> Option<&'static str> {
+/// The effect that replaces the model value at `key`, if any (see [`VehicleModel::effective`]).
+fn effect_replacing(key: &str) -> Option<EffectKind> {
     Some(match key {
-        "mass" => "mass",
-        "inertia" => "inertia",
-        "motor.thrust" => "thrust_curve",
-        "motor.torque" => "drag_torque_curve",
-        "motor.alpha_up" | "motor.alpha_down" => "motor_asymmetry",
-        "motor.fitness" => "rotor_fitness",
+        "mass" => EffectKind::Mass,
+        "inertia" => EffectKind::Inertia,
+        "motor.thrust" => EffectKind::ThrustCurve,
+        "motor.torque" => EffectKind::DragTorqueCurve,
+        "motor.alpha_up" | "motor.alpha_down" => EffectKind::MotorAsymmetry,
+        "motor.fitness" => EffectKind::RotorFitness,
         _ => return None,
     })
 }
@@ -339,7 +339,7 @@ fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), F
     let effective = model.effective();
     if let Err(e) = physically_valid(&effective) {
         let key = key_of(e, &effective);
-        let key = effect_replacing(key).map_or("effects".to_string(), |id| format!("effects.{id}"));
+        let key = effect_replacing(key).map_or("effects".to_string(), |kind| format!("effects.{kind}"));
         return Err(at(&key, format!("physically impossible with the effects applied: {}", e.describe())));
     }
     Ok(())

@@ -1,9 +1,13 @@
 //! The vehicle model of `../shared/spec/formats.md` section 2 as plain data, and its conversion to
 //! the core's validated types. Reading and writing the TOML file lives in [`mod@file`].
+//!
+//! The model builds on [`crate::physics`] (its `[effects.*]` tables are [`Effect`]s, and the
+//! effects that replace a model value are applied here, in [`VehicleModel::effective`]); physics
+//! never refers to the model.
 
 pub mod file;
 
-use crate::physics::effects::Effect;
+use crate::physics::effects::{Effect, EffectKind};
 use nalgebra::Vector3;
 use rotormix::airframe::Airframe;
 use rotormix::rate_control::{validate_inertia, MotorTimeConstants};
@@ -93,14 +97,41 @@ impl VehicleModel {
     pub fn effective(&self) -> VehicleModel {
         let mut m = self.clone();
         for e in &self.effects {
-            e.apply_to_model(&mut m);
+            m.apply(e);
         }
         m
     }
 
-    /// The effect with this spec id, if the model carries it.
-    pub fn effect(&self, id: &str) -> Option<&Effect> {
-        self.effects.iter().find(|e| e.id() == id)
+    /// Replaces the value `e` overrides (the effects the registry says act on the model); the
+    /// others act through their hooks and leave the model's values alone.
+    fn apply(&mut self, e: &Effect) {
+        match e {
+            Effect::ThrustCurve { thrust } => self.motor.thrust = *thrust,
+            Effect::DragTorqueCurve { torque } => self.motor.drag = DragSpec::Torque(*torque),
+            Effect::MotorAsymmetry { alpha_up, alpha_down } => {
+                self.motor.alpha_up = *alpha_up;
+                self.motor.alpha_down = *alpha_down;
+            }
+            Effect::RotorFitness { fitness } => self.motor.fitness = Some(fitness.clone()),
+            Effect::Mass { mass } => self.mass = *mass,
+            Effect::Inertia { inertia } => self.inertia = *inertia,
+            Effect::RotorDrag { .. }
+            | Effect::BodyDrag { .. }
+            | Effect::MotorDelay { .. }
+            | Effect::RotorFault { .. }
+            | Effect::BatterySag { .. }
+            | Effect::GroundEffect { .. }
+            | Effect::ComOffset { .. }
+            | Effect::ExternalForce { .. }
+            | Effect::GyroBias { .. }
+            | Effect::AccBias { .. }
+            | Effect::RotorInertia { .. } => {}
+        }
+    }
+
+    /// The effect of this kind, if the model carries it.
+    pub fn effect(&self, kind: EffectKind) -> Option<&Effect> {
+        self.effects.iter().find(|e| e.kind() == kind)
     }
 
     /// The core's rotor model (eqs. 3–5) of the `[motor]` table. A thrust fit that dips below its
@@ -189,6 +220,15 @@ mod tests {
         assert_eq!(e.mass, 0.6);
         assert_eq!(e.effects.len(), 2);
         assert_eq!(m.nominal().effects.len(), 0);
-        assert!(m.effect("body_drag").is_some());
+        assert!(m.effect(EffectKind::BodyDrag).is_some());
+    }
+
+    #[test]
+    fn exactly_the_effects_that_act_on_the_model_change_it() {
+        let nominal = VehicleModel::paper_reference();
+        for e in crate::physics::effects::samples() {
+            let changed = VehicleModel { effects: vec![e.clone()], ..nominal.clone() }.effective().nominal() != nominal;
+            assert_eq!(changed, e.kind().spec().acts.contains(&crate::physics::registry::Acts::Model), "{}", e.id());
+        }
     }
 }

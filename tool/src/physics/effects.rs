@@ -5,9 +5,12 @@
 //! The simulator applies these definitions and the diagnosis fits them, so a corrected model means
 //! exactly the same thing to both. Frames: body x forward, y left, z up; world z up. SI units.
 //!
-//! How each effect acts (the hook that implements it):
+//! What is fixed per effect (id, parameter names, units, shapes, bounds, scoreboard tolerances, the
+//! hook it acts through) is in the registry, [`super::registry`]; this module holds the effects
+//! with their values and the hooks. How each effect acts (its registry [`super::registry::Acts`]
+//! and the hook that implements it):
 //!
-//! | id | kind | hook |
+//! | id | acts | hook |
 //! |---|---|---|
 //! | `rotor_drag` | force | [`Effect::force_world`]: −m R diag(dx, dy, dz) Rᵀ v |
 //! | `body_drag` | force | [`Effect::force_world`]: −cd \|v\| v |
@@ -17,41 +20,19 @@
 //! | `battery_sag` | rotor scale | [`Effect::rotor_scale`]: thrust and torque × (vbat / v_ref)^n |
 //! | `ground_effect` | rotor scale | [`Effect::rotor_scale`]: thrust × 1 / (1 − (R / 4z)²) |
 //! | `rotor_fault` | rotor scale | [`Effect::rotor_scale`]: thrust and torque of one rotor × γ from `onset` |
-//! | `thrust_curve`, `drag_torque_curve`, `motor_asymmetry`, `rotor_fitness`, `mass`, `inertia` | model | [`Effect::apply_to_model`]: replace the model's value |
-//! | `motor_delay` | motor | [`Effect::motor_delay`]: commands act `delay` s late |
+//! | `thrust_curve`, `drag_torque_curve`, `motor_asymmetry`, `rotor_fitness`, `mass`, `inertia` | model | `model::VehicleModel::effective` replaces the model's value (the model applies them: `physics` does not depend on `model`) |
+//! | `motor_delay` | motor delay | [`Effect::motor_delay`]: commands act `delay` s late |
 //! | `gyro_bias`, `acc_bias` | sensor | [`Effect::gyro_offset`], [`Effect::acc_offset`] |
 
 use nalgebra::{UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
-use std::fmt;
 
-/// The effect ids of the spec, section 4, in its order.
-pub const EFFECT_IDS: [&str; 17] = [
-    "rotor_drag",
-    "body_drag",
-    "drag_torque_curve",
-    "thrust_curve",
-    "motor_asymmetry",
-    "motor_delay",
-    "rotor_fitness",
-    "rotor_fault",
-    "battery_sag",
-    "ground_effect",
-    "com_offset",
-    "external_force",
-    "mass",
-    "inertia",
-    "gyro_bias",
-    "acc_bias",
-    "rotor_inertia",
-];
+use super::registry::Reader;
+pub use super::registry::{EffectError, EffectKind, ParamValue, Window};
 
 /// Heights below this multiple of the rotor radius use the ground-effect factor at this height
 /// (the Cheeseman–Bennett formula diverges at z = R/4). At z = R/2 the factor is 4/3.
 pub const GROUND_EFFECT_MIN_HEIGHT_RADII: f64 = 0.5;
-
-/// A time interval [start, end] in s.
-pub type Window = [f64; 2];
 
 /// One effect of the catalogue with its parameters (names and units as in the spec).
 #[derive(Clone, Debug, PartialEq)]
@@ -159,54 +140,6 @@ pub enum Effect {
     },
 }
 
-/// A parameter value as it appears in a model's `[effects.<id>]` table or a report's `parameters`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ParamValue {
-    /// A number.
-    Number(f64),
-    /// An array of numbers.
-    Array(Vec<f64>),
-    /// A list of [start, end] windows.
-    Windows(Vec<Window>),
-}
-
-/// Why an effect table could not be read.
-#[derive(Clone, Debug, PartialEq)]
-pub enum EffectError {
-    /// Not an id of the catalogue.
-    UnknownEffect(String),
-    /// A required parameter is missing.
-    Missing {
-        /// effect id
-        effect: &'static str,
-        /// parameter name
-        parameter: &'static str,
-    },
-    /// A parameter has the wrong shape or an impossible value.
-    Invalid {
-        /// effect id
-        effect: &'static str,
-        /// parameter name
-        parameter: String,
-        /// why
-        reason: String,
-    },
-}
-
-impl fmt::Display for EffectError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            EffectError::UnknownEffect(id) => write!(f, "unknown effect `{id}` (known: {})", EFFECT_IDS.join(", ")),
-            EffectError::Missing { effect, parameter } => {
-                write!(f, "effects.{effect}: missing parameter `{parameter}`")
-            }
-            EffectError::Invalid { effect, parameter, reason } => write!(f, "effects.{effect}.{parameter}: {reason}"),
-        }
-    }
-}
-
-impl std::error::Error for EffectError {}
-
 /// The state an effect's force, torque and rotor-scale hooks may depend on.
 #[derive(Clone, Copy, Debug)]
 pub struct EffectState<'a> {
@@ -261,27 +194,32 @@ pub fn ground_effect_factor(rotor_radius: f64, height: f64) -> f64 {
 }
 
 impl Effect {
+    /// The effect's kind (its entry in the registry).
+    pub fn kind(&self) -> EffectKind {
+        match self {
+            Effect::RotorDrag { .. } => EffectKind::RotorDrag,
+            Effect::BodyDrag { .. } => EffectKind::BodyDrag,
+            Effect::DragTorqueCurve { .. } => EffectKind::DragTorqueCurve,
+            Effect::ThrustCurve { .. } => EffectKind::ThrustCurve,
+            Effect::MotorAsymmetry { .. } => EffectKind::MotorAsymmetry,
+            Effect::MotorDelay { .. } => EffectKind::MotorDelay,
+            Effect::RotorFitness { .. } => EffectKind::RotorFitness,
+            Effect::RotorFault { .. } => EffectKind::RotorFault,
+            Effect::BatterySag { .. } => EffectKind::BatterySag,
+            Effect::GroundEffect { .. } => EffectKind::GroundEffect,
+            Effect::ComOffset { .. } => EffectKind::ComOffset,
+            Effect::ExternalForce { .. } => EffectKind::ExternalForce,
+            Effect::Mass { .. } => EffectKind::Mass,
+            Effect::Inertia { .. } => EffectKind::Inertia,
+            Effect::GyroBias { .. } => EffectKind::GyroBias,
+            Effect::AccBias { .. } => EffectKind::AccBias,
+            Effect::RotorInertia { .. } => EffectKind::RotorInertia,
+        }
+    }
+
     /// The spec id.
     pub fn id(&self) -> &'static str {
-        match self {
-            Effect::RotorDrag { .. } => "rotor_drag",
-            Effect::BodyDrag { .. } => "body_drag",
-            Effect::DragTorqueCurve { .. } => "drag_torque_curve",
-            Effect::ThrustCurve { .. } => "thrust_curve",
-            Effect::MotorAsymmetry { .. } => "motor_asymmetry",
-            Effect::MotorDelay { .. } => "motor_delay",
-            Effect::RotorFitness { .. } => "rotor_fitness",
-            Effect::RotorFault { .. } => "rotor_fault",
-            Effect::BatterySag { .. } => "battery_sag",
-            Effect::GroundEffect { .. } => "ground_effect",
-            Effect::ComOffset { .. } => "com_offset",
-            Effect::ExternalForce { .. } => "external_force",
-            Effect::Mass { .. } => "mass",
-            Effect::Inertia { .. } => "inertia",
-            Effect::GyroBias { .. } => "gyro_bias",
-            Effect::AccBias { .. } => "acc_bias",
-            Effect::RotorInertia { .. } => "rotor_inertia",
-        }
+        self.kind().id()
     }
 
     /// The parameters with their spec names (a model's `[effects.<id>]` table, a report's
@@ -354,66 +292,44 @@ impl Effect {
     }
 
     /// Reads an effect from its id and parameter table, checking names, shapes and physical
-    /// plausibility of signs (`rotors` is the model's rotor count, for `rotor_fitness` and
-    /// `rotor_fault`). Unknown parameters are refused so that a typo is not silently ignored.
+    /// bounds as the registry gives them ([`EffectKind::spec`]; `rotors` is the model's rotor
+    /// count, for `rotor_fitness` and `rotor_fault`). Unknown parameters are refused so that a
+    /// typo is not silently ignored.
     pub fn from_parameters(
         id: &str,
         params: &BTreeMap<String, ParamValue>,
         rotors: usize,
     ) -> Result<Effect, EffectError> {
-        let Some(&eid) = EFFECT_IDS.iter().find(|&&k| k == id) else {
-            return Err(EffectError::UnknownEffect(id.to_string()));
+        let kind = EffectKind::from_id(id).ok_or_else(|| EffectError::UnknownEffect(id.to_string()))?;
+        let r = Reader::new(kind, params, rotors);
+        let e = match kind {
+            EffectKind::RotorDrag => {
+                Effect::RotorDrag { dx: r.number("dx")?, dy: r.number("dy")?, dz: r.number("dz")? }
+            }
+            EffectKind::BodyDrag => Effect::BodyDrag { cd: r.number("cd")? },
+            EffectKind::DragTorqueCurve => Effect::DragTorqueCurve { torque: r.three("torque")? },
+            EffectKind::ThrustCurve => Effect::ThrustCurve { thrust: r.three("thrust")? },
+            EffectKind::MotorAsymmetry => {
+                Effect::MotorAsymmetry { alpha_up: r.number("alpha_up")?, alpha_down: r.number("alpha_down")? }
+            }
+            EffectKind::MotorDelay => Effect::MotorDelay { delay: r.number("delay")? },
+            EffectKind::RotorFitness => Effect::RotorFitness { fitness: r.per_rotor("fitness")? },
+            EffectKind::RotorFault => {
+                Effect::RotorFault { rotor: r.rotor("rotor")?, gamma: r.number("gamma")?, onset: r.number("onset")? }
+            }
+            EffectKind::BatterySag => Effect::BatterySag { v_ref: r.number("v_ref")?, exponent: r.number("exponent")? },
+            EffectKind::GroundEffect => Effect::GroundEffect { rotor_radius: r.number("rotor_radius")? },
+            EffectKind::ComOffset => Effect::ComOffset { x: r.number("x")?, y: r.number("y")? },
+            EffectKind::ExternalForce => {
+                Effect::ExternalForce { force: r.three("force")?, windows: r.windows("windows")? }
+            }
+            EffectKind::Mass => Effect::Mass { mass: r.number("mass")? },
+            EffectKind::Inertia => Effect::Inertia { inertia: r.three("inertia")? },
+            EffectKind::GyroBias => Effect::GyroBias { bias: r.three("bias")? },
+            EffectKind::AccBias => Effect::AccBias { bias: r.three("bias")? },
+            EffectKind::RotorInertia => Effect::RotorInertia { j_rotor: r.number("j_rotor")? },
         };
-        let r = ParamReader { effect: eid, params };
-        let e = match eid {
-            "rotor_drag" => {
-                Effect::RotorDrag { dx: r.non_negative("dx")?, dy: r.non_negative("dy")?, dz: r.non_negative("dz")? }
-            }
-            "body_drag" => Effect::BodyDrag { cd: r.non_negative("cd")? },
-            "drag_torque_curve" => Effect::DragTorqueCurve { torque: r.array3("torque")? },
-            "thrust_curve" => Effect::ThrustCurve { thrust: r.array3("thrust")? },
-            "motor_asymmetry" => {
-                Effect::MotorAsymmetry { alpha_up: r.positive("alpha_up")?, alpha_down: r.positive("alpha_down")? }
-            }
-            "motor_delay" => Effect::MotorDelay { delay: r.non_negative("delay")? },
-            "rotor_fitness" => {
-                let fitness = r.array("fitness")?;
-                if fitness.len() != rotors || fitness.iter().any(|&g| g <= 0.0 || g > 2.0) {
-                    return Err(r.invalid("fitness", format!("needs {rotors} values in (0, 2]")));
-                }
-                Effect::RotorFitness { fitness }
-            }
-            "rotor_fault" => {
-                let rotor = r.number("rotor")?;
-                if rotor.fract() != 0.0 || rotor < 1.0 || rotor > rotors as f64 {
-                    return Err(r.invalid("rotor", format!("must be a rotor number 1..{rotors}")));
-                }
-                let gamma = r.number("gamma")?;
-                if !(0.0..=2.0).contains(&gamma) {
-                    return Err(r.invalid("gamma", "must lie in [0, 2]".into()));
-                }
-                Effect::RotorFault { rotor: rotor as usize, onset: r.number("onset")?, gamma }
-            }
-            "battery_sag" => Effect::BatterySag { v_ref: r.positive("v_ref")?, exponent: r.number("exponent")? },
-            "ground_effect" => Effect::GroundEffect { rotor_radius: r.positive("rotor_radius")? },
-            "com_offset" => Effect::ComOffset { x: r.number("x")?, y: r.number("y")? },
-            "external_force" => Effect::ExternalForce { force: r.array3("force")?, windows: r.windows("windows")? },
-            "mass" => Effect::Mass { mass: r.positive("mass")? },
-            "inertia" => {
-                let inertia = r.array3("inertia")?;
-                if inertia.iter().any(|&j| j <= 0.0) {
-                    return Err(r.invalid("inertia", "every entry must be > 0".into()));
-                }
-                Effect::Inertia { inertia }
-            }
-            "gyro_bias" => Effect::GyroBias { bias: r.array3("bias")? },
-            "acc_bias" => Effect::AccBias { bias: r.array3("bias")? },
-            _ => Effect::RotorInertia { j_rotor: r.non_negative("j_rotor")? },
-        };
-        let known = e.parameters();
-        if let Some(extra) = params.keys().find(|k| !known.contains_key(k.as_str()) && k.as_str() != "windows") {
-            return Err(r.invalid(extra, "unknown parameter".into()));
-        }
+        r.refuse_unknown()?;
         Ok(e)
     }
 
@@ -498,90 +414,37 @@ impl Effect {
             _ => Vector3::zeros(),
         }
     }
-
-    /// Replaces the model parameter this effect overrides (thrust or torque map, time constants,
-    /// fitness, mass, inertia). Other effects leave the model unchanged.
-    pub fn apply_to_model(&self, m: &mut crate::model::VehicleModel) {
-        match self {
-            Effect::ThrustCurve { thrust } => m.motor.thrust = *thrust,
-            Effect::DragTorqueCurve { torque } => m.motor.drag = crate::model::DragSpec::Torque(*torque),
-            Effect::MotorAsymmetry { alpha_up, alpha_down } => {
-                m.motor.alpha_up = *alpha_up;
-                m.motor.alpha_down = *alpha_down;
-            }
-            Effect::RotorFitness { fitness } => m.motor.fitness = Some(fitness.clone()),
-            Effect::Mass { mass } => m.mass = *mass,
-            Effect::Inertia { inertia } => m.inertia = *inertia,
-            _ => {}
-        }
-    }
 }
 
-struct ParamReader<'a> {
-    effect: &'static str,
-    params: &'a BTreeMap<String, ParamValue>,
-}
-
-impl ParamReader<'_> {
-    fn invalid(&self, parameter: &str, reason: String) -> EffectError {
-        EffectError::Invalid { effect: self.effect, parameter: parameter.to_string(), reason }
-    }
-
-    fn get(&self, name: &'static str) -> Result<&ParamValue, EffectError> {
-        self.params.get(name).ok_or(EffectError::Missing { effect: self.effect, parameter: name })
-    }
-
-    fn number(&self, name: &'static str) -> Result<f64, EffectError> {
-        match self.get(name)? {
-            ParamValue::Number(x) if x.is_finite() => Ok(*x),
-            _ => Err(self.invalid(name, "must be a finite number".into())),
-        }
-    }
-
-    fn positive(&self, name: &'static str) -> Result<f64, EffectError> {
-        let x = self.number(name)?;
-        if x > 0.0 {
-            Ok(x)
-        } else {
-            Err(self.invalid(name, format!("must be > 0, got {x}")))
-        }
-    }
-
-    fn non_negative(&self, name: &'static str) -> Result<f64, EffectError> {
-        let x = self.number(name)?;
-        if x >= 0.0 {
-            Ok(x)
-        } else {
-            Err(self.invalid(name, format!("must be >= 0, got {x}")))
-        }
-    }
-
-    fn array(&self, name: &'static str) -> Result<Vec<f64>, EffectError> {
-        match self.get(name)? {
-            ParamValue::Array(v) if v.iter().all(|x| x.is_finite()) => Ok(v.clone()),
-            _ => Err(self.invalid(name, "must be an array of finite numbers".into())),
-        }
-    }
-
-    fn array3(&self, name: &'static str) -> Result<[f64; 3], EffectError> {
-        let v = self.array(name)?;
-        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| self.invalid(name, format!("needs 3 values, got {}", v.len())))
-    }
-
-    fn windows(&self, name: &'static str) -> Result<Option<Vec<Window>>, EffectError> {
-        match self.params.get(name) {
-            None => Ok(None),
-            Some(ParamValue::Windows(w)) if w.iter().all(|w| w[0].is_finite() && w[1].is_finite() && w[0] <= w[1]) => {
-                Ok(Some(w.clone()))
-            }
-            Some(_) => Err(self.invalid(name, "must be a list of [start, end] pairs with start <= end".into())),
-        }
-    }
+/// One effect of every kind, in the spec's order, each with values that make its hook act in
+/// the tests' states (t = 5 s, 1 m high, 14 V, moving, rotors spinning).
+#[cfg(test)]
+pub(crate) fn samples() -> [Effect; 17] {
+    [
+        Effect::RotorDrag { dx: 0.4, dy: 0.35, dz: 0.0 },
+        Effect::BodyDrag { cd: 0.007 },
+        Effect::DragTorqueCurve { torque: [0.01, 0.02, 0.02] },
+        Effect::ThrustCurve { thrust: [0.5, 1.1, 1.3] },
+        Effect::MotorAsymmetry { alpha_up: 0.012, alpha_down: 0.03 },
+        Effect::MotorDelay { delay: 0.01 },
+        Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.0] },
+        Effect::RotorFault { rotor: 2, onset: 3.0, gamma: 0.8 },
+        Effect::BatterySag { v_ref: 16.8, exponent: 1.7 },
+        Effect::GroundEffect { rotor_radius: 0.1 },
+        Effect::ComOffset { x: 0.005, y: -0.003 },
+        Effect::ExternalForce { force: [0.5, 0.0, 0.0], windows: Some(vec![[4.0, 6.0]]) },
+        Effect::Mass { mass: 0.55 },
+        Effect::Inertia { inertia: [3e-3, 3e-3, 5e-3] },
+        Effect::GyroBias { bias: [0.01, 0.0, -0.01] },
+        Effect::AccBias { bias: [0.1, 0.0, 0.0] },
+        Effect::RotorInertia { j_rotor: 2e-5 },
+    ]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::registry::Acts;
     use approx::assert_relative_eq;
 
     fn state<'a>(thrusts: &'a [f64], speeds: &'a [f64], dirs: &'a [f64]) -> EffectState<'a> {
@@ -602,31 +465,14 @@ mod tests {
 
     #[test]
     fn every_effect_round_trips_through_its_parameters() {
-        let all = [
-            Effect::RotorDrag { dx: 0.4, dy: 0.35, dz: 0.0 },
-            Effect::BodyDrag { cd: 0.007 },
-            Effect::DragTorqueCurve { torque: [0.01, 0.02, 0.02] },
-            Effect::ThrustCurve { thrust: [0.5, 1.1, 1.2] },
-            Effect::MotorAsymmetry { alpha_up: 0.011, alpha_down: 0.027 },
-            Effect::MotorDelay { delay: 0.01 },
-            Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.0] },
-            Effect::RotorFault { rotor: 2, onset: 3.0, gamma: 0.8 },
-            Effect::BatterySag { v_ref: 16.8, exponent: 1.7 },
-            Effect::GroundEffect { rotor_radius: 0.1 },
-            Effect::ComOffset { x: 0.005, y: -0.003 },
-            Effect::ExternalForce { force: [0.5, 0.0, 0.0], windows: Some(vec![[1.0, 2.0]]) },
-            Effect::Mass { mass: 0.55 },
-            Effect::Inertia { inertia: [3e-3, 3e-3, 5e-3] },
-            Effect::GyroBias { bias: [0.01, 0.0, -0.01] },
-            Effect::AccBias { bias: [0.1, 0.0, 0.0] },
-            Effect::RotorInertia { j_rotor: 2e-5 },
-        ];
-        assert_eq!(all.len(), EFFECT_IDS.len());
-        for (e, id) in all.iter().zip(EFFECT_IDS) {
-            assert_eq!(e.id(), id);
+        let all = samples();
+        assert_eq!(all.each_ref().map(Effect::kind), EffectKind::ALL);
+        for e in &all {
             let params: BTreeMap<String, ParamValue> =
                 e.parameters().into_iter().map(|(k, v)| (k.to_string(), v)).collect();
-            assert_eq!(&Effect::from_parameters(id, &params, 4).unwrap(), e);
+            let names: Vec<&str> = e.kind().params().iter().map(|p| p.name).collect();
+            assert!(params.keys().all(|k| names.contains(&k.as_str())) && params.len() == names.len(), "{names:?}");
+            assert_eq!(&Effect::from_parameters(e.id(), &params, 4).unwrap(), e);
         }
     }
 
@@ -636,16 +482,51 @@ mod tests {
         assert_eq!(Effect::from_parameters("wind", &p, 4), Err(EffectError::UnknownEffect("wind".into())));
         assert_eq!(
             Effect::from_parameters("body_drag", &p, 4),
-            Err(EffectError::Missing { effect: "body_drag", parameter: "cd" })
+            Err(EffectError::Missing { effect: EffectKind::BodyDrag, parameter: "cd" })
         );
         p.insert("cd".to_string(), ParamValue::Number(-1.0));
-        assert!(Effect::from_parameters("body_drag", &p, 4).unwrap_err().to_string().contains("effects.body_drag.cd"));
+        let e = Effect::from_parameters("body_drag", &p, 4).unwrap_err().to_string();
+        assert_eq!(e, "effects.body_drag.cd: must be >= 0, got -1");
         p.insert("cd".to_string(), ParamValue::Number(0.01));
         p.insert("cdd".to_string(), ParamValue::Number(0.01));
         assert!(Effect::from_parameters("body_drag", &p, 4).unwrap_err().to_string().contains("unknown parameter"));
-        let mut f = BTreeMap::new();
-        f.insert("fitness".to_string(), ParamValue::Array(vec![1.0, 1.0]));
-        assert!(Effect::from_parameters("rotor_fitness", &f, 4).is_err());
+        let error = |id: &str, table: &[(&str, ParamValue)]| {
+            let t = table.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
+            Effect::from_parameters(id, &t, 4).unwrap_err().to_string()
+        };
+        use ParamValue::{Array, Number};
+        let fitness = error("rotor_fitness", &[("fitness", Array(vec![1.0, 1.0]))]);
+        assert_eq!(fitness, "effects.rotor_fitness.fitness: needs 4 values in (0, 2]");
+        let fault = [("rotor", Number(5.0)), ("onset", Number(1.0)), ("gamma", Number(0.5))];
+        assert_eq!(error("rotor_fault", &fault), "effects.rotor_fault.rotor: must be a rotor number 1..4");
+        let fault = [("rotor", Number(2.0)), ("onset", Number(1.0)), ("gamma", Number(2.5))];
+        assert_eq!(error("rotor_fault", &fault), "effects.rotor_fault.gamma: must lie in [0, 2]");
+        let inertia = error("inertia", &[("inertia", Array(vec![1e-3, 0.0, 1e-3]))]);
+        assert_eq!(inertia, "effects.inertia.inertia: every entry must be > 0");
+        assert_eq!(error("mass", &[("mass", Number(0.0))]), "effects.mass.mass: must be > 0, got 0");
+        let short = error("acc_bias", &[("bias", Array(vec![0.1, 0.0]))]);
+        assert_eq!(short, "effects.acc_bias.bias: needs 3 values, got 2");
+    }
+
+    #[test]
+    fn every_effect_acts_through_the_hook_the_registry_names() {
+        let dirs = [1.0, -1.0, 1.0, -1.0];
+        let thrusts = [2.0; 4];
+        let speeds = [1000.0, 900.0, 1000.0, 900.0];
+        let mut s = state(&thrusts, &speeds, &dirs);
+        s.rate = Vector3::new(1.0, 0.5, 0.0);
+        for e in samples() {
+            let hooks = [
+                (Acts::Force, e.force_world(&s) != Vector3::zeros()),
+                (Acts::Torque, e.torque_body(&s) != Vector3::zeros()),
+                (Acts::RotorScale, (0..4).any(|i| e.rotor_scale(&s, i) != RotorScale::ONE)),
+                (Acts::MotorDelay, e.motor_delay() != 0.0),
+                (Acts::Sensor, e.gyro_offset() != Vector3::zeros() || e.acc_offset() != Vector3::zeros()),
+            ];
+            let acting: Vec<Acts> = hooks.iter().filter(|(_, on)| *on).map(|(a, _)| *a).collect();
+            let declared: Vec<Acts> = e.kind().spec().acts.iter().copied().filter(|&a| a != Acts::Model).collect();
+            assert_eq!(acting, declared, "{}", e.id());
+        }
     }
 
     #[test]

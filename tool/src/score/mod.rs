@@ -4,82 +4,47 @@
 //! A case **passes** when
 //! * for a null case, the verdict is `consistent` (no finding);
 //! * otherwise every concealed effect is among the findings with its parameters within the
-//!   per-effect tolerance of [`tolerance`], time-limited effects have overlapping windows, and no
-//!   finding names an effect that was not concealed (a *false alarm*).
+//!   per-parameter tolerance of the effect registry ([`crate::physics::registry::ParamSpec::score`],
+//!   issue 7's list completed for every effect, below), time-limited effects have overlapping
+//!   windows, and no finding names an effect that was not concealed (a *false alarm*).
 //!
 //! A concealed effect that comes out under `confounded` counts as not detected (the tool did not
 //! commit to it), but is listed, since saying "these two cannot be told apart here" is honest.
+//!
+//! | effect | parameter | tolerance |
+//! |---|---|---|
+//! | `rotor_drag` | dx, dy, dz | 20 % or 0.05 1/s |
+//! | `body_drag` | cd | 20 % or 0.001 kg/m |
+//! | `motor_asymmetry` | alpha_up, alpha_down | 25 % or 3 ms |
+//! | `motor_delay` | delay | 30 % or 3 ms |
+//! | `rotor_fitness` | fitness | 0.03 |
+//! | `rotor_fault` | rotor | exact; onset 1 s; gamma 0.03 |
+//! | `battery_sag` | exponent | 20 % or 0.2; v_ref is the model's reference, not scored |
+//! | `ground_effect` | rotor_radius | 25 % or 0.01 m |
+//! | `com_offset` | x, y | 25 % or 2 mm |
+//! | `external_force` | force | 20 % or 0.02 N |
+//! | `mass` | mass | 3 % |
+//! | `inertia` | inertia | 15 % |
+//! | `gyro_bias` | bias | 25 % or 2 mrad/s |
+//! | `acc_bias` | bias | 25 % or 0.03 m/s² |
+//! | `rotor_inertia` | j_rotor | 30 % or 5·10⁻⁶ kg m² |
+//! | `thrust_curve`, `drag_torque_curve` | coefficients | 10 % or 2 % of the largest coefficient |
 
 use crate::conceal::{read_answer, Answer, AnswerEffect};
 use crate::diagnose::{diagnose, Diagnosis, NoProgress, Options};
 use crate::model::file as model_file;
-use crate::physics::effects::{ParamValue, Window};
+use crate::physics::effects::{EffectKind, ParamValue, Window};
 use crate::recording::csv as recording_csv;
 use crate::report::Param;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// How close a fitted parameter must be to the truth.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Tolerance {
-    /// Allowed relative error.
-    pub relative: f64,
-    /// Allowed absolute error (in the parameter's unit); a value passes if within either.
-    pub absolute: f64,
-}
-
-/// The tolerance of parameter `name` of effect `id` (issue 7's list, completed for every effect):
-///
-/// | effect | parameter | tolerance |
-/// |---|---|---|
-/// | `rotor_drag` | dx, dy, dz | 20 % or 0.05 1/s |
-/// | `body_drag` | cd | 20 % or 0.001 kg/m |
-/// | `motor_asymmetry` | alpha_up, alpha_down | 25 % or 3 ms |
-/// | `motor_delay` | delay | 30 % or 3 ms |
-/// | `rotor_fitness` | fitness | 0.03 |
-/// | `rotor_fault` | rotor | exact; onset 1 s; gamma 0.03 |
-/// | `battery_sag` | exponent | 20 % or 0.2; v_ref is the model's reference, not scored |
-/// | `ground_effect` | rotor_radius | 25 % or 0.01 m |
-/// | `com_offset` | x, y | 25 % or 2 mm |
-/// | `external_force` | force | 20 % or 0.02 N |
-/// | `mass` | mass | 3 % |
-/// | `inertia` | inertia | 15 % |
-/// | `gyro_bias` | bias | 25 % or 2 mrad/s |
-/// | `acc_bias` | bias | 25 % or 0.03 m/s² |
-/// | `rotor_inertia` | j_rotor | 30 % or 5·10⁻⁶ kg m² |
-/// | `thrust_curve`, `drag_torque_curve` | coefficients | 10 % or 2 % of the largest coefficient |
-pub fn tolerance(id: &str, name: &str) -> Option<Tolerance> {
-    let t = |relative, absolute| Some(Tolerance { relative, absolute });
-    match (id, name) {
-        ("rotor_drag", _) => t(0.2, 0.05),
-        ("body_drag", _) => t(0.2, 0.001),
-        ("motor_asymmetry", _) => t(0.25, 0.003),
-        ("motor_delay", _) => t(0.3, 0.003),
-        ("rotor_fitness", _) => t(0.0, 0.03),
-        ("rotor_fault", "rotor") => t(0.0, 0.0),
-        ("rotor_fault", "onset") => t(0.0, 1.0),
-        ("rotor_fault", "gamma") => t(0.0, 0.03),
-        ("battery_sag", "exponent") => t(0.2, 0.2),
-        ("battery_sag", _) => None,
-        ("ground_effect", _) => t(0.25, 0.01),
-        ("com_offset", _) => t(0.25, 0.002),
-        ("external_force", _) => t(0.2, 0.02),
-        ("mass", _) => t(0.03, 0.0),
-        ("inertia", _) => t(0.15, 0.0),
-        ("gyro_bias", _) => t(0.25, 0.002),
-        ("acc_bias", _) => t(0.25, 0.03),
-        ("rotor_inertia", _) => t(0.3, 5e-6),
-        ("thrust_curve", _) | ("drag_torque_curve", _) => t(0.1, f64::NAN),
-        _ => None,
-    }
-}
-
 /// One parameter compared with the truth.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamCheck {
-    /// Effect id.
-    pub effect: String,
+    /// The effect.
+    pub effect: EffectKind,
     /// Parameter name.
     pub name: String,
     /// True value(s).
@@ -97,20 +62,20 @@ pub struct ParamCheck {
 pub struct CaseScore {
     /// The case directory.
     pub dir: PathBuf,
-    /// The concealed effect ids (empty: null case).
-    pub concealed: Vec<String>,
-    /// Effect ids the diagnosis reported as findings.
-    pub found: Vec<String>,
-    /// Effect ids it reported under `confounded`.
-    pub confounded: Vec<String>,
+    /// The concealed effects (empty: null case).
+    pub concealed: Vec<EffectKind>,
+    /// Effects the diagnosis reported as findings.
+    pub found: Vec<EffectKind>,
+    /// Effects it reported under `confounded`.
+    pub confounded: Vec<EffectKind>,
     /// Concealed effects among the findings.
-    pub detected: Vec<String>,
+    pub detected: Vec<EffectKind>,
     /// Findings of effects that were not concealed.
-    pub false_alarms: Vec<String>,
+    pub false_alarms: Vec<EffectKind>,
     /// Parameter comparisons of the detected effects.
     pub params: Vec<ParamCheck>,
     /// Time-limited effects whose windows do not overlap the truth's.
-    pub window_misses: Vec<String>,
+    pub window_misses: Vec<EffectKind>,
     /// Wall time of the diagnosis, s.
     pub seconds: f64,
     /// The whole verdict.
@@ -134,19 +99,19 @@ pub fn score_case(dir: &Path) -> Result<CaseScore, String> {
 
 /// Compares a diagnosis with the sealed answer.
 pub fn compare(dir: &Path, answer: &Answer, diagnosis: Diagnosis, seconds: f64) -> CaseScore {
-    let concealed: Vec<String> = answer.ids().iter().map(|s| s.to_string()).collect();
-    let found: Vec<String> = diagnosis.findings.iter().map(|f| f.effect.id().to_string()).collect();
-    let confounded: Vec<String> = diagnosis.confounded.iter().flat_map(|c| c.effects.iter().cloned()).collect();
-    let detected: Vec<String> = concealed.iter().filter(|c| found.contains(c)).cloned().collect();
-    let false_alarms: Vec<String> = found.iter().filter(|f| !concealed.contains(f)).cloned().collect();
+    let concealed = answer.kinds();
+    let found: Vec<EffectKind> = diagnosis.findings.iter().map(|f| f.effect.kind()).collect();
+    let confounded: Vec<EffectKind> = diagnosis.confounded.iter().flat_map(|c| c.effects.iter().copied()).collect();
+    let detected: Vec<EffectKind> = concealed.iter().filter(|c| found.contains(c)).copied().collect();
+    let false_alarms: Vec<EffectKind> = found.iter().filter(|f| !concealed.contains(f)).copied().collect();
     let mut params = Vec::new();
     let mut window_misses = Vec::new();
     for truth in &answer.effects {
-        let Some(finding) = diagnosis.findings.iter().find(|f| f.effect.id() == truth.effect) else { continue };
+        let Some(finding) = diagnosis.findings.iter().find(|f| f.effect.kind() == truth.effect) else { continue };
         params.extend(check_parameters(truth, &finding.parameters));
         if let (Some(tw), Some(fw)) = (&truth.windows, &finding.windows) {
             if !overlaps(tw, fw) {
-                window_misses.push(truth.effect.clone());
+                window_misses.push(truth.effect);
             }
         }
     }
@@ -188,26 +153,26 @@ fn fitted_values(p: &ParamValue) -> Vec<f64> {
     }
 }
 
-/// Every scored parameter of a detected effect against its truth.
+/// Every scored parameter of a detected effect against its truth, within the tolerance the effect
+/// registry gives it (the module's table).
 fn check_parameters(truth: &AnswerEffect, fitted: &BTreeMap<&'static str, ParamValue>) -> Vec<ParamCheck> {
     truth
         .parameters
         .iter()
         .filter_map(|(name, t)| {
-            let tol = tolerance(&truth.effect, name)?;
+            let tol = truth.effect.param(name)?.score?;
             let tv = values(t);
             let fv = fitted.get(name.as_str()).map(fitted_values).unwrap_or_default();
             let scale = tv.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
-            let absolute = if tol.absolute.is_nan() { 0.02 * scale } else { tol.absolute };
             let mut worst = 0.0_f64;
             let mut ok = fv.len() == tv.len();
             for (a, b) in tv.iter().zip(&fv) {
                 let err = (a - b).abs();
                 worst = worst.max(err / a.abs().max(1e-12));
-                ok &= err <= absolute + tol.relative * a.abs();
+                ok &= err <= tol.allowed(*a, scale);
             }
             Some(ParamCheck {
-                effect: truth.effect.clone(),
+                effect: truth.effect,
                 name: name.clone(),
                 truth: tv,
                 fitted: fv,
@@ -245,13 +210,15 @@ pub fn scoreboard(scores: &[CaseScore]) -> String {
     let mut rows: BTreeMap<String, Tally> = BTreeMap::new();
     let mut total = Tally::default();
     for s in scores {
-        let keys: Vec<String> = if s.concealed.is_empty() { vec!["none (null)".into()] } else { s.concealed.clone() };
+        // Rows are keyed by id (`None`: the null cases) and so listed alphabetically.
+        let keys: Vec<Option<EffectKind>> =
+            if s.concealed.is_empty() { vec![None] } else { s.concealed.iter().copied().map(Some).collect() };
         for k in keys {
-            let t = rows.entry(k.clone()).or_default();
+            let t = rows.entry(k.map_or("none (null)".into(), |k| k.id().to_string())).or_default();
             t.cases += 1;
-            let named = if s.concealed.is_empty() { s.found.is_empty() } else { s.detected.contains(&k) };
+            let named = k.map_or(s.found.is_empty(), |k| s.detected.contains(&k));
             t.detected += named as usize;
-            t.params_ok += (named && s.params.iter().filter(|p| p.effect == k).all(|p| p.ok)) as usize;
+            t.params_ok += (named && s.params.iter().filter(|p| Some(p.effect) == k).all(|p| p.ok)) as usize;
             t.false_alarms += s.false_alarms.len();
             t.passed += s.pass as usize;
             t.seconds += s.seconds;
@@ -288,8 +255,8 @@ pub fn scoreboard(scores: &[CaseScore]) -> String {
 
 /// One line per case: what was concealed, what was found, parameter errors.
 pub fn case_line(s: &CaseScore) -> String {
-    let concealed = if s.concealed.is_empty() { "none".to_string() } else { s.concealed.join("+") };
-    let found = if s.found.is_empty() { "consistent".to_string() } else { s.found.join("+") };
+    let concealed = if s.concealed.is_empty() { "none".to_string() } else { ids(&s.concealed, "+") };
+    let found = if s.found.is_empty() { "consistent".to_string() } else { ids(&s.found, "+") };
     let errs: Vec<String> = s
         .params
         .iter()
@@ -298,7 +265,7 @@ pub fn case_line(s: &CaseScore) -> String {
         })
         .collect();
     let extra =
-        if s.confounded.is_empty() { String::new() } else { format!("; confounded: {}", s.confounded.join(", ")) };
+        if s.confounded.is_empty() { String::new() } else { format!("; confounded: {}", ids(&s.confounded, ", ")) };
     format!(
         "{} {}: concealed {concealed} -> found {found}{extra}{}{} ({:.1} s)",
         if s.pass { "PASS" } else { "FAIL" },
@@ -307,8 +274,12 @@ pub fn case_line(s: &CaseScore) -> String {
         if s.window_misses.is_empty() {
             String::new()
         } else {
-            format!("; window miss: {}", s.window_misses.join(", "))
+            format!("; window miss: {}", ids(&s.window_misses, ", "))
         },
         s.seconds
     )
+}
+
+fn ids(kinds: &[EffectKind], separator: &str) -> String {
+    kinds.iter().map(|k| k.id()).collect::<Vec<_>>().join(separator)
 }

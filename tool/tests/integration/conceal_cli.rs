@@ -31,7 +31,7 @@ fn conceal_writes_the_three_files_and_keeps_the_answer_sealed() {
     }
     assert!(!out.contains("com_offset"), "stdout gives the effect away: {out}");
     let answer = rotormix_tool::conceal::read_answer(&dir.join("answer.json")).unwrap();
-    assert_eq!(answer.ids(), vec!["com_offset"]);
+    assert_eq!(answer.kinds(), vec![rotormix_tool::physics::effects::EffectKind::ComOffset]);
     assert_eq!(answer.seed, 5);
     assert_eq!(answer.noise, rotormix_tool::conceal::Noise::Vibrating);
     // A second run into the same directory is refused, with --force it replaces the case.

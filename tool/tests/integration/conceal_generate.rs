@@ -8,15 +8,15 @@ use rotormix_tool::conceal::{
     LONG_FLIGHT_SECONDS, NOMINAL_FILE, RECORDING_FILE,
 };
 use rotormix_tool::model::{DragSpec, VehicleModel};
-use rotormix_tool::physics::effects::{Effect, EFFECT_IDS};
+use rotormix_tool::physics::effects::{Effect, EffectKind};
 use std::path::PathBuf;
 
 fn case(effects: Selection, seed: u64, noise: Noise) -> Case {
     generate(&ConcealSpec { effects, seed, noise }).unwrap()
 }
 
-fn one(id: &'static str, seed: u64) -> Case {
-    case(Selection::Effects(vec![id]), seed, Noise::Clean)
+fn one(kind: EffectKind, seed: u64) -> Case {
+    case(Selection::Effects(vec![kind]), seed, Noise::Clean)
 }
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -162,19 +162,18 @@ fn check_excitation(c: &Case) {
 
 #[test]
 fn every_effect_is_concealed_at_its_magnitude_and_excited() {
-    assert_eq!(producible(), &EFFECT_IDS[..], "the simulator produces all 17 effects");
-    for (k, id) in EFFECT_IDS.iter().enumerate() {
-        let c = one(id, 1000 + k as u64);
-        println!("{id}: {} s, vehicle {:.2} kg", c.answer.flight.duration, c.nominal.mass);
-        let ids = c.answer.ids();
-        assert_eq!(ids, vec![*id]);
+    assert_eq!(producible(), &EffectKind::ALL[..], "the simulator produces all 17 effects");
+    for (k, kind) in EffectKind::ALL.into_iter().enumerate() {
+        let c = one(kind, 1000 + k as u64);
+        println!("{kind}: {} s, vehicle {:.2} kg", c.answer.flight.duration, c.nominal.mass);
+        assert_eq!(c.answer.kinds(), vec![kind]);
         assert_eq!(c.truth.effects.len(), 1);
         check_nominal(&c);
         check_magnitude(&c.truth.effects[0], &c.nominal, &c);
         check_excitation(&c);
         let f = &c.answer.flight;
-        if *id != "battery_sag" {
-            assert!(f.duration < 150.0, "{id}: {} s", f.duration);
+        if kind != EffectKind::BatterySag {
+            assert!(f.duration < 150.0, "{kind}: {} s", f.duration);
         }
         assert!((f.rows as f64 - f.duration * 250.0).abs() < 2.0);
     }
@@ -199,8 +198,9 @@ fn null_and_two_effect_cases() {
     assert!(null.answer.is_null() && null.truth.effects.is_empty());
     assert_eq!(null.truth, null.nominal);
     check_excitation(&null);
-    let two = case(Selection::Effects(vec!["rotor_drag", "motor_delay"]), 4, Noise::Vibrating);
-    assert_eq!(two.answer.ids(), vec!["rotor_drag", "motor_delay"]);
+    let pair = vec![EffectKind::RotorDrag, EffectKind::MotorDelay];
+    let two = case(Selection::Effects(pair.clone()), 4, Noise::Vibrating);
+    assert_eq!(two.answer.kinds(), pair);
     check_nominal(&two);
     for e in &two.truth.effects {
         check_magnitude(e, &two.nominal, &two);
@@ -215,8 +215,8 @@ fn noise_levels_differ_as_documented() {
         let gyro: f64 = rows.iter().map(|&i| (c.recording.gyro[0][i] - c.log[i].rate.x).powi(2)).sum::<f64>();
         (gyro / rows.len() as f64).sqrt()
     };
-    let clean = case(Selection::Effects(vec!["mass"]), 5, Noise::Clean);
-    let vibrating = case(Selection::Effects(vec!["mass"]), 5, Noise::Vibrating);
+    let clean = case(Selection::Effects(vec![EffectKind::Mass]), 5, Noise::Clean);
+    let vibrating = case(Selection::Effects(vec![EffectKind::Mass]), 5, Noise::Vibrating);
     let (gc, gv) = (rms_hover_noise(&clean), rms_hover_noise(&vibrating));
     assert!((gc - 0.002).abs() < 0.0005 && (gv - 0.02).abs() < 0.005, "gyro noise {gc} {gv}");
     let acc_sd = |c: &Case| {
@@ -244,7 +244,7 @@ fn close(a: &serde_json::Value, b: &serde_json::Value) -> bool {
 
 #[test]
 fn case_files_read_back_and_are_not_overwritten_without_force() {
-    let c = case(Selection::Effects(vec!["external_force"]), 11, Noise::Clean);
+    let c = case(Selection::Effects(vec![EffectKind::ExternalForce]), 11, Noise::Clean);
     let dir = temp_dir("files");
     write_case(&dir, &c, false).unwrap();
     let rec = rotormix_tool::recording::csv::read_for_model(&dir.join(RECORDING_FILE), &c.nominal).unwrap();
@@ -257,7 +257,7 @@ fn case_files_read_back_and_are_not_overwritten_without_force() {
     // serde_json parses floats to within an ulp; compare the JSON trees to 1e-12 relative.
     let tree = |a: &rotormix_tool::conceal::Answer| serde_json::from_str::<serde_json::Value>(&a.to_json()).unwrap();
     assert!(close(&tree(&answer), &tree(&c.answer)), "answer does not read back");
-    assert_eq!(answer.ids(), c.answer.ids());
+    assert_eq!(answer.kinds(), c.answer.kinds());
     // The recording and the model never name the concealed effect.
     for f in [RECORDING_FILE, NOMINAL_FILE] {
         let head: String = std::fs::read_to_string(dir.join(f)).unwrap().lines().take(30).collect();
@@ -280,9 +280,9 @@ fn selections_are_checked() {
     let s = |ids: &[&str]| Selection::parse(&ids.iter().map(|s| s.to_string()).collect::<Vec<_>>());
     assert_eq!(s(&[]).unwrap(), Selection::Random);
     assert_eq!(s(&["none"]).unwrap(), Selection::Null);
-    assert_eq!(s(&["mass", "inertia"]).unwrap(), Selection::Effects(vec!["mass", "inertia"]));
+    assert_eq!(s(&["mass", "inertia"]).unwrap(), Selection::Effects(vec![EffectKind::Mass, EffectKind::Inertia]));
     let unknown = s(&["wind"]).unwrap_err().to_string();
-    assert!(unknown.contains("wind") && EFFECT_IDS.iter().all(|id| unknown.contains(id)), "{unknown}");
+    assert!(unknown.contains("wind") && EffectKind::ALL.iter().all(|k| unknown.contains(k.id())), "{unknown}");
     assert!(s(&["mass", "mass"]).unwrap_err().to_string().contains("more than once"));
     assert!(s(&["none", "mass"]).is_err());
     assert!("loud".parse::<Noise>().unwrap_err().contains("clean, vibrating"));

@@ -3,10 +3,10 @@
 use super::diagnose_support;
 use diagnose_support::*;
 use rotormix_tool::diagnose::Verdict;
-use rotormix_tool::physics::effects::Effect;
+use rotormix_tool::physics::effects::{Effect, EffectKind};
 
-fn confounded(d: &rotormix_tool::diagnose::Diagnosis, a: &str, b: &str) -> bool {
-    d.confounded.iter().any(|c| c.effects.iter().any(|e| e == a) && c.effects.iter().any(|e| e == b))
+fn confounded(d: &rotormix_tool::diagnose::Diagnosis, a: EffectKind, b: EffectKind) -> bool {
+    d.confounded.iter().any(|c| c.effects.contains(&a) && c.effects.contains(&b))
 }
 
 #[test]
@@ -15,7 +15,12 @@ fn mass_and_thrust_scale_are_confounded_in_a_still_hover() {
     f.plan = Plan::Hover;
     let d = run_flight(&[Effect::Mass { mass: 0.55 }], &f);
     assert_eq!(d.verdict, Verdict::Mismatch);
-    assert!(confounded(&d, "mass", "thrust_curve") || confounded(&d, "mass", "rotor_fitness"), "{:?}", d.confounded);
+    assert!(
+        confounded(&d, EffectKind::Mass, EffectKind::ThrustCurve)
+            || confounded(&d, EffectKind::Mass, EffectKind::RotorFitness),
+        "{:?}",
+        d.confounded
+    );
     assert!(d.confounded.iter().all(|c| !c.summary.is_empty()));
 }
 
@@ -25,7 +30,7 @@ fn rotor_drag_and_wind_are_confounded_on_one_straight_leg() {
     f.plan = Plan::StraightLeg;
     let d = run_flight(&[Effect::RotorDrag { dx: 0.4, dy: 0.4, dz: 0.0 }], &f);
     assert_eq!(d.verdict, Verdict::Mismatch);
-    assert!(confounded(&d, "rotor_drag", "external_force"), "{:?}", d.confounded);
+    assert!(confounded(&d, EffectKind::RotorDrag, EffectKind::ExternalForce), "{:?}", d.confounded);
 }
 
 fn with_torque_disturbance(noise: Noise, seed: u64) -> rotormix_tool::diagnose::Diagnosis {

@@ -1,7 +1,7 @@
 //! Aerodynamic hypotheses: rotor drag, body drag, an external (world-fixed) force, ground effect.
 
 use super::{within, Context, Hypothesis};
-use crate::physics::effects::{ground_effect_factor, Effect, Window};
+use crate::physics::effects::{ground_effect_factor, Effect, EffectKind, Window};
 use rotormix::GRAVITY;
 
 /// Adds the aerodynamic hypotheses the recording can test.
@@ -22,7 +22,8 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>, notes: &mut Vec<String
 
 /// `rotor_drag`: θ = (dx, dy, dz), 1/s.
 pub fn rotor_drag() -> Hypothesis {
-    Hypothesis::new("rotor_drag", vec![0.0; 3], vec![0.1; 3], vec![0.0; 3], vec![5.0; 3])
+    Hypothesis::new(EffectKind::RotorDrag, vec![0.0; 3], vec![0.1; 3], vec![0.0; 3], vec![5.0; 3])
+        .physical_bounds()
         .build(|t| Effect::RotorDrag { dx: t[0], dy: t[1], dz: t[2] })
         .check(|t| {
             let m = t.iter().fold(0.0f64, |a, &b| a.max(b));
@@ -35,7 +36,8 @@ pub fn rotor_drag() -> Hypothesis {
 pub fn body_drag(ctx: &Context<'_>) -> Hypothesis {
     let m = ctx.model.mass;
     let v2 = ctx.max_speed * ctx.max_speed;
-    Hypothesis::new("body_drag", vec![0.0], vec![0.002 * m], vec![0.0], vec![0.2 * m])
+    Hypothesis::new(EffectKind::BodyDrag, vec![0.0], vec![0.002 * m], vec![0.0], vec![0.2 * m])
+        .physical_bounds()
         .build(|t| Effect::BodyDrag { cd: t[0] })
         .check(move |t| within("drag acceleration at the top speed (m/s²)", t[0] * v2 / m, 0.02, 0.03 * 100.0))
 }
@@ -43,12 +45,13 @@ pub fn body_drag(ctx: &Context<'_>) -> Hypothesis {
 /// `external_force`: θ = (Fx, Fy, Fz), N, world; within `windows` when given.
 pub fn external_force(ctx: &Context<'_>, windows: Option<Vec<Window>>) -> Hypothesis {
     let w = ctx.model.mass * GRAVITY;
-    let label = if windows.is_some() { "external_force (windowed)" } else { "external_force" };
     let ws = windows.clone();
-    let mut h = Hypothesis::new("external_force", vec![0.0; 3], vec![0.05 * w; 3], vec![-w; 3], vec![w; 3])
+    let mut h = Hypothesis::new(EffectKind::ExternalForce, vec![0.0; 3], vec![0.05 * w; 3], vec![-w; 3], vec![w; 3])
         .build(move |t| Effect::ExternalForce { force: [t[0], t[1], t[2]], windows: ws.clone() })
         .check(move |t| within("force / weight", (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt() / w, 0.003, 0.45));
-    h.label = label.to_string();
+    if windows.is_some() {
+        h.label = format!("{} (windowed)", h.kind);
+    }
     h.windows = windows;
     h
 }
@@ -59,7 +62,8 @@ pub fn ground_effect(ctx: &Context<'_>) -> Hypothesis {
     let zmin = ctx.min_height;
     let rmax = 3.0 * arm;
     let radius = |t: &[f64]| t[0].max(1e-12).sqrt();
-    Hypothesis::new("ground_effect", vec![0.0], vec![(0.2 * arm).powi(2)], vec![0.0], vec![rmax * rmax])
+    Hypothesis::new(EffectKind::GroundEffect, vec![0.0], vec![(0.2 * arm).powi(2)], vec![0.0], vec![rmax * rmax])
+        .physical_bounds()
         .build(move |t| Effect::GroundEffect { rotor_radius: radius(t) })
         .check(move |t| {
             let r = radius(t);

@@ -1,22 +1,26 @@
 //! Rigid-body hypotheses: mass and inertia.
 
 use super::{within, Context, Hypothesis};
-use crate::physics::effects::Effect;
+use crate::physics::effects::{Effect, EffectKind};
 
 /// Adds `mass` and `inertia`.
 pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
     let m = ctx.model.mass;
     hyps.push(
-        Hypothesis::new("mass", vec![m], vec![0.01 * m], vec![0.4 * m], vec![2.5 * m])
+        Hypothesis::new(EffectKind::Mass, vec![m], vec![0.01 * m], vec![0.4 * m], vec![2.5 * m])
             .build(|t| Effect::Mass { mass: t[0] })
             .check(move |t| within("relative mass change", (t[0] / m - 1.0).abs(), 0.01, 0.45))
             .relinearised(),
     );
     let j = ctx.model.inertia;
     hyps.push(
-        Hypothesis::new("inertia", j.to_vec(), j.iter().map(|v| 0.02 * v).collect(), j.map(|v| 0.2 * v).to_vec(), {
-            j.map(|v| 5.0 * v).to_vec()
-        })
+        Hypothesis::new(
+            EffectKind::Inertia,
+            j.to_vec(),
+            j.iter().map(|v| 0.02 * v).collect(),
+            j.map(|v| 0.2 * v).to_vec(),
+            j.map(|v| 5.0 * v).to_vec(),
+        )
         .build(|t| Effect::Inertia { inertia: [t[0], t[1], t[2]] })
         .check(move |t| {
             let dev = (0..3).map(|i| (t[i] / j[i] - 1.0).abs()).fold(0.0, f64::max);

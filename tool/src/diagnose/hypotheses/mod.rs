@@ -19,7 +19,7 @@ pub mod sensors;
 use super::lsq::Bounds;
 use super::samples::Samples;
 use crate::model::VehicleModel;
-use crate::physics::effects::{Effect, ParamValue, Window};
+use crate::physics::effects::{Effect, EffectKind, ParamValue, Window};
 use std::sync::Arc;
 
 /// θ → effect.
@@ -30,8 +30,8 @@ pub type Check = Arc<dyn Fn(&[f64]) -> Result<(), String> + Send + Sync>;
 /// One hypothesis: an effect of the catalogue with its parametrisation.
 #[derive(Clone)]
 pub struct Hypothesis {
-    /// Spec id of the effect.
-    pub id: &'static str,
+    /// The effect.
+    pub kind: EffectKind,
     /// Name in reports (the id, or the id with its variant).
     pub label: String,
     /// Parameters at which the effect is absent (or equals the nominal model).
@@ -40,6 +40,9 @@ pub struct Hypothesis {
     pub step: Vec<f64>,
     /// Hard bounds of the fit (physical limits and search limits).
     pub bounds: Bounds,
+    /// Which parameters' hard bounds are physical limits (a fit may land there); the others are
+    /// search limits. Missing entries: search limits.
+    pub physical: Vec<bool>,
     /// θ → effect.
     pub build: Build,
     /// Plausibility.
@@ -55,14 +58,16 @@ pub struct Hypothesis {
 }
 
 impl Hypothesis {
-    /// A hypothesis with the given id, no-effect point, steps and bounds.
-    pub fn new(id: &'static str, theta0: Vec<f64>, step: Vec<f64>, lo: Vec<f64>, hi: Vec<f64>) -> Hypothesis {
+    /// A hypothesis of effect `kind` with the given no-effect point, steps and bounds (all
+    /// search limits until [`Hypothesis::physical_bounds`] says otherwise).
+    pub fn new(kind: EffectKind, theta0: Vec<f64>, step: Vec<f64>, lo: Vec<f64>, hi: Vec<f64>) -> Hypothesis {
         Hypothesis {
-            id,
-            label: id.to_string(),
+            kind,
+            label: kind.id().to_string(),
             theta0,
             step,
             bounds: Bounds { lo, hi },
+            physical: Vec::new(),
             build: Arc::new(|_| Effect::MotorDelay { delay: 0.0 }),
             check: Arc::new(|_| Ok(())),
             nonlinear: false,
@@ -92,19 +97,25 @@ impl Hypothesis {
         self
     }
 
+    /// Marks the hard bounds of every parameter as physical limits (e.g. a drag coefficient of 0).
+    pub fn physical_bounds(mut self) -> Hypothesis {
+        self.physical = vec![true; self.theta0.len()];
+        self
+    }
+
     /// Marks the Jacobian as state-dependent (recomputed at every refinement step).
     pub fn relinearised(mut self) -> Hypothesis {
         self.relinearise = true;
         self
     }
 
-    /// `true` when θ sits on one of the hard bounds that are search limits (within 0.5 % of the range);
-    /// `physical` lists the parameters whose bounds are physical (landing there is allowed).
-    pub fn pinned(&self, theta: &[f64], physical: &[bool]) -> bool {
+    /// `true` when θ sits on one of the hard bounds that are search limits (within 0.5 % of the
+    /// range); landing on a [`Hypothesis::physical`] bound is allowed.
+    pub fn pinned(&self, theta: &[f64]) -> bool {
         theta.iter().enumerate().any(|(j, &v)| {
             let (lo, hi) = (self.bounds.lo[j], self.bounds.hi[j]);
             let tol = 0.005 * (hi - lo).abs().min(1e12);
-            !physical.get(j).copied().unwrap_or(false) && ((v - lo).abs() <= tol || (hi - v).abs() <= tol)
+            !self.physical.get(j).copied().unwrap_or(false) && ((v - lo).abs() <= tol || (hi - v).abs() <= tol)
         })
     }
 }

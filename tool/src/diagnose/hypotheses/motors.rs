@@ -1,7 +1,7 @@
 //! Motor-dynamics hypotheses: asymmetric time constants (eq. 7) and a transport delay.
 
 use super::{within, Context, Hypothesis};
-use crate::physics::effects::Effect;
+use crate::physics::effects::{Effect, EffectKind};
 
 /// Adds `motor_asymmetry` and `motor_delay`.
 pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
@@ -18,27 +18,34 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
     dts.sort_by(f64::total_cmp);
     let timing = 0.5 * dts.get(dts.len() / 2).copied().unwrap_or(0.0);
     hyps.push(
-        Hypothesis::new("motor_asymmetry", vec![up, down], vec![0.05 * up, 0.05 * down], vec![0.001; 2], vec![0.5; 2])
-            .build(|t| Effect::MotorAsymmetry { alpha_up: t[0], alpha_down: t[1] })
-            .check(move |t| {
-                let dev = (0..2).map(|i| (t[i] / nominal[i] - 1.0).abs()).fold(0.0, f64::max);
-                within("largest relative time-constant change", dev, 0.05, 4.0)?;
-                let shift = [t[0] - nominal[0], t[1] - nominal[1]];
-                if shift.iter().all(|&d| d <= 0.0 && d >= -timing) {
-                    return Err(format!(
-                        "time constants shorter by {:.1} / {:.1} ms: within the command-timing uncertainty of the \
+        Hypothesis::new(
+            EffectKind::MotorAsymmetry,
+            vec![up, down],
+            vec![0.05 * up, 0.05 * down],
+            vec![0.001; 2],
+            vec![0.5; 2],
+        )
+        .build(|t| Effect::MotorAsymmetry { alpha_up: t[0], alpha_down: t[1] })
+        .check(move |t| {
+            let dev = (0..2).map(|i| (t[i] / nominal[i] - 1.0).abs()).fold(0.0, f64::max);
+            within("largest relative time-constant change", dev, 0.05, 4.0)?;
+            let shift = [t[0] - nominal[0], t[1] - nominal[1]];
+            if shift.iter().all(|&d| d <= 0.0 && d >= -timing) {
+                return Err(format!(
+                    "time constants shorter by {:.1} / {:.1} ms: within the command-timing uncertainty of the \
                          recording (half its row interval, {:.1} ms)",
-                        -1e3 * shift[0],
-                        -1e3 * shift[1],
-                        1e3 * timing
-                    ));
-                }
-                (0..2).try_for_each(|i| within("time constant (s)", t[i], 0.002, 0.3))
-            })
-            .nonlinear(Vec::new()),
+                    -1e3 * shift[0],
+                    -1e3 * shift[1],
+                    1e3 * timing
+                ));
+            }
+            (0..2).try_for_each(|i| within("time constant (s)", t[i], 0.002, 0.3))
+        })
+        .nonlinear(Vec::new()),
     );
     hyps.push(
-        Hypothesis::new("motor_delay", vec![0.0], vec![0.001], vec![0.0], vec![0.1])
+        Hypothesis::new(EffectKind::MotorDelay, vec![0.0], vec![0.001], vec![0.0], vec![0.1])
+            .physical_bounds()
             .build(|t| Effect::MotorDelay { delay: t[0] })
             .check(|t| within("delay (s)", t[0], 0.001, 0.075))
             .nonlinear(vec![vec![0.005], vec![0.015], vec![0.04]]),

@@ -3,7 +3,7 @@
 
 use super::{within, Context, Hypothesis};
 use crate::model::DragSpec;
-use crate::physics::effects::Effect;
+use crate::physics::effects::{Effect, EffectKind};
 use rotormix::rotor::Quadratic;
 
 /// Adds the rotor hypotheses the recording can test.
@@ -31,17 +31,23 @@ pub fn thrust_curve(ctx: &Context<'_>) -> Hypothesis {
     let scale = nominal.eval(ctx.model.motor.u_max).abs().max(1e-9);
     let flown: Vec<f64> = ctx.flown_commands(9);
     let range = ctx.u_range;
-    Hypothesis::new("thrust_curve", k.to_vec(), vec![0.01 * scale; 3], vec![-10.0 * scale; 3], vec![10.0 * scale; 3])
-        .build(|t| Effect::ThrustCurve { thrust: [t[0], t[1], t[2]] })
-        .check(move |t| {
-            let q = Quadratic::new(t[0], t[1], t[2]);
-            let dev = flown.iter().map(|&u| ((q.eval(u) - nominal.eval(u)) / nominal.eval(u).abs().max(1e-12)).abs());
-            let dev = dev.fold(0.0, f64::max);
-            if q.slope(range.0) <= 0.0 || q.slope(range.1) <= 0.0 {
-                return Err("thrust map not increasing over the flown commands".into());
-            }
-            within("largest relative thrust-map change over the flown commands", dev, 0.01, 0.45)
-        })
+    Hypothesis::new(
+        EffectKind::ThrustCurve,
+        k.to_vec(),
+        vec![0.01 * scale; 3],
+        vec![-10.0 * scale; 3],
+        vec![10.0 * scale; 3],
+    )
+    .build(|t| Effect::ThrustCurve { thrust: [t[0], t[1], t[2]] })
+    .check(move |t| {
+        let q = Quadratic::new(t[0], t[1], t[2]);
+        let dev = flown.iter().map(|&u| ((q.eval(u) - nominal.eval(u)) / nominal.eval(u).abs().max(1e-12)).abs());
+        let dev = dev.fold(0.0, f64::max);
+        if q.slope(range.0) <= 0.0 || q.slope(range.1) <= 0.0 {
+            return Err("thrust map not increasing over the flown commands".into());
+        }
+        within("largest relative thrust-map change over the flown commands", dev, 0.01, 0.45)
+    })
 }
 
 /// The nominal drag-torque map as a polynomial in u (κ f(u) for a constant κ).
@@ -63,7 +69,7 @@ pub fn drag_torque_curve(ctx: &Context<'_>) -> Hypothesis {
     let k0 = nominal.k0;
     let flown = ctx.flown_commands(9);
     Hypothesis::new(
-        "drag_torque_curve",
+        EffectKind::DragTorqueCurve,
         vec![nominal.k2, nominal.k1],
         vec![0.02 * scale; 2],
         vec![-20.0 * scale; 2],
@@ -85,7 +91,7 @@ pub fn rotor_fitness(ctx: &Context<'_>) -> Hypothesis {
     let g0 = ctx.model.fitness();
     let n = g0.len();
     let base = g0.clone();
-    Hypothesis::new("rotor_fitness", g0, vec![0.02; n], vec![0.2; n], vec![2.0; n])
+    Hypothesis::new(EffectKind::RotorFitness, g0, vec![0.02; n], vec![0.2; n], vec![2.0; n])
         .build(|t| Effect::RotorFitness { fitness: t.to_vec() })
         .check(move |t| {
             let dev = t.iter().zip(&base).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -96,10 +102,10 @@ pub fn rotor_fitness(ctx: &Context<'_>) -> Hypothesis {
 
 /// `rotor_fault` of rotor `rotor` (1-based) from `onset` s: θ = γ (remaining thrust fraction).
 pub fn rotor_fault(rotor: usize, onset: f64, t_end: f64) -> Hypothesis {
-    let mut h = Hypothesis::new("rotor_fault", vec![1.0], vec![0.02], vec![0.0], vec![1.5])
+    let mut h = Hypothesis::new(EffectKind::RotorFault, vec![1.0], vec![0.02], vec![0.0], vec![1.5])
         .build(move |t| Effect::RotorFault { rotor, onset, gamma: t[0] })
         .check(|t| within("thrust loss", 1.0 - t[0], 0.03, 0.75));
-    h.label = format!("rotor_fault (rotor {rotor} from {onset:.2} s)");
+    h.label = format!("{} (rotor {rotor} from {onset:.2} s)", h.kind);
     h.windows = Some(vec![[onset, t_end]]);
     h
 }
@@ -109,7 +115,7 @@ pub fn battery_sag(ctx: &Context<'_>) -> Hypothesis {
     let (lo, med, hi) = ctx.vbat.unwrap_or((1.0, 1.0, 1.0));
     let v_ref = ctx.model.motor.v_ref.unwrap_or(med);
     let span = (hi / v_ref).ln().abs().max((lo / v_ref).ln().abs());
-    Hypothesis::new("battery_sag", vec![0.0], vec![0.1], vec![-3.0], vec![8.0])
+    Hypothesis::new(EffectKind::BatterySag, vec![0.0], vec![0.1], vec![-3.0], vec![8.0])
         .build(move |t| Effect::BatterySag { v_ref, exponent: t[0] })
         .check(move |t| {
             within("thrust change over the voltage range", (t[0] * span).abs(), 0.005, 1.0)?;
@@ -121,7 +127,7 @@ pub fn battery_sag(ctx: &Context<'_>) -> Hypothesis {
 /// `com_offset`: θ = (x, y), m.
 pub fn com_offset(ctx: &Context<'_>) -> Hypothesis {
     let arm = ctx.arm;
-    Hypothesis::new("com_offset", vec![0.0; 2], vec![0.01 * arm; 2], vec![-arm; 2], vec![arm; 2])
+    Hypothesis::new(EffectKind::ComOffset, vec![0.0; 2], vec![0.01 * arm; 2], vec![-arm; 2], vec![arm; 2])
         .build(|t| Effect::ComOffset { x: t[0], y: t[1] })
         .check(move |t| within("offset / arm length", t[0].hypot(t[1]) / arm, 0.002, 0.25))
 }
@@ -129,7 +135,8 @@ pub fn com_offset(ctx: &Context<'_>) -> Hypothesis {
 /// `rotor_inertia`: θ = J_r, kg m².
 pub fn rotor_inertia(ctx: &Context<'_>) -> Hypothesis {
     let jz = ctx.model.inertia[2];
-    Hypothesis::new("rotor_inertia", vec![0.0], vec![0.002 * jz], vec![0.0], vec![0.2 * jz])
+    Hypothesis::new(EffectKind::RotorInertia, vec![0.0], vec![0.002 * jz], vec![0.0], vec![0.2 * jz])
+        .physical_bounds()
         .build(|t| Effect::RotorInertia { j_rotor: t[0] })
         .check(move |t| within("rotor inertia / Jzz", t[0] / jz, 1e-4, 0.05))
 }
