@@ -201,6 +201,10 @@ pub struct EffectSpec {
     pub acts: &'static [Acts],
 }
 
+use Bound::{Closed, Finite, LeftOpen, NonNegative, Positive};
+use Shape::{Number, PerRotor, Rotor, Three, Windows};
+
+/// A scored parameter: within `relative` or `absolute` (in its unit) of the truth.
 const fn param(
     name: &'static str,
     unit: &'static str,
@@ -240,179 +244,26 @@ impl EffectKind {
         EffectKind::RotorInertia,
     ];
 
-    /// The registry's entry of this effect. Tolerances are issue 7's list, completed for every
-    /// effect (`battery_sag.v_ref` is the model's reference voltage, not scored).
+    /// The registry's entry of this effect (the `const`s below this `impl`).
     pub const fn spec(self) -> &'static EffectSpec {
-        use Bound::{Closed, Finite, LeftOpen, NonNegative, Positive};
-        use Shape::{Number, PerRotor, Rotor, Three, Windows};
         match self {
-            EffectKind::RotorDrag => {
-                const {
-                    &EffectSpec {
-                        id: "rotor_drag",
-                        params: &[
-                            param("dx", "1/s", Number, NonNegative, 0.2, 0.05),
-                            param("dy", "1/s", Number, NonNegative, 0.2, 0.05),
-                            param("dz", "1/s", Number, NonNegative, 0.2, 0.05),
-                        ],
-                        acts: &[Acts::Force],
-                    }
-                }
-            }
-            EffectKind::BodyDrag => {
-                const {
-                    &EffectSpec {
-                        id: "body_drag",
-                        params: &[param("cd", "kg/m", Number, NonNegative, 0.2, 0.001)],
-                        acts: &[Acts::Force],
-                    }
-                }
-            }
-            EffectKind::DragTorqueCurve => {
-                const {
-                    &EffectSpec {
-                        id: "drag_torque_curve",
-                        params: &[coefficients("torque", "N m")],
-                        acts: &[Acts::Model],
-                    }
-                }
-            }
-            EffectKind::ThrustCurve => {
-                const { &EffectSpec { id: "thrust_curve", params: &[coefficients("thrust", "N")], acts: &[Acts::Model] } }
-            }
-            EffectKind::MotorAsymmetry => {
-                const {
-                    &EffectSpec {
-                        id: "motor_asymmetry",
-                        params: &[
-                            param("alpha_up", "s", Number, Positive, 0.25, 0.003),
-                            param("alpha_down", "s", Number, Positive, 0.25, 0.003),
-                        ],
-                        acts: &[Acts::Model],
-                    }
-                }
-            }
-            EffectKind::MotorDelay => {
-                const {
-                    &EffectSpec {
-                        id: "motor_delay",
-                        params: &[param("delay", "s", Number, NonNegative, 0.3, 0.003)],
-                        acts: &[Acts::MotorDelay],
-                    }
-                }
-            }
-            EffectKind::RotorFitness => {
-                const {
-                    &EffectSpec {
-                        id: "rotor_fitness",
-                        params: &[param("fitness", "", PerRotor, LeftOpen(0.0, 2.0), 0.0, 0.03)],
-                        acts: &[Acts::Model],
-                    }
-                }
-            }
-            EffectKind::RotorFault => {
-                const {
-                    &EffectSpec {
-                        id: "rotor_fault",
-                        params: &[
-                            param("rotor", "", Rotor, Finite, 0.0, 0.0),
-                            param("onset", "s", Number, Finite, 0.0, 1.0),
-                            param("gamma", "", Number, Closed(0.0, 2.0), 0.0, 0.03),
-                        ],
-                        acts: &[Acts::RotorScale],
-                    }
-                }
-            }
-            EffectKind::BatterySag => {
-                const {
-                    &EffectSpec {
-                        id: "battery_sag",
-                        params: &[
-                            ParamSpec { name: "v_ref", unit: "V", shape: Number, bound: Positive, score: None },
-                            param("exponent", "", Number, Finite, 0.2, 0.2),
-                        ],
-                        acts: &[Acts::RotorScale],
-                    }
-                }
-            }
-            EffectKind::GroundEffect => {
-                const {
-                    &EffectSpec {
-                        id: "ground_effect",
-                        params: &[param("rotor_radius", "m", Number, Positive, 0.25, 0.01)],
-                        acts: &[Acts::RotorScale],
-                    }
-                }
-            }
-            EffectKind::ComOffset => {
-                const {
-                    &EffectSpec {
-                        id: "com_offset",
-                        params: &[
-                            param("x", "m", Number, Finite, 0.25, 0.002),
-                            param("y", "m", Number, Finite, 0.25, 0.002),
-                        ],
-                        acts: &[Acts::Torque],
-                    }
-                }
-            }
-            EffectKind::ExternalForce => {
-                const {
-                    &EffectSpec {
-                        id: "external_force",
-                        params: &[
-                            param("force", "N", Three, Finite, 0.2, 0.02),
-                            ParamSpec { name: "windows", unit: "s", shape: Windows, bound: Finite, score: None },
-                        ],
-                        acts: &[Acts::Force],
-                    }
-                }
-            }
-            EffectKind::Mass => {
-                const {
-                    &EffectSpec {
-                        id: "mass",
-                        params: &[param("mass", "kg", Number, Positive, 0.03, 0.0)],
-                        acts: &[Acts::Model],
-                    }
-                }
-            }
-            EffectKind::Inertia => {
-                const {
-                    &EffectSpec {
-                        id: "inertia",
-                        params: &[param("inertia", "kg m²", Three, Positive, 0.15, 0.0)],
-                        acts: &[Acts::Model],
-                    }
-                }
-            }
-            EffectKind::GyroBias => {
-                const {
-                    &EffectSpec {
-                        id: "gyro_bias",
-                        params: &[param("bias", "rad/s", Three, Finite, 0.25, 0.002)],
-                        acts: &[Acts::Sensor],
-                    }
-                }
-            }
-            EffectKind::AccBias => {
-                const {
-                    &EffectSpec {
-                        id: "acc_bias",
-                        params: &[param("bias", "m/s²", Three, Finite, 0.25, 0.03)],
-                        acts: &[Acts::Sensor],
-                    }
-                }
-            }
-            EffectKind::RotorInertia => {
-                const {
-                    &EffectSpec {
-                        id: "rotor_inertia",
-                        params: &[param("j_rotor", "kg m²", Number, NonNegative, 0.3, 5e-6)],
-                        acts: &[Acts::Torque],
-                    }
-                }
-            }
+            EffectKind::RotorDrag => &ROTOR_DRAG,
+            EffectKind::BodyDrag => &BODY_DRAG,
+            EffectKind::DragTorqueCurve => &DRAG_TORQUE_CURVE,
+            EffectKind::ThrustCurve => &THRUST_CURVE,
+            EffectKind::MotorAsymmetry => &MOTOR_ASYMMETRY,
+            EffectKind::MotorDelay => &MOTOR_DELAY,
+            EffectKind::RotorFitness => &ROTOR_FITNESS,
+            EffectKind::RotorFault => &ROTOR_FAULT,
+            EffectKind::BatterySag => &BATTERY_SAG,
+            EffectKind::GroundEffect => &GROUND_EFFECT,
+            EffectKind::ComOffset => &COM_OFFSET,
+            EffectKind::ExternalForce => &EXTERNAL_FORCE,
+            EffectKind::Mass => &MASS,
+            EffectKind::Inertia => &INERTIA,
+            EffectKind::GyroBias => &GYRO_BIAS,
+            EffectKind::AccBias => &ACC_BIAS,
+            EffectKind::RotorInertia => &ROTOR_INERTIA,
         }
     }
 
@@ -451,6 +302,100 @@ impl EffectKind {
         self.params().iter().any(|p| p.shape == Shape::Windows)
     }
 }
+
+// The table: one entry per effect, in the spec's order. Tolerances are issue 7's list, completed
+// for every effect (`battery_sag.v_ref` is the model's reference voltage, not scored).
+
+const ROTOR_DRAG: EffectSpec = EffectSpec {
+    id: "rotor_drag",
+    params: &[
+        param("dx", "1/s", Number, NonNegative, 0.2, 0.05),
+        param("dy", "1/s", Number, NonNegative, 0.2, 0.05),
+        param("dz", "1/s", Number, NonNegative, 0.2, 0.05),
+    ],
+    acts: &[Acts::Force],
+};
+const BODY_DRAG: EffectSpec = EffectSpec {
+    id: "body_drag",
+    params: &[param("cd", "kg/m", Number, NonNegative, 0.2, 0.001)],
+    acts: &[Acts::Force],
+};
+const DRAG_TORQUE_CURVE: EffectSpec =
+    EffectSpec { id: "drag_torque_curve", params: &[coefficients("torque", "N m")], acts: &[Acts::Model] };
+const THRUST_CURVE: EffectSpec =
+    EffectSpec { id: "thrust_curve", params: &[coefficients("thrust", "N")], acts: &[Acts::Model] };
+const MOTOR_ASYMMETRY: EffectSpec = EffectSpec {
+    id: "motor_asymmetry",
+    params: &[
+        param("alpha_up", "s", Number, Positive, 0.25, 0.003),
+        param("alpha_down", "s", Number, Positive, 0.25, 0.003),
+    ],
+    acts: &[Acts::Model],
+};
+const MOTOR_DELAY: EffectSpec = EffectSpec {
+    id: "motor_delay",
+    params: &[param("delay", "s", Number, NonNegative, 0.3, 0.003)],
+    acts: &[Acts::MotorDelay],
+};
+const ROTOR_FITNESS: EffectSpec = EffectSpec {
+    id: "rotor_fitness",
+    params: &[param("fitness", "", PerRotor, LeftOpen(0.0, 2.0), 0.0, 0.03)],
+    acts: &[Acts::Model],
+};
+const ROTOR_FAULT: EffectSpec = EffectSpec {
+    id: "rotor_fault",
+    params: &[
+        param("rotor", "", Rotor, Finite, 0.0, 0.0),
+        param("onset", "s", Number, Finite, 0.0, 1.0),
+        param("gamma", "", Number, Closed(0.0, 2.0), 0.0, 0.03),
+    ],
+    acts: &[Acts::RotorScale],
+};
+const BATTERY_SAG: EffectSpec = EffectSpec {
+    id: "battery_sag",
+    params: &[
+        ParamSpec { name: "v_ref", unit: "V", shape: Number, bound: Positive, score: None },
+        param("exponent", "", Number, Finite, 0.2, 0.2),
+    ],
+    acts: &[Acts::RotorScale],
+};
+const GROUND_EFFECT: EffectSpec = EffectSpec {
+    id: "ground_effect",
+    params: &[param("rotor_radius", "m", Number, Positive, 0.25, 0.01)],
+    acts: &[Acts::RotorScale],
+};
+const COM_OFFSET: EffectSpec = EffectSpec {
+    id: "com_offset",
+    params: &[param("x", "m", Number, Finite, 0.25, 0.002), param("y", "m", Number, Finite, 0.25, 0.002)],
+    acts: &[Acts::Torque],
+};
+const EXTERNAL_FORCE: EffectSpec = EffectSpec {
+    id: "external_force",
+    params: &[
+        param("force", "N", Three, Finite, 0.2, 0.02),
+        ParamSpec { name: "windows", unit: "s", shape: Windows, bound: Finite, score: None },
+    ],
+    acts: &[Acts::Force],
+};
+const MASS: EffectSpec =
+    EffectSpec { id: "mass", params: &[param("mass", "kg", Number, Positive, 0.03, 0.0)], acts: &[Acts::Model] };
+const INERTIA: EffectSpec = EffectSpec {
+    id: "inertia",
+    params: &[param("inertia", "kg m²", Three, Positive, 0.15, 0.0)],
+    acts: &[Acts::Model],
+};
+const GYRO_BIAS: EffectSpec = EffectSpec {
+    id: "gyro_bias",
+    params: &[param("bias", "rad/s", Three, Finite, 0.25, 0.002)],
+    acts: &[Acts::Sensor],
+};
+const ACC_BIAS: EffectSpec =
+    EffectSpec { id: "acc_bias", params: &[param("bias", "m/s²", Three, Finite, 0.25, 0.03)], acts: &[Acts::Sensor] };
+const ROTOR_INERTIA: EffectSpec = EffectSpec {
+    id: "rotor_inertia",
+    params: &[param("j_rotor", "kg m²", Number, NonNegative, 0.3, 5e-6)],
+    acts: &[Acts::Torque],
+};
 
 impl fmt::Display for EffectKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
