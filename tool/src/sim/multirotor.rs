@@ -146,11 +146,11 @@ impl MultirotorController {
         if self.within_limits(&full) {
             return (full, 0);
         }
-        let roll_pitch = Vector3::new(w.torque.x, w.torque.y, 0.0);
-        let no_yaw = solve(roll_pitch, w.collective_thrust);
         if self.saturation == SaturationMode::Clipping {
             return (self.clip(&full), Stages::CLIPPING);
         }
+        let roll_pitch = Vector3::new(w.torque.x, w.torque.y, 0.0);
+        let no_yaw = solve(roll_pitch, w.collective_thrust);
         // f(λ) = no_yaw + λ (full − no_yaw): the largest λ in [0, 1] inside the limits.
         let yaw: Vec<f64> = full.iter().zip(&no_yaw).map(|(a, b)| a - b).collect();
         if let Some((_, hi)) = self.feasible(&no_yaw, &yaw).filter(|&(lo, hi)| hi >= 0.0 && lo <= 1.0) {
