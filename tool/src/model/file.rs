@@ -2,8 +2,8 @@
 //!
 //! The reader walks the spanned TOML tree, so every error names the file, the line and column and
 //! the key path, e.g. `nominal.toml:14:12: motor.alpha_up: must be a finite number`. After the
-//! keys, the model is checked physically by the core ([`VehicleModel::vehicle`], also with its
-//! `[effects.*]` tables applied) and a refusal names the key responsible. Unknown keys are refused
+//! keys, the model is checked physically ([`VehicleModel::validate`], also with its `[effects.*]`
+//! tables applied) and a refusal names the key responsible. Unknown keys are refused
 //! (a typo must not silently fall back to a default).
 
 use super::{DragSpec, Geometry, MotorSpec, RotorSpec, VehicleModel};
@@ -33,9 +33,10 @@ pub fn read(path: &Path) -> Result<VehicleModel, FormatError> {
 /// Checks: TOML syntax; no unknown keys; `mass`, `inertia` (3), `[motor]` `thrust` (3), exactly
 /// one of `torque` (3) and `kappa`, `alpha_up`, `alpha_down`, `u_min`, `u_max`, optional
 /// `fitness` (N) and `v_ref`; exactly one of `arm_length` and `[[rotor]]` (`position` [x, y],
-/// `direction` ±1); N = 4 (the core mixes quadrotors only); `[effects.<id>]` tables through
-/// [`Effect::from_parameters`]; and the core's physical validation of the nominal and the
-/// effect-corrected model.
+/// `direction` ±1; N = the number of tables); `[effects.<id>]` tables through
+/// [`Effect::from_parameters`] (per-rotor parameters against N); and the physical validation
+/// ([`VehicleModel::validate`]: the core's for N = 4, the same checks with the N-rotor geometry
+/// otherwise) of the nominal and the effect-corrected model.
 pub fn parse(text: &str, name: &str) -> Result<VehicleModel, FormatError> {
     let doc = DeTable::parse(text).map_err(|e| {
         let err = FormatError::file(name, format!("invalid TOML: {}", e.message()));
@@ -177,11 +178,6 @@ fn read_model(root: &Table<'_, '_, '_>) -> Result<VehicleModel, FormatError> {
         Geometry::ArmLength(_) => ROTORS,
         Geometry::Rotors(r) => r.len(),
     };
-    if rotors != ROTORS {
-        return Err(
-            root.error("rotor", format!("{rotors} [[rotor]] tables: the core supports quadrotors only (4 rotors)"))
-        );
-    }
     let motor = read_motor(&root.table("motor")?, rotors)?;
     let effects = match root.get("effects") {
         Some(v) => read_effects(&root.sub("effects", v)?, rotors)?,
@@ -317,10 +313,10 @@ fn effect_replacing(key: &str) -> Option<EffectKind> {
     })
 }
 
-/// The core's physical validation ([`VehicleModel::vehicle`]; a thrust fit that dips below its
-/// vertex near idle is used on its increasing part, see `docs/formats.md`).
+/// The physical validation ([`VehicleModel::validate`]; a thrust fit that dips below its vertex
+/// near idle is used on its increasing part, see `docs/formats.md`).
 fn physically_valid(model: &VehicleModel) -> Result<(), rotormix::Error> {
-    model.vehicle().map(drop)
+    model.validate()
 }
 
 fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), FormatError> {
@@ -387,29 +383,54 @@ pub fn to_toml_string_with_comments(model: &VehicleModel, comments: &[&str]) -> 
         }
     }
     for e in &model.effects {
-        let _ = write!(s, "\n[effects.{}]\n", e.id());
-        for (k, v) in e.parameters() {
-            let _ = writeln!(s, "{k} = {}", param_text(&v));
-        }
+        s.push('\n');
+        s.push_str(&effect_table(e));
+    }
+    s
+}
+
+/// One `[effects.<id>]` table as a model file has it, in the spec's parameter names.
+pub fn effect_table(e: &Effect) -> String {
+    let mut s = format!("[effects.{}]\n", e.id());
+    for (k, v) in e.parameters() {
+        let _ = writeln!(s, "{k} = {}", param_text(&v));
     }
     s
 }
 
 fn write_motor(s: &mut String, m: &MotorSpec) {
-    let _ = write!(s, "\n[motor]\nthrust = {}   # N, f(u) = k2 u^2 + k1 u + k0\n", arr(&m.thrust));
-    let _ = match m.drag {
-        DragSpec::Torque(t) => writeln!(s, "torque = {}   # N m, tau(u)", arr(&t)),
-        DragSpec::Kappa(k) => writeln!(s, "kappa = {}   # m, tau = kappa f", num(k)),
+    s.push('\n');
+    s.push_str(&motor_table(m, &[]));
+}
+
+/// The `[motor]` table as a model file has it. The keys in `unknown`, each with its reason, are
+/// written as comments `# key = ?   # unit: reason` for the user to fill in (e.g. the time
+/// constants, which a static thrust stand cannot measure); their values in `m` are not written.
+pub fn motor_table(m: &MotorSpec, unknown: &[(&str, &str)]) -> String {
+    let mut s = String::from("[motor]\n");
+    let mut line = |key: &str, value: String, comment: &str| {
+        let _ = match unknown.iter().find(|(k, _)| *k == key) {
+            Some((_, why)) => writeln!(s, "# {key} = ?   # {comment}: {why}"),
+            None if comment.is_empty() => writeln!(s, "{key} = {value}"),
+            None => writeln!(s, "{key} = {value}   # {comment}"),
+        };
     };
-    let _ = writeln!(s, "alpha_up = {}   # s", num(m.alpha_up));
-    let _ = writeln!(s, "alpha_down = {}   # s", num(m.alpha_down));
-    let _ = writeln!(s, "u_min = {}\nu_max = {}", num(m.u_min), num(m.u_max));
+    line("thrust", arr(&m.thrust), "N, f(u) = k2 u^2 + k1 u + k0");
+    match m.drag {
+        DragSpec::Torque(t) => line("torque", arr(&t), "N m, tau(u)"),
+        DragSpec::Kappa(k) => line("kappa", num(k), "m, tau = kappa f"),
+    }
+    line("alpha_up", num(m.alpha_up), "s");
+    line("alpha_down", num(m.alpha_down), "s");
+    line("u_min", num(m.u_min), "");
+    line("u_max", num(m.u_max), "");
     if let Some(f) = &m.fitness {
-        let _ = writeln!(s, "fitness = {}", arr(f));
+        line("fitness", arr(f), "");
     }
     if let Some(v) = m.v_ref {
-        let _ = writeln!(s, "v_ref = {}   # V", num(v));
+        line("v_ref", num(v), "V");
     }
+    s
 }
 
 /// Writes a model to a TOML file atomically (see [`to_toml_string`]).
