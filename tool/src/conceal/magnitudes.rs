@@ -59,8 +59,17 @@ pub fn draw(kind: EffectKind, v: &VehicleDraw, duration: f64, rng: &mut Rng) -> 
             let scale = ((2.0 * v.rotor_radius) / ROTOR_INERTIA_REFERENCE_DIAMETER).powi(4).clamp(0.1, 1.5);
             Effect::RotorInertia { j_rotor: uniform(rng, 1e-5, 5e-5) * scale }
         }
+        K::RotorMoment => {
+            // effects.md: 0.5–3e-4 N m s/m at 30–70 g, 0.002–0.01 at 0.5–1.3 kg, i.e. about
+            // 7e-4–2e-2 N m s/m per kg of vehicle over both classes; drawn within 3e-3–8e-3.
+            let per_kg = [0; 2].map(|_| uniform(rng, ROTOR_MOMENT_PER_KG[0], ROTOR_MOMENT_PER_KG[1]));
+            Effect::RotorMoment { kx: per_kg[0] * v.mass, ky: per_kg[1] * v.mass }
+        }
     }
 }
+
+/// The drawn `rotor_moment` coefficients per kg of vehicle mass, N m s/m/kg.
+const ROTOR_MOMENT_PER_KG: [f64; 2] = [3e-3, 8e-3];
 
 fn pick(rng: &mut Rng, n: usize) -> usize {
     ((rng.uniform() * n as f64) as usize).min(n - 1)

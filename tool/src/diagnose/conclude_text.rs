@@ -70,8 +70,17 @@ pub fn summary(e: &Effect, ctx: &Context<'_>) -> String {
             1e3 * delay
         ),
         Effect::RotorFitness { fitness } => {
-            let (i, g) = fitness.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map_or((0, 1.0), |(i, g)| (i, *g));
-            format!("rotor fitness: rotor {} gives {:.1} % less thrust than the map says (γ = {})", i + 1, 100.0 * (1.0 - g), list(fitness))
+            let base = m.fitness();
+            let scale = super::hypotheses::rotors::common_scale(fitness, &base);
+            let (i, g) = fitness.iter().zip(&base).map(|(g, b)| g / b).enumerate().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((0, 1.0));
+            format!(
+                "rotor fitness: rotor {} gives {:.1} % less thrust than the other rotors' common scale ({:+.1} % against \
+                 the map; γ = {})",
+                i + 1,
+                100.0 * (1.0 - g / scale),
+                100.0 * (scale - 1.0),
+                list(fitness)
+            )
         }
         Effect::RotorFault { rotor, onset, gamma } => {
             format!("rotor {rotor} lost {:.1} % of its thrust at t = {onset:.2} s", 100.0 * (1.0 - gamma))
@@ -88,7 +97,8 @@ pub fn summary(e: &Effect, ctx: &Context<'_>) -> String {
         ),
         Effect::Mass { mass } => format!(
             "the vehicle is {:.1} % {} than modelled ({mass:.4} kg against {:.4} kg); only thrust over mass is \
-             observable, so this assumes the thrust map is right",
+             observable in the specific force, so a mass change is told from a thrust-scale change only through the \
+             torque channels (a thrust scale also scales the torques); this assumes the thrust map is right",
             100.0 * (mass / m.mass - 1.0).abs(),
             if *mass > m.mass { "heavier" } else { "lighter" },
             m.mass
@@ -112,6 +122,12 @@ pub fn summary(e: &Effect, ctx: &Context<'_>) -> String {
         Effect::RotorInertia { j_rotor } => {
             format!("rotor inertia J_r = {j_rotor:.2e} kg m²: yaw reaction torque of rotor acceleration and gyroscopic torque")
         }
+        Effect::RotorMoment { kx, ky } => format!(
+            "rotor moment: a roll/pitch moment proportional to the body-frame velocity (kx {kx:.2e}, ky {ky:.2e} N m s/m; \
+             {:.1} rad/s² of angular acceleration at the top speed of {:.1} m/s); the model has none",
+            (kx / m.inertia[0]).abs().max((ky / m.inertia[1]).abs()) * ctx.max_speed,
+            ctx.max_speed
+        ),
     }
 }
 
@@ -157,6 +173,12 @@ pub fn separating_manoeuvre(a: EffectKind, b: EffectKind) -> String {
         ("flight over a wider speed range (above about 8 m/s)", "body drag grows with v², rotor drag with v")
     } else if pair(ComOffset, RotorFitness) {
         ("yaw manoeuvres", "a weak rotor also loses drag torque, a centre-of-mass offset has no yaw part")
+    } else if pair(RotorMoment, ComOffset) || pair(RotorMoment, RotorFitness) || pair(RotorMoment, Inertia) {
+        (
+            "horizontal flight at several speeds, forward and sideways, without sharp turns",
+            "the rotor moment follows the body velocity, a centre-of-mass offset or a weak rotor is constant per \
+             thrust level and an inertia error follows the angular acceleration",
+        )
     } else if pair(ExternalForce, AccBias) {
         ("yaw turns in hover", "a world-fixed force rotates in the body frame, a sensor bias does not")
     } else if pair(BatterySag, Mass) || pair(BatterySag, ThrustCurve) {

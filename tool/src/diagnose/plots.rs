@@ -168,6 +168,7 @@ pub fn signature(kind: EffectKind) -> &'static [(Channel, &'static str)] {
         K::GroundEffect => &[(AccZ, "1/height²")],
         K::ExternalForce | K::AccBias => &[(AccX, "time"), (AccY, "time"), (AccZ, "time")],
         K::GyroBias => &[(DwX, "time"), (DwY, "time"), (DwZ, "time")],
+        K::RotorMoment => &[(DwX, "body velocity y"), (DwY, "body velocity x")],
         // Its residual follows the commanded torque, which is not a regressor of the series: the
         // panels use what the locate stage found.
         K::Inertia => &[],

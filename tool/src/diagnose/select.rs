@@ -420,18 +420,27 @@ fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Can
     let margin = 0.05 * (t1 - t0);
     let mut best: Option<(f64, usize, usize)> = None;
     for (i, col) in fit.cols.iter().enumerate() {
-        let (mut sxr, mut sxx) = (0.0, 0.0);
-        for row in (0..d.len()).rev() {
+        let sums = |row: usize| {
+            let (mut xr, mut xx) = (0.0, 0.0);
             for c in 0..CH {
                 let w2 = d.weight[c] * d.weight[c] / d.tau[c];
                 let (x, r) = (col[row * CH + c], st.r[row * CH + c]);
                 if r.is_finite() {
-                    sxr += w2 * x * r;
-                    sxx += w2 * x * x;
+                    xr += w2 * x * r;
+                    xx += w2 * x * x;
                 }
             }
+            (xr, xx)
+        };
+        let (total_xr, total_xx) = (0..d.len()).map(sums).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (mut sxr, mut sxx) = (0.0, 0.0);
+        for row in (0..d.len()).rev() {
+            let (xr, xx) = sums(row);
+            sxr += xr;
+            sxx += xx;
             let t = ctx.samples.t[d.rows[row]];
-            if sxx > 0.0 && t > t0 + margin && t < t1 - margin && sxr < 0.0 {
+            let changed = shows_a_change((total_xr - sxr, total_xx - sxx), (sxr, sxx));
+            if sxx > 0.0 && t > t0 + margin && t < t1 - margin && sxr < 0.0 && changed {
                 let gain = sxr * sxr / sxx;
                 if best.is_none_or(|b| gain > b.0) {
                     best = Some((gain, i, row));
@@ -447,6 +456,21 @@ fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Can
         .map(|k| if ctx.samples.t[d.rows[k / CH]] >= onset { g0 * fit.cols[i][k] } else { 0.0 })
         .collect()];
     Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
+}
+
+/// Whether one rotor's fitness column shows a change at an onset, from the weighted normal
+/// equations (Σ x r, Σ x x) of the rows before and after it: a fault needs evidence of a change,
+/// not only of a loss. The rows before the onset must resolve the loss found after it (its
+/// estimate's standard error at most a third of the loss), must be closer to the nominal model
+/// than to that loss, and the change must stand out from both estimates' errors (3σ). A rotor that
+/// is weak from the start fails the second test at every onset: that is a fitness, not a fault.
+fn shows_a_change(before: (f64, f64), after: (f64, f64)) -> bool {
+    if before.1 <= 0.0 || after.1 <= 0.0 {
+        return false;
+    }
+    let (b0, b1) = (before.0 / before.1, after.0 / after.1);
+    let (s0, s1) = (before.1.sqrt().recip(), after.1.sqrt().recip());
+    s0 <= b1.abs() / 3.0 && b0.abs() < 0.5 * b1.abs() && (b1 - b0).abs() >= 3.0 * s0.hypot(s1)
 }
 
 fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Candidate) -> Option<Candidate> {

@@ -125,7 +125,8 @@ impl VehicleModel {
             | Effect::ExternalForce { .. }
             | Effect::GyroBias { .. }
             | Effect::AccBias { .. }
-            | Effect::RotorInertia { .. } => {}
+            | Effect::RotorInertia { .. }
+            | Effect::RotorMoment { .. } => {}
         }
     }
 

@@ -17,6 +17,7 @@
 //! | `external_force` | force | [`Effect::force_world`]: F within its windows |
 //! | `com_offset` | torque | [`Effect::torque_body`]: −r_c × (Σ f_i) e_z |
 //! | `rotor_inertia` | torque | [`Effect::torque_body`]: −J_r Σ σ_i Ω_i (ω × e_z) − J_r Σ σ_i Ω̇_i e_z, spin direction σ_i = −s_i |
+//! | `rotor_moment` | torque | [`Effect::torque_body`]: −diag(kx, ky, 0)(e_z × v_b), v_b = Rᵀ v |
 //! | `battery_sag` | rotor scale | [`Effect::rotor_scale`]: thrust and torque × (vbat / v_ref)^n |
 //! | `ground_effect` | rotor scale | [`Effect::rotor_scale`]: thrust × 1 / (1 − (R / 4z)²) |
 //! | `rotor_fault` | rotor scale | [`Effect::rotor_scale`]: thrust and torque of one rotor × γ from `onset` |
@@ -138,6 +139,15 @@ pub enum Effect {
         /// kg m²
         j_rotor: f64,
     },
+    /// Roll/pitch moment proportional to the body-frame velocity v_b, from the rotors' in-plane
+    /// drag acting at the rotor plane above the centre of mass and from blade flapping:
+    /// τ = −diag(kx, ky, 0)(e_z × v_b), i.e. τx = kx v_by, τy = −ky v_bx (N m).
+    RotorMoment {
+        /// N m s/m
+        kx: f64,
+        /// N m s/m
+        ky: f64,
+    },
 }
 
 /// The state an effect's force, torque and rotor-scale hooks may depend on.
@@ -214,6 +224,7 @@ impl Effect {
             Effect::GyroBias { .. } => EffectKind::GyroBias,
             Effect::AccBias { .. } => EffectKind::AccBias,
             Effect::RotorInertia { .. } => EffectKind::RotorInertia,
+            Effect::RotorMoment { .. } => EffectKind::RotorMoment,
         }
     }
 
@@ -287,6 +298,10 @@ impl Effect {
             Effect::RotorInertia { j_rotor } => {
                 p.insert("j_rotor", Number(*j_rotor));
             }
+            Effect::RotorMoment { kx, ky } => {
+                p.insert("kx", Number(*kx));
+                p.insert("ky", Number(*ky));
+            }
         }
         p
     }
@@ -328,6 +343,7 @@ impl Effect {
             EffectKind::GyroBias => Effect::GyroBias { bias: r.three("bias")? },
             EffectKind::AccBias => Effect::AccBias { bias: r.three("bias")? },
             EffectKind::RotorInertia => Effect::RotorInertia { j_rotor: r.number("j_rotor")? },
+            EffectKind::RotorMoment => Effect::RotorMoment { kx: r.number("kx")?, ky: r.number("ky")? },
         };
         r.refuse_unknown()?;
         Ok(e)
@@ -347,7 +363,8 @@ impl Effect {
         }
     }
 
-    /// Torque about the centre of mass in the body frame, N m (com offset, rotor inertia).
+    /// Torque about the centre of mass in the body frame, N m (com offset, rotor inertia, rotor
+    /// moment).
     pub fn torque_body(&self, s: &EffectState<'_>) -> Vector3<f64> {
         match self {
             Effect::ComOffset { x, y } => {
@@ -366,6 +383,10 @@ impl Effect {
                 let momentum_rate = if s.rotor_accelerations.is_empty() { 0.0 } else { spin(s.rotor_accelerations) };
                 let gyro = s.rate.cross(&Vector3::z()) * (-j_rotor * momentum);
                 gyro - Vector3::z() * (j_rotor * momentum_rate)
+            }
+            Effect::RotorMoment { kx, ky } => {
+                let v_body = s.attitude.inverse_transform_vector(&s.velocity);
+                Vector3::new(kx * v_body.y, -ky * v_body.x, 0.0)
             }
             _ => Vector3::zeros(),
         }
@@ -419,7 +440,7 @@ impl Effect {
 /// One effect of every kind, in the spec's order, each with values that make its hook act in
 /// the tests' states (t = 5 s, 1 m high, 14 V, moving, rotors spinning).
 #[cfg(test)]
-pub(crate) fn samples() -> [Effect; 17] {
+pub(crate) fn samples() -> [Effect; 18] {
     [
         Effect::RotorDrag { dx: 0.4, dy: 0.35, dz: 0.0 },
         Effect::BodyDrag { cd: 0.007 },
@@ -438,6 +459,7 @@ pub(crate) fn samples() -> [Effect; 17] {
         Effect::GyroBias { bias: [0.01, 0.0, -0.01] },
         Effect::AccBias { bias: [0.1, 0.0, 0.0] },
         Effect::RotorInertia { j_rotor: 2e-5 },
+        Effect::RotorMoment { kx: 2e-4, ky: 3e-4 },
     ]
 }
 
@@ -563,5 +585,8 @@ mod tests {
         spinning.rate = Vector3::zeros();
         let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&spinning);
         assert_relative_eq!(t, Vector3::new(0.0, 0.0, 1e-3), epsilon = 1e-12);
+        // Yawed 90° with world x velocity 2 m/s: body velocity (0, −2, 0), so τx = kx v_by = −2 kx.
+        let t = Effect::RotorMoment { kx: 1e-3, ky: 5e-4 }.torque_body(&s);
+        assert_relative_eq!(t, Vector3::new(-2e-3, 0.0, 0.0), epsilon = 1e-12);
     }
 }

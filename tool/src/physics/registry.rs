@@ -55,6 +55,8 @@ pub enum EffectKind {
     AccBias,
     /// `rotor_inertia`
     RotorInertia,
+    /// `rotor_moment`
+    RotorMoment,
 }
 
 /// A time interval [start, end] in s.
@@ -224,7 +226,7 @@ const fn coefficients(name: &'static str, unit: &'static str) -> ParamSpec {
 
 impl EffectKind {
     /// Every effect, in the spec's order.
-    pub const ALL: [EffectKind; 17] = [
+    pub const ALL: [EffectKind; 18] = [
         EffectKind::RotorDrag,
         EffectKind::BodyDrag,
         EffectKind::DragTorqueCurve,
@@ -242,6 +244,7 @@ impl EffectKind {
         EffectKind::GyroBias,
         EffectKind::AccBias,
         EffectKind::RotorInertia,
+        EffectKind::RotorMoment,
     ];
 
     /// The registry's entry of this effect (the `const`s below this `impl`).
@@ -264,6 +267,7 @@ impl EffectKind {
             EffectKind::GyroBias => &GYRO_BIAS,
             EffectKind::AccBias => &ACC_BIAS,
             EffectKind::RotorInertia => &ROTOR_INERTIA,
+            EffectKind::RotorMoment => &ROTOR_MOMENT,
         }
     }
 
@@ -394,6 +398,11 @@ const ACC_BIAS: EffectSpec =
 const ROTOR_INERTIA: EffectSpec = EffectSpec {
     id: "rotor_inertia",
     params: &[param("j_rotor", "kg m²", Number, NonNegative, 0.3, 5e-6)],
+    acts: &[Acts::Torque],
+};
+const ROTOR_MOMENT: EffectSpec = EffectSpec {
+    id: "rotor_moment",
+    params: &[param("kx", "N m s/m", Number, Finite, 0.25, 0.0), param("ky", "N m s/m", Number, Finite, 0.25, 0.0)],
     acts: &[Acts::Torque],
 };
 

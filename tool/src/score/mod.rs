@@ -28,6 +28,7 @@
 //! | `gyro_bias` | bias | 25 % or 2 mrad/s |
 //! | `acc_bias` | bias | 25 % or 0.03 m/s² |
 //! | `rotor_inertia` | j_rotor | 30 % or 5·10⁻⁶ kg m² |
+//! | `rotor_moment` | kx, ky | 25 % |
 //! | `thrust_curve`, `drag_torque_curve` | coefficients | 10 % or 2 % of the largest coefficient |
 
 use crate::conceal::{read_answer, Answer, AnswerEffect};

@@ -64,6 +64,7 @@ fn check_magnitude(e: &Effect, n: &VehicleModel, c: &Case) {
         Effect::GyroBias { bias } => bias.iter().all(|b| within(b.abs(), 0.002, 0.02)),
         Effect::AccBias { bias } => bias.iter().all(|b| within(b.abs(), 0.05, 0.3)),
         Effect::RotorInertia { j_rotor } => within(*j_rotor, 1e-6, 7.5e-5),
+        Effect::RotorMoment { kx, ky } => within(kx / n.mass, 3e-3, 8e-3) && within(ky / n.mass, 3e-3, 8e-3),
         Effect::ThrustCurve { thrust } => {
             // ±5–15 % at 20 % and at 100 % of the command range.
             let f = |k: &[f64; 3], u: f64| k[0] * u * u + k[1] * u + k[2];

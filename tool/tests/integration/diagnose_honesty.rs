@@ -90,3 +90,33 @@ fn three_effects_at_once_are_all_recovered() {
     assert!((b[0] - 0.15).abs() < 0.03 && (b[1] + 0.1).abs() < 0.03);
     assert_eq!(d.findings.len(), 3, "{:?}", d.findings);
 }
+
+/// A change shared by all rotors: every finding is a thrust-scale or mass finding, none a rotor.
+fn scale_not_rotor(d: &rotormix_tool::diagnose::Diagnosis) {
+    use EffectKind::*;
+    assert_eq!(d.verdict, Verdict::Mismatch);
+    let kinds: Vec<EffectKind> = d.findings.iter().map(|f| f.effect.kind()).collect();
+    assert!(kinds.iter().any(|k| [Mass, ThrustCurve, BatterySag].contains(k)), "{kinds:?}");
+    assert!(!kinds.contains(&RotorFitness) && !kinds.contains(&RotorFault), "{kinds:?}");
+}
+
+#[test]
+fn a_payload_is_mass_or_thrust_scale_never_a_weak_rotor() {
+    let d = run(&[Effect::Mass { mass: 1.2 * 0.503 }], CLEAN, 33);
+    scale_not_rotor(&d);
+}
+
+#[test]
+fn a_uniform_thrust_loss_is_a_scale_finding_not_rotor_fitness() {
+    let d = run(&[Effect::RotorFitness { fitness: vec![0.85; 4] }], CLEAN, 34);
+    scale_not_rotor(&d);
+}
+
+#[test]
+fn a_constant_imbalance_is_a_fitness_not_a_fault() {
+    for (noise, seed) in [(CLEAN, 35), (VIBRATING, 36)] {
+        let d = run(&[Effect::RotorFitness { fitness: vec![1.0, 1.0, 1.0, 0.88] }], noise, seed);
+        let kinds: Vec<EffectKind> = d.findings.iter().map(|f| f.effect.kind()).collect();
+        assert_eq!(kinds, [EffectKind::RotorFitness], "{:?}", d.findings);
+    }
+}

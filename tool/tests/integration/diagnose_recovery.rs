@@ -176,3 +176,11 @@ both_levels!(rotor_inertia_clean, rotor_inertia_vibrating, |n, s| {
     let d = run(&[Effect::RotorInertia { j_rotor: 5e-6 }], n, s);
     close("j_rotor", number(named(&d, "rotor_inertia"), "j_rotor"), 5e-6, 0.25, 0.0);
 });
+
+both_levels!(rotor_moment_clean, rotor_moment_vibrating, |n, s| {
+    let d = run(&[Effect::RotorMoment { kx: 0.004, ky: 0.003 }], n, s);
+    let f = named(&d, "rotor_moment");
+    close("kx", number(f, "kx"), 0.004, 0.25, 0.0);
+    close("ky", number(f, "ky"), 0.003, 0.25, 0.0);
+    improved(&d);
+});

@@ -27,6 +27,7 @@ fn catalogue() -> Vec<Vec<Effect>> {
         vec![Effect::AccBias { bias: [0.15, -0.1, 0.1] }],
         vec![Effect::RotorInertia { j_rotor: 5e-6 }],
         vec![Effect::BodyDrag { cd: 0.01 }],
+        vec![Effect::RotorMoment { kx: 0.004, ky: 0.003 }],
     ]
 }
 

@@ -182,6 +182,21 @@ fn com_offset_adds_a_thrust_proportional_torque_without_yaw() {
 }
 
 #[test]
+fn rotor_moment_follows_the_body_velocity() {
+    let h = hover_thrust();
+    let e = Effect::RotorMoment { kx: 4e-3, ky: 3e-3 };
+    // Yawed 90°: world velocity (1, 2, 0) is body velocity (2, −1, 0).
+    let (w, wo) = outputs(vec![e], [h; 4], |s| {
+        s.velocity = Vector3::new(1.0, 2.0, 0.0);
+        s.attitude = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, core::f64::consts::FRAC_PI_2);
+    });
+    // τ = (kx v_by, −ky v_bx, 0) = (−4e-3, −6e-3, 0) N m on J = diag(2.5e-3, 2.5e-3, ·).
+    let d = w.angular_acceleration - wo.angular_acceleration;
+    assert_relative_eq!(d, Vector3::new(-4e-3 / 2.5e-3, -6e-3 / 2.5e-3, 0.0), epsilon = 1e-9);
+    assert_eq!(w.specific_force, wo.specific_force);
+}
+
+#[test]
 fn external_force_acts_in_the_world_frame_within_its_windows() {
     let e = Effect::ExternalForce { force: [0.5, 0.0, 0.0], windows: Some(vec![[1.0, 2.0]]) };
     let h = hover_thrust();

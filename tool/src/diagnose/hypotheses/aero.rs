@@ -9,8 +9,9 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>, notes: &mut Vec<String
     if ctx.samples.vel.is_some() && ctx.max_speed >= 1.0 {
         hyps.push(rotor_drag());
         hyps.push(body_drag(ctx));
+        hyps.push(rotor_moment(ctx));
     } else {
-        notes.push("no velocity or no speed above 1 m/s: rotor_drag and body_drag not tested".into());
+        notes.push("no velocity or no speed above 1 m/s: rotor_drag, body_drag and rotor_moment not tested".into());
     }
     hyps.push(external_force(ctx, None));
     if ctx.min_height < 1.0 {
@@ -30,6 +31,16 @@ pub fn rotor_drag() -> Hypothesis {
             within("largest drag coefficient (1/s)", m, 0.02, 1.8)?;
             within("dz (1/s)", t[2], 0.0, 1.0)
         })
+}
+
+/// `rotor_moment`: θ = (kx, ky), N m s/m. Plausible: |k| per kg of vehicle within the catalogue's
+/// typical range (about 7e-4–2e-2 N m s/m per kg, effects.md) widened about three-fold; the
+/// sign is free (a rotor plane below the centre of mass reverses it).
+pub fn rotor_moment(ctx: &Context<'_>) -> Hypothesis {
+    let m = ctx.model.mass;
+    Hypothesis::new(EffectKind::RotorMoment, vec![0.0; 2], vec![1e-3 * m; 2], vec![-0.2 * m; 2], vec![0.2 * m; 2])
+        .build(|t| Effect::RotorMoment { kx: t[0], ky: t[1] })
+        .check(move |t| within("largest rotor-moment coefficient per kg (N m s/m/kg)", t[0].abs().max(t[1].abs()) / m, 2.5e-4, 0.06))
 }
 
 /// `body_drag`: θ = cd, kg/m.

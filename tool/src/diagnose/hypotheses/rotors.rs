@@ -96,8 +96,42 @@ pub fn rotor_fitness(ctx: &Context<'_>) -> Hypothesis {
         .check(move |t| {
             let dev = t.iter().zip(&base).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             within("largest fitness change", dev, 0.01, 0.45)?;
-            t.iter().try_for_each(|&g| within("fitness", g, 0.55, 1.45))
+            t.iter().try_for_each(|&g| within("fitness", g, 0.55, 1.45))?;
+            rotors_differ(t, &base)
         })
+}
+
+/// The rotors' common thrust scale relative to the model: the median of γ_i / γ_i,model.
+pub fn common_scale(fitness: &[f64], base: &[f64]) -> f64 {
+    let mut r: Vec<f64> = fitness.iter().zip(base).map(|(g, b)| g / b).collect();
+    r.sort_by(f64::total_cmp);
+    let n = r.len();
+    if n == 0 {
+        1.0
+    } else if n % 2 == 1 {
+        r[n / 2]
+    } else {
+        0.5 * (r[n / 2 - 1] + r[n / 2])
+    }
+}
+
+/// A fitness pattern is a per-rotor finding only when the rotors differ from their common scale
+/// by more than that scale differs from the model: a change shared by all rotors is a thrust-scale
+/// change (thrust_curve, battery_sag; mass, which only the torque channels separate from it), never
+/// one "weak" rotor.
+fn rotors_differ(fitness: &[f64], base: &[f64]) -> Result<(), String> {
+    let s = common_scale(fitness, base);
+    let spread = fitness.iter().zip(base).map(|(g, b)| (g / b - s).abs()).fold(0.0, f64::max);
+    if spread > (s - 1.0).abs() {
+        Ok(())
+    } else {
+        Err(format!(
+            "a change shared by all rotors (common scale {:.1} %, the rotors differ from it by at most {:.1} %): a \
+             thrust-scale change, not a per-rotor one",
+            100.0 * (s - 1.0),
+            100.0 * spread
+        ))
+    }
 }
 
 /// `rotor_fault` of rotor `rotor` (1-based) from `onset` s: θ = γ (remaining thrust fraction).

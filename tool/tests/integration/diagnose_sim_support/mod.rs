@@ -211,6 +211,10 @@ pub fn within_tolerance(got: &Effect, want: &Effect) -> Result<(), String> {
         (Effect::RotorInertia { j_rotor: g }, Effect::RotorInertia { j_rotor: w }) => {
             close("j_rotor", *g, *w, 0.25, 0.0)
         }
+        (Effect::RotorMoment { kx, ky }, Effect::RotorMoment { kx: a, ky: b }) => {
+            close("kx", *kx, *a, 0.25, 0.0)?;
+            close("ky", *ky, *b, 0.25, 0.0)
+        }
         _ => Err(format!("{} is not {}", got.id(), want.id())),
     }
 }
