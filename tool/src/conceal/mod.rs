@@ -131,7 +131,7 @@ impl Selection {
     }
 }
 
-/// The effects the simulator can produce and so the generator can conceal: all 17 of the
+/// The effects the simulator can produce and so the generator can conceal: all 18 of the
 /// catalogue, in the spec's order.
 pub fn producible() -> &'static [EffectKind] {
     &EffectKind::ALL

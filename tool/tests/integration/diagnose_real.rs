@@ -92,6 +92,29 @@ fn brushless_figure_eights_show_rotor_drag() {
             assert!((0.2..=0.55).contains(&x), "{case} {k} = {x}");
         }
         improves(&d, &["acc_x", "acc_y"]);
+        assert!(!has(&d, "rotor_fault"), "{case}: {:?}", d.findings);
+    }
+}
+
+/// The velocity-proportional roll/pitch moment on the two slower brushless figure-eights: kx, ky
+/// of a few 1e-4 N m s/m, and the held-out roll/pitch residual at least halved.
+#[test]
+fn brushless_figure_eights_show_the_rotor_moment() {
+    for case in ["cf21bl_eckart00", "cf21bl_eckart12"] {
+        let Some(d) = run(case) else { return };
+        for k in ["kx", "ky"] {
+            let x = number(&d, "rotor_moment", k);
+            assert!((5e-5..=1e-3).contains(&x), "{case} {k} = {x}");
+        }
+        for c in d.channels.iter().filter(|c| ["dw_x", "dw_y"].contains(&c.channel.name())) {
+            assert!(
+                c.rms_after < 0.5 * c.rms_before,
+                "{case} {}: {} -> {}",
+                c.channel.name(),
+                c.rms_before,
+                c.rms_after
+            );
+        }
     }
 }
 
@@ -111,6 +134,7 @@ fn brushed_figure_eights_show_drag_and_a_thrust_deficit() {
             d.findings
         );
         improves(&d, &["acc_x", "acc_z"]);
+        assert!(!has(&d, "rotor_fault") && !has(&d, "rotor_fitness"), "{case}: {:?}", d.findings);
     }
 }
 

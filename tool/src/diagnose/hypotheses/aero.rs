@@ -40,7 +40,9 @@ pub fn rotor_moment(ctx: &Context<'_>) -> Hypothesis {
     let m = ctx.model.mass;
     Hypothesis::new(EffectKind::RotorMoment, vec![0.0; 2], vec![1e-3 * m; 2], vec![-0.2 * m; 2], vec![0.2 * m; 2])
         .build(|t| Effect::RotorMoment { kx: t[0], ky: t[1] })
-        .check(move |t| within("largest rotor-moment coefficient per kg (N m s/m/kg)", t[0].abs().max(t[1].abs()) / m, 2.5e-4, 0.06))
+        .check(move |t| {
+            within("largest rotor-moment coefficient per kg (N m s/m/kg)", t[0].abs().max(t[1].abs()) / m, 2.5e-4, 0.06)
+        })
 }
 
 /// `body_drag`: θ = cd, kg/m.
