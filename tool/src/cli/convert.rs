@@ -38,6 +38,10 @@ pub struct ConvertArgs {
     /// Vehicle mass for the nominal model, kg (PX4 has no mass parameter).
     #[arg(long)]
     pub mass: Option<f64>,
+    /// Keep only the airborne rows (land detector, else arming state, else running motors or a
+    /// moving IMU); `rotormix diagnose` always does.
+    #[arg(long)]
+    pub airborne: bool,
 }
 
 /// The conversion options these arguments ask for.
@@ -75,6 +79,7 @@ pub fn options(args: &ConvertArgs) -> Result<ConvertOptions, String> {
         imu,
         motors,
         rotors: args.rotors,
+        airborne_only: args.airborne,
         ..ConvertOptions::default()
     })
 }

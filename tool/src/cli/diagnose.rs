@@ -111,6 +111,7 @@ pub fn read_inputs(args: &DiagnoseArgs) -> Result<Inputs, String> {
             imu: "auto".into(),
             height: "takeoff".into(),
             mass: args.mass,
+            airborne: true,
         };
         let (mut converted, mut nominal, mut assumed) = super::convert::convert_file(&convert)?;
         let motor_rate = median_rate(&converted.recording);

@@ -22,6 +22,9 @@ pub fn diagnose_samples(
     opts: &Options,
     progress: &mut dyn Progress,
 ) -> Result<Diagnosis, DiagnoseError> {
+    let requested = opts.folds;
+    let (opts, short) = s.fold_options(opts);
+    let opts = &opts;
     let nominal_plant = Plant::new(model)?;
     let meas = measured(s);
     let valid = valid_rows(s, &nominal_plant, opts);
@@ -30,7 +33,7 @@ pub fn diagnose_samples(
     }
     let before = residuals(s, &nominal_plant, &meas, &valid, opts);
     progress.update(Stage::Residuals, 1.0);
-    let regs = regressors(s, &before.collective);
+    let regs = regressors(s, &before.collective, rotor_radius(model, &nominal_plant));
     let located = locate(s, &before.residual, noise_model(&before), &regs, opts, 0.0);
     progress.update(Stage::Locate, 1.0);
     let eng = Engine {
@@ -44,6 +47,9 @@ pub fn diagnose_samples(
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
     let (mut hyps, mut notes) = catalogue(&ctx);
     notes.extend(s.notes.iter().cloned());
+    if short {
+        notes.push(short_flight_note(s, &eng, opts, requested));
+    }
     if let Some(c) = super::residuals::ground_contact(s) {
         let n = c.iter().filter(|&&x| x).count();
         notes.push(format!(
@@ -71,8 +77,36 @@ pub fn diagnose_samples(
     Ok(out)
 }
 
+/// The loss of power of a short flight: fewer folds, and the smallest effect the significance
+/// test can still accept: a held-out gain of `significance` ln n_eff for one parameter is a
+/// signature of rms √(significance ln n_eff / n_c) noise floors in one channel, n_c = n_eff / 6
+/// its effective samples.
+fn short_flight_note(s: &Samples, eng: &Engine<'_>, opts: &Options, requested: usize) -> String {
+    let n_eff = eng.design.effective_samples().max(2.0);
+    let floors = (opts.significance * n_eff.ln() / (n_eff / CH as f64)).sqrt();
+    format!(
+        "short flight ({:.1} s): {} folds instead of {} (each at least {:.1} s), every fold must improve; \
+         effects whose signature is below about {:.2} of the noise floor (rms) are not detectable",
+        s.duration(),
+        opts.folds,
+        requested,
+        opts.min_fold_s,
+        floors
+    )
+}
+
 fn noise_model(r: &Residuals) -> super::locate::NoiseModel<'_> {
     super::locate::NoiseModel { sigma: &r.noise, tau: &r.tau, tau_power: &r.tau_power }
+}
+
+/// The rotor radius, m: the model's ground-effect radius when it carries one, else the largest
+/// radius at which the rotors do not overlap, arm × sin(π/N) (an upper bound, so a regressor is
+/// never ruled out that could be active).
+fn rotor_radius(model: &VehicleModel, p: &Plant) -> f64 {
+    match model.effect(EffectKind::GroundEffect) {
+        Some(Effect::GroundEffect { rotor_radius }) => *rotor_radius,
+        _ => arm_length(p) * (std::f64::consts::PI / p.positions.len().max(2) as f64).sin(),
+    }
 }
 
 fn arm_length(p: &Plant) -> f64 {
@@ -101,7 +135,7 @@ fn conclude(
     findings.sort_by(|a, b| b.explains.total_cmp(&a.explains));
     let plant = Plant::new(&corrected)?;
     let after = residuals(ctx.samples, &plant, &eng.measured, &before.valid, opts);
-    let regs = regressors(ctx.samples, &before.collective);
+    let regs = regressors(ctx.samples, &before.collective, rotor_radius(eng.nominal, &plant));
     let mut strict = opts.clone();
     strict.locate_floor = opts.unexplained_floor;
     let left = locate(ctx.samples, &after.residual, noise_model(before), &regs, &strict, opts.unexplained_excess);

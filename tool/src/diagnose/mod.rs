@@ -100,8 +100,14 @@ pub struct Options {
     pub noise_window_s: f64,
     /// At most this many rows enter the fits (valid rows are thinned evenly).
     pub max_fit_rows: usize,
-    /// Number of contiguous time folds of the cross-validation.
+    /// Number of contiguous time folds of the cross-validation (fewer on a short flight, see
+    /// `min_fold_s`).
     pub folds: usize,
+    /// Each fold spans at least this much recording time, s: a shorter flight gets fewer folds
+    /// (at least 2), and then every fold must improve.
+    pub min_fold_s: f64,
+    /// The shortest recording diagnosed, s (with at least [`MIN_ROWS`] rows).
+    pub min_duration_s: f64,
     /// Most effects in a combination.
     pub max_effects: usize,
     /// Candidates tried per forward-selection round before giving up.
@@ -147,6 +153,8 @@ impl Default for Options {
             noise_window_s: 0.2,
             max_fit_rows: 24_000,
             folds: 5,
+            min_fold_s: 1.0,
+            min_duration_s: 2.0,
             max_effects: 4,
             tries_per_round: 2,
             refine_iterations: 4,
@@ -339,6 +347,9 @@ pub struct Diagnosis {
     pub notes: Vec<String>,
 }
 
+/// The fewest rows a recording needs.
+pub const MIN_ROWS: usize = 100;
+
 /// Diagnoses a recording against a vehicle model.
 pub fn diagnose(
     rec: &Recording,
@@ -347,11 +358,12 @@ pub fn diagnose(
     progress: &mut dyn Progress,
 ) -> Result<Diagnosis, DiagnoseError> {
     progress.update(Stage::Prepare, 0.0);
-    if rec.len() < 200 || rec.duration() < 5.0 {
+    if rec.len() < MIN_ROWS || rec.duration() < opts.min_duration_s {
         return Err(DiagnoseError::TooShort(format!(
-            "{} rows over {:.1} s; the diagnosis needs at least 200 rows and 5 s",
+            "{} rows over {:.1} s; the diagnosis needs at least {MIN_ROWS} rows and {:.0} s",
             rec.len(),
-            rec.duration()
+            rec.duration(),
+            opts.min_duration_s
         )));
     }
     let samples = samples::Samples::new(rec, model.rotor_count(), opts)?;

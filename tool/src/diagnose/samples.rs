@@ -114,6 +114,22 @@ impl Samples {
         })
     }
 
+    /// The options with the cross-validation folds this recording supports: `opts.folds`, or
+    /// fewer (at least 2) so that each fold spans `opts.min_fold_s`; with fewer folds, the folds
+    /// allowed not to improve shrink in proportion (to none below 5 folds by default). The
+    /// second value is `true` when the folds were reduced.
+    pub fn fold_options(&self, opts: &Options) -> (Options, bool) {
+        let supported = (self.duration() / opts.min_fold_s.max(1e-9)).floor() as usize;
+        let folds = supported.clamp(2, opts.folds.max(2));
+        if folds >= opts.folds {
+            return (opts.clone(), false);
+        }
+        let mut short = opts.clone();
+        short.folds = folds;
+        short.folds_allowed_worse = opts.folds_allowed_worse * folds / opts.folds.max(1);
+        (short, true)
+    }
+
     /// Body-frame velocity at row `k`, m/s (zero without velocity).
     pub fn body_velocity(&self, k: usize) -> Vector3<f64> {
         match &self.vel {

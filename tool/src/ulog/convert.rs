@@ -75,6 +75,9 @@ pub struct ConvertOptions {
     /// periods of its topic apart; rows that would need a longer gap for a required channel are
     /// dropped, optional channels are left missing there.
     pub max_gap_factor: f64,
+    /// Keep only the rows where the vehicle is airborne (see [`airborne`]); every PX4 log starts
+    /// and ends on the ground, where the flight model does not hold.
+    pub airborne_only: bool,
 }
 
 impl Default for ConvertOptions {
@@ -86,6 +89,7 @@ impl Default for ConvertOptions {
             motors: MotorSource::Auto,
             rotors: None,
             max_gap_factor: 5.0,
+            airborne_only: false,
         }
     }
 }
@@ -219,6 +223,10 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
     if idle > 0 {
         notes.push(format!("{idle} rows have every motor at u_min (disarmed, stopped or idle on the ground)"));
     }
+    let mut t0 = t0;
+    if opts.airborne_only {
+        t0 += keep_airborne(data, &mut rec, t0, command_range, &mut notes)?;
+    }
     if let Some(why) = &data.incomplete {
         notes.push(format!("the log ends early ({why}); its valid part was used"));
     }
@@ -226,6 +234,37 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
         notes.push(format!("the logger reported {} dropouts, {:.0} ms in total", data.dropouts.0, data.dropouts.1));
     }
     Ok(Converted { recording: rec, command_range, t0_us: t0, notes })
+}
+
+/// Cuts `rec` to its airborne rows and re-zeroes its time; returns the shift of the first row, µs.
+fn keep_airborne(
+    data: &ULogData,
+    rec: &mut Recording,
+    t0_us: f64,
+    range: (f64, f64),
+    notes: &mut Vec<String>,
+) -> Result<f64, ULogError> {
+    let air = super::airborne::airborne(data, rec, t0_us, range);
+    let total = rec.duration();
+    let Some(first) = air.flags.iter().position(|&a| a) else {
+        return Err(ULogError::new(format!(
+            "the log never flew: {} says the vehicle is on the ground for all {total:.1} s",
+            air.source
+        )));
+    };
+    let shift = rec.t[first];
+    let f = &air.flags;
+    let kept: f64 = (1..rec.len()).filter(|&k| f[k] && f[k - 1]).map(|k| rec.t[k] - rec.t[k - 1]).sum();
+    super::airborne::retain_rows(rec, f);
+    rec.t.iter_mut().for_each(|t| *t -= shift);
+    notes.push(format!(
+        "airborne rows only ({}): kept {kept:.1} of {total:.1} s in {} segment(s), cut {:.1} s on the ground; \
+         t = 0 is the first airborne row",
+        air.source,
+        super::airborne::runs(f),
+        total - kept
+    ));
+    Ok(1e6 * shift)
 }
 
 fn time_note(topic: &Topic) -> String {

@@ -12,6 +12,7 @@
 //! (x, y, z) ↦ (x, −y, −z), maps both FRD → FLU and NED → NWU, and the attitude quaternion maps as
 //! (w, x, y, z) ↦ (w, x, −y, −z) (see [`frames`] and `docs/real-data.md`).
 
+pub mod airborne;
 mod convert;
 pub mod frames;
 mod params;

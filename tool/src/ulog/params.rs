@@ -116,13 +116,15 @@ pub fn nominal_model_with(params: &BTreeMap<String, f64>, opts: &NominalOptions)
             0.0
         }
     };
-    let hover = match opts.hover_thrust.or_else(|| p("MPC_THR_HOVER")).filter(|&h| h > 0.0 && h < 1.0) {
-        Some(h) => h,
-        None => {
-            assumed.push("hover thrust 0.5 (no MPC_THR_HOVER)".into());
-            0.5
-        }
+    let in_range = |h: &f64| *h > 0.0 && *h < 1.0;
+    let (hover, source) = match (opts.hover_thrust.filter(in_range), p("MPC_THR_HOVER").filter(in_range)) {
+        (Some(h), _) => (h, "the median of hover_thrust_estimate.hover_thrust (valid samples)"),
+        (None, Some(h)) => (h, "MPC_THR_HOVER (no valid hover_thrust_estimate)"),
+        (None, None) => (0.5, "an assumed 0.5 (no MPC_THR_HOVER, no valid hover_thrust_estimate)"),
     };
+    assumed.push(format!(
+        "thrust scale: hover thrust {hover:.3} (normalised) from {source}, so that N rotors at it carry the weight"
+    ));
     let mass = match opts.mass.filter(|&m| m.is_finite() && m > 0.0) {
         Some(m) => m,
         None => {
