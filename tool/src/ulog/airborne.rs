@@ -1,8 +1,7 @@
 //! Which rows of a PX4 log are airborne. Every PX4 log starts and ends on the ground, where the
 //! ground carries the weight and the flight model does not hold. The evidence, best first: the
-//! land detector (`vehicle_land_detected.landed`), else the arming state
-//! (`vehicle_status.arming_state`, armed and a motor above idle), else the rows themselves
-//! (every motor near idle and a still IMU is on the ground).
+//! land detector (`vehicle_land_detected`), else the arming state (`vehicle_status.arming_state`),
+//! and in any case the rows themselves (every motor near idle with a still IMU is on the ground).
 
 use super::ULogData;
 use crate::recording::Recording;
@@ -40,34 +39,35 @@ fn topic_field<'a>(data: &'a ULogData, topic: &str, field: &str) -> Option<(&'a 
 }
 
 /// Airborne rows of `rec`, whose row `k` was logged at `t0_us + 1e6 t[k]` µs of boot time;
-/// `range` is the command range (u_min, u_max).
+/// `range` is the command range (u_min, u_max). A row with every motor near idle and a still IMU
+/// is on the ground whatever the topics say.
 pub fn airborne(data: &ULogData, rec: &Recording, t0_us: f64, range: (f64, f64)) -> Airborne {
     let boot = |k: usize| t0_us + 1e6 * rec.t[k];
-    let n = rec.len();
     let idle = |k: usize| rec.u.iter().all(|c| c[k] <= range.0 + IDLE_SHARE * (range.1 - range.0));
-    if let Some((t, landed)) = topic_field(data, "vehicle_land_detected", "landed") {
-        // The detector clears `landed` as the throttle rises; `maybe_landed` and `ground_contact`
-        // (where logged) stay set while the ground still carries weight.
-        let contact: Vec<(&[f64], &[f64])> = ["maybe_landed", "ground_contact"]
-            .iter()
-            .filter_map(|f| topic_field(data, "vehicle_land_detected", f))
-            .collect();
-        let on_ground =
-            |k: usize| held(t, landed, boot(k)) != 0.0 || contact.iter().any(|(t, v)| held(t, v, boot(k)) != 0.0);
-        let flags = (0..n).map(|k| !on_ground(k)).collect();
-        return Airborne { flags, source: "vehicle_land_detected: landed, maybe_landed and ground_contact all clear" };
-    }
-    if let Some((t, state)) = topic_field(data, "vehicle_status", "arming_state") {
-        let flags = (0..n).map(|k| held(t, state, boot(k)) == ARMED && !idle(k)).collect();
-        return Airborne { flags, source: "vehicle_status.arming_state (armed, a motor above idle)" };
-    }
     let still = |k: usize| {
         let g = (0..3).map(|c| rec.gyro[c][k].powi(2)).sum::<f64>().sqrt();
         let a = (0..3).map(|c| rec.acc[c][k].powi(2)).sum::<f64>().sqrt();
         g < STILL_RATE && (a - GRAVITY).abs() < STILL_ACC
     };
-    let flags = (0..n).map(|k| !(idle(k) && still(k))).collect();
-    Airborne { flags, source: "the rows (every motor near idle with a still IMU is on the ground)" }
+    let (logged, source): (Box<dyn Fn(usize) -> bool>, &'static str) = if let Some((t, landed)) =
+        topic_field(data, "vehicle_land_detected", "landed")
+    {
+        // The detector clears `landed` as the throttle rises; `maybe_landed` and
+        // `ground_contact` (where logged) stay set while the ground still carries weight.
+        let contact: Vec<(&[f64], &[f64])> = ["maybe_landed", "ground_contact"]
+            .iter()
+            .filter_map(|f| topic_field(data, "vehicle_land_detected", f))
+            .collect();
+        let clear =
+            move |k: usize| held(t, landed, boot(k)) == 0.0 && contact.iter().all(|(t, v)| held(t, v, boot(k)) == 0.0);
+        (Box::new(clear), "vehicle_land_detected: landed, maybe_landed and ground_contact all clear")
+    } else if let Some((t, state)) = topic_field(data, "vehicle_status", "arming_state") {
+        (Box::new(move |k| held(t, state, boot(k)) == ARMED), "vehicle_status.arming_state (armed)")
+    } else {
+        (Box::new(|_| true), "the rows alone")
+    };
+    let flags = (0..rec.len()).map(|k| logged(k) && !(idle(k) && still(k))).collect();
+    Airborne { flags, source }
 }
 
 /// Keeps the rows where `keep` holds, in every column.

@@ -12,6 +12,7 @@ mod diagnose_honesty;
 mod diagnose_null;
 mod diagnose_real;
 mod diagnose_recovery;
+mod diagnose_short;
 mod diagnose_sim_catalogue;
 mod diagnose_sim_closed_loop;
 mod formats_csv;
