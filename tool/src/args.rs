@@ -64,6 +64,10 @@ pub struct Convert {
     /// Vehicle mass for the nominal model, kg (PX4 has no mass parameter).
     #[arg(long)]
     pub mass: Option<f64>,
+    /// Keep only the airborne rows (land detector, else arming state; every motor near idle with
+    /// a still IMU is on the ground); `rotormix diagnose` always does.
+    #[arg(long)]
+    pub airborne: bool,
 }
 
 impl From<Convert> for cli::convert::ConvertArgs {
@@ -79,6 +83,7 @@ impl From<Convert> for cli::convert::ConvertArgs {
             imu: a.imu,
             height: a.height,
             mass: a.mass,
+            airborne: a.airborne,
         }
     }
 }

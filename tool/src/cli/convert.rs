@@ -29,9 +29,8 @@ pub struct ConvertArgs {
     pub height: String,
     /// Vehicle mass for the nominal model, kg (PX4 has no mass parameter).
     pub mass: Option<f64>,
-    /// Keep only the airborne rows (land detector, else arming state, else running motors or a
-    /// moving IMU); `rotormix diagnose` always does.
-    #[arg(long)]
+    /// Keep only the airborne rows (land detector, else arming state; every motor near idle with
+    /// a still IMU is on the ground); `rotormix diagnose` always does.
     pub airborne: bool,
 }
 
