@@ -29,6 +29,9 @@ pub struct ConvertArgs {
     pub height: String,
     /// Vehicle mass for the nominal model, kg (PX4 has no mass parameter).
     pub mass: Option<f64>,
+    /// Keep only the airborne rows (land detector, else arming state; every motor near idle with
+    /// a still IMU is on the ground); `rotormix diagnose` always does.
+    pub airborne: bool,
 }
 
 /// The conversion options these arguments ask for.
@@ -66,6 +69,7 @@ pub fn options(args: &ConvertArgs) -> Result<ConvertOptions, String> {
         imu,
         motors,
         rotors: args.rotors,
+        airborne_only: args.airborne,
         ..ConvertOptions::default()
     })
 }
