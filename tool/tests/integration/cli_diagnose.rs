@@ -200,22 +200,33 @@ fn bad_inputs_fail_with_clear_messages() {
 
 #[test]
 fn a_px4_ulog_runs_against_its_nominal_model_and_says_what_it_assumed() {
-    let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/ulog/sample_log_small.ulg");
+    // A real (SITL) flight: take-off, flight, landing. The diagnosis keeps the airborne rows, runs
+    // against the nominal model from the log's parameters and says what it assumed.
+    let log = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/ulog/sample_px4_events.ulg");
     let dir = temp_dir("ulog");
     let json = dir.join("report.json");
     let before = std::fs::read(&log).unwrap();
     let o = rotormix(&[&log, &"--json", &json]);
     let (stdout, stderr) = text(&o);
     println!("{stdout}");
-    // A ground log: the verdict may be anything, but the diagnosis runs and says what it assumed.
     assert!(o.status.success(), "exit {:?}: {stderr}", o.status);
     assert!(stdout.contains("nominal model from the log's parameters; assumed:"), "no assumptions: {stdout}");
     assert!(stdout.contains("mass 1 kg"), "the assumed mass is not printed: {stdout}");
     assert!(stdout.contains("resampled on a uniform 250 Hz clock"), "the resampling is not said: {stdout}");
+    assert!(stdout.contains("airborne rows only"), "the ground cut is not said: {stdout}");
     assert!(stdout.contains("verdict: "));
     let r = Report::read(&json).unwrap();
     r.validate().unwrap();
-    assert_eq!(r.recording, "sample_log_small.ulg");
-    assert!(r.model.contains("sample_log_small.ulg"));
+    assert_eq!(r.recording, "sample_px4_events.ulg");
+    assert!(r.model.contains("sample_px4_events.ulg"));
     assert_eq!(std::fs::read(&log).unwrap(), before);
+
+    // A log armed on the ground (0.5 s with the land detector clear) is refused, and the output
+    // says how much of it was airborne.
+    let ground = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/ulog/sample_log_small.ulg");
+    let o = rotormix(&[&ground]);
+    let (stdout, stderr) = text(&o);
+    assert!(!o.status.success(), "a ground log was diagnosed: {stdout}");
+    assert!(stdout.contains("kept 0.5 of 6.2 s"), "the airborne share is not said: {stdout}");
+    assert!(stderr.contains("too short"), "unclear refusal: {stderr}");
 }
