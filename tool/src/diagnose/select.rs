@@ -7,7 +7,7 @@ use super::engine::{apply_step, delta_bounds, effects_of, Engine, Selected};
 use super::hypotheses::{aero, rotors, Context, Hypothesis};
 use super::lsq::{Bounds, FoldStats, CH};
 use super::Options;
-use crate::physics::effects::Window;
+use crate::physics::effects::{Effect, EffectKind, Window};
 
 /// A hypothesis linearised at its own best fit on the current residual: r_new ≈ r − offset − X δ.
 #[derive(Clone)]
@@ -88,7 +88,7 @@ pub struct Selection {
     /// Scores of every hypothesis in the first round (against the nominal model).
     pub screening: Vec<Score>,
     /// Pairs of hypotheses that explain the data about equally well: (kept, alternative).
-    pub confounded: Vec<(String, String)>,
+    pub confounded: Vec<(EffectKind, EffectKind)>,
 }
 
 impl Engine<'_> {
@@ -200,7 +200,7 @@ pub fn explain(
     for round in 0..opts.max_effects {
         let base_cv = eng.cv_state(&state);
         let mut pool: Vec<Candidate> =
-            cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.id == c.sel.hyp.id)).cloned().collect();
+            cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.kind == c.sel.hyp.kind)).cloned().collect();
         pool.extend(time_limited(eng, ctx, &state, &cands));
         let mut scored: Vec<(Score, Candidate, Cv)> = pool
             .into_iter()
@@ -249,7 +249,7 @@ fn surrogate_check(st: &LinState, c: &Candidate, cv: &Cv) -> Option<String> {
     if let Err(e) = (c.sel.hyp.check)(&theta) {
         return Some(e);
     }
-    c.sel.hyp.pinned(&theta, &physical_bounds(c.sel.hyp.id)).then(|| "pinned at a bound of the search".to_string())
+    c.sel.hyp.pinned(&theta).then(|| "pinned at a bound of the search".to_string())
 }
 
 fn mark(screening: &mut [Score], s: &Score) {
@@ -271,7 +271,7 @@ fn try_add(
     sel.push(c.sel.clone());
     // Start from the joint linear solution, with the Jacobian it was computed from.
     let mut sel = apply_step(&sel, &joint.full);
-    if c.sel.hyp.id == "rotor_fault" {
+    if c.sel.hyp.kind == EffectKind::RotorFault {
         sel = refine_onset(eng, sel);
     }
     let cols: Vec<Vec<f64>> = st.cols.iter().chain(&c.cols).cloned().collect();
@@ -316,7 +316,7 @@ fn without(sel: &[Selected], cols: &[Vec<f64>], drop: &[usize]) -> (Vec<Selected
 /// scanned onset, that explains the data best (the scan works on the thinned fit rows).
 fn refine_onset(eng: &Engine<'_>, mut sel: Vec<Selected>) -> Vec<Selected> {
     let Some(last) = sel.last() else { return sel };
-    let crate::physics::effects::Effect::RotorFault { rotor, onset, .. } = last.effect() else { return sel };
+    let Effect::RotorFault { rotor, onset, .. } = last.effect() else { return sel };
     let t = &eng.samples.t;
     let k = t.partition_point(|&x| x < onset);
     let stride = eng.design.rows.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(1);
@@ -352,31 +352,19 @@ fn acceptance(eng: &Engine<'_>, st: &LinState, score: &Score, opts: &Options) ->
     if score.delta_bic >= 0.0 {
         return Some("the information criterion does not improve".into());
     }
-    if score.folds_improved + opts.folds_allowed_worse < eng.design.folds && !time_limited_label(&score.label) {
+    let time_limited = st.sel.last().is_some_and(|s| s.hyp.windows.is_some());
+    if score.folds_improved + opts.folds_allowed_worse < eng.design.folds && !time_limited {
         return Some(format!("improves only {} of {} held-out folds", score.folds_improved, eng.design.folds));
     }
     for s in &st.sel {
         if let Err(e) = (s.hyp.check)(&s.theta) {
             return Some(format!("{}: {e}", s.hyp.label));
         }
-        if s.hyp.pinned(&s.theta, &physical_bounds(s.hyp.id)) {
+        if s.hyp.pinned(&s.theta) {
             return Some(format!("{}: pinned at a bound of the search", s.hyp.label));
         }
     }
     None
-}
-
-fn time_limited_label(label: &str) -> bool {
-    label.contains("windowed") || label.starts_with("rotor_fault")
-}
-
-/// Which parameters of an effect have physical (not search) bounds, so landing there is fine.
-fn physical_bounds(id: &str) -> Vec<bool> {
-    match id {
-        "rotor_drag" => vec![true; 3],
-        "body_drag" | "motor_delay" | "rotor_inertia" | "ground_effect" => vec![true],
-        _ => Vec::new(),
-    }
 }
 
 /// Alternatives that explained the data nearly as well as the accepted candidate but add
@@ -388,18 +376,18 @@ fn confounds(
     c: &Candidate,
     scored: &[(Score, Candidate, Cv)],
     opts: &Options,
-) -> Vec<(String, String)> {
+) -> Vec<(EffectKind, EffectKind)> {
     let after = eng.cv_state(next);
     let mut out = Vec::new();
     for (o, oc, _) in scored {
-        let same = oc.sel.hyp.id == c.sel.hyp.id || next.sel.iter().any(|x| x.hyp.id == oc.sel.hyp.id);
+        let same = oc.sel.hyp.kind == c.sel.hyp.kind || next.sel.iter().any(|x| x.hyp.kind == oc.sel.hyp.kind);
         if same || o.gain < opts.confound_ratio * s.gain || o.rejected.is_some() {
             continue;
         }
         let cv = eng.cv_with(next, oc);
         let extra = eng.score(&o.label, oc.sel.theta.len(), &after, &cv, opts);
         if extra.gain < extra.threshold {
-            out.push((c.sel.hyp.id.to_string(), oc.sel.hyp.id.to_string()));
+            out.push((c.sel.hyp.kind, oc.sel.hyp.kind));
         }
     }
     out
@@ -409,13 +397,17 @@ fn confounds(
 /// thrust) and an external force acting within windows.
 fn time_limited(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, cands: &[Candidate]) -> Vec<Candidate> {
     let mut out = Vec::new();
-    if let Some(fit) = cands.iter().find(|c| c.sel.hyp.id == "rotor_fitness") {
-        if !st.sel.iter().any(|s| s.hyp.id == "rotor_fault") {
+    let selected = |kind: EffectKind| st.sel.iter().any(|s| s.hyp.kind == kind);
+    if let Some(fit) = cands.iter().find(|c| c.sel.hyp.kind == EffectKind::RotorFitness) {
+        if !selected(EffectKind::RotorFault) {
             out.extend(fault_candidate(eng, ctx, st, fit));
         }
     }
-    if let Some(force) = cands.iter().find(|c| c.sel.hyp.label == "external_force") {
-        if !st.sel.iter().any(|s| s.hyp.id == "external_force") {
+    // The force acting throughout, whose windowed variant this is.
+    if let Some(force) =
+        cands.iter().find(|c| c.sel.hyp.kind == EffectKind::ExternalForce && c.sel.hyp.windows.is_none())
+    {
+        if !selected(EffectKind::ExternalForce) {
             out.extend(windowed_force(eng, ctx, st, force));
         }
     }
@@ -428,18 +420,27 @@ fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Can
     let margin = 0.05 * (t1 - t0);
     let mut best: Option<(f64, usize, usize)> = None;
     for (i, col) in fit.cols.iter().enumerate() {
-        let (mut sxr, mut sxx) = (0.0, 0.0);
-        for row in (0..d.len()).rev() {
+        let sums = |row: usize| {
+            let (mut xr, mut xx) = (0.0, 0.0);
             for c in 0..CH {
                 let w2 = d.weight[c] * d.weight[c] / d.tau[c];
                 let (x, r) = (col[row * CH + c], st.r[row * CH + c]);
                 if r.is_finite() {
-                    sxr += w2 * x * r;
-                    sxx += w2 * x * x;
+                    xr += w2 * x * r;
+                    xx += w2 * x * x;
                 }
             }
+            (xr, xx)
+        };
+        let (total_xr, total_xx) = (0..d.len()).map(sums).fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let (mut sxr, mut sxx) = (0.0, 0.0);
+        for row in (0..d.len()).rev() {
+            let (xr, xx) = sums(row);
+            sxr += xr;
+            sxx += xx;
             let t = ctx.samples.t[d.rows[row]];
-            if sxx > 0.0 && t > t0 + margin && t < t1 - margin && sxr < 0.0 {
+            let changed = shows_a_change((total_xr - sxr, total_xx - sxx), (sxr, sxx));
+            if sxx > 0.0 && t > t0 + margin && t < t1 - margin && sxr < 0.0 && changed {
                 let gain = sxr * sxr / sxx;
                 if best.is_none_or(|b| gain > b.0) {
                     best = Some((gain, i, row));
@@ -455,6 +456,21 @@ fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Can
         .map(|k| if ctx.samples.t[d.rows[k / CH]] >= onset { g0 * fit.cols[i][k] } else { 0.0 })
         .collect()];
     Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
+}
+
+/// Whether one rotor's fitness column shows a change at an onset, from the weighted normal
+/// equations (Σ x r, Σ x x) of the rows before and after it: a fault needs evidence of a change,
+/// not only of a loss. The rows before the onset must resolve the loss found after it (its
+/// estimate's standard error at most a third of the loss), must be closer to the nominal model
+/// than to that loss, and the change must stand out from both estimates' errors (3σ). A rotor that
+/// is weak from the start fails the second test at every onset: that is a fitness, not a fault.
+fn shows_a_change(before: (f64, f64), after: (f64, f64)) -> bool {
+    if before.1 <= 0.0 || after.1 <= 0.0 {
+        return false;
+    }
+    let (b0, b1) = (before.0 / before.1, after.0 / after.1);
+    let (s0, s1) = (before.1.sqrt().recip(), after.1.sqrt().recip());
+    s0 <= b1.abs() / 3.0 && b0.abs() < 0.5 * b1.abs() && (b1 - b0).abs() >= 3.0 * s0.hypot(s1)
 }
 
 fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Candidate) -> Option<Candidate> {

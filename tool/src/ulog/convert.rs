@@ -3,6 +3,7 @@
 use super::frames::{frd_to_flu, nlerp, px4_attitude_to_spec};
 use super::{Topic, ULogData, ULogError};
 use crate::recording::Recording;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// The clock the recording is sampled on.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,6 +76,9 @@ pub struct ConvertOptions {
     /// periods of its topic apart; rows that would need a longer gap for a required channel are
     /// dropped, optional channels are left missing there.
     pub max_gap_factor: f64,
+    /// Keep only the rows where the vehicle is airborne (see [`airborne`]); every PX4 log starts
+    /// and ends on the ground, where the flight model does not hold.
+    pub airborne_only: bool,
 }
 
 impl Default for ConvertOptions {
@@ -86,6 +90,7 @@ impl Default for ConvertOptions {
             motors: MotorSource::Auto,
             rotors: None,
             max_gap_factor: 5.0,
+            airborne_only: false,
         }
     }
 }
@@ -122,9 +127,9 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
     let qs: Vec<&[f64]> = (0..4).map(|i| att.require(&format!("q[{i}]"))).collect::<Result<_, _>>()?;
     let mut qcols: Vec<Vec<f64>> = (0..4).map(|_| Vec::with_capacity(t_att.len())).collect();
     for (((&w, &x), &y), &z) in qs[0].iter().zip(qs[1]).zip(qs[2]).zip(qs[3]) {
-        let q = px4_attitude_to_spec([w, x, y, z]).unwrap_or([f64::NAN; 4]);
-        for (c, col) in qcols.iter_mut().enumerate() {
-            col.push(q[c]);
+        let q = px4_attitude_to_spec(&Quaternion::new(w, x, y, z)).map_or([f64::NAN; 4], |q| [q.w, q.i, q.j, q.k]);
+        for (col, c) in qcols.iter_mut().zip(q) {
+            col.push(c);
         }
     }
     let q = Series::new("vehicle_attitude.q", t_att, qcols, Interp::Quaternion, gap)?;
@@ -219,6 +224,10 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
     if idle > 0 {
         notes.push(format!("{idle} rows have every motor at u_min (disarmed, stopped or idle on the ground)"));
     }
+    let mut t0 = t0;
+    if opts.airborne_only {
+        t0 += keep_airborne(data, &mut rec, t0, command_range, &mut notes)?;
+    }
     if let Some(why) = &data.incomplete {
         notes.push(format!("the log ends early ({why}); its valid part was used"));
     }
@@ -226,6 +235,37 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
         notes.push(format!("the logger reported {} dropouts, {:.0} ms in total", data.dropouts.0, data.dropouts.1));
     }
     Ok(Converted { recording: rec, command_range, t0_us: t0, notes })
+}
+
+/// Cuts `rec` to its airborne rows and re-zeroes its time; returns the shift of the first row, µs.
+fn keep_airborne(
+    data: &ULogData,
+    rec: &mut Recording,
+    t0_us: f64,
+    range: (f64, f64),
+    notes: &mut Vec<String>,
+) -> Result<f64, ULogError> {
+    let air = super::airborne::airborne(data, rec, t0_us, range);
+    let total = rec.duration();
+    let Some(first) = air.flags.iter().position(|&a| a) else {
+        return Err(ULogError::new(format!(
+            "the log never flew: {} says the vehicle is on the ground for all {total:.1} s",
+            air.source
+        )));
+    };
+    let shift = rec.t[first];
+    let f = &air.flags;
+    let kept: f64 = (1..rec.len()).filter(|&k| f[k] && f[k - 1]).map(|k| rec.t[k] - rec.t[k - 1]).sum();
+    super::airborne::retain_rows(rec, f);
+    rec.t.iter_mut().for_each(|t| *t -= shift);
+    notes.push(format!(
+        "airborne rows only ({}): kept {kept:.1} of {total:.1} s in {} segment(s), cut {:.1} s on the ground; \
+         t = 0 is the first airborne row",
+        air.source,
+        super::airborne::runs(f),
+        total - kept
+    ));
+    Ok(1e6 * shift)
 }
 
 fn time_note(topic: &Topic) -> String {
@@ -294,9 +334,16 @@ impl Series {
             }
             Interp::Quaternion => {
                 let s = (t - self.t[a]) / (self.t[i] - self.t[a]);
-                let q0 = [self.v[0][a], self.v[1][a], self.v[2][a], self.v[3][a]];
-                let q1 = [self.v[0][i], self.v[1][i], self.v[2][i], self.v[3][i]];
-                Some(nlerp(q0, q1, s).to_vec())
+                let at = |k: usize| {
+                    UnitQuaternion::new_unchecked(Quaternion::new(
+                        self.v[0][k],
+                        self.v[1][k],
+                        self.v[2][k],
+                        self.v[3][k],
+                    ))
+                };
+                let q = nlerp(&at(a), &at(i), s);
+                Some(vec![q.w, q.i, q.j, q.k])
             }
         }
     }
@@ -463,7 +510,7 @@ fn flip(mut cols: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
             *x = -*x;
         }
     }
-    debug_assert_eq!(frd_to_flu([1.0, 1.0, 1.0]), [1.0, -1.0, -1.0]);
+    debug_assert_eq!(frd_to_flu(&Vector3::repeat(1.0)), Vector3::new(1.0, -1.0, -1.0));
     cols
 }
 

@@ -3,10 +3,10 @@
 use super::diagnose_support;
 use diagnose_support::*;
 use rotormix_tool::diagnose::Verdict;
-use rotormix_tool::physics::effects::Effect;
+use rotormix_tool::physics::effects::{Effect, EffectKind};
 
-fn confounded(d: &rotormix_tool::diagnose::Diagnosis, a: &str, b: &str) -> bool {
-    d.confounded.iter().any(|c| c.effects.iter().any(|e| e == a) && c.effects.iter().any(|e| e == b))
+fn confounded(d: &rotormix_tool::diagnose::Diagnosis, a: EffectKind, b: EffectKind) -> bool {
+    d.confounded.iter().any(|c| c.effects.contains(&a) && c.effects.contains(&b))
 }
 
 #[test]
@@ -15,7 +15,12 @@ fn mass_and_thrust_scale_are_confounded_in_a_still_hover() {
     f.plan = Plan::Hover;
     let d = run_flight(&[Effect::Mass { mass: 0.55 }], &f);
     assert_eq!(d.verdict, Verdict::Mismatch);
-    assert!(confounded(&d, "mass", "thrust_curve") || confounded(&d, "mass", "rotor_fitness"), "{:?}", d.confounded);
+    assert!(
+        confounded(&d, EffectKind::Mass, EffectKind::ThrustCurve)
+            || confounded(&d, EffectKind::Mass, EffectKind::RotorFitness),
+        "{:?}",
+        d.confounded
+    );
     assert!(d.confounded.iter().all(|c| !c.summary.is_empty()));
 }
 
@@ -25,7 +30,7 @@ fn rotor_drag_and_wind_are_confounded_on_one_straight_leg() {
     f.plan = Plan::StraightLeg;
     let d = run_flight(&[Effect::RotorDrag { dx: 0.4, dy: 0.4, dz: 0.0 }], &f);
     assert_eq!(d.verdict, Verdict::Mismatch);
-    assert!(confounded(&d, "rotor_drag", "external_force"), "{:?}", d.confounded);
+    assert!(confounded(&d, EffectKind::RotorDrag, EffectKind::ExternalForce), "{:?}", d.confounded);
 }
 
 fn with_torque_disturbance(noise: Noise, seed: u64) -> rotormix_tool::diagnose::Diagnosis {
@@ -84,4 +89,34 @@ fn three_effects_at_once_are_all_recovered() {
     let b = array(finding(&d, "acc_bias").expect("acc_bias"), "bias");
     assert!((b[0] - 0.15).abs() < 0.03 && (b[1] + 0.1).abs() < 0.03);
     assert_eq!(d.findings.len(), 3, "{:?}", d.findings);
+}
+
+/// A change shared by all rotors: every finding is a thrust-scale or mass finding, none a rotor.
+fn scale_not_rotor(d: &rotormix_tool::diagnose::Diagnosis) {
+    use EffectKind::*;
+    assert_eq!(d.verdict, Verdict::Mismatch);
+    let kinds: Vec<EffectKind> = d.findings.iter().map(|f| f.effect.kind()).collect();
+    assert!(kinds.iter().any(|k| [Mass, ThrustCurve, BatterySag].contains(k)), "{kinds:?}");
+    assert!(!kinds.contains(&RotorFitness) && !kinds.contains(&RotorFault), "{kinds:?}");
+}
+
+#[test]
+fn a_payload_is_mass_or_thrust_scale_never_a_weak_rotor() {
+    let d = run(&[Effect::Mass { mass: 1.2 * 0.503 }], CLEAN, 33);
+    scale_not_rotor(&d);
+}
+
+#[test]
+fn a_uniform_thrust_loss_is_a_scale_finding_not_rotor_fitness() {
+    let d = run(&[Effect::RotorFitness { fitness: vec![0.85; 4] }], CLEAN, 34);
+    scale_not_rotor(&d);
+}
+
+#[test]
+fn a_constant_imbalance_is_a_fitness_not_a_fault() {
+    for (noise, seed) in [(CLEAN, 35), (VIBRATING, 36)] {
+        let d = run(&[Effect::RotorFitness { fitness: vec![1.0, 1.0, 1.0, 0.88] }], noise, seed);
+        let kinds: Vec<EffectKind> = d.findings.iter().map(|f| f.effect.kind()).collect();
+        assert_eq!(kinds, [EffectKind::RotorFitness], "{:?}", d.findings);
+    }
 }
