@@ -35,6 +35,48 @@ impl<T: Real> MotorTimeConstants<T> {
     pub fn mean(&self) -> T {
         (self.alpha_up + self.alpha_down) * T::lit(0.5)
     }
+
+    /// The time constant of eq. (7) for a thrust `f` moving towards `f_des` (N): α_up while it
+    /// rises (f_des ≥ f), else α_down, s.
+    #[inline(always)]
+    pub fn alpha(&self, f: T, f_des: T) -> T {
+        if f_des >= f {
+            self.alpha_up
+        } else {
+            self.alpha_down
+        }
+    }
+
+    /// The thrust rate ḟ = (f_des − f) / α of eq. (7), N/s.
+    #[inline(always)]
+    pub fn thrust_rate(&self, f: T, f_des: T) -> T {
+        (f_des - f) / self.alpha(f, f_des)
+    }
+
+    /// Eq. (7) solved over a command held for `dt` s ([`LagDecay::relax`]).
+    #[inline(always)]
+    pub fn decay(&self, dt: T) -> LagDecay<T> {
+        LagDecay { up: (-dt / self.alpha_up).exp(), down: (-dt / self.alpha_down).exp() }
+    }
+}
+
+/// The exact solution of eq. (7) over one interval of `dt` s with the desired thrust held: the decay
+/// factors e^{−dt/α_up} and e^{−dt/α_down} ([`MotorTimeConstants::decay`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LagDecay<T> {
+    up: T,
+    down: T,
+}
+
+impl<T: Real> LagDecay<T> {
+    /// The thrust after the interval, N: f_des + (f − f_des) e^{−dt/α}, with α = α_up if
+    /// f_des ≥ f else α_down (exact: within the interval f approaches f_des monotonically, so α
+    /// does not switch).
+    #[inline(always)]
+    pub fn relax(&self, f: T, f_des: T) -> T {
+        let decay = if f_des >= f { self.up } else { self.down };
+        f_des + (f - f_des) * decay
+    }
 }
 
 /// Checks a diagonal inertia: every entry > 0 and the rigid-body triangle inequality
@@ -57,8 +99,7 @@ pub fn validate_inertia<T: Real>(inertia: &Vector3<T>) -> Result<(), Error> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TorqueEstimator<T> {
     thrusts: [T; ROTORS],
-    decay_up: T,
-    decay_down: T,
+    decay: LagDecay<T>,
 }
 
 impl<T: Real> TorqueEstimator<T> {
@@ -69,11 +110,7 @@ impl<T: Real> TorqueEstimator<T> {
         if ts <= T::zero() {
             return Err(Error::InvalidSampleTime);
         }
-        Ok(Self {
-            thrusts: initial,
-            decay_up: (-ts / motor.alpha_up).exp(),
-            decay_down: (-ts / motor.alpha_down).exp(),
-        })
+        Ok(Self { thrusts: initial, decay: motor.decay(ts) })
     }
 
     /// Restarts the estimate from the given thrusts (N).
@@ -86,14 +123,12 @@ impl<T: Real> TorqueEstimator<T> {
         &self.thrusts
     }
 
-    /// Advances the estimate by one sample time with the thrusts commanded for it (N):
-    /// f̂ ← f_des + (f̂ − f_des) e^{−ts/α}, with α = α_up if f_des ≥ f̂ else α_down (eq. 7, exact for
-    /// a held command while the direction does not change).
+    /// Advances the estimate by one sample time with the thrusts commanded for it (N), by the
+    /// exact step of eq. (7) ([`LagDecay::relax`]).
     #[inline(always)]
     pub fn step(&mut self, commanded: &[T; ROTORS]) {
         for (f, &c) in self.thrusts.iter_mut().zip(commanded.iter()) {
-            let decay = if c >= *f { self.decay_up } else { self.decay_down };
-            *f = c + (*f - c) * decay;
+            *f = self.decay.relax(*f, c);
         }
     }
 
@@ -259,6 +294,20 @@ mod tests {
             e.step(&[1.0; 4]);
         }
         assert_relative_eq!(e.thrusts()[1], 1.0 - (-1.0_f64).exp(), epsilon = 1e-9);
+    }
+
+    #[test]
+    fn exact_lag_step_solves_the_thrust_rate_of_eq_7() {
+        let m = motor();
+        for (f0, f_des) in [(1.0, 2.0), (2.0, 0.5)] {
+            let mut f = f0;
+            for _ in 0..20_000 {
+                f += 1e-6 * m.thrust_rate(f, f_des);
+            }
+            assert_relative_eq!(f, m.decay(0.02).relax(f0, f_des), epsilon = 1e-4);
+        }
+        assert_eq!(m.alpha(1.0, 1.0), 0.011);
+        assert_eq!(m.alpha(1.0, 0.9), 0.027);
     }
 
     #[test]
