@@ -4,7 +4,7 @@
 //! ```text
 //! cargo run --release --example diagnose_timing [-- MINUTES]
 //! ```
-#[path = "../tests/integration/diagnose_support/mod.rs"]
+#[path = "../tests/integration/flight_support/mod.rs"]
 mod support;
 
 use rotormix_tool::diagnose::{diagnose, Options, Stage};
@@ -37,9 +37,9 @@ fn main() {
 
 #[allow(dead_code)]
 fn time_predict(rec: &rotormix_tool::recording::Recording) {
-    use rotormix_tool::diagnose::predict::{predict, Plant};
+    use rotormix_tool::diagnose::predict::predict;
     let s = rotormix_tool::diagnose::samples::Samples::new(rec, 4, &Options::default()).unwrap();
-    let p = Plant::new(&support::nominal()).unwrap();
+    let p = rotormix_tool::physics::plant::Plant::new(&support::nominal()).unwrap();
     let t = Instant::now();
     for _ in 0..5 {
         std::hint::black_box(predict(&p, &s));

@@ -6,23 +6,24 @@ use super::engine::{effects_of, Engine, Selected};
 use super::hypotheses::{catalogue, flatten, gyro_bias, Context};
 use super::locate::{locate, regressors, Located};
 use super::lsq::{FoldStats, CH};
-use super::predict::Plant;
 use super::residuals::{design, measured, residuals, valid_rows, Residuals};
 use super::samples::Samples;
 use super::select::{explain, LinState, Selection};
 use super::*;
 use crate::physics::effects::ParamValue;
+use crate::physics::plant::Plant;
 use nalgebra::DMatrix;
 use std::cell::Cell;
 
-/// [`diagnose`] on an already prepared recording.
+/// [`diagnose`] on an already prepared recording, without the re-simulation (which needs the
+/// recording itself).
 pub fn diagnose_samples(
     s: &Samples,
     model: &VehicleModel,
     opts: &Options,
     progress: &mut dyn Progress,
 ) -> Result<Diagnosis, DiagnoseError> {
-    let nominal_plant = Plant::new(model)?;
+    let nominal_plant = Plant::new(model).map_err(DiagnoseError::InvalidModel)?;
     let meas = measured(s);
     let valid = valid_rows(s, &nominal_plant, opts);
     if valid.iter().filter(|&&v| v).count() < 100 {
@@ -66,8 +67,6 @@ pub fn diagnose_samples(
     out.notes.extend(notes);
     out.notes.push(format!("{} model evaluations over {} fit rows", eng.predictions.get(), eng.design.len()));
     progress.update(Stage::Conclude, 1.0);
-    out.resim = resim::resimulate(s, model, &out.corrected, opts.resim_window_s, opts.resim_windows).ok();
-    progress.update(Stage::Resimulate, 1.0);
     Ok(out)
 }
 
@@ -76,7 +75,7 @@ fn noise_model(r: &Residuals) -> super::locate::NoiseModel<'_> {
 }
 
 fn arm_length(p: &Plant) -> f64 {
-    p.positions.iter().map(|[x, y]| x.hypot(*y)).fold(0.0, f64::max)
+    p.vehicle().positions().iter().map(|[x, y]| x.hypot(*y)).fold(0.0, f64::max)
 }
 
 fn conclude(
@@ -99,7 +98,7 @@ fn conclude(
         findings.push(f);
     }
     findings.sort_by(|a, b| b.explains.total_cmp(&a.explains));
-    let plant = Plant::new(&corrected)?;
+    let plant = Plant::new(&corrected).map_err(DiagnoseError::InvalidModel)?;
     let after = residuals(ctx.samples, &plant, &eng.measured, &before.valid, opts);
     let regs = regressors(ctx.samples, &before.collective);
     let mut strict = opts.clone();
@@ -321,7 +320,7 @@ fn confound(kept: &str, other: &str) -> Confounded {
 
 /// All hypotheses of a recording (for tools that list them).
 pub fn hypothesis_labels(s: &Samples, model: &VehicleModel) -> Result<Vec<String>, DiagnoseError> {
-    let plant = Plant::new(model)?;
+    let plant = Plant::new(model).map_err(DiagnoseError::InvalidModel)?;
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&plant));
     Ok(catalogue(&ctx).0.into_iter().map(|h| h.label).collect())

@@ -4,10 +4,11 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::{predict_with, Plant};
+use super::predict::predict_with;
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
+use crate::physics::plant::Plant;
 use std::cell::Cell;
 
 /// Everything a fit needs: the prepared recording, the measured channels, the fit design.

@@ -356,5 +356,8 @@ pub fn diagnose(
     }
     let samples = samples::Samples::new(rec, model.rotor_count(), opts)?;
     progress.update(Stage::Prepare, 1.0);
-    diagnose_samples(&samples, model, opts, progress)
+    let mut out = diagnose_samples(&samples, model, opts, progress)?;
+    out.resim = Resimulation::run(rec, &samples, model, &out.corrected, opts.resim_window_s, opts.resim_windows).ok();
+    progress.update(Stage::Resimulate, 1.0);
+    Ok(out)
 }

@@ -5,9 +5,8 @@
 //!    model (after), thin raw traces under a 0.3 s moving average, located windows shaded;
 //! 2. [`finding`]: for one finding, the residual against the effect's own regressor (e.g. `acc_x`
 //!    against body velocity x), before and after, as a thinned scatter with binned means;
-//! 3. [`resimulation`]: open-loop re-simulation (the simulator's plant, [`crate::sim::resimulate`])
-//!    over a few short windows with the nominal and the corrected model against the recorded
-//!    states.
+//! 3. [`resimulation`]: the diagnosis' open-loop re-simulation ([`crate::sim::resimulate`]) over a
+//!    few of its windows with the nominal and the corrected model against the recorded states.
 //!
 //! Long series are reduced before drawing (min/max envelopes, even thinning) so that a 10-minute
 //! recording still gives SVGs of a few hundred kB.
@@ -15,7 +14,7 @@
 use super::{Channel, Diagnosis};
 use crate::model::VehicleModel;
 use crate::recording::Recording;
-use crate::sim::{resimulate, ResimOptions};
+use crate::sim::{resimulate, ResimOptions, Resimulated};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::error::Error;
@@ -306,8 +305,7 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
     if cols.is_empty() {
         return Ok(None);
     }
-    type Quantity<'q> =
-        (String, Box<dyn Fn(&crate::sim::Prediction, usize) -> f64 + 'q>, Box<dyn Fn(usize) -> f64 + 'q>);
+    type Quantity<'q> = (String, Box<dyn Fn(&Resimulated, usize) -> f64 + 'q>, Box<dyn Fn(usize) -> f64 + 'q>);
     let deg = 180.0 / std::f64::consts::PI;
     let mut rows: Vec<Quantity<'_>> = Vec::new();
     for i in 0..3 {
@@ -316,14 +314,14 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
             let vel = rec.vel.as_ref().expect("checked");
             rows.push((
                 format!("v_{axis} [m/s]"),
-                Box::new(move |p: &crate::sim::Prediction, j: usize| p.velocity[j][i]),
+                Box::new(move |p: &Resimulated, j: usize| p.velocity[j][i]),
                 Box::new(move |k: usize| vel[i][k]),
             ));
         } else {
             let q = &rec.q;
             rows.push((
                 format!("{} [°]", ["roll", "pitch", "yaw"][i]),
-                Box::new(move |p: &crate::sim::Prediction, j: usize| euler(&p.attitude[j])[i] * deg),
+                Box::new(move |p: &Resimulated, j: usize| euler(&p.attitude[j])[i] * deg),
                 Box::new(move |k: usize| {
                     let u = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
                         q[0][k], q[1][k], q[2][k], q[3][k],
@@ -338,7 +336,7 @@ pub fn resimulation(d: &Diagnosis, rec: &Recording, nominal: &VehicleModel) -> R
         let gyro = &rec.gyro;
         rows.push((
             format!("ω_{axis} [rad/s]"),
-            Box::new(move |p: &crate::sim::Prediction, j: usize| p.gyro[j][i]),
+            Box::new(move |p: &Resimulated, j: usize| p.gyro[j][i]),
             Box::new(move |k: usize| gyro[i][k]),
         ));
     }

@@ -2,10 +2,11 @@
 //! noise floors, and the fit design (rows, folds, weights) built from them.
 
 use super::lsq::{Design, CH};
-use super::predict::{predict, Plant, Prediction};
+use super::predict::{predict, Prediction};
 use super::samples::Samples;
 use super::signal::{correlation_time, moving_average, power_correlation_time, robust_sd};
 use super::Options;
+use crate::physics::plant::Plant;
 
 /// Residuals of one model along a recording.
 #[derive(Clone, Debug)]
@@ -41,7 +42,8 @@ pub fn measured(s: &Samples) -> [Vec<f64>; CH] {
 pub fn valid_rows(s: &Samples, plant: &Plant, opts: &Options) -> Vec<bool> {
     let mut v = vec![false; s.len()];
     let half = opts.derivative_half_window_s;
-    let settle = 3.0 * plant.alpha[0].max(plant.alpha[1]) + plant.delay + half + opts.settle_extra_s;
+    let motor = plant.vehicle().motor();
+    let settle = 3.0 * motor.alpha_up.max(motor.alpha_down) + plant.delay() + half + opts.settle_extra_s;
     for seg in &s.segments {
         let (t0, t1) = (s.t[seg.start], s.t[seg.end - 1]);
         for (k, v) in v.iter_mut().enumerate().take(seg.end).skip(seg.start) {

@@ -1,17 +1,14 @@
-//! Show the fit improve in the states: open-loop re-simulation over short windows, re-initialised
-//! from the recording at each window start (attitude, body rates, velocity, height) and driven by
-//! the recorded commands through the model's motor dynamics, with the nominal and the corrected
-//! model. RK4 at the recorded time steps, using the same plant evaluation as the residuals.
-//!
-//! (The simulator's own plant can replace this integrator later: it needs only a model, the
-//! recorded commands and an initial state; see `docs/diagnosis.md`.)
+//! Show the fit improve in the states: open-loop re-simulation over short windows with the nominal
+//! and the corrected model ([`crate::sim::resimulate`], the simulated vehicle started from the
+//! recorded state at each window start and driven by the recorded commands), scored by the RMS
+//! error of the re-simulated attitude, body rates and velocity against the recorded ones. The HTML
+//! report plots some of the same windows with the same re-simulation.
 
-use super::predict::{lag_run, Plant, PlantState};
 use super::samples::Samples;
 use super::DiagnoseError;
 use crate::model::VehicleModel;
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use rotormix::GRAVITY;
+use crate::recording::Recording;
+use crate::sim::{resimulate, ResimOptions, Resimulated, SimError};
 
 /// State errors of one window: RMS over the window of the attitude error (rad), body-rate error
 /// (rad/s) and velocity error (m/s, NaN without recorded velocity).
@@ -67,46 +64,54 @@ impl Resimulation {
     }
 }
 
-#[derive(Clone, Copy)]
-struct State {
-    q: Quaternion<f64>,
-    w: Vector3<f64>,
-    v: Vector3<f64>,
-    z: f64,
-}
-
-impl State {
-    fn add(&self, d: &State, h: f64) -> State {
-        State { q: self.q + d.q * h, w: self.w + d.w * h, v: self.v + d.v * h, z: self.z + d.z * h }
+impl Resimulation {
+    /// Re-simulates up to `max_windows` windows of `window_s` s spread over the recording `rec`
+    /// (prepared as `s`) with both models.
+    pub fn run(
+        rec: &Recording,
+        s: &Samples,
+        nominal: &VehicleModel,
+        corrected: &VehicleModel,
+        window_s: f64,
+        max_windows: usize,
+    ) -> Result<Resimulation, DiagnoseError> {
+        let errors = |m: &VehicleModel, a: usize, b: usize| -> Result<StateErrors, DiagnoseError> {
+            let p = resimulate(m, rec, a..b + 1, &ResimOptions::default()).map_err(|e| match e {
+                SimError::Model(e) => DiagnoseError::InvalidModel(e),
+                SimError::Recording(r) => DiagnoseError::InvalidRecording(r),
+            })?;
+            Ok(state_errors(s, &p, a))
+        };
+        let windows = window_starts(s, window_s, max_windows)
+            .into_iter()
+            .map(|(a, b)| {
+                Ok(ResimWindow {
+                    window: [s.t[a], s.t[b]],
+                    nominal: errors(nominal, a, b)?,
+                    corrected: errors(corrected, a, b)?,
+                })
+            })
+            .collect::<Result<Vec<_>, DiagnoseError>>()?;
+        let med = |f: &dyn Fn(&ResimWindow) -> StateErrors| StateErrors {
+            attitude: median(windows.iter().map(|w| f(w).attitude)),
+            rate: median(windows.iter().map(|w| f(w).rate)),
+            velocity: median(windows.iter().map(|w| f(w).velocity)),
+        };
+        Ok(Resimulation { window_s, nominal: med(&|w| w.nominal), corrected: med(&|w| w.corrected), windows })
     }
 }
 
-/// Re-simulates up to `max_windows` windows of `window_s` s spread over the recording.
-pub fn resimulate(
-    s: &Samples,
-    nominal: &VehicleModel,
-    corrected: &VehicleModel,
-    window_s: f64,
-    max_windows: usize,
-) -> Result<Resimulation, DiagnoseError> {
-    let pn = Plant::new(nominal)?;
-    let pc = Plant::new(corrected)?;
-    let (ln, lc) = (lag_run(&pn, s), lag_run(&pc, s));
-    let starts = window_starts(s, window_s, max_windows);
-    let windows: Vec<ResimWindow> = starts
-        .iter()
-        .map(|&(a, b)| ResimWindow {
-            window: [s.t[a], s.t[b]],
-            nominal: run(s, &pn, &ln, a, b),
-            corrected: run(s, &pc, &lc, a, b),
-        })
-        .collect();
-    let med = |f: &dyn Fn(&ResimWindow) -> StateErrors| StateErrors {
-        attitude: median(windows.iter().map(|w| f(w).attitude)),
-        rate: median(windows.iter().map(|w| f(w).rate)),
-        velocity: median(windows.iter().map(|w| f(w).velocity)),
-    };
-    Ok(Resimulation { window_s, nominal: med(&|w| w.nominal), corrected: med(&|w| w.corrected), windows })
+/// RMS errors of a window re-simulated from row `a` against the recorded rows after it.
+fn state_errors(s: &Samples, p: &Resimulated, a: usize) -> StateErrors {
+    let (mut ea, mut er, mut ev) = (0.0, 0.0, 0.0);
+    for j in 1..p.t.len() {
+        let k = a + j;
+        ea += (p.attitude[j].inverse() * s.q[k]).angle().powi(2);
+        er += (p.gyro[j] - s.gyro[k]).norm_squared();
+        ev += s.vel.as_ref().map_or(f64::NAN, |v| (p.velocity[j] - v[k]).norm_squared());
+    }
+    let n = (p.t.len() - 1).max(1) as f64;
+    StateErrors { attitude: (ea / n).sqrt(), rate: (er / n).sqrt(), velocity: (ev / n).sqrt() }
 }
 
 fn median(x: impl Iterator<Item = f64>) -> f64 {
@@ -136,62 +141,4 @@ fn window_starts(s: &Samples, window_s: f64, max: usize) -> Vec<(usize, usize)> 
     }
     let step = (all.len() as f64 / max.max(1) as f64).max(1.0);
     (0..all.len().min(max)).map(|i| all[(i as f64 * step) as usize]).collect()
-}
-
-/// Integrates one window and returns its RMS state errors.
-fn run(s: &Samples, p: &Plant, lag: &(Vec<f64>, Vec<f64>), a: usize, b: usize) -> StateErrors {
-    let nr = p.rotors();
-    let mut x = State {
-        q: *s.q[a].quaternion(),
-        w: s.gyro[a] - p.gyro_offset,
-        v: s.vel.as_ref().map_or(Vector3::zeros(), |v| v[a]),
-        z: s.height.as_ref().map_or(f64::INFINITY, |h| h[a]),
-    };
-    let mut scratch = Vec::new();
-    let (mut ea, mut er, mut ev) = (0.0, 0.0, 0.0);
-    for k in a..b {
-        let h = s.t[k + 1] - s.t[k];
-        let thr = |j: usize| &lag.0[j * nr..(j + 1) * nr];
-        let mid = &lag.1[k * nr..(k + 1) * nr];
-        let f = |x: &State, t: f64, phi: &[f64], row: usize, scratch: &mut Vec<f64>| {
-            derivative(s, p, x, t, phi, row, scratch)
-        };
-        let k1 = f(&x, s.t[k], thr(k), k, &mut scratch);
-        let k2 = f(&x.add(&k1, 0.5 * h), s.t[k] + 0.5 * h, mid, k, &mut scratch);
-        let k3 = f(&x.add(&k2, 0.5 * h), s.t[k] + 0.5 * h, mid, k, &mut scratch);
-        let k4 = f(&x.add(&k3, h), s.t[k + 1], thr(k + 1), k + 1, &mut scratch);
-        let sum = k1.add(&k2, 2.0).add(&k3, 2.0).add(&k4, 1.0);
-        x = x.add(&sum, h / 6.0);
-        x.q = x.q.normalize();
-        let rec = s.q[k + 1];
-        ea += (UnitQuaternion::from_quaternion(x.q).inverse() * rec).angle().powi(2);
-        er += (x.w + p.gyro_offset - s.gyro[k + 1]).norm_squared();
-        ev += s.vel.as_ref().map_or(f64::NAN, |v| (x.v - v[k + 1]).norm_squared());
-    }
-    let n = (b - a).max(1) as f64;
-    StateErrors { attitude: (ea / n).sqrt(), rate: (er / n).sqrt(), velocity: (ev / n).sqrt() }
-}
-
-fn derivative(s: &Samples, p: &Plant, x: &State, t: f64, phi: &[f64], row: usize, scratch: &mut Vec<f64>) -> State {
-    let att = UnitQuaternion::from_quaternion(x.q);
-    let speeds: Vec<f64> = s.w.as_ref().map_or(Vec::new(), |w| w.iter().map(|c| c[row]).collect());
-    let accels: Vec<f64> = s.w_dot.as_ref().map_or(Vec::new(), |w| w.iter().map(|c| c[row]).collect());
-    let st = PlantState {
-        t,
-        attitude: att,
-        velocity: x.v,
-        rate: x.w,
-        height: x.z,
-        vbat: s.vbat.as_ref().map(|v| v[row]),
-        rotor_speeds: &speeds,
-        rotor_accelerations: &accels,
-    };
-    let out = p.evaluate(&st, phi, scratch);
-    let wq = Quaternion::new(0.0, x.w.x, x.w.y, x.w.z);
-    State {
-        q: x.q * wq * 0.5,
-        w: out.angular_acceleration,
-        v: att.transform_vector(&out.specific_force) - Vector3::new(0.0, 0.0, GRAVITY),
-        z: x.v.z,
-    }
 }

@@ -4,11 +4,9 @@
 pub mod file;
 
 use crate::physics::effects::Effect;
-use nalgebra::Vector3;
 use rotormix::airframe::Airframe;
-use rotormix::rate_control::{validate_inertia, MotorTimeConstants};
 use rotormix::reference::Vehicle;
-use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, RotorSet, ROTORS};
+use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, ROTORS};
 
 /// How the drag torque is given: `torque = [k2, k1, k0]` (N m, eq. 4) or `kappa` (m).
 #[derive(Clone, Debug, PartialEq)]
@@ -131,22 +129,10 @@ impl VehicleModel {
     }
 
     /// The whole vehicle as the core's validated types (nominal values; apply
-    /// [`VehicleModel::effective`] first for the effect-corrected ones).
+    /// [`VehicleModel::effective`] first for the effect-corrected ones): the validation of
+    /// [`crate::physics::vehicle::Vehicle::new`], quadrotors only.
     pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
-        let inertia = Vector3::from(self.inertia);
-        validate_inertia(&inertia)?;
-        if !(self.mass.is_finite() && self.mass > 0.0) {
-            return Err(rotormix::Error::InvalidMass);
-        }
-        let fitness = self.fitness();
-        let fitness: [f64; ROTORS] = fitness.as_slice().try_into().map_err(|_| rotormix::Error::InvalidFitness)?;
-        Ok(Vehicle {
-            mass: self.mass,
-            inertia,
-            airframe: self.airframe()?,
-            rotors: RotorSet::new(self.rotor_model()?, fitness)?,
-            motor: MotorTimeConstants::new(self.motor.alpha_up, self.motor.alpha_down)?,
-        })
+        crate::physics::vehicle::Vehicle::new(self)?.core()
     }
 
     /// The paper's reference vehicle ([`rotormix::reference`]) as a model file.

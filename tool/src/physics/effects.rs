@@ -21,7 +21,8 @@
 //! | `motor_delay` | motor | [`Effect::motor_delay`]: commands act `delay` s late |
 //! | `gyro_bias`, `acc_bias` | sensor | [`Effect::gyro_offset`], [`Effect::acc_offset`] |
 
-use nalgebra::{UnitQuaternion, Vector3};
+use super::plant::PlantState;
+use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -207,29 +208,17 @@ impl fmt::Display for EffectError {
 
 impl std::error::Error for EffectError {}
 
-/// The state an effect's force, torque and rotor-scale hooks may depend on.
+/// What an effect's force, torque and rotor-scale hooks may depend on: the plant's state and the
+/// vehicle's mass, rotor thrusts and directions.
 #[derive(Clone, Copy, Debug)]
 pub struct EffectState<'a> {
-    /// Time, s.
-    pub t: f64,
-    /// Attitude, rotating body into world.
-    pub attitude: UnitQuaternion<f64>,
-    /// Velocity, m/s, world.
-    pub velocity: Vector3<f64>,
-    /// Body rates, rad/s, body.
-    pub rate: Vector3<f64>,
-    /// Height above the ground plane z = 0, m.
-    pub height: f64,
-    /// Battery voltage under load, V, if known.
-    pub vbat: Option<f64>,
+    /// Time, attitude, velocity, rates, height, battery voltage, rotor speeds and accelerations.
+    pub state: &'a PlantState<'a>,
     /// Vehicle mass, kg (the true one in a simulation, the model's in a prediction).
     pub mass: f64,
-    /// Rotor thrusts f_i, N (after rotor scales).
+    /// Rotor thrusts f_i, N (the lag states for [`Effect::rotor_scale`], after the rotor scales
+    /// for the force and torque hooks).
     pub thrusts: &'a [f64],
-    /// Rotor speeds Ω_i, rad/s (for `rotor_inertia`; empty when unknown).
-    pub rotor_speeds: &'a [f64],
-    /// Rotor accelerations Ω̇_i, rad/s² (for `rotor_inertia`; empty when unknown).
-    pub rotor_accelerations: &'a [f64],
     /// Drag-torque directions s_i of eq. (1).
     pub directions: &'a [f64],
 }
@@ -421,12 +410,13 @@ impl Effect {
     pub fn force_world(&self, s: &EffectState<'_>) -> Vector3<f64> {
         match self {
             Effect::RotorDrag { dx, dy, dz } => {
-                let v_body = s.attitude.inverse_transform_vector(&s.velocity);
+                let (q, v) = (s.state.attitude, s.state.velocity);
+                let v_body = q.inverse_transform_vector(&v);
                 let a_body = -Vector3::new(dx * v_body.x, dy * v_body.y, dz * v_body.z);
-                s.attitude.transform_vector(&a_body) * s.mass
+                q.transform_vector(&a_body) * s.mass
             }
-            Effect::BodyDrag { cd } => -s.velocity * (cd * s.velocity.norm()),
-            Effect::ExternalForce { force, windows } if in_windows(s.t, windows) => Vector3::from(*force),
+            Effect::BodyDrag { cd } => -s.state.velocity * (cd * s.state.velocity.norm()),
+            Effect::ExternalForce { force, windows } if in_windows(s.state.t, windows) => Vector3::from(*force),
             _ => Vector3::zeros(),
         }
     }
@@ -439,16 +429,17 @@ impl Effect {
                 // Rotor arms shrink by r_c: Σ (p_i − r_c) × f_i e_z − Σ p_i × f_i e_z = −r_c × F e_z.
                 Vector3::new(-y * thrust, x * thrust, 0.0)
             }
-            Effect::RotorInertia { j_rotor } if !s.rotor_speeds.is_empty() => {
+            Effect::RotorInertia { j_rotor } if !s.state.rotor_speeds.is_empty() => {
                 // The spec's τ = −J_r Σ s_i Ω_i (ω × e_z) − J_r Σ s_i Ω̇_i e_z takes s_i as the spin
                 // direction (rotor angular momentum J_r s_i Ω_i e_z, from Euler's equation with the
                 // rotors' momentum). A rotor's drag torque on the body opposes its spin, so the spin
                 // direction is minus the eq. (1) direction: the reaction to spinning up adds to the
                 // drag torque, as effects.md says (RAA z leads the drag torque).
                 let spin = |v: &[f64]| -v.iter().zip(s.directions).map(|(a, d)| a * d).sum::<f64>();
-                let momentum = spin(s.rotor_speeds);
-                let momentum_rate = if s.rotor_accelerations.is_empty() { 0.0 } else { spin(s.rotor_accelerations) };
-                let gyro = s.rate.cross(&Vector3::z()) * (-j_rotor * momentum);
+                let (speeds, accelerations) = (s.state.rotor_speeds, s.state.rotor_accelerations);
+                let momentum = spin(speeds);
+                let momentum_rate = if accelerations.is_empty() { 0.0 } else { spin(accelerations) };
+                let gyro = s.state.rate.cross(&Vector3::z()) * (-j_rotor * momentum);
                 gyro - Vector3::z() * (j_rotor * momentum_rate)
             }
             _ => Vector3::zeros(),
@@ -458,7 +449,7 @@ impl Effect {
     /// Multipliers on rotor `i`'s (0-based) thrust and drag torque at a fixed command.
     pub fn rotor_scale(&self, s: &EffectState<'_>, i: usize) -> RotorScale {
         match self {
-            Effect::BatterySag { v_ref, exponent } => match s.vbat {
+            Effect::BatterySag { v_ref, exponent } => match s.state.vbat {
                 Some(v) if v > 0.0 => {
                     let k = (v / v_ref).powf(*exponent);
                     RotorScale { thrust: k, torque: k }
@@ -466,9 +457,9 @@ impl Effect {
                 _ => RotorScale::ONE,
             },
             Effect::GroundEffect { rotor_radius } => {
-                RotorScale { thrust: ground_effect_factor(*rotor_radius, s.height), torque: 1.0 }
+                RotorScale { thrust: ground_effect_factor(*rotor_radius, s.state.height), torque: 1.0 }
             }
-            Effect::RotorFault { rotor, onset, gamma } if i + 1 == *rotor && s.t >= *onset => {
+            Effect::RotorFault { rotor, onset, gamma } if i + 1 == *rotor && s.state.t >= *onset => {
                 RotorScale { thrust: *gamma, torque: *gamma }
             }
             _ => RotorScale::ONE,
@@ -584,20 +575,21 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    fn state<'a>(thrusts: &'a [f64], speeds: &'a [f64], dirs: &'a [f64]) -> EffectState<'a> {
-        EffectState {
+    fn plant_state<'a>(speeds: &'a [f64]) -> PlantState<'a> {
+        PlantState {
             t: 5.0,
-            attitude: UnitQuaternion::from_euler_angles(0.0, 0.0, core::f64::consts::FRAC_PI_2),
+            attitude: nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, core::f64::consts::FRAC_PI_2),
             velocity: Vector3::new(2.0, 0.0, 0.0),
             rate: Vector3::new(0.0, 0.0, 0.0),
             height: 1.0,
             vbat: Some(14.0),
-            mass: 1.0,
-            thrusts,
             rotor_speeds: speeds,
             rotor_accelerations: &[],
-            directions: dirs,
         }
+    }
+
+    fn state<'a>(p: &'a PlantState<'a>, thrusts: &'a [f64], dirs: &'a [f64]) -> EffectState<'a> {
+        EffectState { state: p, mass: 1.0, thrusts, directions: dirs }
     }
 
     #[test]
@@ -652,7 +644,8 @@ mod tests {
     fn forces_and_torques_follow_their_formulas() {
         let dirs = [1.0, -1.0, 1.0, -1.0];
         let thrusts = [2.0; 4];
-        let s = state(&thrusts, &[], &dirs);
+        let p = plant_state(&[]);
+        let s = state(&p, &thrusts, &dirs);
         // Yawed 90°: world x velocity is body -y velocity, so only dy acts, along world -x.
         let f = Effect::RotorDrag { dx: 0.4, dy: 0.3, dz: 0.0 }.force_world(&s);
         assert_relative_eq!(f, Vector3::new(-0.6, 0.0, 0.0), epsilon = 1e-12);
@@ -669,18 +662,17 @@ mod tests {
         let fault = Effect::RotorFault { rotor: 2, onset: 4.0, gamma: 0.8 };
         assert_eq!(fault.rotor_scale(&s, 1).thrust, 0.8);
         assert_eq!(fault.rotor_scale(&s, 0), RotorScale::ONE);
-        let mut spinning = s;
-        spinning.rate = Vector3::new(1.0, 0.0, 0.0);
         let speeds = [1000.0, 900.0, 1000.0, 900.0];
-        spinning.rotor_speeds = &speeds;
-        let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&spinning);
+        let mut spinning = plant_state(&speeds);
+        spinning.rate = Vector3::new(1.0, 0.0, 0.0);
+        let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&state(&spinning, &thrusts, &dirs));
         // Spin directions −s_i: Σ (−s_i) Ω_i = −200; ω × e_z = (0, −1, 0); τ = −J_r (−200) (0, −1, 0).
         assert_relative_eq!(t, Vector3::new(0.0, -2e-3, 0.0), epsilon = 1e-12);
         // Spinning up the rotors with positive drag-torque direction adds positive yaw torque.
         let accel = [100.0, 0.0, 0.0, 0.0];
         spinning.rotor_accelerations = &accel;
         spinning.rate = Vector3::zeros();
-        let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&spinning);
+        let t = Effect::RotorInertia { j_rotor: 1e-5 }.torque_body(&state(&spinning, &thrusts, &dirs));
         assert_relative_eq!(t, Vector3::new(0.0, 0.0, 1e-3), epsilon = 1e-12);
     }
 }

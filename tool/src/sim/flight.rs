@@ -10,11 +10,12 @@
 
 use super::high_level::{HighLevelController, HighLevelGains, HighLevelOutput, StateEstimate};
 use super::noise::{GaussMarkov, Rng};
-use super::plant::{rotor_layout, Crash, Disturbance, Plant, PlantOptions, PlantState};
+use super::plant::{Crash, PlantOptions, SimState, Simulator};
 use super::sensors::{DelayLine, ImuSample, MocapSample, SensorNoise, Sensors, Timing};
 use super::trajectory::{RefPoint, Reference};
 use super::SimError;
 use crate::model::VehicleModel;
+use crate::physics::plant::Disturbance;
 use crate::recording::Recording;
 use nalgebra::{UnitQuaternion, Vector3};
 use rotormix::lqr::LqrWeights;
@@ -312,7 +313,7 @@ struct Disturbances {
 }
 
 impl Disturbances {
-    fn new(cfg: &FlightConfig) -> Self {
+    fn new(cfg: &FlightConfig, layout: &[[f64; 2]]) -> Self {
         let mut rng = Rng::new(cfg.seed.wrapping_mul(0x2545_F491_4F6C_DD1D).wrapping_add(1));
         let (turbulence, torque) = match cfg.turbulence {
             Some(t) => (
@@ -321,7 +322,7 @@ impl Disturbances {
             ),
             None => (None, None),
         };
-        Self { hits: cfg.hits.clone(), layout: rotor_layout(&cfg.model).0, turbulence, torque, rng }
+        Self { hits: cfg.hits.clone(), layout: layout.to_vec(), turbulence, torque, rng }
     }
 
     fn at(&mut self, t: f64, dt: f64, attitude: &UnitQuaternion<f64>) -> Disturbance {
@@ -347,10 +348,11 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
     let effective = cfg.model.effective();
     let n = cfg.model.rotor_count();
     let hover = effective.mass * GRAVITY / n as f64;
-    let mut plant = Plant::new(&cfg.model, cfg.plant, PlantState::at_rest(r0.position, r0.yaw, vec![hover; n]))?;
+    let mut plant = Simulator::new(&cfg.model, cfg.plant, SimState::at_rest(r0.position, r0.yaw, vec![hover; n]))?;
     let mut pipeline = cfg.controller.pipeline(&cfg.model, period)?;
-    let mut sensors = Sensors::new(cfg.noise, plant.gyro_offset(), plant.acc_offset(), cfg.seed);
-    let mut disturbances = Disturbances::new(cfg);
+    let (gyro_offset, acc_offset) = (plant.plant().gyro_offset(), plant.plant().acc_offset());
+    let mut sensors = Sensors::new(cfg.noise, gyro_offset, acc_offset, cfg.seed);
+    let mut disturbances = Disturbances::new(cfg, plant.plant().vehicle().positions());
     let (mut imu_line, mut mocap_line) = (DelayLine::new(timing.imu_latency), DelayLine::new(timing.mocap_latency));
     let high_level = HighLevelController { gains: cfg.controller.high_level };
     let per_high = timing.ticks_per_high_level();

@@ -1,7 +1,8 @@
-//! The quadrotor simulator (std only, feature `tool`): a plant that flies any vehicle model of the
-//! spec with its `[effects.*]`, sensors and controller timing, a high-level controller, reference
-//! trajectories, the closed loop around the rotormix [`rotormix::pipeline::Pipeline`], open-loop
-//! re-simulation for the diagnosis, and the paper's experiments.
+//! The quadrotor simulator: a simulated vehicle that integrates the one plant
+//! ([`crate::physics::plant`]) of any vehicle model of the spec with its `[effects.*]`, sensors and
+//! controller timing, a high-level controller, reference trajectories, the closed loop around the
+//! rotormix [`rotormix::pipeline::Pipeline`], open-loop re-simulation for the diagnosis, and the
+//! paper's experiments.
 //!
 //! Frames and units as in the crate docs: SI, world z up, body x forward / y left / z up,
 //! quaternions rotate body into world.
@@ -9,16 +10,15 @@
 //! Entry points:
 //! * [`flight::fly`] with a [`flight::FlightConfig`] and a [`trajectory::Reference`]: a closed-loop
 //!   flight returning the spec's [`crate::recording::Recording`] plus a ground-truth log.
-//! * [`resim::resimulate`]: start from a recorded row and drive the plant open loop with the
-//!   recorded commands (short windows, for residuals).
-//! * [`plant::Plant`]: the vehicle itself, steppable by hand.
+//! * [`resim::resimulate`]: start from a recorded row and drive the simulated vehicle open loop
+//!   with the recorded commands (the diagnosis' re-simulation windows and their plots).
+//! * [`plant::Simulator`]: the vehicle itself, steppable by hand.
 //! * [`experiments`]: Tables I–II and Fig. 9 of the paper.
 
 pub mod battery;
 pub mod experiments;
 pub mod flight;
 pub mod high_level;
-pub mod motors;
 pub mod noise;
 pub mod plant;
 pub mod resim;
@@ -28,8 +28,8 @@ pub mod trajectory;
 pub use flight::{
     fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, SaturationMode, Turbulence,
 };
-pub use plant::{Crash, Plant, PlantOptions, PlantState};
-pub use resim::{resimulate, Prediction, ResimOptions};
+pub use plant::{Crash, PlantOptions, SimOutputs, SimState, Simulator};
+pub use resim::{resimulate, ResimOptions, Resimulated};
 pub use trajectory::{RefPoint, Reference, Trajectory};
 
 use std::fmt;

@@ -1,19 +1,23 @@
-//! Open-loop re-simulation for the diagnosis: start the plant from a recorded row (attitude, rates,
-//! velocity, position and rotor thrusts) and drive it with the recorded motor commands over a short
-//! window, returning what the model predicts the sensors would have read.
+//! Open-loop re-simulation: start the simulated vehicle ([`Simulator`], the one plant evaluation)
+//! from a recorded row and drive it with the recorded motor commands over a short window,
+//! returning what the model predicts at every row. The diagnosis re-simulates its windows with it
+//! ([`crate::diagnose::resim`]) and its HTML report plots the same re-simulation.
 //!
-//! * Initial rates are the recorded gyro minus the model's `gyro_bias`.
-//! * Missing `pos_*` start at (0, 0, 100) m (above any ground effect) and missing `vel_*` at rest.
-//! * Rotor lag states come from running the motor model (eq. 7, fitness, `motor_delay`) through the
-//!   recorded command history of the [`ResimOptions::motor_history`] seconds before the window,
-//!   starting from the steady state of the first command there.
-//! * Commands are held from their row's time to the next row's; the plant step is at most
-//!   [`ResimOptions::max_step`].
+//! * Initial attitude, rates (the recorded gyro minus the model's `gyro_bias`), velocity and height
+//!   are the recorded ones; a missing velocity starts at rest and a missing height at
+//!   `f64::INFINITY` (no ground effect; the horizontal position, which nothing depends on, at 0).
+//! * Rotor lag states come from running the motor lag (eq. 7, fitness, `motor_delay`) exactly
+//!   through the recorded command history of the [`ResimOptions::motor_history`] seconds before the
+//!   window, starting from the steady state of the first command there.
+//! * Commands are held from their row's time to the next row's; so are the recorded battery voltage
+//!   and, when recorded, the rotor speeds (with their rate of change over the interval as the rotor
+//!   accelerations). The plant step is at most [`ResimOptions::max_step`].
 
-use super::motors::MotorBank;
-use super::plant::{Plant, PlantOptions, PlantState};
+use super::plant::{PlantOptions, SimState, Simulator};
 use super::SimError;
 use crate::model::VehicleModel;
+use crate::physics::motors::MotorLag;
+use crate::physics::plant::Plant;
 use crate::recording::Recording;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::ops::Range;
@@ -21,11 +25,11 @@ use std::ops::Range;
 /// Options of a re-simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ResimOptions {
-    /// Plant options.
+    /// Options of the simulated vehicle.
     pub plant: PlantOptions,
     /// Largest integration step, s (default 0.001).
     pub max_step: f64,
-    /// Command history run through the motor model before the window, s (default 0.25: ten
+    /// Command history run through the motor lag before the window, s (default 0.25: ten
     /// α_down of the reference motors).
     pub motor_history: f64,
 }
@@ -39,7 +43,7 @@ impl Default for ResimOptions {
 /// The model's prediction at each row of a window, in the recording's terms (body frame for the
 /// IMU channels, world for position and velocity).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Prediction {
+pub struct Resimulated {
     /// Row times, s.
     pub t: Vec<f64>,
     /// Predicted gyro (true rates plus `gyro_bias`), rad/s.
@@ -66,58 +70,51 @@ fn commands_at(rec: &Recording, row: usize) -> Vec<f64> {
     rec.u.iter().map(|c| c[row]).collect()
 }
 
-fn optional3(col: &Option<[Vec<f64>; 3]>, row: usize, missing: Vector3<f64>) -> Vector3<f64> {
+fn optional3(col: &Option<[Vec<f64>; 3]>, row: usize) -> Option<Vector3<f64>> {
     match col {
-        Some(c) if c.iter().all(|v| v[row].is_finite()) => Vector3::new(c[0][row], c[1][row], c[2][row]),
-        _ => missing,
+        Some(c) if c.iter().all(|v| v[row].is_finite()) => Some(Vector3::new(c[0][row], c[1][row], c[2][row])),
+        _ => None,
     }
 }
 
-/// The plant state at recorded row `row`, with rotor lag states `thrusts` (N) and the model's
-/// gyro bias removed from the recorded rates.
-pub fn state_from_row(model: &VehicleModel, rec: &Recording, row: usize, thrusts: Vec<f64>) -> PlantState {
+/// The simulator state at recorded row `row`, with rotor lag states `thrusts` (N) and the plant's
+/// gyro offset removed from the recorded rates.
+pub fn state_from_row(plant: &Plant, rec: &Recording, row: usize, thrusts: Vec<f64>) -> SimState {
     let q =
         UnitQuaternion::from_quaternion(Quaternion::new(rec.q[0][row], rec.q[1][row], rec.q[2][row], rec.q[3][row]));
-    let bias: Vector3<f64> = model.effects.iter().map(|e| e.gyro_offset()).sum();
-    PlantState {
+    SimState {
         t: rec.t[row],
-        position: optional3(&rec.pos, row, Vector3::new(0.0, 0.0, 100.0)),
-        velocity: optional3(&rec.vel, row, Vector3::zeros()),
+        position: optional3(&rec.pos, row).unwrap_or(Vector3::new(0.0, 0.0, f64::INFINITY)),
+        velocity: optional3(&rec.vel, row).unwrap_or_else(Vector3::zeros),
         attitude: q,
-        rate: Vector3::new(rec.gyro[0][row], rec.gyro[1][row], rec.gyro[2][row]) - bias,
+        rate: Vector3::new(rec.gyro[0][row], rec.gyro[1][row], rec.gyro[2][row]) - plant.gyro_offset(),
         thrusts,
         charge: 0.0,
     }
 }
 
-/// The motors at the start of row `row`: the motor bank with its delay line filled from the
+/// The motors at the start of row `row`: the motor lag with its delay line filled from the
 /// recording and the rotor lag states (N), from `history` s of recorded commands.
-pub fn motors_at(
-    model: &VehicleModel,
-    rec: &Recording,
-    row: usize,
-    history: f64,
-) -> Result<(MotorBank, Vec<f64>), SimError> {
-    let eff = model.effective();
-    let delay = eff.effects.iter().map(|e| e.motor_delay()).sum();
-    let mut bank = MotorBank::new(&eff, delay)?;
+pub fn motors_at(plant: &Plant, rec: &Recording, row: usize, history: f64) -> (MotorLag, Vec<f64>) {
     let t_row = rec.t[row];
-    let first = rec.t[..row].partition_point(|&t| t < t_row - history - delay);
-    let u0 = commands_at(rec, first);
-    bank.set_applied(&u0);
-    let mut f: Vec<f64> = (0..bank.len()).map(|i| bank.steady_thrust(i, u0[i])).collect();
+    let first = rec.t[..row].partition_point(|&t| t < t_row - history - plant.delay());
+    let mut f = plant.steady_thrusts(&commands_at(rec, first));
+    let mut lag = plant.motor_lag(f.clone());
     for k in first..row {
-        bank.command(rec.t[k], &commands_at(rec, k));
-        let (mut t, t_next) = (rec.t[k], rec.t[k + 1]);
-        while t < t_next - 1e-12 {
-            bank.advance_to(t);
-            let h = (t_next - t).min(0.001);
-            bank.advance_exact(&mut f, h);
-            t += h;
-        }
+        lag.command(rec.t[k], plant.steady_thrusts(&commands_at(rec, k)));
+        lag.advance(&mut f, rec.t[k], rec.t[k + 1]);
     }
-    bank.advance_to(t_row);
-    Ok((bank, f))
+    (lag, f)
+}
+
+/// The recorded rotor speeds at row `k` and their rate of change to row `k + 1`, when recorded
+/// for every rotor.
+fn recorded_speeds(rec: &Recording, k: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    let w = rec.w.as_ref()?;
+    let dt = rec.t[k + 1] - rec.t[k];
+    let speeds: Vec<f64> = w.iter().map(|c| c[k]).collect();
+    let accel: Vec<f64> = w.iter().map(|c| (c[k + 1] - c[k]) / dt).collect();
+    (w.len() == rec.u.len() && speeds.iter().chain(&accel).all(|x| x.is_finite())).then_some((speeds, accel))
 }
 
 /// Re-simulates `rows` of `rec` open loop with `model` (and all its effects).
@@ -126,7 +123,7 @@ pub fn resimulate(
     rec: &Recording,
     rows: Range<usize>,
     opt: &ResimOptions,
-) -> Result<Prediction, SimError> {
+) -> Result<Resimulated, SimError> {
     if rows.start >= rows.end || rows.end > rec.len() || rec.u.len() != model.rotor_count() {
         return Err(SimError::Recording(format!(
             "window {rows:?} does not fit a recording of {} rows / {} rotors",
@@ -134,15 +131,21 @@ pub fn resimulate(
             rec.u.len()
         )));
     }
-    let (bank, f) = motors_at(model, rec, rows.start, opt.motor_history)?;
-    let mut plant = Plant::new(model, opt.plant, state_from_row(model, rec, rows.start, f))?;
-    *plant.motors_mut() = bank;
+    let rest = SimState::at_rest(Vector3::zeros(), 0.0, vec![0.0; rec.u.len()]);
+    let mut sim = Simulator::new(model, opt.plant, rest)?;
+    let plant = sim.plant().clone();
+    let (lag, f) = motors_at(&plant, rec, rows.start, opt.motor_history);
+    sim.set_state(state_from_row(&plant, rec, rows.start, f));
+    sim.set_motors(lag);
     let (g_off, a_off) = (plant.gyro_offset(), plant.acc_offset());
-    let mut p = Prediction::default();
+    let mut p = Resimulated::default();
     for k in rows.clone() {
-        plant.set_vbat(rec.vbat.as_ref().map(|v| v[k]));
-        let out = plant.outputs();
-        let s = plant.state();
+        sim.set_vbat(rec.vbat.as_ref().map(|v| v[k]));
+        if k + 1 < rec.len() {
+            sim.set_rotor_speeds(recorded_speeds(rec, k));
+        }
+        let out = sim.outputs();
+        let s = sim.state();
         p.t.push(s.t);
         p.gyro.push(s.rate + g_off);
         p.acc.push(out.specific_force + a_off);
@@ -156,11 +159,11 @@ pub fn resimulate(
         if k + 1 == rows.end {
             break;
         }
-        plant.command(&commands_at(rec, k));
+        sim.command(&commands_at(rec, k));
         let dt = rec.t[k + 1] - rec.t[k];
         let steps = (dt / opt.max_step).ceil().max(1.0) as usize;
         for _ in 0..steps {
-            plant.step(dt / steps as f64);
+            sim.step(dt / steps as f64);
         }
     }
     Ok(p)

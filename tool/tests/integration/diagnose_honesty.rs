@@ -1,7 +1,7 @@
 //! Honesty: confounded hypotheses are reported as such, a mismatch outside the catalogue is
 //! reported as unexplained, and combinations of effects are separated.
-use super::diagnose_support;
-use diagnose_support::*;
+use super::flight_support;
+use flight_support::*;
 use rotormix_tool::diagnose::Verdict;
 use rotormix_tool::physics::effects::Effect;
 
@@ -39,7 +39,7 @@ fn with_torque_disturbance(noise: Noise, seed: u64) -> rotormix_tool::diagnose::
             rec.gyro[0][k] += 0.08 * env * (2.0 * std::f64::consts::PI * 3.0 * t).sin();
         }
     }
-    run_recording(&rec)
+    run_recording(&rec, &f)
 }
 
 #[test]

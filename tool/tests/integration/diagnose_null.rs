@@ -1,6 +1,6 @@
 //! Recordings that match their model come out `consistent` with no findings, at both noise levels.
-use super::diagnose_support;
-use diagnose_support::*;
+use super::flight_support;
+use flight_support::*;
 use rotormix_tool::diagnose::Verdict;
 
 #[test]

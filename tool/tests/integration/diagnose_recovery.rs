@@ -1,25 +1,10 @@
 //! Every catalogue effect, injected alone into the truth through its `Effect` hooks, is named and
 //! recovered within the tolerances of `docs/diagnosis.md`, at both noise levels.
-use super::diagnose_support;
-use diagnose_support::*;
+use super::flight_support;
+use flight_support::*;
 use rotormix::rotor::Quadratic;
-use rotormix_tool::diagnose::{Diagnosis, Verdict};
+use rotormix_tool::diagnose::Diagnosis;
 use rotormix_tool::physics::effects::Effect;
-
-/// The diagnosis names `id` first and keeps no spurious finding on the residual channels.
-fn named<'a>(d: &'a Diagnosis, id: &str) -> &'a rotormix_tool::diagnose::Finding {
-    assert_eq!(d.verdict, Verdict::Mismatch);
-    let f = finding(d, id).unwrap_or_else(|| panic!("{id} not found: {:?}", d.findings));
-    assert_eq!(d.findings[0].effect.id(), id, "top finding");
-    assert!(d.findings.len() <= 1, "spurious findings: {:?}", d.findings);
-    assert!(d.unexplained.is_empty(), "unexplained left: {:?}", d.unexplained);
-    f
-}
-
-fn close(what: &str, got: f64, want: f64, rel: f64, abs: f64) {
-    let tol = (rel * want.abs()).max(abs);
-    assert!((got - want).abs() <= tol, "{what}: got {got}, want {want} ± {tol}");
-}
 
 fn improved(d: &Diagnosis) {
     let before: f64 = d.channels.iter().map(|c| (c.rms_before / c.noise).powi(2)).sum();
@@ -43,15 +28,15 @@ macro_rules! both_levels {
 both_levels!(rotor_drag_clean, rotor_drag_vibrating, |n, s| {
     let d = run(&[Effect::RotorDrag { dx: 0.4, dy: 0.35, dz: 0.0 }], n, s);
     let f = named(&d, "rotor_drag");
-    close("dx", number(f, "dx"), 0.4, 0.2, 0.0);
-    close("dy", number(f, "dy"), 0.35, 0.2, 0.0);
-    close("dz", number(f, "dz"), 0.0, 0.0, 0.05);
+    assert_close("dx", number(f, "dx"), 0.4, 0.2, 0.0);
+    assert_close("dy", number(f, "dy"), 0.35, 0.2, 0.0);
+    assert_close("dz", number(f, "dz"), 0.0, 0.0, 0.05);
     improved(&d);
 });
 
 both_levels!(body_drag_clean, body_drag_vibrating, |n, s| {
     let d = run(&[Effect::BodyDrag { cd: 0.01 }], n, s);
-    close("cd", number(named(&d, "body_drag"), "cd"), 0.01, 0.2, 0.0);
+    assert_close("cd", number(named(&d, "body_drag"), "cd"), 0.01, 0.2, 0.0);
 });
 
 both_levels!(drag_torque_curve_clean, drag_torque_curve_vibrating, |n, s| {
@@ -60,7 +45,7 @@ both_levels!(drag_torque_curve_clean, drag_torque_curve_vibrating, |n, s| {
     let got = Quadratic::from_array(<[f64; 3]>::try_from(array(named(&d, "drag_torque_curve"), "torque")).unwrap());
     let want = Quadratic::from_array(truth);
     for u in [-0.3, 0.0, 0.3] {
-        close("dτ/du", got.slope(u), want.slope(u), 0.1, 0.0);
+        assert_close("dτ/du", got.slope(u), want.slope(u), 0.1, 0.0);
     }
 });
 
@@ -70,20 +55,20 @@ both_levels!(thrust_curve_clean, thrust_curve_vibrating, |n, s| {
     let got = Quadratic::from_array(<[f64; 3]>::try_from(array(named(&d, "thrust_curve"), "thrust")).unwrap());
     let want = Quadratic::from_array(truth);
     for u in [-0.4, -0.2, 0.0, 0.2, 0.4] {
-        close("f(u)", got.eval(u), want.eval(u), 0.02, 0.0);
+        assert_close("f(u)", got.eval(u), want.eval(u), 0.02, 0.0);
     }
 });
 
 both_levels!(motor_asymmetry_clean, motor_asymmetry_vibrating, |n, s| {
     let d = run(&[Effect::MotorAsymmetry { alpha_up: 0.02, alpha_down: 0.045 }], n, s);
     let f = named(&d, "motor_asymmetry");
-    close("alpha_up", number(f, "alpha_up"), 0.02, 0.25, 0.0);
-    close("alpha_down", number(f, "alpha_down"), 0.045, 0.25, 0.0);
+    assert_close("alpha_up", number(f, "alpha_up"), 0.02, 0.25, 0.0);
+    assert_close("alpha_down", number(f, "alpha_down"), 0.045, 0.25, 0.0);
 });
 
 both_levels!(motor_delay_clean, motor_delay_vibrating, |n, s| {
     let d = run(&[Effect::MotorDelay { delay: 0.015 }], n, s);
-    close("delay", number(named(&d, "motor_delay"), "delay"), 0.015, 0.3, 0.003);
+    assert_close("delay", number(named(&d, "motor_delay"), "delay"), 0.015, 0.3, 0.003);
 });
 
 both_levels!(rotor_fitness_clean, rotor_fitness_vibrating, |n, s| {
@@ -91,7 +76,7 @@ both_levels!(rotor_fitness_clean, rotor_fitness_vibrating, |n, s| {
     let d = run(&[Effect::RotorFitness { fitness: truth.to_vec() }], n, s);
     let got = array(named(&d, "rotor_fitness"), "fitness");
     for i in 0..4 {
-        close("fitness", got[i], truth[i], 0.0, 0.03);
+        assert_close("fitness", got[i], truth[i], 0.0, 0.03);
     }
 });
 
@@ -99,27 +84,27 @@ both_levels!(rotor_fault_clean, rotor_fault_vibrating, |n, s| {
     let d = run(&[Effect::RotorFault { rotor: 3, onset: 35.0, gamma: 0.8 }], n, s);
     let f = named(&d, "rotor_fault");
     assert_eq!(number(f, "rotor"), 3.0);
-    close("onset", number(f, "onset"), 35.0, 0.0, 1.0);
-    close("gamma", number(f, "gamma"), 0.8, 0.0, 0.03);
+    assert_close("onset", number(f, "onset"), 35.0, 0.0, 1.0);
+    assert_close("gamma", number(f, "gamma"), 0.8, 0.0, 0.03);
 });
 
 both_levels!(battery_sag_clean, battery_sag_vibrating, |n, s| {
     let d = run(&[Effect::BatterySag { v_ref: 16.8, exponent: 1.7 }], n, s);
     let f = named(&d, "battery_sag");
-    close("exponent", number(f, "exponent"), 1.7, 0.15, 0.0);
-    close("v_ref", number(f, "v_ref"), 16.8, 1e-9, 0.0);
+    assert_close("exponent", number(f, "exponent"), 1.7, 0.15, 0.0);
+    assert_close("v_ref", number(f, "v_ref"), 16.8, 1e-9, 0.0);
 });
 
 both_levels!(ground_effect_clean, ground_effect_vibrating, |n, s| {
     let d = run(&[Effect::GroundEffect { rotor_radius: 0.12 }], n, s);
-    close("rotor_radius", number(named(&d, "ground_effect"), "rotor_radius"), 0.12, 0.2, 0.0);
+    assert_close("rotor_radius", number(named(&d, "ground_effect"), "rotor_radius"), 0.12, 0.2, 0.0);
 });
 
 both_levels!(com_offset_clean, com_offset_vibrating, |n, s| {
     let d = run(&[Effect::ComOffset { x: 0.01, y: -0.006 }], n, s);
     let f = named(&d, "com_offset");
-    close("x", number(f, "x"), 0.01, 0.2, 0.001);
-    close("y", number(f, "y"), -0.006, 0.2, 0.001);
+    assert_close("x", number(f, "x"), 0.01, 0.2, 0.001);
+    assert_close("y", number(f, "y"), -0.006, 0.2, 0.001);
 });
 
 both_levels!(external_force_clean, external_force_vibrating, |n, s| {
@@ -127,7 +112,7 @@ both_levels!(external_force_clean, external_force_vibrating, |n, s| {
     let f = named(&d, "external_force");
     let got = array(f, "force");
     for (g, w) in got.iter().zip([0.3, -0.2, 0.0]) {
-        close("force", *g, w, 0.2, 0.03);
+        assert_close("force", *g, w, 0.2, 0.03);
     }
 });
 
@@ -135,14 +120,14 @@ both_levels!(external_force_windowed_clean, external_force_windowed_vibrating, |
     let truth = Effect::ExternalForce { force: [0.4, 0.0, 0.0], windows: Some(vec![[22.0, 34.0]]) };
     let d = run(&[truth], n, s);
     let f = named(&d, "external_force");
-    close("force x", array(f, "force")[0], 0.4, 0.2, 0.03);
+    assert_close("force x", array(f, "force")[0], 0.4, 0.2, 0.03);
     let w = f.windows.as_ref().expect("windows");
     assert!(w.iter().any(|w| w[0] < 34.0 && w[1] > 22.0), "{w:?}");
 });
 
 both_levels!(mass_clean, mass_vibrating, |n, s| {
     let d = run(&[Effect::Mass { mass: 0.55 }], n, s);
-    close("mass", number(named(&d, "mass"), "mass"), 0.55, 0.03, 0.0);
+    assert_close("mass", number(named(&d, "mass"), "mass"), 0.55, 0.03, 0.0);
 });
 
 both_levels!(inertia_clean, inertia_vibrating, |n, s| {
@@ -150,7 +135,7 @@ both_levels!(inertia_clean, inertia_vibrating, |n, s| {
     let d = run(&[Effect::Inertia { inertia: truth }], n, s);
     let got = array(named(&d, "inertia"), "inertia");
     for i in 0..3 {
-        close("inertia", got[i], truth[i], 0.15, 0.0);
+        assert_close("inertia", got[i], truth[i], 0.15, 0.0);
     }
 });
 
@@ -159,7 +144,7 @@ both_levels!(gyro_bias_clean, gyro_bias_vibrating, |n, s| {
     let d = run(&[Effect::GyroBias { bias: truth }], n, s);
     let got = array(named(&d, "gyro_bias"), "bias");
     for i in 0..3 {
-        close("bias", got[i], truth[i], 0.2, 0.002);
+        assert_close("bias", got[i], truth[i], 0.2, 0.002);
     }
 });
 
@@ -168,11 +153,11 @@ both_levels!(acc_bias_clean, acc_bias_vibrating, |n, s| {
     let d = run(&[Effect::AccBias { bias: truth }], n, s);
     let got = array(named(&d, "acc_bias"), "bias");
     for i in 0..3 {
-        close("bias", got[i], truth[i], 0.0, 0.03);
+        assert_close("bias", got[i], truth[i], 0.0, 0.03);
     }
 });
 
 both_levels!(rotor_inertia_clean, rotor_inertia_vibrating, |n, s| {
     let d = run(&[Effect::RotorInertia { j_rotor: 5e-6 }], n, s);
-    close("j_rotor", number(named(&d, "rotor_inertia"), "j_rotor"), 5e-6, 0.25, 0.0);
+    assert_close("j_rotor", number(named(&d, "rotor_inertia"), "j_rotor"), 5e-6, 0.25, 0.0);
 });

@@ -3,8 +3,8 @@
 //! if any is not named alone or misses the tolerances of docs/diagnosis.md.
 //! `cargo test --release --test diagnose_sim_catalogue -- --ignored --nocapture` (ONLY=id,id… and
 //! LEVEL=clean|vib select).
-use super::diagnose_sim_support;
-use diagnose_sim_support::*;
+use super::flight_support;
+use flight_support::*;
 use rotormix_tool::physics::effects::Effect;
 
 fn catalogue() -> Vec<Vec<Effect>> {
@@ -34,7 +34,7 @@ fn catalogue() -> Vec<Vec<Effect>> {
 #[ignore]
 fn catalogue_on_the_simulator() {
     let only: Option<String> = std::env::var("ONLY").ok();
-    let lv: Vec<(&str, Level)> = match std::env::var("LEVEL").as_deref() {
+    let lv: Vec<(&str, Noise)> = match std::env::var("LEVEL").as_deref() {
         Ok("clean") => vec![("clean", CLEAN)],
         Ok("vib") => vec![("vib", VIBRATING)],
         _ => vec![("clean", CLEAN), ("vib", VIBRATING)],
@@ -48,7 +48,7 @@ fn catalogue_on_the_simulator() {
         }
         for (name, l) in &lv {
             eprintln!("==== {id} {name}");
-            let d = run(&truth, *l, 7, laps);
+            let d = run_flight(&truth, &Flight::pipeline(*l, 7, laps));
             let ids: Vec<&str> = d.findings.iter().map(|f| f.effect.id()).collect();
             let verdict = match truth.first() {
                 None if d.verdict == rotormix_tool::diagnose::Verdict::Consistent => Ok(()),

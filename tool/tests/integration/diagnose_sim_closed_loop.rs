@@ -4,13 +4,13 @@
 //! `consistent`, at both noise levels. One ~33 s lap of hover, yaw turns, dashes in several body
 //! directions, bobbing and a low hover at 0.15 m, 500 Hz. The whole catalogue:
 //! `cargo test --release --test diagnose_sim_catalogue -- --ignored --nocapture`.
-use super::diagnose_sim_support;
-use diagnose_sim_support::*;
+use super::flight_support;
+use flight_support::*;
 use rotormix_tool::diagnose::Verdict;
 use rotormix_tool::physics::effects::Effect;
 
-fn null(level: Level, seed: u64) {
-    let d = run(&[], level, seed, 1);
+fn null(level: Noise, seed: u64) {
+    let d = run_flight(&[], &Flight::pipeline(level, seed, 1));
     assert_eq!(d.verdict, Verdict::Consistent, "findings {:?} unexplained {:?}", d.findings, d.unexplained);
 }
 
@@ -28,11 +28,11 @@ macro_rules! both_levels {
     ($clean:ident, $vib:ident, $truth:expr) => {
         #[test]
         fn $clean() {
-            check(&$truth, CLEAN, 21);
+            check(&$truth, &Flight::pipeline(CLEAN, 21, 1));
         }
         #[test]
         fn $vib() {
-            check(&$truth, VIBRATING, 22);
+            check(&$truth, &Flight::pipeline(VIBRATING, 22, 1));
         }
     };
 }

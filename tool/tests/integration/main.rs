@@ -1,8 +1,7 @@
 //! The integration tests of the tool, one module per command or layer, in one test binary (one link
 //! instead of thirty keeps a cold `cargo test --release` short).
 
-mod diagnose_sim_support;
-mod diagnose_support;
+mod flight_support;
 
 mod blind_suite;
 mod cli_diagnose;

@@ -5,9 +5,8 @@ use rotormix::rotor::Quadratic;
 use rotormix::GRAVITY;
 use rotormix_tool::model::VehicleModel;
 use rotormix_tool::physics::effects::{ground_effect_factor, Effect};
-use rotormix_tool::sim::plant::PlantOutputs;
 use rotormix_tool::sim::sensors::SensorNoise;
-use rotormix_tool::sim::{fly, FlightConfig, Plant, PlantOptions, PlantState, Trajectory};
+use rotormix_tool::sim::{fly, FlightConfig, PlantOptions, SimOutputs, SimState, Simulator, Trajectory};
 
 const DIRS: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
 
@@ -20,11 +19,11 @@ fn model(effects: Vec<Effect>) -> VehicleModel {
 }
 
 /// A plant with `effects`, its lag states at `thrusts` and commands holding them there.
-fn plant(effects: Vec<Effect>, thrusts: [f64; 4], edit: impl FnOnce(&mut PlantState)) -> Plant {
+fn plant(effects: Vec<Effect>, thrusts: [f64; 4], edit: impl FnOnce(&mut SimState)) -> Simulator {
     let m = model(effects);
-    let mut s = PlantState::at_rest(Vector3::new(0.0, 0.0, 100.0), 0.0, thrusts.to_vec());
+    let mut s = SimState::at_rest(Vector3::new(0.0, 0.0, 100.0), 0.0, thrusts.to_vec());
     edit(&mut s);
-    let mut p = Plant::new(&m, PlantOptions::default(), s).unwrap();
+    let mut p = Simulator::new(&m, PlantOptions::default(), s).unwrap();
     let rotor = m.effective().rotor_model().unwrap();
     let fit = m.effective().fitness();
     let u: Vec<f64> = (0..4).map(|i| rotor.command(thrusts[i] / fit[i])).collect();
@@ -35,12 +34,12 @@ fn plant(effects: Vec<Effect>, thrusts: [f64; 4], edit: impl FnOnce(&mut PlantSt
 fn outputs(
     effects: Vec<Effect>,
     thrusts: [f64; 4],
-    edit: impl FnOnce(&mut PlantState) + Clone,
-) -> (PlantOutputs, PlantOutputs) {
+    edit: impl FnOnce(&mut SimState) + Clone,
+) -> (SimOutputs, SimOutputs) {
     (plant(effects, thrusts, edit.clone()).outputs(), plant(vec![], thrusts, edit).outputs())
 }
 
-fn run(p: &mut Plant, seconds: f64) {
+fn run(p: &mut Simulator, seconds: f64) {
     for _ in 0..(seconds / 1e-3).round() as usize {
         p.step(1e-3);
     }
@@ -85,7 +84,7 @@ fn thrust_curve_replaces_f_of_u() {
     let e = Effect::ThrustCurve { thrust: [0.4, 1.0, 1.25] };
     let mut p = plant(vec![], [f(0.2); 4], |_| {});
     let m = model(vec![e]);
-    let mut q = Plant::new(&m, PlantOptions::default(), p.state().clone()).unwrap();
+    let mut q = Simulator::new(&m, PlantOptions::default(), p.state().clone()).unwrap();
     q.command(&[0.2; 4]);
     p.command(&[0.2; 4]);
     run(&mut q, 0.5);
@@ -127,9 +126,12 @@ fn rotor_fitness_scales_thrust_and_drag_torque() {
     let fit = Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.0] };
     let m = model(vec![fit]);
     let u = 0.2;
-    let mut p =
-        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 100.0), 0.0, vec![f(u); 4]))
-            .unwrap();
+    let mut p = Simulator::new(
+        &m,
+        PlantOptions::default(),
+        SimState::at_rest(Vector3::new(0.0, 0.0, 100.0), 0.0, vec![f(u); 4]),
+    )
+    .unwrap();
     p.command(&[u; 4]);
     run(&mut p, 0.5);
     let o = p.outputs();

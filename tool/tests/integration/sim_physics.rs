@@ -3,7 +3,7 @@ use approx::assert_relative_eq;
 use nalgebra::{UnitQuaternion, Vector3};
 use rotormix::GRAVITY;
 use rotormix_tool::model::{DragSpec, VehicleModel};
-use rotormix_tool::sim::{Plant, PlantOptions, PlantState};
+use rotormix_tool::sim::{PlantOptions, SimState, Simulator};
 
 /// A vehicle whose motors give exactly zero thrust and torque at command 0.
 fn unpowered(inertia: [f64; 3]) -> VehicleModel {
@@ -18,9 +18,9 @@ fn unpowered(inertia: [f64; 3]) -> VehicleModel {
 #[test]
 fn free_fall_follows_gravity() {
     let m = unpowered([2.5e-3, 2.5e-3, 4.0e-3]);
-    let mut s = PlantState::at_rest(Vector3::new(0.0, 0.0, 50.0), 0.3, vec![0.0; 4]);
+    let mut s = SimState::at_rest(Vector3::new(0.0, 0.0, 50.0), 0.3, vec![0.0; 4]);
     s.velocity = Vector3::new(1.0, -2.0, 3.0);
-    let mut p = Plant::new(&m, PlantOptions::default(), s).unwrap();
+    let mut p = Simulator::new(&m, PlantOptions::default(), s).unwrap();
     p.command(&[0.0; 4]);
     for _ in 0..2000 {
         p.step(0.001);
@@ -38,7 +38,7 @@ fn hover_is_an_equilibrium() {
     let rotor = m.rotor_model().unwrap();
     let f = m.mass * GRAVITY / 4.0;
     let mut p =
-        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 1.0), 0.7, vec![f; 4]))
+        Simulator::new(&m, PlantOptions::default(), SimState::at_rest(Vector3::new(0.0, 0.0, 1.0), 0.7, vec![f; 4]))
             .unwrap();
     p.command(&[rotor.command(f); 4]);
     for _ in 0..3000 {
@@ -56,12 +56,12 @@ fn hover_is_an_equilibrium() {
 fn torque_free_rotation_conserves_angular_momentum_and_energy() {
     let j = Vector3::new(2.0e-3, 3.0e-3, 4.0e-3);
     let m = unpowered([j.x, j.y, j.z]);
-    let mut s = PlantState::at_rest(Vector3::new(0.0, 0.0, 1000.0), 0.0, vec![0.0; 4]);
+    let mut s = SimState::at_rest(Vector3::new(0.0, 0.0, 1000.0), 0.0, vec![0.0; 4]);
     s.rate = Vector3::new(3.0, 0.2, 1.0); // near the unstable intermediate axis: a demanding case
     s.attitude = UnitQuaternion::from_euler_angles(0.2, -0.1, 0.5);
-    let momentum = |s: &PlantState| s.attitude.transform_vector(&j.component_mul(&s.rate));
-    let energy = |s: &PlantState| 0.5 * s.rate.dot(&j.component_mul(&s.rate));
-    let mut p = Plant::new(&m, PlantOptions::default(), s.clone()).unwrap();
+    let momentum = |s: &SimState| s.attitude.transform_vector(&j.component_mul(&s.rate));
+    let energy = |s: &SimState| 0.5 * s.rate.dot(&j.component_mul(&s.rate));
+    let mut p = Simulator::new(&m, PlantOptions::default(), s.clone()).unwrap();
     p.command(&[0.0; 4]);
     let (l0, e0) = (momentum(&s), energy(&s));
     for _ in 0..5000 {
@@ -77,7 +77,7 @@ fn torque_free_rotation_conserves_angular_momentum_and_energy() {
 fn the_ground_is_solid_and_hard_landings_are_crashes() {
     let m = unpowered([2.5e-3, 2.5e-3, 4.0e-3]);
     let mut p =
-        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 0.02), 0.0, vec![0.0; 4]))
+        Simulator::new(&m, PlantOptions::default(), SimState::at_rest(Vector3::new(0.0, 0.0, 0.02), 0.0, vec![0.0; 4]))
             .unwrap();
     p.command(&[0.0; 4]);
     for _ in 0..500 {
@@ -87,7 +87,7 @@ fn the_ground_is_solid_and_hard_landings_are_crashes() {
     assert!(p.landed() && p.crash().is_none(), "a 2 cm drop is no crash");
     assert_relative_eq!(p.outputs().specific_force.z, GRAVITY, epsilon = 1e-12);
     let mut p =
-        Plant::new(&m, PlantOptions::default(), PlantState::at_rest(Vector3::new(0.0, 0.0, 2.0), 0.0, vec![0.0; 4]))
+        Simulator::new(&m, PlantOptions::default(), SimState::at_rest(Vector3::new(0.0, 0.0, 2.0), 0.0, vec![0.0; 4]))
             .unwrap();
     for _ in 0..1000 {
         p.step(0.001);

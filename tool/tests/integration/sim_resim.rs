@@ -30,7 +30,7 @@ fn resimulating_a_window_with_the_true_model_matches_the_recording() {
     }
     // The nominal model (no effects) predicts worse.
     let nominal = resimulate(&model.nominal(), rec, start..start + 100, &ResimOptions::default()).unwrap();
-    let err = |q: &rotormix_tool::sim::Prediction| (q.gyro[99] - p.gyro[99]).norm();
+    let err = |q: &rotormix_tool::sim::Resimulated| (q.gyro[99] - p.gyro[99]).norm();
     assert!(err(&nominal) > 1e-2);
     assert!(resimulate(&model, rec, rec.len()..rec.len() + 10, &ResimOptions::default()).is_err());
 }
