@@ -39,7 +39,7 @@ fn main() {
 fn time_predict(rec: &rotormix_tool::recording::Recording) {
     use rotormix_tool::diagnose::predict::predict;
     let s = rotormix_tool::diagnose::samples::Samples::new(rec, 4, &Options::default()).unwrap();
-    let p = rotormix_tool::physics::plant::Plant::new(&support::nominal()).unwrap();
+    let p = support::nominal().plant().unwrap();
     let t = Instant::now();
     for _ in 0..5 {
         std::hint::black_box(predict(&p, &s));

@@ -10,7 +10,7 @@ use super::residuals::{design, measured, residuals, valid_rows, Residuals};
 use super::samples::Samples;
 use super::select::{explain, LinState, Selection};
 use super::*;
-use crate::physics::effects::ParamValue;
+use crate::physics::effects::{EffectKind, ParamValue};
 use crate::physics::plant::Plant;
 use nalgebra::DMatrix;
 use std::cell::Cell;
@@ -23,7 +23,7 @@ pub fn diagnose_samples(
     opts: &Options,
     progress: &mut dyn Progress,
 ) -> Result<Diagnosis, DiagnoseError> {
-    let nominal_plant = Plant::new(model).map_err(DiagnoseError::InvalidModel)?;
+    let nominal_plant = model.plant().map_err(DiagnoseError::InvalidModel)?;
     let meas = measured(s);
     let valid = valid_rows(s, &nominal_plant, opts);
     if valid.iter().filter(|&&v| v).count() < 100 {
@@ -54,9 +54,9 @@ pub fn diagnose_samples(
         ));
     }
     hyps.retain(|h| {
-        let present = model.effects.iter().any(|e| e.id() == h.id);
+        let present = model.effect(h.kind).is_some();
         if present {
-            notes.push(format!("the model already carries `{}`: not refitted", h.id));
+            notes.push(format!("the model already carries `{}`: not refitted", h.kind));
         }
         !present
     });
@@ -98,14 +98,14 @@ fn conclude(
         findings.push(f);
     }
     findings.sort_by(|a, b| b.explains.total_cmp(&a.explains));
-    let plant = Plant::new(&corrected).map_err(DiagnoseError::InvalidModel)?;
+    let plant = corrected.plant().map_err(DiagnoseError::InvalidModel)?;
     let after = residuals(ctx.samples, &plant, &eng.measured, &before.valid, opts);
     let regs = regressors(ctx.samples, &before.collective);
     let mut strict = opts.clone();
     strict.locate_floor = opts.unexplained_floor;
     let left = locate(ctx.samples, &after.residual, noise_model(before), &regs, &strict, opts.unexplained_excess);
     let unexplained = unexplained(&left);
-    let confounded = sel.confounded.iter().map(|(a, b)| confound(a, b)).collect();
+    let confounded = sel.confounded.iter().map(|&(a, b)| confound(a, b)).collect();
     let verdict = if findings.is_empty() && unexplained.is_empty() { Verdict::Consistent } else { Verdict::Mismatch };
     Ok(Diagnosis {
         verdict,
@@ -275,7 +275,7 @@ fn signature_windows(eng: &Engine<'_>, ctx: &Context<'_>, contribution: &[f64]) 
 
 /// The gyro-bias finding from attitude drift, when significant and plausible.
 fn gyro_finding(ctx: &Context<'_>, opts: &Options) -> Option<Finding> {
-    if ctx.model.effects.iter().any(|e| e.id() == "gyro_bias") {
+    if ctx.model.effect(EffectKind::GyroBias).is_some() {
         return None;
     }
     let fit = gyro_bias::fit(ctx.samples, opts.drift_window_s, opts.folds)?;
@@ -311,16 +311,13 @@ fn unexplained(left: &Located) -> Vec<Unexplained> {
         .collect()
 }
 
-fn confound(kept: &str, other: &str) -> Confounded {
-    Confounded {
-        effects: vec![kept.to_string(), other.to_string()],
-        summary: super::conclude_text::separating_manoeuvre(kept, other),
-    }
+fn confound(kept: EffectKind, other: EffectKind) -> Confounded {
+    Confounded { effects: vec![kept, other], summary: super::conclude_text::separating_manoeuvre(kept, other) }
 }
 
 /// All hypotheses of a recording (for tools that list them).
 pub fn hypothesis_labels(s: &Samples, model: &VehicleModel) -> Result<Vec<String>, DiagnoseError> {
-    let plant = Plant::new(model).map_err(DiagnoseError::InvalidModel)?;
+    let plant = model.plant().map_err(DiagnoseError::InvalidModel)?;
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&plant));
     Ok(catalogue(&ctx).0.into_iter().map(|h| h.label).collect())

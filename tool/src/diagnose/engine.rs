@@ -8,7 +8,6 @@ use super::predict::predict_with;
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
-use crate::physics::plant::Plant;
 use std::cell::Cell;
 
 /// Everything a fit needs: the prepared recording, the measured channels, the fit design.
@@ -57,7 +56,7 @@ impl Engine<'_> {
     /// Predicted channels at the fit rows (flattened `[fit_row * 6 + c]`), or `None` when the
     /// effects make an invalid model.
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
-        let plant = Plant::new(&self.model_with(effects)).ok()?;
+        let plant = self.model_with(effects).plant().ok()?;
         self.predictions.set(self.predictions.get() + 1);
         let p = predict_with(&plant, self.samples, false);
         let d = &self.samples.derivative;

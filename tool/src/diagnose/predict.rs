@@ -213,7 +213,7 @@ mod tests {
         let mut m = VehicleModel::paper_reference();
         m.effects.push(Effect::MotorDelay { delay: 0.007 });
         m.effects.push(Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.1] });
-        let plant = Plant::new(&m).unwrap();
+        let plant = m.plant().unwrap();
         let rec = recording(300);
         let s = Samples::new(&rec, 4, &Options::default()).unwrap();
         let (rows, _) = lag_run(&plant, &s);
@@ -234,7 +234,7 @@ mod tests {
     #[test]
     fn hover_prediction_is_one_g_and_no_rotation() {
         let m = VehicleModel::paper_reference();
-        let plant = Plant::new(&m).unwrap();
+        let plant = m.plant().unwrap();
         let u = plant.vehicle().rotor().command(m.mass * rotormix::GRAVITY / 4.0);
         let mut rec = recording(200);
         rec.u = vec![vec![u; 200]; 4];

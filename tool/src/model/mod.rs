@@ -1,9 +1,15 @@
 //! The vehicle model of `../shared/spec/formats.md` section 2 as plain data, and its conversion to
 //! the core's validated types. Reading and writing the TOML file lives in [`mod@file`].
+//!
+//! The model builds on [`crate::physics`] (its `[effects.*]` tables are [`Effect`]s, and the
+//! effects that replace a model value are applied here, in [`VehicleModel::effective`]); physics
+//! never refers to the model.
 
 pub mod file;
 
-use crate::physics::effects::Effect;
+use crate::physics::effects::{Effect, EffectKind};
+use crate::physics::plant::Plant;
+use crate::physics::vehicle::{Layout, VehicleParts};
 use rotormix::airframe::Airframe;
 use rotormix::reference::Vehicle;
 use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, ROTORS};
@@ -91,14 +97,41 @@ impl VehicleModel {
     pub fn effective(&self) -> VehicleModel {
         let mut m = self.clone();
         for e in &self.effects {
-            e.apply_to_model(&mut m);
+            m.apply(e);
         }
         m
     }
 
-    /// The effect with this spec id, if the model carries it.
-    pub fn effect(&self, id: &str) -> Option<&Effect> {
-        self.effects.iter().find(|e| e.id() == id)
+    /// Replaces the value `e` overrides (the effects the registry says act on the model); the
+    /// others act through their hooks and leave the model's values alone.
+    fn apply(&mut self, e: &Effect) {
+        match e {
+            Effect::ThrustCurve { thrust } => self.motor.thrust = *thrust,
+            Effect::DragTorqueCurve { torque } => self.motor.drag = DragSpec::Torque(*torque),
+            Effect::MotorAsymmetry { alpha_up, alpha_down } => {
+                self.motor.alpha_up = *alpha_up;
+                self.motor.alpha_down = *alpha_down;
+            }
+            Effect::RotorFitness { fitness } => self.motor.fitness = Some(fitness.clone()),
+            Effect::Mass { mass } => self.mass = *mass,
+            Effect::Inertia { inertia } => self.inertia = *inertia,
+            Effect::RotorDrag { .. }
+            | Effect::BodyDrag { .. }
+            | Effect::MotorDelay { .. }
+            | Effect::RotorFault { .. }
+            | Effect::BatterySag { .. }
+            | Effect::GroundEffect { .. }
+            | Effect::ComOffset { .. }
+            | Effect::ExternalForce { .. }
+            | Effect::GyroBias { .. }
+            | Effect::AccBias { .. }
+            | Effect::RotorInertia { .. } => {}
+        }
+    }
+
+    /// The effect of this kind, if the model carries it.
+    pub fn effect(&self, kind: EffectKind) -> Option<&Effect> {
+        self.effects.iter().find(|e| e.kind() == kind)
     }
 
     /// The core's rotor model (eqs. 3–5) of the `[motor]` table. A thrust fit that dips below its
@@ -128,11 +161,40 @@ impl VehicleModel {
         self.motor.fitness.clone().unwrap_or_else(|| vec![1.0; self.rotor_count()])
     }
 
+    /// The vehicle of the model's own values (apply [`VehicleModel::effective`] first for the
+    /// effect-corrected ones), validated once by the core's rules for any number of rotors
+    /// ([`crate::physics::vehicle::Vehicle::new`]).
+    pub fn validated(&self) -> Result<crate::physics::vehicle::Vehicle, rotormix::Error> {
+        let layout = match &self.geometry {
+            Geometry::Rotors(r) if r.len() != ROTORS => Ok(Layout::Rotors {
+                positions: r.iter().map(|r| r.position).collect(),
+                directions: r.iter().map(|r| r.direction).collect(),
+            }),
+            _ => self.airframe().map(|a| Layout::Quad(Box::new(a))),
+        };
+        crate::physics::vehicle::Vehicle::new(VehicleParts {
+            mass: self.mass,
+            inertia: self.inertia,
+            layout,
+            rotor: self.rotor_model(),
+            fitness: self.fitness(),
+            alpha: [self.motor.alpha_up, self.motor.alpha_down],
+        })
+    }
+
     /// The whole vehicle as the core's validated types (nominal values; apply
-    /// [`VehicleModel::effective`] first for the effect-corrected ones): the validation of
-    /// [`crate::physics::vehicle::Vehicle::new`], quadrotors only.
+    /// [`VehicleModel::effective`] first for the effect-corrected ones): [`VehicleModel::validated`],
+    /// quadrotors only.
     pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
-        crate::physics::vehicle::Vehicle::new(self)?.core()
+        self.validated()?.core()
+    }
+
+    /// The plant of the model: its parameter-replacing effects applied
+    /// ([`VehicleModel::effective`]), the result validated ([`VehicleModel::validated`]), the other
+    /// effects acting through their hooks.
+    pub fn plant(&self) -> Result<Plant, rotormix::Error> {
+        let m = self.effective();
+        Ok(Plant::new(m.validated()?, m.effects))
     }
 
     /// The paper's reference vehicle ([`rotormix::reference`]) as a model file.
@@ -175,6 +237,15 @@ mod tests {
         assert_eq!(e.mass, 0.6);
         assert_eq!(e.effects.len(), 2);
         assert_eq!(m.nominal().effects.len(), 0);
-        assert!(m.effect("body_drag").is_some());
+        assert!(m.effect(EffectKind::BodyDrag).is_some());
+    }
+
+    #[test]
+    fn exactly_the_effects_that_act_on_the_model_change_it() {
+        let nominal = VehicleModel::paper_reference();
+        for e in crate::physics::effects::samples() {
+            let changed = VehicleModel { effects: vec![e.clone()], ..nominal.clone() }.effective().nominal() != nominal;
+            assert_eq!(changed, e.kind().spec().acts.contains(&crate::physics::registry::Acts::Model), "{}", e.id());
+        }
     }
 }

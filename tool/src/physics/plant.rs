@@ -1,7 +1,7 @@
 //! The plant: one evaluation of rotor thrusts, force, torque, angular acceleration and specific
 //! force ([`Plant::evaluate`]) for a vehicle model with its effects, shared by the simulator's RK4
-//! ([`crate::sim::plant::Simulator`]), the diagnosis' equation-error prediction and its Jacobians
-//! ([`crate::diagnose::predict`]) and the re-simulation ([`crate::sim::resim`]).
+//! (`sim::plant::Simulator`), the diagnosis' equation-error prediction and its Jacobians
+//! (`diagnose::predict`) and the re-simulation (`sim::resim`).
 //!
 //! Per rotor i, from its lag state f_i (the thrust of eq. (7) in free air at the reference
 //! voltage, fitness included; [`super::motors`]):
@@ -14,16 +14,15 @@
 //!    (body, without gravity: what an ideal accelerometer at the centre of mass reads).
 //!
 //! Parameter-replacing effects (thrust and drag-torque curves, motor asymmetry, fitness, mass,
-//! inertia) are applied once by [`VehicleModel::effective`]; `motor_delay` becomes the delay of the
-//! [`MotorLag`]; `gyro_bias` / `acc_bias` are sensor offsets ([`Plant::gyro_offset`],
-//! [`Plant::acc_offset`]).
+//! inertia) are already in the [`Vehicle`] (a model file's plant is `model::VehicleModel::plant`,
+//! which applies them first); `motor_delay` becomes the delay of the [`MotorLag`]; `gyro_bias` /
+//! `acc_bias` are sensor offsets ([`Plant::gyro_offset`], [`Plant::acc_offset`]).
 //!
 //! Frames and units: SI; world z up; body x forward, y left, z up; attitude rotates body into world.
 
 use super::effects::{Effect, EffectState, RotorScale};
 use super::motors::MotorLag;
 use super::vehicle::Vehicle;
-use crate::model::VehicleModel;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// The state a plant evaluation needs besides the rotor lag states (and the state the effects'
@@ -81,19 +80,17 @@ pub struct Plant {
 }
 
 impl Plant {
-    /// The plant of `model`: parameter-replacing effects applied ([`VehicleModel::effective`]) and
-    /// the result validated ([`Vehicle::new`]); the other effects kept for their hooks.
-    pub fn new(model: &VehicleModel) -> Result<Plant, rotormix::Error> {
-        let m = model.effective();
-        let vehicle = Vehicle::new(&m)?;
-        let sum = |f: fn(&Effect) -> Vector3<f64>| m.effects.iter().map(f).sum::<Vector3<f64>>();
-        Ok(Plant {
+    /// The plant of `vehicle` (its parameters with the parameter-replacing effects already
+    /// applied) and `effects` (acting through their hooks, delay and sensor offsets).
+    pub fn new(vehicle: Vehicle, effects: Vec<Effect>) -> Plant {
+        let sum = |f: fn(&Effect) -> Vector3<f64>| effects.iter().map(f).sum::<Vector3<f64>>();
+        Plant {
             vehicle,
-            delay: m.effects.iter().map(Effect::motor_delay).sum(),
+            delay: effects.iter().map(Effect::motor_delay).sum(),
             gyro_offset: sum(Effect::gyro_offset),
             acc_offset: sum(Effect::acc_offset),
-            effects: m.effects,
-        })
+            effects,
+        }
     }
 
     /// The (effect-corrected) vehicle.
@@ -185,8 +182,21 @@ impl Plant {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::physics::vehicle::{Layout, VehicleParts};
     use approx::assert_relative_eq;
     use rotormix::GRAVITY;
+
+    fn reference() -> Plant {
+        let parts = VehicleParts {
+            mass: 0.503,
+            inertia: [2.5e-3, 2.5e-3, 4.0e-3],
+            layout: rotormix::airframe::Airframe::quad_x(0.17).map(|a| Layout::Quad(Box::new(a))),
+            rotor: rotormix::reference::paper_rotor_model(),
+            fitness: vec![1.0; 4],
+            alpha: [0.011, 0.027],
+        };
+        Plant::new(Vehicle::new(parts).unwrap(), Vec::new())
+    }
 
     fn at_rest<'a>() -> PlantState<'a> {
         PlantState {
@@ -203,7 +213,7 @@ mod tests {
 
     #[test]
     fn hover_thrust_balances_gravity_without_rotation() {
-        let p = Plant::new(&VehicleModel::paper_reference()).unwrap();
+        let p = reference();
         let hover = 0.503 * GRAVITY / 4.0;
         let mut thrusts = [0.0; 4];
         let o = p.evaluate(&at_rest(), &[hover; 4], &Disturbance::default(), &mut thrusts);
@@ -214,7 +224,7 @@ mod tests {
 
     #[test]
     fn a_thrust_difference_and_a_disturbance_give_eq_1_torques_and_forces() {
-        let p = Plant::new(&VehicleModel::paper_reference()).unwrap();
+        let p = reference();
         let a = 0.17 * core::f64::consts::FRAC_1_SQRT_2;
         let lag = [1.3, 1.2, 1.2, 1.3];
         let d = Disturbance { force_world: Vector3::new(0.2, 0.0, 0.0), torque_body: Vector3::new(0.0, 0.0, 1e-3) };

@@ -1,14 +1,47 @@
 //! The vehicle as the plant evaluates it: mass, inertia, the rotor model of eqs. (3)–(5), rotor
 //! positions and drag-torque directions of eq. (1), rotor fitness and the motor time constants of
-//! eq. (7), for any number N of rotors, validated once by the core's rules. For N = 4 the same
-//! validation yields the core's [`rotormix::reference::Vehicle`] (airframe, rotor set) that the
-//! pipeline flies ([`Vehicle::core`]).
+//! eq. (7), for any number N of rotors, validated once by the core's rules ([`Vehicle::new`]; a
+//! model file's tables become [`VehicleParts`] in `model::VehicleModel::validated`). For N = 4 the
+//! same validation yields the core's [`rotormix::reference::Vehicle`] (airframe, rotor set) that
+//! the pipeline flies ([`Vehicle::core`]).
 
-use crate::model::{Geometry, VehicleModel};
 use nalgebra::Vector3;
+use rotormix::airframe::Airframe;
 use rotormix::rate_control::{validate_inertia, MotorTimeConstants};
 use rotormix::rotor::{RotorModel, RotorSet, ROTORS};
 use rotormix::Error;
+
+/// Where the rotors are.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Layout {
+    /// Four rotors, validated by the core's [`Airframe`] (eqs. 1–2).
+    Quad(Box<Airframe<f64>>),
+    /// Any other number of rotors: positions (x_i, y_i), m, body, and drag-torque directions s_i.
+    Rotors {
+        /// (x_i, y_i), m, body frame, relative to the centre of mass.
+        positions: Vec<[f64; 2]>,
+        /// s_i, ±1.
+        directions: Vec<f64>,
+    },
+}
+
+/// A vehicle's values as a model gives them, each conversion to the core's types kept with its
+/// error so that [`Vehicle::new`] reports the first problem in the core's order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VehicleParts {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Diagonal inertia [Jxx, Jyy, Jzz], kg m².
+    pub inertia: [f64; 3],
+    /// The rotor layout, or why it is invalid.
+    pub layout: Result<Layout, Error>,
+    /// The rotor model (eqs. 3–5), or why it is invalid.
+    pub rotor: Result<RotorModel<f64>, Error>,
+    /// Fitness factors γ_i, one per rotor.
+    pub fitness: Vec<f64>,
+    /// α_up and α_down of eq. (7), s.
+    pub alpha: [f64; 2],
+}
 
 /// A validated vehicle (SI units; body x forward, y left, z up; rotors numbered and signed as in
 /// eq. (1)).
@@ -25,38 +58,34 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    /// The vehicle of `model`'s own values (apply [`VehicleModel::effective`] first for the
-    /// effect-corrected ones). Checked in this order, each by the core: inertia
-    /// ([`validate_inertia`]), mass, one fitness factor per rotor, geometry
-    /// ([`rotormix::airframe::Airframe`] for four rotors; finite positions and directions ±1 for
-    /// other counts), the rotor model ([`VehicleModel::rotor_model`]), the fitness factors
-    /// ([`RotorSet::new`]) and the time constants ([`MotorTimeConstants::new`]).
-    pub fn new(model: &VehicleModel) -> Result<Vehicle, Error> {
-        let inertia = Vector3::from(model.inertia);
+    /// Validates `parts` in the core's order: inertia ([`validate_inertia`]), mass, the layout
+    /// (for other than four rotors: finite positions, directions ±1), one fitness factor per rotor,
+    /// the rotor model, the fitness factors ([`RotorSet::new`]'s rule) and the time constants
+    /// ([`MotorTimeConstants::new`]).
+    pub fn new(parts: VehicleParts) -> Result<Vehicle, Error> {
+        let inertia = Vector3::from(parts.inertia);
         validate_inertia(&inertia)?;
-        if !(model.mass.is_finite() && model.mass > 0.0) {
+        if !(parts.mass.is_finite() && parts.mass > 0.0) {
             return Err(Error::InvalidMass);
         }
-        let fitness = model.fitness();
-        if fitness.len() != model.rotor_count() {
-            return Err(Error::InvalidFitness);
-        }
-        let quad = match &model.geometry {
-            Geometry::Rotors(r) if r.len() != ROTORS => None,
-            _ => Some(model.airframe()?),
-        };
-        let (positions, directions) = match (&quad, &model.geometry) {
-            (Some(a), _) => (a.positions().to_vec(), a.directions().to_vec()),
-            (None, Geometry::Rotors(r)) => {
+        let (positions, directions, airframe) = match parts.layout? {
+            Layout::Quad(a) => (a.positions().to_vec(), a.directions().to_vec(), Some(*a)),
+            Layout::Rotors { positions, directions } => {
                 let ok = |p: &[f64; 2], s: f64| p.iter().all(|x| x.is_finite()) && (s == 1.0 || s == -1.0);
-                if r.is_empty() || !r.iter().all(|r| ok(&r.position, r.direction)) {
+                if positions.is_empty()
+                    || positions.len() != directions.len()
+                    || !positions.iter().zip(&directions).all(|(p, &s)| ok(p, s))
+                {
                     return Err(Error::InvalidGeometry);
                 }
-                (r.iter().map(|r| r.position).collect(), r.iter().map(|r| r.direction).collect())
+                (positions, directions, None)
             }
-            (None, Geometry::ArmLength(_)) => return Err(Error::InvalidGeometry),
         };
-        let rotor = model.rotor_model()?;
+        let fitness = parts.fitness;
+        if fitness.len() != positions.len() {
+            return Err(Error::InvalidFitness);
+        }
+        let rotor = parts.rotor?;
         let rotors = match <[f64; ROTORS]>::try_from(fitness.as_slice()) {
             Ok(g) => Some(RotorSet::new(rotor, g)?),
             Err(_) => {
@@ -66,14 +95,14 @@ impl Vehicle {
                 None
             }
         };
-        let motor = MotorTimeConstants::new(model.motor.alpha_up, model.motor.alpha_down)?;
-        let core = match (quad, rotors) {
+        let motor = MotorTimeConstants::new(parts.alpha[0], parts.alpha[1])?;
+        let core = match (airframe, rotors) {
             (Some(airframe), Some(rotors)) => {
-                Some(rotormix::reference::Vehicle { mass: model.mass, inertia, airframe, rotors, motor })
+                Some(rotormix::reference::Vehicle { mass: parts.mass, inertia, airframe, rotors, motor })
             }
             _ => None,
         };
-        Ok(Vehicle { mass: model.mass, inertia, rotor, positions, directions, fitness, motor, core })
+        Ok(Vehicle { mass: parts.mass, inertia, rotor, positions, directions, fitness, motor, core })
     }
 
     /// The core's vehicle (quadrotors only, [`Error::InvalidGeometry`] otherwise).
@@ -144,11 +173,21 @@ impl Vehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::RotorSpec;
+
+    fn parts(layout: Layout, fitness: Vec<f64>) -> VehicleParts {
+        VehicleParts {
+            mass: 0.503,
+            inertia: [2.5e-3, 2.5e-3, 4.0e-3],
+            layout: Ok(layout),
+            rotor: rotormix::reference::paper_rotor_model(),
+            fitness,
+            alpha: [0.011, 0.027],
+        }
+    }
 
     #[test]
     fn the_reference_quadrotor_is_the_core_reference_vehicle() {
-        let v = Vehicle::new(&VehicleModel::paper_reference()).unwrap();
+        let v = Vehicle::new(parts(Layout::Quad(Box::new(Airframe::quad_x(0.17).unwrap())), vec![1.0; 4])).unwrap();
         assert_eq!(v.core().unwrap(), rotormix::reference::paper_quadrotor::<f64>().unwrap());
         assert_eq!(v.rotors(), 4);
         assert_eq!(v.directions(), &[1.0, -1.0, 1.0, -1.0]);
@@ -156,26 +195,21 @@ mod tests {
 
     #[test]
     fn other_rotor_counts_are_validated_but_have_no_core_vehicle() {
-        let mut m = VehicleModel::paper_reference();
         let hexa = |k: usize| {
             let a = k as f64 * std::f64::consts::FRAC_PI_3;
-            RotorSpec {
-                position: [0.2 * a.cos(), 0.2 * a.sin()],
-                direction: if k.is_multiple_of(2) { 1.0 } else { -1.0 },
-            }
+            ([0.2 * a.cos(), 0.2 * a.sin()], if k.is_multiple_of(2) { 1.0 } else { -1.0 })
         };
-        m.geometry = Geometry::Rotors((0..6).map(hexa).collect());
-        let v = Vehicle::new(&m).unwrap();
+        let layout = |d2: f64| Layout::Rotors {
+            positions: (0..6).map(|k| hexa(k).0).collect(),
+            directions: (0..6).map(|k| if k == 2 { d2 } else { hexa(k).1 }).collect(),
+        };
+        let v = Vehicle::new(parts(layout(1.0), vec![1.0; 6])).unwrap();
         assert_eq!(v.rotors(), 6);
         assert_eq!(v.core(), Err(Error::InvalidGeometry));
-        m.motor.fitness = Some(vec![1.0, 1.0, 3.0, 1.0, 1.0, 1.0]);
-        assert_eq!(Vehicle::new(&m), Err(Error::InvalidFitness));
-        m.motor.fitness = None;
-        if let Geometry::Rotors(r) = &mut m.geometry {
-            r[2].direction = 0.5;
-        }
-        assert_eq!(Vehicle::new(&m), Err(Error::InvalidGeometry));
-        m.mass = 0.0;
-        assert_eq!(Vehicle::new(&m), Err(Error::InvalidMass));
+        assert_eq!(Vehicle::new(parts(layout(1.0), vec![1.0, 1.0, 3.0, 1.0, 1.0, 1.0])), Err(Error::InvalidFitness));
+        assert_eq!(Vehicle::new(parts(layout(1.0), vec![1.0; 4])), Err(Error::InvalidFitness));
+        assert_eq!(Vehicle::new(parts(layout(0.5), vec![1.0; 6])), Err(Error::InvalidGeometry));
+        let massless = VehicleParts { mass: 0.0, ..parts(layout(1.0), vec![1.0; 6]) };
+        assert_eq!(Vehicle::new(massless), Err(Error::InvalidMass));
     }
 }

@@ -151,10 +151,10 @@ pub struct Simulator {
 }
 
 impl Simulator {
-    /// The vehicle `model` with all its effects ([`Plant::new`]), starting from `state`, its motors
+    /// The vehicle `model` with all its effects ([`VehicleModel::plant`]), starting from `state`, its motors
     /// idling at u_min until the first command.
     pub fn new(model: &VehicleModel, options: PlantOptions, state: SimState) -> Result<Self, rotormix::Error> {
-        let plant = Plant::new(model)?;
+        let plant = model.plant()?;
         if state.thrusts.len() != plant.rotors() {
             return Err(rotormix::Error::InvalidGeometry);
         }
