@@ -6,10 +6,12 @@
 //! never refers to the model.
 
 pub mod file;
+pub mod multirotor;
 
 use crate::physics::effects::{Effect, EffectKind};
 use crate::physics::plant::Plant;
 use crate::physics::vehicle::{Layout, VehicleParts};
+use multirotor::MultirotorGeometry;
 use rotormix::airframe::Airframe;
 use rotormix::reference::Vehicle;
 use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, ROTORS};
@@ -125,7 +127,8 @@ impl VehicleModel {
             | Effect::ExternalForce { .. }
             | Effect::GyroBias { .. }
             | Effect::AccBias { .. }
-            | Effect::RotorInertia { .. } => {}
+            | Effect::RotorInertia { .. }
+            | Effect::RotorMoment { .. } => {}
         }
     }
 
@@ -145,7 +148,8 @@ impl VehicleModel {
         RotorModel::on_increasing_part(Quadratic::from_array(m.thrust), drag, m.u_min, m.u_max)
     }
 
-    /// The core's airframe (eqs. 1–2). Only quadrotors are supported by the core mixers.
+    /// The core's airframe (eqs. 1–2); the core's mixers take quadrotors only, so any N ≠ 4 is
+    /// [`rotormix::Error::InvalidGeometry`] here (see [`VehicleModel::multirotor_geometry`]).
     pub fn airframe(&self) -> Result<Airframe<f64>, rotormix::Error> {
         match &self.geometry {
             Geometry::ArmLength(l) => Airframe::quad_x(*l),
@@ -156,17 +160,30 @@ impl VehicleModel {
         }
     }
 
+    /// The geometry of eqs. (1)–(2) for any N with a constant κ ([`MultirotorGeometry`]).
+    pub fn multirotor_geometry(&self) -> Result<MultirotorGeometry, rotormix::Error> {
+        let (positions, directions) = match &self.geometry {
+            Geometry::ArmLength(_) => {
+                let a = self.airframe()?;
+                (a.positions().to_vec(), a.directions().to_vec())
+            }
+            Geometry::Rotors(r) => (r.iter().map(|r| r.position).collect(), r.iter().map(|r| r.direction).collect()),
+        };
+        MultirotorGeometry::new(positions, directions)
+    }
+
     /// Fitness factors γ_i (1 where the model gives none).
     pub fn fitness(&self) -> Vec<f64> {
         self.motor.fitness.clone().unwrap_or_else(|| vec![1.0; self.rotor_count()])
     }
 
     /// The vehicle of the model's own values (apply [`VehicleModel::effective`] first for the
-    /// effect-corrected ones), validated once by the core's rules for any number of rotors
-    /// ([`crate::physics::vehicle::Vehicle::new`]).
+    /// effect-corrected ones) for any number of rotors, validated once by the core's rules
+    /// ([`crate::physics::vehicle::Vehicle::new`]): the geometry as the core's [`Airframe`] for
+    /// four rotors, as a [`MultirotorGeometry`] otherwise.
     pub fn validated(&self) -> Result<crate::physics::vehicle::Vehicle, rotormix::Error> {
         let layout = match &self.geometry {
-            Geometry::Rotors(r) if r.len() != ROTORS => Ok(Layout::Rotors {
+            Geometry::Rotors(r) if r.len() != ROTORS => self.multirotor_geometry().map(|_| Layout::Rotors {
                 positions: r.iter().map(|r| r.position).collect(),
                 directions: r.iter().map(|r| r.direction).collect(),
             }),
@@ -175,18 +192,24 @@ impl VehicleModel {
         crate::physics::vehicle::Vehicle::new(VehicleParts {
             mass: self.mass,
             inertia: self.inertia,
+            rotors: self.rotor_count(),
+            fitness: self.fitness(),
             layout,
             rotor: self.rotor_model(),
-            fitness: self.fitness(),
             alpha: [self.motor.alpha_up, self.motor.alpha_down],
         })
     }
 
-    /// The whole vehicle as the core's validated types (nominal values; apply
+    /// The whole quadrotor as the core's validated types (nominal values; apply
     /// [`VehicleModel::effective`] first for the effect-corrected ones): [`VehicleModel::validated`],
-    /// quadrotors only.
+    /// N = 4 only.
     pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
         self.validated()?.core()
+    }
+
+    /// The physical check of a model with any number of rotors ([`VehicleModel::validated`]).
+    pub fn validate(&self) -> Result<(), rotormix::Error> {
+        self.validated().map(drop)
     }
 
     /// The plant of the model: its parameter-replacing effects applied

@@ -190,6 +190,7 @@ mod tests {
         let parts = VehicleParts {
             mass: 0.503,
             inertia: [2.5e-3, 2.5e-3, 4.0e-3],
+            rotors: 4,
             layout: rotormix::airframe::Airframe::quad_x(0.17).map(|a| Layout::Quad(Box::new(a))),
             rotor: rotormix::reference::paper_rotor_model(),
             fitness: vec![1.0; 4],

@@ -25,20 +25,23 @@ pub enum Layout {
     },
 }
 
-/// A vehicle's values as a model gives them, each conversion to the core's types kept with its
-/// error so that [`Vehicle::new`] reports the first problem in the core's order.
+/// A vehicle's values as a model gives them, the conversions of its geometry and motor tables to the
+/// core's types kept with their errors so that [`Vehicle::new`] reports the first problem in the
+/// core's order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VehicleParts {
     /// Mass, kg.
     pub mass: f64,
     /// Diagonal inertia [Jxx, Jyy, Jzz], kg m².
     pub inertia: [f64; 3],
+    /// The number of rotors N the model declares.
+    pub rotors: usize,
+    /// Fitness factors γ_i, one per rotor.
+    pub fitness: Vec<f64>,
     /// The rotor layout, or why it is invalid.
     pub layout: Result<Layout, Error>,
     /// The rotor model (eqs. 3–5), or why it is invalid.
     pub rotor: Result<RotorModel<f64>, Error>,
-    /// Fitness factors γ_i, one per rotor.
-    pub fitness: Vec<f64>,
     /// α_up and α_down of eq. (7), s.
     pub alpha: [f64; 2],
 }
@@ -58,9 +61,9 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    /// Validates `parts` in the core's order: inertia ([`validate_inertia`]), mass, the layout
-    /// (for other than four rotors: finite positions, directions ±1), one fitness factor per rotor,
-    /// the rotor model, the fitness factors ([`RotorSet::new`]'s rule) and the time constants
+    /// Validates `parts` in the core's order: inertia ([`validate_inertia`]), mass, one fitness
+    /// factor per rotor, each in (0, 2] ([`RotorSet::new`]'s rule), the layout (N rotors with
+    /// finite positions and directions ±1), the rotor model and the time constants
     /// ([`MotorTimeConstants::new`]).
     pub fn new(parts: VehicleParts) -> Result<Vehicle, Error> {
         let inertia = Vector3::from(parts.inertia);
@@ -68,38 +71,33 @@ impl Vehicle {
         if !(parts.mass.is_finite() && parts.mass > 0.0) {
             return Err(Error::InvalidMass);
         }
+        let fitness = parts.fitness;
+        if fitness.len() != parts.rotors || !fitness.iter().all(|&g| g > 0.0 && g <= 2.0) {
+            return Err(Error::InvalidFitness);
+        }
         let (positions, directions, airframe) = match parts.layout? {
             Layout::Quad(a) => (a.positions().to_vec(), a.directions().to_vec(), Some(*a)),
             Layout::Rotors { positions, directions } => {
                 let ok = |p: &[f64; 2], s: f64| p.iter().all(|x| x.is_finite()) && (s == 1.0 || s == -1.0);
-                if positions.is_empty()
-                    || positions.len() != directions.len()
-                    || !positions.iter().zip(&directions).all(|(p, &s)| ok(p, s))
-                {
+                if directions.len() != positions.len() || !positions.iter().zip(&directions).all(|(p, &s)| ok(p, s)) {
                     return Err(Error::InvalidGeometry);
                 }
                 (positions, directions, None)
             }
         };
-        let fitness = parts.fitness;
-        if fitness.len() != positions.len() {
-            return Err(Error::InvalidFitness);
+        if positions.len() != parts.rotors {
+            return Err(Error::InvalidGeometry);
         }
         let rotor = parts.rotor?;
-        let rotors = match <[f64; ROTORS]>::try_from(fitness.as_slice()) {
-            Ok(g) => Some(RotorSet::new(rotor, g)?),
-            Err(_) => {
-                for &g in &fitness {
-                    RotorSet::new(rotor, [g; ROTORS])?;
-                }
-                None
-            }
-        };
         let motor = MotorTimeConstants::new(parts.alpha[0], parts.alpha[1])?;
-        let core = match (airframe, rotors) {
-            (Some(airframe), Some(rotors)) => {
-                Some(rotormix::reference::Vehicle { mass: parts.mass, inertia, airframe, rotors, motor })
-            }
+        let core = match (airframe, <[f64; ROTORS]>::try_from(fitness.as_slice())) {
+            (Some(airframe), Ok(g)) => Some(rotormix::reference::Vehicle {
+                mass: parts.mass,
+                inertia,
+                airframe,
+                rotors: RotorSet::new(rotor, g)?,
+                motor,
+            }),
             _ => None,
         };
         Ok(Vehicle { mass: parts.mass, inertia, rotor, positions, directions, fitness, motor, core })
@@ -175,9 +173,14 @@ mod tests {
     use super::*;
 
     fn parts(layout: Layout, fitness: Vec<f64>) -> VehicleParts {
+        let rotors = match &layout {
+            Layout::Quad(_) => ROTORS,
+            Layout::Rotors { positions, .. } => positions.len(),
+        };
         VehicleParts {
             mass: 0.503,
             inertia: [2.5e-3, 2.5e-3, 4.0e-3],
+            rotors,
             layout: Ok(layout),
             rotor: rotormix::reference::paper_rotor_model(),
             fitness,
@@ -208,6 +211,8 @@ mod tests {
         assert_eq!(v.core(), Err(Error::InvalidGeometry));
         assert_eq!(Vehicle::new(parts(layout(1.0), vec![1.0, 1.0, 3.0, 1.0, 1.0, 1.0])), Err(Error::InvalidFitness));
         assert_eq!(Vehicle::new(parts(layout(1.0), vec![1.0; 4])), Err(Error::InvalidFitness));
+        let wrong_count = VehicleParts { rotors: 4, ..parts(layout(1.0), vec![1.0; 4]) };
+        assert_eq!(Vehicle::new(wrong_count), Err(Error::InvalidGeometry));
         assert_eq!(Vehicle::new(parts(layout(0.5), vec![1.0; 6])), Err(Error::InvalidGeometry));
         let massless = VehicleParts { mass: 0.0, ..parts(layout(1.0), vec![1.0; 6]) };
         assert_eq!(Vehicle::new(massless), Err(Error::InvalidMass));

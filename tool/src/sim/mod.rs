@@ -1,8 +1,9 @@
-//! The quadrotor simulator: a simulated vehicle that integrates the one plant
+//! The multirotor simulator: a simulated vehicle that integrates the one plant
 //! ([`crate::physics::plant`]) of any vehicle model of the spec with its `[effects.*]`, sensors and
 //! controller timing, a high-level controller, reference trajectories, the closed loop around the
-//! rotormix [`rotormix::pipeline::Pipeline`], open-loop re-simulation for the diagnosis, and the
-//! paper's experiments.
+//! rotormix [`rotormix::pipeline::Pipeline`] (quadrotors) or the simulator's N-rotor low-level
+//! controller ([`multirotor`], N ≠ 4), open-loop re-simulation for the diagnosis, and the paper's
+//! experiments.
 //!
 //! Frames and units as in the crate docs: SI, world z up, body x forward / y left / z up,
 //! quaternions rotate body into world.
@@ -19,6 +20,7 @@ pub mod battery;
 pub mod experiments;
 pub mod flight;
 pub mod high_level;
+pub mod multirotor;
 pub mod noise;
 pub mod plant;
 pub mod resim;
