@@ -4,7 +4,7 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::{predict_with, Plant};
+use super::predict::predict_with;
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
@@ -56,7 +56,7 @@ impl Engine<'_> {
     /// Predicted channels at the fit rows (flattened `[fit_row * 6 + c]`), or `None` when the
     /// effects make an invalid model.
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
-        let plant = Plant::new(&self.model_with(effects)).ok()?;
+        let plant = self.model_with(effects).plant().ok()?;
         self.predictions.set(self.predictions.get() + 1);
         let p = predict_with(&plant, self.samples, false);
         let d = &self.samples.derivative;

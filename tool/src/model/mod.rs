@@ -9,12 +9,12 @@ pub mod file;
 pub mod multirotor;
 
 use crate::physics::effects::{Effect, EffectKind};
+use crate::physics::plant::Plant;
+use crate::physics::vehicle::{Layout, VehicleParts};
 use multirotor::MultirotorGeometry;
-use nalgebra::Vector3;
 use rotormix::airframe::Airframe;
-use rotormix::rate_control::{validate_inertia, MotorTimeConstants};
 use rotormix::reference::Vehicle;
-use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, RotorSet, ROTORS};
+use rotormix::rotor::{DragTorqueMap, Quadratic, RotorModel, ROTORS};
 
 /// How the drag torque is given: `torque = [k2, k1, k0]` (N m, eq. 4) or `kappa` (m).
 #[derive(Clone, Debug, PartialEq)]
@@ -177,54 +177,47 @@ impl VehicleModel {
         self.motor.fitness.clone().unwrap_or_else(|| vec![1.0; self.rotor_count()])
     }
 
-    /// The fitness factors, checked: one per rotor, each in (0, 2] ([`rotormix::Error::InvalidFitness`]).
-    fn checked_fitness(&self) -> Result<Vec<f64>, rotormix::Error> {
-        let fitness = self.fitness();
-        if fitness.len() != self.rotor_count() || !fitness.iter().all(|&g| g > 0.0 && g <= 2.0) {
-            return Err(rotormix::Error::InvalidFitness);
-        }
-        Ok(fitness)
-    }
-
-    /// The checked diagonal inertia (kg m²), after checking the mass (kg).
-    fn checked_body(&self) -> Result<Vector3<f64>, rotormix::Error> {
-        let inertia = Vector3::from(self.inertia);
-        validate_inertia(&inertia)?;
-        if !(self.mass.is_finite() && self.mass > 0.0) {
-            return Err(rotormix::Error::InvalidMass);
-        }
-        Ok(inertia)
-    }
-
-    /// The whole quadrotor as the core's validated types (nominal values; apply
-    /// [`VehicleModel::effective`] first for the effect-corrected ones). N = 4 only; see
-    /// [`VehicleModel::validate`] for any N.
-    pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
-        let inertia = self.checked_body()?;
-        let fitness: [f64; ROTORS] =
-            self.checked_fitness()?.as_slice().try_into().map_err(|_| rotormix::Error::InvalidGeometry)?;
-        Ok(Vehicle {
+    /// The vehicle of the model's own values (apply [`VehicleModel::effective`] first for the
+    /// effect-corrected ones) for any number of rotors, validated once by the core's rules
+    /// ([`crate::physics::vehicle::Vehicle::new`]): the geometry as the core's [`Airframe`] for
+    /// four rotors, as a [`MultirotorGeometry`] otherwise.
+    pub fn validated(&self) -> Result<crate::physics::vehicle::Vehicle, rotormix::Error> {
+        let layout = match &self.geometry {
+            Geometry::Rotors(r) if r.len() != ROTORS => self.multirotor_geometry().map(|_| Layout::Rotors {
+                positions: r.iter().map(|r| r.position).collect(),
+                directions: r.iter().map(|r| r.direction).collect(),
+            }),
+            _ => self.airframe().map(|a| Layout::Quad(Box::new(a))),
+        };
+        crate::physics::vehicle::Vehicle::new(VehicleParts {
             mass: self.mass,
-            inertia,
-            airframe: self.airframe()?,
-            rotors: RotorSet::new(self.rotor_model()?, fitness)?,
-            motor: MotorTimeConstants::new(self.motor.alpha_up, self.motor.alpha_down)?,
+            inertia: self.inertia,
+            rotors: self.rotor_count(),
+            fitness: self.fitness(),
+            layout,
+            rotor: self.rotor_model(),
+            alpha: [self.motor.alpha_up, self.motor.alpha_down],
         })
     }
 
-    /// The physical check of a model with any number of rotors: for N = 4 the core's
-    /// ([`VehicleModel::vehicle`]); otherwise mass, inertia, the [`MultirotorGeometry`], the rotor
-    /// model, the time constants and the fitness factors, each as the core checks them.
+    /// The whole quadrotor as the core's validated types (nominal values; apply
+    /// [`VehicleModel::effective`] first for the effect-corrected ones): [`VehicleModel::validated`],
+    /// N = 4 only.
+    pub fn vehicle(&self) -> Result<Vehicle<f64>, rotormix::Error> {
+        self.validated()?.core()
+    }
+
+    /// The physical check of a model with any number of rotors ([`VehicleModel::validated`]).
     pub fn validate(&self) -> Result<(), rotormix::Error> {
-        if self.rotor_count() == ROTORS {
-            return self.vehicle().map(drop);
-        }
-        self.checked_body()?;
-        self.checked_fitness()?;
-        self.multirotor_geometry()?;
-        self.rotor_model()?;
-        MotorTimeConstants::new(self.motor.alpha_up, self.motor.alpha_down)?;
-        Ok(())
+        self.validated().map(drop)
+    }
+
+    /// The plant of the model: its parameter-replacing effects applied
+    /// ([`VehicleModel::effective`]), the result validated ([`VehicleModel::validated`]), the other
+    /// effects acting through their hooks.
+    pub fn plant(&self) -> Result<Plant, rotormix::Error> {
+        let m = self.effective();
+        Ok(Plant::new(m.validated()?, m.effects))
     }
 
     /// The paper's reference vehicle ([`rotormix::reference`]) as a model file.

@@ -2,7 +2,7 @@
 //! a stated loss of power (null flights stay `consistent`); a PX4 log is cut to its airborne rows,
 //! says what it cut and where the thrust scale came from; a log that never flew says so.
 
-use crate::diagnose_support::{self as sup, CLEAN, VIBRATING};
+use crate::flight_support::{self as sup, CLEAN, VIBRATING};
 use rotormix_tool::cli::diagnose::{read_inputs, DiagnoseArgs};
 use rotormix_tool::diagnose::{diagnose, DiagnoseError, Diagnosis, NoProgress, Options, Verdict};
 use rotormix_tool::model::file as model_file;
