@@ -44,6 +44,7 @@ pub mod error;
 pub mod ffi;
 pub mod lqr;
 pub mod mixer;
+pub mod multirotor;
 pub mod pipeline;
 pub mod rate_control;
 pub mod reference;

@@ -1,0 +1,576 @@
+//! Multirotors of N = 4 to 12 rotors: the airframe with per-rotor limits, fitness and failure, the
+//! iterative mixer of section IV for N rotors, and Algorithm 1 generalized to N rotors with strict
+//! priorities. See `docs/multirotor.md`.
+//!
+//! The paper's quadrotor path ([`crate::mixer`], [`crate::saturation`]) is untouched; this module is
+//! the general one, for any N (four included) and for rotors that fail.
+//!
+//! # Eqs. (1)–(2) for N rotors
+//! A rotor at `(x_i, y_i)` (m, body frame) with thrust `f_i` (N) along body +z and drag-torque sign
+//! `s_i = ±1` adds `(y_i f_i, −x_i f_i, s_i κ_i f_i)` to the body torque η and `f_i` to the
+//! collective thrust F = m c:
+//!
+//! `[η_x, η_y, F, η_z]ᵀ = B(κ) f`, rows of B(κ): (y_i), (−x_i), (1), (s_i κ_i) (eq. 1N),
+//!
+//! in this order, which is the priority order of Algorithm 1 (roll and pitch, then collective
+//! thrust, then yaw). κ_i = κ(f_i / γ_i) (eq. 5 with the rotor fitness γ_i, as [`crate::rotor::RotorSet`]
+//! defines it), and rotor i's thrust range is `[γ_i f_min,i, γ_i f_max,i]`.
+//!
+//! # Allocation ([`MultirotorAllocator::allocate`])
+//! 1. **Iterative mixer** (section IV, eq. 13 for N rotors): equal thrusts F / N_active for the first
+//!    κ, then κ_i = κ(f_i) and the solve of (1N), iterated. The solve is the minimum-norm solution of
+//!    (1N) over the working rotors, which among all thrusts that achieve the wrench is the one of
+//!    least thrust spread Σ (f_i − F/N_active)² (since Σ f_i² = Σ (f_i − F/N)² + F²/N at fixed F).
+//!    The rows are orthonormalized in priority order (Gram–Schmidt, rank-revealing: a row whose
+//!    part orthogonal to the rows before it is below [`rank_tolerance`] times its norm is dependent
+//!    and dropped, never inverted), so an axis that the working rotors cannot reach independently
+//!    is dropped lowest priority first, yaw first, and reported in [`Axes`] `unreachable`.
+//! 2. If that solution is within every rotor's limits, it is the allocation (nothing gave way but
+//!    the unreachable axes), unless roll or pitch is unreachable: they form one level, so step 3
+//!    then finds their least-squares best.
+//! 3. Else (as in the paper, κ is kept from the last mix) **prioritized saturation**: strict
+//!    lexicographic optimization, each level the best achievable given the levels above it and the
+//!    per-rotor limits:
+//!    * level 1: minimize ‖(η_x, η_y) − (η_x, η_y)_des‖² over the thrust box;
+//!    * level 2: minimize (F − F_des)² with roll and pitch kept at level 1's values;
+//!    * level 3: minimize (η_z − η_z,des)² with roll, pitch and F kept;
+//!    * level 4 (the null-space criterion): minimize Σ f_i² (least thrust spread) with all four kept.
+//!
+//!    Each level is a convex quadratic program over the box with equality constraints, solved by a
+//!    primal active-set method from the previous level's solution (the first from the clipped mix).
+//!    Every iterate is within the limits, so even when the iteration budget
+//!    ([`MultirotorAllocator::with_budget`]) runs out the thrusts are feasible; the allocation then
+//!    says it did not converge.
+//! 4. Motor commands u_i = u(f_i / γ_i) (eq. 3 inverted); a failed rotor gets `u_min`.
+//!
+//! The result reports the allocated and the unallocated wrench (desired − allocated, for
+//! anti-windup) and which axes gave way.
+
+mod active_set;
+
+use crate::airframe::Wrench;
+use crate::error::{check_finite, Error};
+use crate::rotor::RotorModel;
+use crate::scalar::{all_finite, clamp, max};
+use crate::Real;
+use active_set::{orthonormalize, Levels, Rows};
+use nalgebra::Vector3;
+
+/// The most rotors an airframe holds (storage is sized for it: no heap).
+pub const MAX_ROTORS: usize = 12;
+
+/// The fewest rotors of an airframe (four independent axes need four rotors).
+pub const MIN_ROTORS: usize = 4;
+
+/// The relative tolerance of the rank-revealing orthonormalization: a row of (1N) whose part
+/// orthogonal to the higher-priority rows is at most this times its norm is dependent on them.
+/// √ε of the scalar type (3.5·10⁻⁴ in `f32`, 1.5·10⁻⁸ in `f64`).
+pub fn rank_tolerance<T: Real>() -> T {
+    T::default_epsilon().sqrt()
+}
+
+/// Per-rotor arrays of the fixed capacity.
+pub type PerRotor<T> = [T; MAX_ROTORS];
+
+/// Axes of the wrench as bit flags (stable values, shared with the C ABI).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
+pub struct Axes(pub u8);
+
+impl Axes {
+    /// Roll torque η_x.
+    pub const ROLL: u8 = 1;
+    /// Pitch torque η_y.
+    pub const PITCH: u8 = 2;
+    /// Collective thrust F.
+    pub const COLLECTIVE_THRUST: u8 = 4;
+    /// Yaw torque η_z.
+    pub const YAW: u8 = 8;
+
+    /// `true` when no flag is set.
+    pub fn none(self) -> bool {
+        self.0 == 0
+    }
+
+    /// `true` when the given flag is set.
+    pub fn has(self, flag: u8) -> bool {
+        self.0 & flag != 0
+    }
+}
+
+/// The standard airframes. Rotors are numbered clockwise seen from above, starting with the first
+/// rotor clockwise from straight ahead (rotor 1 of eq. (1) for the quad X); drag-torque signs
+/// alternate `+1, −1, …` starting at rotor 1 unless stated. Angles are measured from body +x
+/// towards body +y (counter-clockwise seen from above), so clockwise numbering means decreasing
+/// angle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Preset {
+    /// The paper's quad X (eq. 1): rotors at 45°, −45°, −135°, 135°.
+    QuadX,
+    /// Quad +: rotors at 0° (front), −90°, 180°, 90°.
+    QuadPlus,
+    /// Hexa X: rotors at 30°, −30°, −90°, −150°, 150°, 90°.
+    HexaX,
+    /// Hexa +: rotors at 0°, −60°, −120°, 180°, 120°, 60°.
+    HexaPlus,
+    /// The hexa X positions with the non-alternating signs `+ + − − + −` (the "PPNNPN" hexacopter
+    /// of Schneider et al., 2012, which keeps yaw authority after some single-rotor failures that
+    /// the alternating hexa does not survive with yaw).
+    HexaPpnnpn,
+    /// Octo X: rotors at 22.5° − k 45°, k = 0..7.
+    OctoX,
+    /// Coaxial X8: the quad X arms, each with an upper rotor (1–4, the quad X's signs) and a lower
+    /// rotor (5–8, under rotors 1–4, opposite signs), at the same (x, y).
+    CoaxialX8,
+}
+
+impl Preset {
+    /// Every preset.
+    pub const ALL: [Preset; 7] = [
+        Preset::QuadX,
+        Preset::QuadPlus,
+        Preset::HexaX,
+        Preset::HexaPlus,
+        Preset::HexaPpnnpn,
+        Preset::OctoX,
+        Preset::CoaxialX8,
+    ];
+
+    /// The number of rotors.
+    pub const fn rotors(self) -> usize {
+        match self {
+            Preset::QuadX | Preset::QuadPlus => 4,
+            Preset::HexaX | Preset::HexaPlus | Preset::HexaPpnnpn => 6,
+            Preset::OctoX | Preset::CoaxialX8 => 8,
+        }
+    }
+
+    /// Rotor i's arm angle in degrees and drag-torque sign.
+    fn rotor(self, i: usize) -> (f64, f64) {
+        let alternating = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let k = i as f64;
+        match self {
+            Preset::QuadX => (45.0 - 90.0 * k, alternating),
+            Preset::QuadPlus => (-90.0 * k, alternating),
+            Preset::HexaX => (30.0 - 60.0 * k, alternating),
+            Preset::HexaPlus => (-60.0 * k, alternating),
+            Preset::HexaPpnnpn => (30.0 - 60.0 * k, [1.0, 1.0, -1.0, -1.0, 1.0, -1.0][i]),
+            Preset::OctoX => (22.5 - 45.0 * k, alternating),
+            Preset::CoaxialX8 => {
+                let (angle, s) = Preset::QuadX.rotor(i % 4);
+                (angle, if i < 4 { s } else { -s })
+            }
+        }
+    }
+}
+
+/// An airframe of N rotors (4 ≤ N ≤ [`MAX_ROTORS`]) sharing one motor type: per rotor the position,
+/// the drag-torque sign, the thrust limits, the fitness factor and whether it failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Multirotor<T: Real> {
+    count: usize,
+    x: PerRotor<T>,
+    y: PerRotor<T>,
+    directions: PerRotor<T>,
+    model: RotorModel<T>,
+    /// Load-cell thrust limits per rotor (γ = 1), N.
+    limits: [[T; 2]; MAX_ROTORS],
+    fitness: PerRotor<T>,
+    failed: [bool; MAX_ROTORS],
+    /// Derived: working rotors (not failed, γ > 0), and their thrust ranges γ_i [f_min,i, f_max,i]
+    /// (0 for the others).
+    working: [bool; MAX_ROTORS],
+    lower: PerRotor<T>,
+    upper: PerRotor<T>,
+}
+
+impl<T: Real> Multirotor<T> {
+    /// A preset with arm length `arm` m (centre to rotor axis), every rotor of `model`, healthy.
+    pub fn preset(preset: Preset, arm: T, model: RotorModel<T>) -> Result<Self, Error> {
+        check_finite(&[arm])?;
+        if arm <= T::zero() {
+            return Err(Error::InvalidGeometry);
+        }
+        let n = preset.rotors();
+        let mut positions = [[T::zero(); 2]; MAX_ROTORS];
+        let mut directions = [T::zero(); MAX_ROTORS];
+        for i in 0..n {
+            let (deg, s) = preset.rotor(i);
+            let a = deg.to_radians();
+            positions[i] = [arm * T::lit(a.cos()), arm * T::lit(a.sin())];
+            directions[i] = T::lit(s);
+        }
+        Self::new(&positions[..n], &directions[..n], model)
+    }
+
+    /// Any airframe: rotor positions `(x_i, y_i)` in m (body frame, relative to the centre of mass)
+    /// and drag-torque signs `s_i` (±1) about body z, all rotors of `model` with its thrust limits,
+    /// fitness 1, healthy.
+    ///
+    /// Refused ([`Error::InvalidGeometry`]) unless 4 ≤ N ≤ 12, the lengths agree, every sign is ±1,
+    /// the healthy rotors reach all four axes independently (rank 4 of (1N) at κ = κ(f_max / 2),
+    /// by the rank-revealing orthonormalization) and raising the collective thrust alone raises every
+    /// rotor's thrust (so hovering needs no rotor at zero). Non-finite values give
+    /// [`Error::NonFiniteParameter`].
+    pub fn new(positions: &[[T; 2]], directions: &[T], model: RotorModel<T>) -> Result<Self, Error> {
+        let n = positions.len();
+        if !(MIN_ROTORS..=MAX_ROTORS).contains(&n) || directions.len() != n {
+            return Err(Error::InvalidGeometry);
+        }
+        check_finite(positions.as_flattened())?;
+        check_finite(directions)?;
+        if directions.iter().any(|&s| s != T::one() && s != -T::one()) {
+            return Err(Error::InvalidGeometry);
+        }
+        let mut frame = Self {
+            count: n,
+            x: [T::zero(); MAX_ROTORS],
+            y: [T::zero(); MAX_ROTORS],
+            directions: [T::zero(); MAX_ROTORS],
+            model,
+            limits: [[model.thrust_min(), model.thrust_max()]; MAX_ROTORS],
+            fitness: [T::one(); MAX_ROTORS],
+            failed: [false; MAX_ROTORS],
+            working: [false; MAX_ROTORS],
+            lower: [T::zero(); MAX_ROTORS],
+            upper: [T::zero(); MAX_ROTORS],
+        };
+        for i in 0..n {
+            frame.x[i] = positions[i][0];
+            frame.y[i] = positions[i][1];
+            frame.directions[i] = directions[i];
+        }
+        frame.derive();
+        let rows = Rows::new(&frame, &[model.fitted_kappa(model.thrust_max() * T::lit(0.5)); MAX_ROTORS]);
+        let basis = orthonormalize(&rows, 4, &frame.working, n);
+        if basis.independent != [true; 4] {
+            return Err(Error::InvalidGeometry);
+        }
+        // The thrust of the minimum-norm solution for F = 1 N, roll, pitch and yaw 0.
+        let per_newton = basis.solve(&[T::zero(), T::zero(), T::one(), T::zero()], n);
+        if per_newton[..n].iter().any(|&h| h <= T::zero()) {
+            return Err(Error::InvalidGeometry);
+        }
+        Ok(frame)
+    }
+
+    /// Recomputes the working rotors and their thrust ranges.
+    fn derive(&mut self) {
+        for i in 0..MAX_ROTORS {
+            let g = self.fitness[i];
+            self.working[i] = i < self.count && !self.failed[i] && g > T::zero();
+            let on = if self.working[i] { g } else { T::zero() };
+            self.lower[i] = on * self.limits[i][0];
+            self.upper[i] = on * self.limits[i][1];
+        }
+    }
+
+    fn check_index(&self, rotor: usize) -> Result<(), Error> {
+        if rotor < self.count {
+            Ok(())
+        } else {
+            Err(Error::InvalidGeometry)
+        }
+    }
+
+    /// Sets rotor `rotor`'s (index 0..N) fitness γ in [0, 2] ([`Error::InvalidFitness`] outside,
+    /// [`Error::InvalidGeometry`] for an index ≥ N). γ = 0 removes the rotor as a failure does.
+    pub fn set_fitness(&mut self, rotor: usize, fitness: T) -> Result<(), Error> {
+        self.check_index(rotor)?;
+        check_finite(&[fitness])?;
+        if fitness < T::zero() || fitness > T::lit(2.0) {
+            return Err(Error::InvalidFitness);
+        }
+        self.fitness[rotor] = fitness;
+        self.derive();
+        Ok(())
+    }
+
+    /// Marks rotor `rotor` (index 0..N) failed (removed from the allocation, commanded `u_min`) or
+    /// working again.
+    pub fn set_failed(&mut self, rotor: usize, failed: bool) -> Result<(), Error> {
+        self.check_index(rotor)?;
+        self.failed[rotor] = failed;
+        self.derive();
+        Ok(())
+    }
+
+    /// Narrows rotor `rotor`'s load-cell thrust limits to `[f_min, f_max]` N, which must lie within
+    /// the model's ([`Error::InvalidThrustRange`]).
+    pub fn set_thrust_limits(&mut self, rotor: usize, f_min: T, f_max: T) -> Result<(), Error> {
+        self.check_index(rotor)?;
+        check_finite(&[f_min, f_max])?;
+        if f_min < self.model.thrust_min() || f_max > self.model.thrust_max() || f_min >= f_max {
+            return Err(Error::InvalidThrustRange);
+        }
+        self.limits[rotor] = [f_min, f_max];
+        self.derive();
+        Ok(())
+    }
+
+    /// N, the number of rotors.
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    /// Always `false` (an airframe has at least four rotors).
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// The shared motor model.
+    pub fn model(&self) -> &RotorModel<T> {
+        &self.model
+    }
+
+    /// Rotor i's position (x_i, y_i), m.
+    pub fn position(&self, rotor: usize) -> [T; 2] {
+        [self.x[rotor], self.y[rotor]]
+    }
+
+    /// Drag-torque signs s_i (entries ≥ N are 0).
+    pub fn directions(&self) -> &PerRotor<T> {
+        &self.directions
+    }
+
+    /// Fitness factors γ_i.
+    pub fn fitness(&self) -> &PerRotor<T> {
+        &self.fitness
+    }
+
+    /// `true` for a rotor that takes part in the allocation (not failed, γ > 0).
+    pub fn working(&self, rotor: usize) -> bool {
+        self.working[rotor]
+    }
+
+    /// Lower thrust limits γ_i f_min,i, N (0 for failed rotors).
+    pub fn lower(&self) -> &PerRotor<T> {
+        &self.lower
+    }
+
+    /// Upper thrust limits γ_i f_max,i, N (0 for failed rotors).
+    pub fn upper(&self) -> &PerRotor<T> {
+        &self.upper
+    }
+
+    /// κ_i(f_i) = κ(f_i / γ_i) (the model's hot-path κ fit, eq. 5) for the working rotors, 0 for the
+    /// others, m.
+    pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
+        let mut k = [T::zero(); MAX_ROTORS];
+        for i in 0..self.count {
+            if self.working[i] {
+                k[i] = self.model.fitted_kappa(thrusts[i] / self.fitness[i]);
+            }
+        }
+        k
+    }
+
+    /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
+    pub fn wrench(&self, thrusts: &PerRotor<T>, kappa: &PerRotor<T>) -> Wrench<T> {
+        let mut v = [T::zero(); 4];
+        for (i, &f) in thrusts.iter().enumerate().take(self.count) {
+            v[0] += self.y[i] * f;
+            v[1] -= self.x[i] * f;
+            v[2] += self.directions[i] * kappa[i] * f;
+            v[3] += f;
+        }
+        Wrench::new(Vector3::new(v[0], v[1], v[2]), v[3])
+    }
+
+    /// Motor commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range) for the
+    /// working rotors, `u_min` for the others (and entries ≥ N).
+    pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
+        let u_min = self.model.command_range().0;
+        let mut u = [u_min; MAX_ROTORS];
+        for i in 0..self.count {
+            if self.working[i] {
+                u[i] = self.model.command(thrusts[i] / self.fitness[i]);
+            }
+        }
+        u
+    }
+
+    /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
+    /// Σ f_max,i, Σ κ_i f_max,i over the healthy frame (roll, pitch, thrust, yaw order).
+    fn authority(&self, kappa: &PerRotor<T>) -> [T; 4] {
+        let mut a = [T::zero(); 4];
+        for i in 0..self.count {
+            let hi = self.limits[i][1] * max(self.fitness[i], T::one());
+            a[0] += self.y[i].abs() * hi;
+            a[1] += self.x[i].abs() * hi;
+            a[2] += hi;
+            a[3] += kappa[i] * hi;
+        }
+        a
+    }
+}
+
+/// The N-rotor allocator: the iterative mixer and the prioritized saturation (see the module
+/// documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MultirotorAllocator {
+    iterations: u8,
+    budget: u8,
+}
+
+/// Default active-set iteration budget per allocation (all levels together).
+pub const DEFAULT_BUDGET: u8 = 48;
+
+impl Default for MultirotorAllocator {
+    fn default() -> Self {
+        Self { iterations: crate::mixer::DEFAULT_ITERATIONS, budget: DEFAULT_BUDGET }
+    }
+}
+
+/// What one N-rotor allocation produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MultirotorAllocation<T: Real> {
+    /// Rotor thrusts, N, each within its rotor's limits (0 for failed rotors and entries ≥ N).
+    pub thrusts: PerRotor<T>,
+    /// Motor commands u_i in the command range (`u_min` for failed rotors), finite.
+    pub commands: PerRotor<T>,
+    /// The κ_i used for the yaw row, m (0 for failed rotors).
+    pub kappa: PerRotor<T>,
+    /// The allocated wrench: eq. (1N) at `thrusts` with `kappa`, N m and N.
+    pub allocated: Wrench<T>,
+    /// Desired minus allocated, N m and N (for anti-windup).
+    pub unallocated: Wrench<T>,
+    /// Axes whose desired value was not met (beyond [`GIVE_WAY_TOLERANCE`] of the axis' authority).
+    pub gave_way: Axes,
+    /// Axes the working rotors cannot reach independently of the higher-priority ones (dropped by
+    /// the rank-revealing solve, yaw first).
+    pub unreachable: Axes,
+    /// Mixer iterations run.
+    pub mixer_iterations: u8,
+    /// Active-set iterations run by the prioritized saturation (0 when the mix was within limits).
+    pub saturation_iterations: u8,
+    /// `false` when the active-set budget ran out before every level was optimal (the thrusts are
+    /// still within their limits).
+    pub converged: bool,
+}
+
+/// An axis counts as given way when it misses its desired value by more than this fraction of its
+/// authority (the axis' largest possible magnitude, e.g. Σ f_max,i for the collective thrust).
+pub const GIVE_WAY_TOLERANCE: f64 = 1e-5;
+
+impl MultirotorAllocator {
+    /// An allocator running `iterations` (1 to [`crate::mixer::MAX_ITERATIONS`]) κ/solve steps, and
+    /// the default active-set budget.
+    pub fn new(iterations: u8) -> Result<Self, Error> {
+        if iterations == 0 || iterations > crate::mixer::MAX_ITERATIONS {
+            return Err(Error::InvalidIterations);
+        }
+        Ok(Self { iterations, budget: DEFAULT_BUDGET })
+    }
+
+    /// The same allocator with an active-set budget of `budget` iterations (1 to 255) per
+    /// allocation.
+    pub fn with_budget(self, budget: u8) -> Result<Self, Error> {
+        if budget == 0 {
+            return Err(Error::InvalidIterations);
+        }
+        Ok(Self { budget, ..self })
+    }
+
+    /// Allocates the desired wrench (η_des N m, collective thrust F_des N). A non-finite wrench is
+    /// refused with [`Error::NonFiniteInput`]; so is a result that is not finite (never expected).
+    pub fn allocate<T: Real>(
+        &self,
+        frame: &Multirotor<T>,
+        desired: &Wrench<T>,
+    ) -> Result<MultirotorAllocation<T>, Error> {
+        if !desired.is_finite() {
+            return Err(Error::NonFiniteInput);
+        }
+        let n = frame.count;
+        let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
+        let (mut thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix(frame, &target);
+        let mut saturation_iterations = 0;
+        let mut converged = true;
+        // Roll and pitch are one level (least squares together): when one of them is dependent on
+        // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
+        let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
+        if roll_pitch_dependent || !within_limits(frame, &thrusts) {
+            let mut levels = Levels::new(frame, &rows, &thrusts, self.budget);
+            converged = levels.run(&target);
+            thrusts = levels.thrusts();
+            saturation_iterations = levels.iterations();
+        }
+        for i in 0..n {
+            thrusts[i] = clamp(thrusts[i], frame.lower[i], frame.upper[i]);
+        }
+        let allocated = frame.wrench(&thrusts, &kappa);
+        let commands = frame.commands(&thrusts);
+        if !all_finite(&thrusts) || !all_finite(&commands) || !allocated.is_finite() {
+            return Err(Error::NonFiniteInput);
+        }
+        let unallocated =
+            Wrench::new(desired.torque - allocated.torque, desired.collective_thrust - allocated.collective_thrust);
+        let missed = [unallocated.torque.x, unallocated.torque.y, unallocated.collective_thrust, unallocated.torque.z];
+        let authority = frame.authority(&kappa);
+        let mut gave_way = 0;
+        for (k, flag) in AXIS_FLAGS.iter().enumerate() {
+            if missed[k].abs() > T::lit(GIVE_WAY_TOLERANCE) * authority[k] {
+                gave_way |= flag;
+            }
+        }
+        Ok(MultirotorAllocation {
+            thrusts,
+            commands,
+            kappa,
+            allocated,
+            unallocated,
+            gave_way: Axes(gave_way),
+            unreachable,
+            mixer_iterations,
+            saturation_iterations,
+            converged,
+        })
+    }
+
+    /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve). Returns the thrusts, the κ of
+    /// the last solve, its rows, the unreachable axes and the iterations run.
+    fn mix<T: Real>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> (PerRotor<T>, PerRotor<T>, Rows<T>, Axes, u8) {
+        let n = frame.count;
+        let working = frame.working.iter().take(n).filter(|&&w| w).count();
+        // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
+        let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
+        let mut thrusts = [T::zero(); MAX_ROTORS];
+        for i in 0..n {
+            if frame.working[i] {
+                thrusts[i] = equal;
+            }
+        }
+        let mut rows = Rows::new(frame, &frame.kappa(&thrusts));
+        // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
+        let fixed = orthonormalize(&rows, 3, &frame.working, n);
+        let mut done = 0;
+        let mut unreachable = 0;
+        while done < self.iterations {
+            let mut basis = fixed;
+            basis.push(&rows, 3, &frame.working, n);
+            thrusts = basis.solve(target, n);
+            unreachable = basis.dropped_axes();
+            done += 1;
+            if done == self.iterations || !within_limits(frame, &thrusts) {
+                break;
+            }
+            rows.set_yaw(frame, &frame.kappa(&thrusts));
+        }
+        (thrusts, rows.kappa(), rows, Axes(unreachable), done)
+    }
+}
+
+/// The [`Axes`] flag of each row of (1N), in row order.
+const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, Axes::YAW];
+
+/// `true` when every working rotor's thrust is within its limits up to rounding
+/// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
+fn within_limits<T: Real>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
+    (0..frame.count).all(|i| {
+        let tol = frame.upper[i] * T::lit(crate::rotor::LIMIT_TOLERANCE);
+        thrusts[i] >= frame.lower[i] - tol && thrusts[i] <= frame.upper[i] + tol
+    })
+}
+
+#[cfg(test)]
+mod tests;
