@@ -58,6 +58,22 @@ const KERNELS: &[&str] = &[
     "hotpath/c/kappa/unsat",
     #[cfg(feature = "ffi")]
     "hotpath/c/kappa/sat",
+    "multirotor/n4/unsat/healthy",
+    "multirotor/n4/unsat/failed",
+    "multirotor/n4/sat/healthy",
+    "multirotor/n4/sat/failed",
+    "multirotor/n6/unsat/healthy",
+    "multirotor/n6/unsat/failed",
+    "multirotor/n6/sat/healthy",
+    "multirotor/n6/sat/failed",
+    "multirotor/n8/unsat/healthy",
+    "multirotor/n8/unsat/failed",
+    "multirotor/n8/sat/healthy",
+    "multirotor/n8/sat/failed",
+    "multirotor/n12/unsat/healthy",
+    "multirotor/n12/unsat/failed",
+    "multirotor/n12/sat/healthy",
+    "multirotor/n12/sat/failed",
 ];
 
 /// Calls `f` on the table's entries in turn, `calls` times; the same loop as the criterion suite
@@ -145,6 +161,7 @@ fn run<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
             })
         }
         k if k.starts_with("hotpath/") => hotpath::<T>(k, calls)?,
+        k if k.starts_with("multirotor/") => multirotor::<T>(k, calls)?,
         other => return Err(format!("unknown kernel {other:?}; `list` shows them")),
     }
     Ok(())
@@ -208,6 +225,22 @@ fn ffi_step<T: Real>(_: &Fixture<T>, s: Scenario, calls: usize) -> Result<(), St
         let mut out = PipelineOutput::default();
         cycle(calls, &table, |i| rotormix_pipeline_step(&mut p, i, &mut out));
     }
+    Ok(())
+}
+
+/// `multirotor/n<N>/<unsat|sat>/<healthy|failed>`: the N-rotor allocation on the tables of
+/// `benches/multirotor.rs`.
+fn multirotor<T: Real>(kernel: &str, calls: usize) -> Result<(), String> {
+    let parts: Vec<&str> = kernel.split('/').collect();
+    let (Some(n), Some(&load), Some(&health)) =
+        (parts.get(1).and_then(|p| p.trim_start_matches('n').parse().ok()), parts.get(2), parts.get(3))
+    else {
+        return Err(kernel.into());
+    };
+    let frame = common::multirotor::frame::<T>(n, health == "failed");
+    let table = common::multirotor::demands::<T>(n, load == "sat");
+    let allocator = rotormix::multirotor::MultirotorAllocator::default();
+    cycle(calls, &table, |w| allocator.allocate(&frame, w));
     Ok(())
 }
 

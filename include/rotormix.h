@@ -28,6 +28,31 @@
 #define ROTORMIX_MAX_ITERATIONS 16
 
 /**
+ * The most rotors of a multirotor airframe (per-rotor arrays hold this many values).
+ */
+#define ROTORMIX_MAX_ROTORS 12
+
+/**
+ * Axis flags of `rotormix_multirotor_allocation` (`gave_way`, `unreachable`): roll torque.
+ */
+#define ROTORMIX_AXIS_ROLL 1
+
+/**
+ * Pitch torque.
+ */
+#define ROTORMIX_AXIS_PITCH 2
+
+/**
+ * Collective thrust.
+ */
+#define ROTORMIX_AXIS_COLLECTIVE_THRUST 4
+
+/**
+ * Yaw torque.
+ */
+#define ROTORMIX_AXIS_YAW 8
+
+/**
  * Algorithm 1 acted with stage 1, yaw-torque saturation (section V-A).
  */
 #define ROTORMIX_STAGE_YAW 1
@@ -49,7 +74,7 @@
 
 /**
  * The result of every `rotormix_` function (a fixed-width `uint32_t`). The values are stable: new
- * codes are only ever appended. `ROTORMIX_STATUS_OK` (0) is success; 1 to 19 map one-to-one onto
+ * codes are only ever appended. `ROTORMIX_STATUS_OK` (0) is success; 1 to 20 map one-to-one onto
  * the core's `rotormix::Error`; 100 and above are raised by the C layer itself.
  */
 enum rotormix_status
@@ -138,6 +163,10 @@ enum rotormix_status
    * infinite. `rotormix_pipeline_step` still writes the safe motor commands.
    */
   ROTORMIX_STATUS_NON_FINITE_INPUT = 19,
+  /**
+   * A rotor count outside 4 to 12, or a rotor index not below the airframe's rotor count.
+   */
+  ROTORMIX_STATUS_INVALID_ROTOR = 20,
   /**
    * A pointer argument is NULL (C layer).
    */
@@ -273,6 +302,53 @@ typedef uint32_t rotormix_kappa_fit_form;
 #endif // __cplusplus
 
 /**
+ * The standard airframes (the `preset` argument of `rotormix_multirotor_init_preset`). Rotors are
+ * numbered clockwise seen from above, starting with the first rotor clockwise from straight ahead;
+ * drag-torque signs alternate +1, -1, ... from rotor 1 unless stated (docs/multirotor.md).
+ */
+enum rotormix_multirotor_preset
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * The paper's quad X (eq. 1): rotors at 45, -45, -135, 135 degrees.
+   */
+  ROTORMIX_MULTIROTOR_PRESET_QUAD_X = 0,
+  /**
+   * Quad +: rotors at 0, -90, 180, 90 degrees.
+   */
+  ROTORMIX_MULTIROTOR_PRESET_QUAD_PLUS = 1,
+  /**
+   * Hexa X: rotors at 30, -30, -90, -150, 150, 90 degrees.
+   */
+  ROTORMIX_MULTIROTOR_PRESET_HEXA_X = 2,
+  /**
+   * Hexa +: rotors at 0, -60, -120, 180, 120, 60 degrees.
+   */
+  ROTORMIX_MULTIROTOR_PRESET_HEXA_PLUS = 3,
+  /**
+   * The hexa X positions with signs + + - - + - (PPNNPN).
+   */
+  ROTORMIX_MULTIROTOR_PRESET_HEXA_PPNNPN = 4,
+  /**
+   * Octo X: rotors at 22.5 - 45 k degrees.
+   */
+  ROTORMIX_MULTIROTOR_PRESET_OCTO_X = 5,
+  /**
+   * Coaxial X8: rotors 1-4 the quad X (upper), 5-8 under them with opposite signs.
+   */
+  ROTORMIX_MULTIROTOR_PRESET_COAXIAL_X8 = 6,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum rotormix_multirotor_preset rotormix_multirotor_preset;
+#else
+typedef uint32_t rotormix_multirotor_preset;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
  * Rotor geometry and drag-torque directions (eqs. 1-2). Opaque storage: initialize with
  * `rotormix_airframe_init_quad_x` or `rotormix_airframe_init_rotors`.
  */
@@ -378,6 +454,76 @@ typedef struct rotormix_mixer_output {
    */
   struct rotormix_wrench achieved;
 } rotormix_mixer_output;
+
+/**
+ * A multirotor airframe of 4 to 12 rotors of one motor model: per rotor its position, drag-torque
+ * sign, thrust limits, fitness and failure flag. Opaque storage: initialize with
+ * `rotormix_multirotor_init_preset` or `rotormix_multirotor_init`.
+ */
+typedef struct rotormix_multirotor {
+  uint64_t _tag;
+  uint64_t _data[200];
+} rotormix_multirotor;
+
+/**
+ * A validated rotor model (eqs. 3-5). Opaque storage: initialize with
+ * `rotormix_rotor_model_init`.
+ */
+typedef struct rotormix_rotor_model {
+  uint64_t _tag;
+  uint64_t _data[127];
+} rotormix_rotor_model;
+
+/**
+ * What one N-rotor allocation produced. Per-rotor arrays hold `rotor_count` values; the rest are 0
+ * (thrusts, kappa) or u_min (commands).
+ */
+typedef struct rotormix_multirotor_allocation {
+  /**
+   * Rotor thrusts, N, each within its limits (0 for failed rotors).
+   */
+  float thrusts[12];
+  /**
+   * Motor commands in [u_min, u_max] (u_min for failed rotors), finite.
+   */
+  float commands[12];
+  /**
+   * The kappa_i used for the yaw row, m (eq. 5).
+   */
+  float kappa[12];
+  /**
+   * The allocated wrench (eqs. 1-2 for N rotors).
+   */
+  struct rotormix_wrench allocated;
+  /**
+   * Desired minus allocated (for anti-windup).
+   */
+  struct rotormix_wrench unallocated;
+  /**
+   * Axes (ROTORMIX_AXIS_* flags) whose desired value was not met.
+   */
+  uint8_t gave_way;
+  /**
+   * Axes the working rotors cannot reach independently of the higher-priority ones.
+   */
+  uint8_t unreachable;
+  /**
+   * Mixer iterations run.
+   */
+  uint8_t mixer_iterations;
+  /**
+   * Active-set iterations of the prioritized saturation (0 when the mix was within limits).
+   */
+  uint8_t saturation_iterations;
+  /**
+   * False when the active-set budget ran out (the thrusts are still within their limits).
+   */
+  bool converged;
+  /**
+   * N, the number of rotors.
+   */
+  uint8_t rotor_count;
+} rotormix_multirotor_allocation;
 
 /**
  * The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
@@ -575,15 +721,6 @@ typedef struct rotormix_torque_estimator {
   uint64_t _tag;
   uint64_t _data[5];
 } rotormix_torque_estimator;
-
-/**
- * A validated rotor model (eqs. 3-5). Opaque storage: initialize with
- * `rotormix_rotor_model_init`.
- */
-typedef struct rotormix_rotor_model {
-  uint64_t _tag;
-  uint64_t _data[127];
-} rotormix_rotor_model;
 
 /**
  * A quadratic polynomial p(u) = k2 u^2 + k1 u + k0: the thrust map f(u) of eq. (3) in N, or the
@@ -859,6 +996,75 @@ rotormix_status rotormix_mixer_mix(const struct rotormix_mixer *mixer,
                                    const struct rotormix_rotor_set *rotors,
                                    const struct rotormix_wrench *desired,
                                    struct rotormix_mixer_output *output);
+
+/**
+ * One of the standard airframes with arm length `arm` m, every rotor of `model` with its thrust
+ * limits, fitness 1, healthy.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (model); INVALID_ARGUMENT (unknown preset);
+ * NON_FINITE_PARAMETER; INVALID_GEOMETRY (arm <= 0).
+ */
+rotormix_status rotormix_multirotor_init_preset(struct rotormix_multirotor *frame,
+                                                uint32_t preset,
+                                                float arm,
+                                                const struct rotormix_rotor_model *model);
+
+/**
+ * Any airframe of `rotor_count` (4 to 12) rotors: positions x_i, y_i (m, body frame relative to
+ * the centre of mass) and drag-torque signs s_i (+1 or -1), `rotor_count` values each.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (model); INVALID_ROTOR (rotor_count); NON_FINITE_PARAMETER;
+ * INVALID_GEOMETRY (a sign other than +1/-1, the four axes not independent, or hovering needs a
+ * rotor at zero thrust).
+ */
+rotormix_status rotormix_multirotor_init(struct rotormix_multirotor *frame,
+                                         uint32_t rotor_count,
+                                         const float *x,
+                                         const float *y,
+                                         const float *directions,
+                                         const struct rotormix_rotor_model *model);
+
+/**
+ * Marks rotor `rotor` (index 0 to N-1) failed (removed from the allocation, commanded u_min) or
+ * working again.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ROTOR.
+ */
+rotormix_status rotormix_multirotor_set_failed(struct rotormix_multirotor *frame,
+                                               uint32_t rotor,
+                                               bool failed);
+
+/**
+ * Sets rotor `rotor`'s fitness gamma in [0, 2] (0 removes it as a failure does).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ROTOR; NON_FINITE_PARAMETER; INVALID_FITNESS.
+ */
+rotormix_status rotormix_multirotor_set_fitness(struct rotormix_multirotor *frame,
+                                                uint32_t rotor,
+                                                float fitness);
+
+/**
+ * Narrows rotor `rotor`'s load-cell thrust limits to [f_min, f_max] N (within the model's).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ROTOR; NON_FINITE_PARAMETER; INVALID_THRUST_RANGE.
+ */
+rotormix_status rotormix_multirotor_set_thrust_limits(struct rotormix_multirotor *frame,
+                                                      uint32_t rotor,
+                                                      float f_min,
+                                                      float f_max);
+
+/**
+ * Allocates the desired wrench: the iterative mixer (`iterations`, 1 to ROTORMIX_MAX_ITERATIONS)
+ * and the prioritized saturation (roll/pitch, then collective thrust, then yaw, then least thrust
+ * spread) with at most `budget` (1 to 255) active-set iterations.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ITERATIONS; NON_FINITE_INPUT (nothing written).
+ */
+rotormix_status rotormix_multirotor_allocate(const struct rotormix_multirotor *frame,
+                                             uint8_t iterations,
+                                             uint8_t budget,
+                                             const struct rotormix_wrench *desired,
+                                             struct rotormix_multirotor_allocation *allocation);
 
 /**
  * Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
@@ -1213,7 +1419,7 @@ const char *rotormix_status_name(uint32_t status);
 
 /**
  * A one-line explanation of a status code, for a flight log, as a static NUL-terminated string
- * (codes 1 to 19 use the core's `Error::describe` text). Never NULL: unknown codes give
+ * (codes 1 to 20 use the core's `Error::describe` text). Never NULL: unknown codes give
  * `"unknown status code"`.
  */
 const char *rotormix_status_describe(uint32_t status);

@@ -47,6 +47,9 @@ pub enum Error {
     RiccatiNoConvergence,
     /// A per-tick input (rates, their derivatives, collective thrust) is NaN or ±∞.
     NonFiniteInput,
+    /// A rotor count outside 4 to [`crate::multirotor::MAX_ROTORS`], or a rotor index not below
+    /// the airframe's rotor count.
+    InvalidRotor,
 }
 
 impl Error {
@@ -80,6 +83,7 @@ impl Error {
             Error::Singular => "a matrix that must be invertible is singular",
             Error::RiccatiNoConvergence => "the Riccati iteration did not converge to a stabilizing solution",
             Error::NonFiniteInput => "an input is NaN or infinite",
+            Error::InvalidRotor => "rotor count must be 4 to 12 and a rotor index below the rotor count",
         }
     }
 }

@@ -153,7 +153,7 @@ impl Preset {
             Preset::QuadPlus => (-90.0 * k, alternating),
             Preset::HexaX => (30.0 - 60.0 * k, alternating),
             Preset::HexaPlus => (-60.0 * k, alternating),
-            Preset::HexaPpnnpn => (30.0 - 60.0 * k, [1.0, 1.0, -1.0, -1.0, 1.0, -1.0][i]),
+            Preset::HexaPpnnpn => (30.0 - 60.0 * k, if matches!(i, 2 | 3 | 5) { -1.0 } else { 1.0 }),
             Preset::OctoX => (22.5 - 45.0 * k, alternating),
             Preset::CoaxialX8 => {
                 let (angle, s) = Preset::QuadX.rotor(i % 4);
@@ -193,20 +193,21 @@ impl<T: Real> Multirotor<T> {
         let n = preset.rotors();
         let mut positions = [[T::zero(); 2]; MAX_ROTORS];
         let mut directions = [T::zero(); MAX_ROTORS];
-        for i in 0..n {
+        for (i, (p, d)) in positions.iter_mut().zip(directions.iter_mut()).take(n).enumerate() {
             let (deg, s) = preset.rotor(i);
-            let a = deg.to_radians();
-            positions[i] = [arm * T::lit(a.cos()), arm * T::lit(a.sin())];
-            directions[i] = T::lit(s);
+            let (sin, cos) = <f64 as nalgebra::ComplexField>::sin_cos(deg.to_radians());
+            *p = [arm * T::lit(cos), arm * T::lit(sin)];
+            *d = T::lit(s);
         }
-        Self::new(&positions[..n], &directions[..n], model)
+        Self::new(positions.get(..n).unwrap_or(&[]), directions.get(..n).unwrap_or(&[]), model)
     }
 
     /// Any airframe: rotor positions `(x_i, y_i)` in m (body frame, relative to the centre of mass)
     /// and drag-torque signs `s_i` (±1) about body z, all rotors of `model` with its thrust limits,
     /// fitness 1, healthy.
     ///
-    /// Refused ([`Error::InvalidGeometry`]) unless 4 ≤ N ≤ 12, the lengths agree, every sign is ±1,
+    /// Refused with [`Error::InvalidRotor`] unless 4 ≤ N ≤ 12 and the lengths agree, and with
+    /// [`Error::InvalidGeometry`] unless every sign is ±1,
     /// the healthy rotors reach all four axes independently (rank 4 of (1N) at κ = κ(f_max / 2),
     /// by the rank-revealing orthonormalization) and raising the collective thrust alone raises every
     /// rotor's thrust (so hovering needs no rotor at zero). Non-finite values give
@@ -214,7 +215,7 @@ impl<T: Real> Multirotor<T> {
     pub fn new(positions: &[[T; 2]], directions: &[T], model: RotorModel<T>) -> Result<Self, Error> {
         let n = positions.len();
         if !(MIN_ROTORS..=MAX_ROTORS).contains(&n) || directions.len() != n {
-            return Err(Error::InvalidGeometry);
+            return Err(Error::InvalidRotor);
         }
         check_finite(positions.as_flattened())?;
         check_finite(directions)?;
@@ -234,10 +235,9 @@ impl<T: Real> Multirotor<T> {
             lower: [T::zero(); MAX_ROTORS],
             upper: [T::zero(); MAX_ROTORS],
         };
-        for i in 0..n {
-            frame.x[i] = positions[i][0];
-            frame.y[i] = positions[i][1];
-            frame.directions[i] = directions[i];
+        let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
+        for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
+            (*x, *y, *d) = (p[0], p[1], s);
         }
         frame.derive();
         let rows = Rows::new(&frame, &[model.fitted_kappa(model.thrust_max() * T::lit(0.5)); MAX_ROTORS]);
@@ -247,7 +247,7 @@ impl<T: Real> Multirotor<T> {
         }
         // The thrust of the minimum-norm solution for F = 1 N, roll, pitch and yaw 0.
         let per_newton = basis.solve(&[T::zero(), T::zero(), T::one(), T::zero()], n);
-        if per_newton[..n].iter().any(|&h| h <= T::zero()) {
+        if per_newton.iter().take(n).any(|&h| h <= T::zero()) {
             return Err(Error::InvalidGeometry);
         }
         Ok(frame)
@@ -264,16 +264,21 @@ impl<T: Real> Multirotor<T> {
         }
     }
 
+    /// N, provably at most [`MAX_ROTORS`] (so that loops up to it index the arrays without checks).
+    fn n(&self) -> usize {
+        self.count.min(MAX_ROTORS)
+    }
+
     fn check_index(&self, rotor: usize) -> Result<(), Error> {
-        if rotor < self.count {
+        if rotor < self.n() {
             Ok(())
         } else {
-            Err(Error::InvalidGeometry)
+            Err(Error::InvalidRotor)
         }
     }
 
     /// Sets rotor `rotor`'s (index 0..N) fitness γ in [0, 2] ([`Error::InvalidFitness`] outside,
-    /// [`Error::InvalidGeometry`] for an index ≥ N). γ = 0 removes the rotor as a failure does.
+    /// [`Error::InvalidRotor`] for an index ≥ N). γ = 0 removes the rotor as a failure does.
     pub fn set_fitness(&mut self, rotor: usize, fitness: T) -> Result<(), Error> {
         self.check_index(rotor)?;
         check_finite(&[fitness])?;
@@ -322,9 +327,9 @@ impl<T: Real> Multirotor<T> {
         &self.model
     }
 
-    /// Rotor i's position (x_i, y_i), m.
-    pub fn position(&self, rotor: usize) -> [T; 2] {
-        [self.x[rotor], self.y[rotor]]
+    /// Rotor i's position (x_i, y_i), m (`None` for an index ≥ N).
+    pub fn position(&self, rotor: usize) -> Option<[T; 2]> {
+        (rotor < self.n()).then(|| [self.x[rotor], self.y[rotor]])
     }
 
     /// Drag-torque signs s_i (entries ≥ N are 0).
@@ -337,9 +342,10 @@ impl<T: Real> Multirotor<T> {
         &self.fitness
     }
 
-    /// `true` for a rotor that takes part in the allocation (not failed, γ > 0).
+    /// `true` for a rotor that takes part in the allocation (not failed, γ > 0; `false` for an
+    /// index ≥ N).
     pub fn working(&self, rotor: usize) -> bool {
-        self.working[rotor]
+        self.working.get(rotor).copied().unwrap_or(false)
     }
 
     /// Lower thrust limits γ_i f_min,i, N (0 for failed rotors).
@@ -356,7 +362,7 @@ impl<T: Real> Multirotor<T> {
     /// others, m.
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let mut k = [T::zero(); MAX_ROTORS];
-        for i in 0..self.count {
+        for i in 0..self.n() {
             if self.working[i] {
                 k[i] = self.model.fitted_kappa(thrusts[i] / self.fitness[i]);
             }
@@ -367,7 +373,7 @@ impl<T: Real> Multirotor<T> {
     /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
     pub fn wrench(&self, thrusts: &PerRotor<T>, kappa: &PerRotor<T>) -> Wrench<T> {
         let mut v = [T::zero(); 4];
-        for (i, &f) in thrusts.iter().enumerate().take(self.count) {
+        for (i, &f) in thrusts.iter().enumerate().take(self.n()) {
             v[0] += self.y[i] * f;
             v[1] -= self.x[i] * f;
             v[2] += self.directions[i] * kappa[i] * f;
@@ -381,7 +387,7 @@ impl<T: Real> Multirotor<T> {
     pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let u_min = self.model.command_range().0;
         let mut u = [u_min; MAX_ROTORS];
-        for i in 0..self.count {
+        for i in 0..self.n() {
             if self.working[i] {
                 u[i] = self.model.command(thrusts[i] / self.fitness[i]);
             }
@@ -393,7 +399,7 @@ impl<T: Real> Multirotor<T> {
     /// Σ f_max,i, Σ κ_i f_max,i over the healthy frame (roll, pitch, thrust, yaw order).
     fn authority(&self, kappa: &PerRotor<T>) -> [T; 4] {
         let mut a = [T::zero(); 4];
-        for i in 0..self.count {
+        for i in 0..self.n() {
             let hi = self.limits[i][1] * max(self.fitness[i], T::one());
             a[0] += self.y[i].abs() * hi;
             a[1] += self.x[i].abs() * hi;
@@ -410,6 +416,7 @@ impl<T: Real> Multirotor<T> {
 pub struct MultirotorAllocator {
     iterations: u8,
     budget: u8,
+    prioritizing: bool,
 }
 
 /// Default active-set iteration budget per allocation (all levels together).
@@ -417,7 +424,7 @@ pub const DEFAULT_BUDGET: u8 = 48;
 
 impl Default for MultirotorAllocator {
     fn default() -> Self {
-        Self { iterations: crate::mixer::DEFAULT_ITERATIONS, budget: DEFAULT_BUDGET }
+        Self { iterations: crate::mixer::DEFAULT_ITERATIONS, budget: DEFAULT_BUDGET, prioritizing: true }
     }
 }
 
@@ -459,7 +466,13 @@ impl MultirotorAllocator {
         if iterations == 0 || iterations > crate::mixer::MAX_ITERATIONS {
             return Err(Error::InvalidIterations);
         }
-        Ok(Self { iterations, budget: DEFAULT_BUDGET })
+        Ok(Self { iterations, ..Self::default() })
+    }
+
+    /// The same allocator without priorities: the mix clipped to the limits (thrust clipping, the
+    /// paper's comparison in Fig. 9, section V-C).
+    pub fn clipping(self) -> Self {
+        Self { prioritizing: false, ..self }
     }
 
     /// The same allocator with an active-set budget of `budget` iterations (1 to 255) per
@@ -481,7 +494,7 @@ impl MultirotorAllocator {
         if !desired.is_finite() {
             return Err(Error::NonFiniteInput);
         }
-        let n = frame.count;
+        let n = frame.n();
         let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
         let (mut thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix(frame, &target);
         let mut saturation_iterations = 0;
@@ -489,7 +502,7 @@ impl MultirotorAllocator {
         // Roll and pitch are one level (least squares together): when one of them is dependent on
         // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
-        if roll_pitch_dependent || !within_limits(frame, &thrusts) {
+        if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
             let mut levels = Levels::new(frame, &rows, &thrusts, self.budget);
             converged = levels.run(&target);
             thrusts = levels.thrusts();
@@ -530,7 +543,7 @@ impl MultirotorAllocator {
     /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve). Returns the thrusts, the κ of
     /// the last solve, its rows, the unreachable axes and the iterations run.
     fn mix<T: Real>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> (PerRotor<T>, PerRotor<T>, Rows<T>, Axes, u8) {
-        let n = frame.count;
+        let n = frame.n();
         let working = frame.working.iter().take(n).filter(|&&w| w).count();
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
@@ -566,7 +579,7 @@ const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, A
 /// `true` when every working rotor's thrust is within its limits up to rounding
 /// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
 fn within_limits<T: Real>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
-    (0..frame.count).all(|i| {
+    (0..frame.n()).all(|i| {
         let tol = frame.upper[i] * T::lit(crate::rotor::LIMIT_TOLERANCE);
         thrusts[i] >= frame.lower[i] - tol && thrusts[i] <= frame.upper[i] + tol
     })

@@ -37,7 +37,7 @@ fn failure_patterns(frame: &Multirotor<f64>) -> Vec<Vec<usize>> {
     out.extend((0..n).map(|i| vec![i]));
     for i in 0..n {
         for j in i + 1..n {
-            let (a, b) = (frame.position(i), frame.position(j));
+            let (a, b) = (frame.position(i).unwrap(), frame.position(j).unwrap());
             if (a[0] + b[0]).hypot(a[1] + b[1]) < 1e-9 {
                 out.push(vec![i, j]);
             }
@@ -58,7 +58,7 @@ impl Problem {
     fn new(frame: &Multirotor<f64>, out: &MultirotorAllocation<f64>) -> Self {
         let mut p = Problem { columns: vec![], lo: vec![], hi: vec![] };
         for i in (0..frame.len()).filter(|&i| frame.working(i)) {
-            let [x, y] = frame.position(i);
+            let [x, y] = frame.position(i).unwrap();
             p.columns.push([y, -x, 1.0, frame.directions()[i] * out.kappa[i]]);
             p.lo.push(frame.lower()[i]);
             p.hi.push(frame.upper()[i]);

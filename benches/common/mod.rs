@@ -16,6 +16,8 @@
 //! those inputs, so every kernel sees what it would see in flight.
 #![allow(dead_code)]
 
+pub mod multirotor;
+
 use nalgebra::{ComplexField, Vector3};
 use rotormix::airframe::{Airframe, Wrench};
 use rotormix::lqr::LqrWeights;

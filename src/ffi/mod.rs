@@ -2,7 +2,7 @@
 //! Cortex-M4F computes). The generated header is `include/rotormix.h`; see `docs/c-api.md`.
 //!
 //! This layer only converts and checks; every computation is the core's. One file per core module
-//! (`rotor`, `airframe`, `mixer`, `saturation`, `lqr`, `rate_control`, `pipeline`) holds that
+//! (`rotor`, `airframe`, `mixer`, `saturation`, `lqr`, `rate_control`, `pipeline`, `multirotor`) holds that
 //! module's C types and functions; this file holds the contract and the shared checks.
 //!
 //! # Contract of every function
@@ -10,14 +10,16 @@
 //!   the two status-naming functions, which return static strings.
 //! * Every pointer is checked: a NULL pointer gives `ROTORMIX_STATUS_NULL_POINTER`. Array
 //!   parameters (`const float *thrusts`, ...) must point to the number of elements their
-//!   documentation gives (4 for per-rotor values, 3 for body-axis vectors).
+//!   documentation gives (4 for per-rotor values of a quadrotor, the rotor count for a
+//!   `rotormix_multirotor`, 3 for body-axis vectors).
 //! * On any status other than OK, nothing is written to the outputs, with one exception:
 //!   `rotormix_pipeline_step` writes the safe motor commands on `ROTORMIX_STATUS_NON_FINITE_INPUT`
 //!   (and on `ROTORMIX_STATUS_NULL_POINTER` for the input, when the output pointer is valid).
 //! * Configuration is validated by the `_init` functions, with the reason in the status. An object
 //!   whose `_init` failed is marked uninitialized (`ROTORMIX_STATUS_NOT_INITIALIZED` on use).
 //! * Objects (`rotormix_rotor_model`, `rotormix_rotor_set`, `rotormix_airframe`, `rotormix_mixer`,
-//!   `rotormix_rate_controller`, `rotormix_torque_estimator`, `rotormix_pipeline`) are opaque
+//!   `rotormix_rate_controller`, `rotormix_torque_estimator`, `rotormix_pipeline`,
+//!   `rotormix_multirotor`) are opaque
 //!   caller-owned storage of published size and 8-byte alignment: allocate them anywhere (static,
 //!   stack, inside your own structs), initialize them with their `_init` function, copy them by
 //!   assignment or `memcpy`, and never write their bytes otherwise. They hold no pointers and need
@@ -33,6 +35,7 @@ mod opaque;
 mod airframe;
 mod lqr;
 mod mixer;
+mod multirotor;
 mod pipeline;
 mod rate_control;
 mod rotor;
@@ -44,6 +47,7 @@ mod tests;
 pub use airframe::*;
 pub use lqr::*;
 pub use mixer::*;
+pub use multirotor::*;
 pub use pipeline::*;
 pub use rate_control::*;
 pub use rotor::*;
@@ -113,6 +117,16 @@ unsafe fn read<'a, T>(p: *const T) -> Result<&'a T, Status> {
 
 unsafe fn read_array<const N: usize>(p: *const f32) -> Result<[f32; N], Status> {
     Ok(nonnull(p)?.cast::<[f32; N]>().read())
+}
+
+/// The first `n` (≤ N) values at `p`, the rest 0.
+unsafe fn read_values<const N: usize>(p: *const f32, n: usize) -> Result<[f32; N], Status> {
+    let p = nonnull(p)?;
+    let mut out = [0.0; N];
+    for (i, o) in out.iter_mut().enumerate().take(n.min(N)) {
+        *o = p.add(i).read();
+    }
+    Ok(out)
 }
 
 fn out<T>(p: *mut T) -> Result<*mut T, Status> {

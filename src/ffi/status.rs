@@ -4,7 +4,7 @@ use crate::Error;
 use core::ffi::c_char;
 
 /// The result of every `rotormix_` function (a fixed-width `uint32_t`). The values are stable: new
-/// codes are only ever appended. `ROTORMIX_STATUS_OK` (0) is success; 1 to 19 map one-to-one onto
+/// codes are only ever appended. `ROTORMIX_STATUS_OK` (0) is success; 1 to 20 map one-to-one onto
 /// the core's `rotormix::Error`; 100 and above are raised by the C layer itself.
 #[repr(u32)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -50,6 +50,8 @@ pub enum Status {
     /// A per-call input (rates, their derivatives, thrusts, commands, collective thrust) is NaN or
     /// infinite. `rotormix_pipeline_step` still writes the safe motor commands.
     NonFiniteInput = 19,
+    /// A rotor count outside 4 to 12, or a rotor index not below the airframe's rotor count.
+    InvalidRotor = 20,
     /// A pointer argument is NULL (C layer).
     NullPointer = 100,
     /// An enumeration or kind value is out of range, or the object is of the wrong kind (C layer).
@@ -81,13 +83,14 @@ impl From<Error> for Status {
             Error::Singular => Status::Singular,
             Error::RiccatiNoConvergence => Status::RiccatiNoConvergence,
             Error::NonFiniteInput => Status::NonFiniteInput,
+            Error::InvalidRotor => Status::InvalidRotor,
         }
     }
 }
 
 /// All core errors, in code order (used by the tests).
 #[cfg(test)]
-pub(crate) const CORE_ERRORS: [Error; 19] = [
+pub(crate) const CORE_ERRORS: [Error; 20] = [
     Error::NonFiniteParameter,
     Error::InvalidMass,
     Error::InvalidInertia,
@@ -107,6 +110,7 @@ pub(crate) const CORE_ERRORS: [Error; 19] = [
     Error::Singular,
     Error::RiccatiNoConvergence,
     Error::NonFiniteInput,
+    Error::InvalidRotor,
 ];
 
 /// Copies `s` and appends a NUL, at compile time (`N` must be `s.len() + 1`; `s` has no NUL).
@@ -158,6 +162,7 @@ pub extern "C" fn rotormix_status_name(status: u32) -> *const c_char {
         17 => c"ROTORMIX_STATUS_SINGULAR",
         18 => c"ROTORMIX_STATUS_RICCATI_NO_CONVERGENCE",
         19 => c"ROTORMIX_STATUS_NON_FINITE_INPUT",
+        20 => c"ROTORMIX_STATUS_INVALID_ROTOR",
         100 => c"ROTORMIX_STATUS_NULL_POINTER",
         101 => c"ROTORMIX_STATUS_INVALID_ARGUMENT",
         102 => c"ROTORMIX_STATUS_NOT_INITIALIZED",
@@ -167,7 +172,7 @@ pub extern "C" fn rotormix_status_name(status: u32) -> *const c_char {
 }
 
 /// A one-line explanation of a status code, for a flight log, as a static NUL-terminated string
-/// (codes 1 to 19 use the core's `Error::describe` text). Never NULL: unknown codes give
+/// (codes 1 to 20 use the core's `Error::describe` text). Never NULL: unknown codes give
 /// `"unknown status code"`.
 #[no_mangle]
 pub extern "C" fn rotormix_status_describe(status: u32) -> *const c_char {
@@ -192,6 +197,7 @@ pub extern "C" fn rotormix_status_describe(status: u32) -> *const c_char {
         17 => describe_c!(Error::Singular),
         18 => describe_c!(Error::RiccatiNoConvergence),
         19 => describe_c!(Error::NonFiniteInput),
+        20 => describe_c!(Error::InvalidRotor),
         100 => c"a pointer argument is NULL".as_ptr(),
         101 => c"an enumeration or kind value is out of range, or the object is of the wrong kind".as_ptr(),
         102 => c"the object was not initialized by its _init function (or its last _init failed)".as_ptr(),

@@ -32,7 +32,8 @@ fn status_codes_map_one_to_one_onto_core_errors() {
         (100, 101, 102)
     );
     assert_eq!(name(102), "ROTORMIX_STATUS_NOT_INITIALIZED");
-    assert_eq!(name(20), "ROTORMIX_STATUS_UNKNOWN");
+    assert_eq!(name(20), "ROTORMIX_STATUS_INVALID_ROTOR");
+    assert_eq!(name(21), "ROTORMIX_STATUS_UNKNOWN");
     assert_eq!(describe(99), "unknown status code");
 }
 
@@ -49,6 +50,8 @@ fn published_sizes_are_pinned() {
     assert_eq!(size_of::<PipelineConfig>(), 1704);
     assert_eq!(size_of::<Allocator>(), 1536);
     assert_eq!(size_of::<Allocation>(), 68);
+    assert_eq!(size_of::<Multirotor>(), 1608);
+    assert_eq!(size_of::<MultirotorAllocation>(), 184);
     assert_eq!(align_of::<Pipeline>(), 8);
     assert_eq!(size_of::<Status>(), 4);
 }
@@ -288,5 +291,34 @@ fn fit_rotor_is_the_core_fit() {
         assert_eq!(fit.thrust.samples, 9);
         assert_eq!(rotormix_fit_rotor(samples.as_ptr(), 0, &mut fit), Status::NotEnoughSamples);
         assert_eq!(rotormix_fit_rotor(null(), 3, &mut fit), Status::NullPointer);
+    }
+}
+
+#[test]
+fn multirotor_functions_match_the_core_for_a_hexa_with_a_failed_motor() {
+    use crate::multirotor as mr;
+    unsafe {
+        let mut model: RotorModel = uninit();
+        assert_eq!(rotormix_rotor_model_init(&mut model, &paper_params()), Status::Ok);
+        let mut hexa: Multirotor = uninit();
+        assert_eq!(
+            rotormix_multirotor_init_preset(&mut hexa, MultirotorPreset::HexaX as u32, 0.17, &model),
+            Status::Ok
+        );
+        assert_eq!(rotormix_multirotor_set_failed(&mut hexa, 2, true), Status::Ok);
+        let mut core = mr::Multirotor::preset(mr::Preset::HexaX, 0.17_f32, *get(&model).unwrap()).unwrap();
+        core.set_failed(2, true).unwrap();
+        let w = Wrench { torque: [0.05, -0.02, 0.08], collective_thrust: 7.4 };
+        let mut out: MultirotorAllocation = uninit();
+        assert_eq!(rotormix_multirotor_allocate(&hexa, 3, 48, &w, &mut out), Status::Ok);
+        let want = mr::MultirotorAllocator::default().allocate(&core, &super::airframe::to_core_wrench(&w)).unwrap();
+        assert_eq!(out.thrusts, want.thrusts);
+        assert_eq!(out.commands, want.commands);
+        assert_eq!((out.gave_way, out.rotor_count, out.converged), (want.gave_way.0, 6, true));
+        assert!(out.gave_way & AXIS_YAW != 0);
+        assert_eq!(rotormix_multirotor_set_failed(&mut hexa, 6, true), Status::InvalidRotor);
+        assert_eq!(rotormix_multirotor_init_preset(&mut hexa, 7, 0.17, &model), Status::InvalidArgument);
+        assert_eq!(rotormix_multirotor_allocate(&hexa, 3, 48, &w, &mut out), Status::NotInitialized);
+        assert_eq!(rotormix_multirotor_init(&mut hexa, 3, null(), null(), null(), &model), Status::InvalidRotor);
     }
 }

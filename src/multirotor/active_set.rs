@@ -23,8 +23,9 @@ pub(super) struct Rows<T> {
 impl<T: Real> Rows<T> {
     /// The rows for coefficients κ_i (m).
     pub(super) fn new(frame: &Multirotor<T>, kappa: &PerRotor<T>) -> Self {
+        let n = frame.n();
         let mut r = [[T::zero(); MAX_ROTORS]; AXES];
-        for i in 0..frame.count {
+        for i in 0..n {
             if frame.working[i] {
                 r[0][i] = frame.y[i];
                 r[1][i] = -frame.x[i];
@@ -32,7 +33,7 @@ impl<T: Real> Rows<T> {
             }
         }
         let mut reference = [T::zero(); AXES];
-        for i in 0..frame.count {
+        for i in 0..n {
             reference[0] += frame.y[i] * frame.y[i];
             reference[1] += frame.x[i] * frame.x[i];
             reference[2] += T::one();
@@ -44,7 +45,7 @@ impl<T: Real> Rows<T> {
 
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
-        for i in 0..frame.count {
+        for i in 0..frame.n() {
             let k = if frame.working[i] { kappa[i] } else { T::zero() };
             self.kappa[i] = k;
             self.r[3][i] = frame.directions[i] * k;
@@ -58,8 +59,13 @@ impl<T: Real> Rows<T> {
         self.kappa
     }
 
+    /// Row `k` (taken modulo the row count: indices are always in range) times `f`.
     fn dot(&self, k: usize, f: &PerRotor<T>, n: usize) -> T {
-        (0..n).fold(T::zero(), |acc, i| acc + self.r[k][i] * f[i])
+        self.r[k % AXES].iter().zip(f).take(n).fold(T::zero(), |acc, (&r, &x)| acc + r * x)
+    }
+
+    fn row(&self, k: usize) -> &PerRotor<T> {
+        &self.r[k % AXES]
     }
 }
 
@@ -99,26 +105,26 @@ impl<T: Real> Basis<T> {
     /// Adds row `k` (the next row: `k` must equal the rows taken so far).
     pub(super) fn push(&mut self, rows: &Rows<T>, k: usize, mask: &[bool; MAX_ROTORS], n: usize) {
         debug_assert_eq!(k, self.rows);
-        let row = &rows.r[k];
+        let k = k % AXES;
+        let row = rows.row(k);
         let mut v = *row;
-        for j in 0..self.count {
-            let c = masked_dot(&self.q[j], &v, mask, n);
-            self.l[k][j] = c;
-            for i in 0..n {
-                v[i] -= c * self.q[j][i];
-            }
+        for (q, l) in self.q.iter().zip(self.l[k].iter_mut()).take(self.count) {
+            let c = masked_dot(q, &v, mask, n);
+            *l = c;
+            axpy(&mut v, -c, q, n);
         }
         let reference = rows.reference[k].sqrt();
         let norm = masked_dot(&v, &v, mask, n).sqrt();
         self.rows += 1;
-        if reference > T::zero() && norm > super::rank_tolerance::<T>() * reference {
+        let j = self.count;
+        if j < AXES && reference > T::zero() && norm > super::rank_tolerance::<T>() * reference {
             let inv = T::one() / norm;
             for x in v.iter_mut().take(n) {
                 *x *= inv;
             }
-            self.q[self.count] = v;
-            self.l[k][self.count] = norm;
-            self.own[k] = self.count;
+            self.q[j] = v;
+            self.l[k][j] = norm;
+            self.own[k] = j;
             self.independent[k] = true;
             self.count += 1;
         }
@@ -128,10 +134,10 @@ impl<T: Real> Basis<T> {
     /// forward substitution of the triangular `l`, then f = Σ_j y_j q_j. `target` is in row order.
     pub(super) fn solve(&self, target: &[T; AXES], n: usize) -> PerRotor<T> {
         let mut y = [T::zero(); AXES];
-        for k in 0..self.rows {
+        for k in 0..self.rows.min(AXES) {
             if self.independent[k] {
-                let j = self.own[k];
-                let known = (0..j).fold(T::zero(), |acc, m| acc + self.l[k][m] * y[m]);
+                let j = self.own[k] % AXES;
+                let known = self.l[k].iter().zip(&y).take(j).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
                 y[j] = (target[k] - known) / self.l[k][j];
             }
         }
@@ -141,10 +147,8 @@ impl<T: Real> Basis<T> {
     /// Σ_{j ≥ first} y_j q_j.
     fn combine(&self, y: &[T; AXES], first: usize, n: usize) -> PerRotor<T> {
         let mut f = [T::zero(); MAX_ROTORS];
-        for (j, &yj) in y.iter().enumerate().take(self.count).skip(first) {
-            for i in 0..n {
-                f[i] += yj * self.q[j][i];
-            }
+        for (q, &yj) in self.q.iter().zip(y).take(self.count).skip(first) {
+            axpy(&mut f, yj, q, n);
         }
         f
     }
@@ -153,22 +157,28 @@ impl<T: Real> Basis<T> {
     fn reject(&self, v: &PerRotor<T>, count: usize, mask: &[bool; MAX_ROTORS], n: usize) -> PerRotor<T> {
         let mut out = *v;
         for q in self.q.iter().take(count) {
-            let c = masked_dot(q, v, mask, n);
-            for i in 0..n {
-                out[i] -= c * q[i];
-            }
+            axpy(&mut out, -masked_dot(q, v, mask, n), q, n);
         }
         out
     }
 
     /// The axes whose rows were dependent ([`super::Axes`] bits).
     pub(super) fn dropped_axes(&self) -> u8 {
-        (0..self.rows).filter(|&k| !self.independent[k]).fold(0, |acc, k| acc | super::AXIS_FLAGS[k])
+        let taken = self.independent.iter().zip(super::AXIS_FLAGS).take(self.rows);
+        taken.filter(|(&independent, _)| !independent).fold(0, |acc, (_, flag)| acc | flag)
     }
 }
 
 fn masked_dot<T: Real>(a: &PerRotor<T>, b: &PerRotor<T>, mask: &[bool; MAX_ROTORS], n: usize) -> T {
-    (0..n).fold(T::zero(), |acc, i| if mask[i] { acc + a[i] * b[i] } else { acc })
+    let terms = a.iter().zip(b).zip(mask).take(n);
+    terms.fold(T::zero(), |acc, ((&a, &b), &m)| if m { acc + a * b } else { acc })
+}
+
+/// `y += a x` on the first `n` entries.
+fn axpy<T: Real>(y: &mut PerRotor<T>, a: T, x: &PerRotor<T>, n: usize) {
+    for (y, &x) in y.iter_mut().zip(x).take(n) {
+        *y += a * x;
+    }
 }
 
 /// One level's objective.
@@ -206,7 +216,7 @@ impl<'a, T: Real> Levels<'a, T> {
         let mut free = [false; MAX_ROTORS];
         let mut at_upper = [false; MAX_ROTORS];
         let mut largest = T::zero();
-        for i in 0..frame.count {
+        for i in 0..frame.n() {
             if !frame.working[i] {
                 continue;
             }
@@ -253,7 +263,7 @@ impl<'a, T: Real> Levels<'a, T> {
     /// One level: the objective with rows `0..kept` held at their current values. `true` once the
     /// level is optimal (KKT conditions up to the tolerances), `false` when the budget ran out.
     fn level(&mut self, kept: usize, objective: Objective, target: &[T; AXES]) -> bool {
-        let n = self.frame.count;
+        let n = self.frame.n();
         let objective_rows = match objective {
             Objective::Rows { first, count } => first..first + count,
             Objective::MinimumNorm => kept..kept,
@@ -298,7 +308,7 @@ impl<'a, T: Real> Levels<'a, T> {
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> PerRotor<T> {
-        let n = self.frame.count;
+        let n = self.frame.n();
         let mut basis = orthonormalize(self.rows, kept, &self.free, n);
         let kept_count = basis.count;
         for k in objective_rows.clone() {
@@ -333,7 +343,7 @@ impl<'a, T: Real> Levels<'a, T> {
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> bool {
-        let n = self.frame.count;
+        let n = self.frame.n();
         let (gradient, scale) = self.gradient(objective, objective_rows.clone(), target);
         let mut best: Option<(usize, PerRotor<T>)> = None;
         let mut steepest = -(T::default_epsilon() * T::lit(PRECISION) * scale);
@@ -348,11 +358,11 @@ impl<'a, T: Real> Levels<'a, T> {
             let mut d = [T::zero(); MAX_ROTORS];
             d[i] = sigma;
             for q in basis.q.iter().take(basis.count) {
-                let c = sigma * q[i];
-                for m in 0..n {
-                    if mask[m] {
-                        d[m] -= c * q[m];
-                    }
+                axpy(&mut d, -sigma * q[i], q, n);
+            }
+            for (x, &m) in d.iter_mut().zip(&mask) {
+                if !m {
+                    *x = T::zero();
                 }
             }
             let slope = masked_dot(&gradient, &d, &mask, n);
@@ -370,7 +380,9 @@ impl<'a, T: Real> Levels<'a, T> {
             Objective::MinimumNorm => masked_dot(&d, &d, &[true; MAX_ROTORS], n),
         };
         let alpha = if curvature > T::zero() { -steepest / curvature } else { T::max_value().unwrap_or(T::one()) };
-        self.free[i] = true;
+        if let Some(free) = self.free.get_mut(i) {
+            *free = true;
+        }
         self.advance(&d, alpha);
         true
     }
@@ -384,26 +396,27 @@ impl<'a, T: Real> Levels<'a, T> {
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> PerRotor<T> {
-        let n = self.frame.count;
+        let n = self.frame.n();
         let mut residual = [T::zero(); AXES];
         for k in objective_rows.clone() {
-            residual[k] = target[k] - self.rows.dot(k, &self.f, n);
+            residual[k % AXES] = target[k % AXES] - self.rows.dot(k, &self.f, n);
         }
         let mut y = [T::zero(); AXES];
         let l = &basis.l;
+        let j = kept_count % AXES;
         match basis.count - kept_count {
             0 => return [T::zero(); MAX_ROTORS],
             1 => {
-                let j = kept_count;
                 let (num, den) = objective_rows
+                    .map(|k| k % AXES)
                     .fold((T::zero(), T::zero()), |(a, b), k| (a + l[k][j] * residual[k], b + l[k][j] * l[k][j]));
                 y[j] = num / den;
             }
             _ => {
                 // Two objective rows, both independent: the 2×2 lower-triangular system.
-                let (a, b, j) = (objective_rows.start, objective_rows.start + 1, kept_count);
+                let (a, b, j1) = (objective_rows.start % AXES, (objective_rows.start + 1) % AXES, (j + 1) % AXES);
                 y[j] = residual[a] / l[a][j];
-                y[j + 1] = (residual[b] - l[b][j] * y[j]) / l[b][j + 1];
+                y[j1] = (residual[b] - l[b][j] * y[j]) / l[b][j1];
             }
         }
         let mut p = basis.combine(&y, kept_count, n);
@@ -422,19 +435,18 @@ impl<'a, T: Real> Levels<'a, T> {
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> (PerRotor<T>, T) {
-        let n = self.frame.count;
+        let n = self.frame.n();
         match objective {
             Objective::MinimumNorm => (self.f, self.step_tolerance / (T::default_epsilon() * T::lit(PRECISION))),
             Objective::Rows { .. } => {
                 let mut g = [T::zero(); MAX_ROTORS];
                 let mut scale = T::zero();
-                for k in objective_rows {
+                for k in objective_rows.map(|k| k % AXES) {
+                    let row = self.rows.row(k);
                     let r = self.rows.dot(k, &self.f, n) - target[k];
-                    let width = (0..n).fold(T::zero(), |m, i| max(m, self.rows.r[k][i].abs()));
+                    let width = row.iter().take(n).fold(T::zero(), |m, x| max(m, x.abs()));
                     scale += width * (r.abs() + self.authority[k]);
-                    for i in 0..n {
-                        g[i] += r * self.rows.r[k][i];
-                    }
+                    axpy(&mut g, r, row, n);
                 }
                 (g, scale)
             }
@@ -445,9 +457,10 @@ impl<'a, T: Real> Levels<'a, T> {
     /// the step is fixed at its bound (`true` when one did).
     fn advance(&mut self, step: &PerRotor<T>, longest: T) -> bool {
         let frame = self.frame;
+        let n = frame.n();
         let mut alpha = longest;
         let mut blocking = None;
-        for i in 0..frame.count {
+        for i in 0..n {
             if !self.free[i] || step[i] == T::zero() {
                 continue;
             }
@@ -458,15 +471,18 @@ impl<'a, T: Real> Levels<'a, T> {
                 blocking = Some((i, upper));
             }
         }
-        for i in 0..frame.count {
+        for i in 0..n {
             if self.free[i] {
                 self.f[i] = clamp(self.f[i] + alpha * step[i], frame.lower[i], frame.upper[i]);
             }
         }
-        if let Some((i, upper)) = blocking {
-            self.f[i] = if upper { frame.upper[i] } else { frame.lower[i] };
-            self.free[i] = false;
-            self.at_upper[i] = upper;
+        // The blocking rotor exactly at its bound (`get` only to keep index checks off the path).
+        let fixed = blocking.and_then(|(i, upper)| {
+            let bound = if upper { frame.upper.get(i) } else { frame.lower.get(i) };
+            Some((self.f.get_mut(i)?, self.free.get_mut(i)?, self.at_upper.get_mut(i)?, *bound?, upper))
+        });
+        if let Some((f, free, at_upper, bound, upper)) = fixed {
+            (*f, *free, *at_upper) = (bound, false, upper);
         }
         blocking.is_some()
     }

@@ -15,7 +15,7 @@ fn quad_x_preset_is_eq_1_and_matches_the_quad_mixer_unsaturated() {
     let v = reference::paper_quadrotor::<f64>().unwrap();
     let q = frame(Preset::QuadX);
     for i in 0..4 {
-        let [x, y] = q.position(i);
+        let [x, y] = q.position(i).unwrap();
         assert_relative_eq!(x, v.airframe.positions()[i][0], epsilon = 1e-15);
         assert_relative_eq!(y, v.airframe.positions()[i][1], epsilon = 1e-15);
         assert_eq!(q.directions()[i], v.airframe.directions()[i]);
@@ -88,15 +88,15 @@ fn bad_input_is_refused() {
     let mut h = frame(Preset::HexaX);
     let nan = Wrench::new(Vector3::new(f64::NAN, 0.0, 0.0), 1.0);
     assert_eq!(MultirotorAllocator::default().allocate(&h, &nan), Err(Error::NonFiniteInput));
-    assert_eq!(h.set_failed(6, true), Err(Error::InvalidGeometry));
+    assert_eq!(h.set_failed(6, true), Err(Error::InvalidRotor));
     assert_eq!(h.set_fitness(0, 2.5), Err(Error::InvalidFitness));
     assert_eq!(h.set_fitness(0, f64::NAN), Err(Error::NonFiniteParameter));
     assert_eq!(MultirotorAllocator::new(0), Err(Error::InvalidIterations));
     let m = reference::paper_rotor_model::<f64>().unwrap();
-    assert_eq!(Multirotor::new(&[[0.1, 0.0]; 3], &[1.0; 3], m), Err(Error::InvalidGeometry));
+    assert_eq!(Multirotor::new(&[[0.1, 0.0]; 3], &[1.0; 3], m), Err(Error::InvalidRotor));
     let line: [[f64; 2]; 6] = core::array::from_fn(|i| [0.1 * i as f64 - 0.25, 0.0]);
     assert_eq!(Multirotor::new(&line, &[1.0, -1.0, 1.0, -1.0, 1.0, -1.0], m), Err(Error::InvalidGeometry));
-    let p: [[f64; 2]; 6] = core::array::from_fn(|i| h.position(i));
+    let p: [[f64; 2]; 6] = core::array::from_fn(|i| h.position(i).unwrap());
     assert_eq!(Multirotor::new(&p, &[1.0; 6], m), Err(Error::InvalidGeometry));
 }
 

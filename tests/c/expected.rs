@@ -11,6 +11,7 @@ use rotormix::airframe::{Airframe, Wrench};
 use rotormix::ffi;
 use rotormix::lqr::{body_rate_gain_continuous, body_rate_gain_discrete, LqrWeights};
 use rotormix::mixer::{IterativeMixer, MixerKind, OneShotMixer};
+use rotormix::multirotor::{Multirotor, MultirotorAllocator, Preset};
 use rotormix::pipeline::{Allocator, Pipeline, PipelineInput, PipelineOutput};
 use rotormix::rate_control::{
     GainSynthesis, LqrRateController, MotorTimeConstants, ProportionalRateController, RateSetpoint, TorqueEstimator,
@@ -100,7 +101,9 @@ fn main() {
         PipelineOutput,
         Allocator,
         Allocation,
-        KappaFit
+        KappaFit,
+        Multirotor,
+        MultirotorAllocation
     );
 
     // ---- Rotor model (the reference vehicle's, eqs. 3-5).
@@ -397,6 +400,23 @@ fn main() {
     let out = pp.step(&first).unwrap();
     o.a("EXP_PROP_PIPE_COMMANDS", &out.commands);
     o.u("EXP_PROP_PIPE_STAGES", out.stages.0 as u64);
+
+    // ---- A hexa X with rotor 3 failed (rotormix::multirotor): hover and a saturating yaw demand.
+    let mut hexa = Multirotor::preset(Preset::HexaX, 0.17_f32, model).unwrap();
+    hexa.set_failed(2, true).unwrap();
+    let allocator = MultirotorAllocator::new(3).unwrap();
+    for (name, w) in [
+        ("HEXA_HOVER", Wrench::new(Vector3::new(0.0, 0.0, 0.0), 7.4_f32)),
+        ("HEXA_SAT", Wrench::new(Vector3::new(0.05, -0.02, 0.08), 7.4_f32)),
+    ] {
+        o.wrench(&format!("IN_{name}"), &w);
+        let a = allocator.allocate(&hexa, &w).unwrap();
+        o.a(&format!("EXP_{name}_THRUSTS"), &a.thrusts[..6]);
+        o.a(&format!("EXP_{name}_COMMANDS"), &a.commands[..6]);
+        o.wrench(&format!("EXP_{name}_ALLOCATED"), &a.allocated);
+        o.u(&format!("EXP_{name}_GAVE_WAY"), a.gave_way.0 as u64);
+    }
+    o.status("EXP_HEXA_BAD_ROTOR_STATUS", hexa.set_failed(6, true));
 
     o.0.push_str("#endif\n");
     print!("{}", o.0);

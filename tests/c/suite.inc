@@ -99,6 +99,8 @@ static void test_layout(void) {
     CHECK_LAYOUT(rotormix_pipeline, Pipeline);
     CHECK_LAYOUT(rotormix_pipeline_config, PipelineConfig);
     CHECK_LAYOUT(rotormix_pipeline_input, PipelineInput);
+    CHECK_LAYOUT(rotormix_multirotor, Multirotor);
+    CHECK_LAYOUT(rotormix_multirotor_allocation, MultirotorAllocation);
     CHECK_LAYOUT(rotormix_pipeline_output, PipelineOutput);
     CHECK_LAYOUT(rotormix_allocator, Allocator);
     CHECK_LAYOUT(rotormix_allocation, Allocation);
@@ -923,6 +925,66 @@ static void test_allocator(void) {
     CHECK_STATUS(rotormix_allocator_init(&zeroed, &g_frame, &g_uniform, &iterative, NULL), ROTORMIX_STATUS_NULL_POINTER);
 }
 
+/* A hexa X flying on five rotors: rotor 3 failed. */
+static void test_multirotor(void) {
+    rotormix_multirotor hexa, zeroed, custom;
+    rotormix_multirotor_allocation out;
+    rotormix_wrench hover = wrench_from(IN_HEXA_HOVER), sat = wrench_from(IN_HEXA_SAT), wnan = hover;
+    float a4[4], x[6], y[6], s[6];
+    int i;
+    memset(&zeroed, 0, sizeof zeroed);
+    wnan.torque[1] = NAN;
+    CHECK_STATUS(rotormix_multirotor_init_preset(&hexa, ROTORMIX_MULTIROTOR_PRESET_HEXA_X, 0.17f, &g_model), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_multirotor_set_failed(&hexa, 2, true), ROTORMIX_STATUS_OK);
+
+    CHECK_STATUS(rotormix_multirotor_allocate(&hexa, 3, 48, &hover, &out), ROTORMIX_STATUS_OK);
+    CHECK(out.rotor_count == 6 && out.converged);
+    CHECK_A(out.thrusts, EXP_HEXA_HOVER_THRUSTS, 6);
+    CHECK_A(out.commands, EXP_HEXA_HOVER_COMMANDS, 6);
+    CHECK(out.thrusts[2] == 0.0f && out.commands[2] == -1.0f);
+    wrench_to(&out.allocated, a4);
+    CHECK_A(a4, EXP_HEXA_HOVER_ALLOCATED, 4);
+    CHECK(out.gave_way == EXP_HEXA_HOVER_GAVE_WAY);
+
+    CHECK_STATUS(rotormix_multirotor_allocate(&hexa, 3, 48, &sat, &out), ROTORMIX_STATUS_OK);
+    CHECK_A(out.thrusts, EXP_HEXA_SAT_THRUSTS, 6);
+    CHECK_A(out.commands, EXP_HEXA_SAT_COMMANDS, 6);
+    wrench_to(&out.allocated, a4);
+    CHECK_A(a4, EXP_HEXA_SAT_ALLOCATED, 4);
+    CHECK(out.gave_way == EXP_HEXA_SAT_GAVE_WAY && (out.gave_way & ROTORMIX_AXIS_YAW) != 0);
+    for (i = 0; i < 6; ++i) {
+        CHECK(out.commands[i] >= -1.0f && out.commands[i] <= 1.0f);
+    }
+
+    /* The same frame from positions and signs. */
+    for (i = 0; i < 6; ++i) {
+        double a = (30.0 - 60.0 * i) * 3.14159265358979323846 / 180.0;
+        x[i] = (float)(0.17 * cos(a));
+        y[i] = (float)(0.17 * sin(a));
+        s[i] = i % 2 == 0 ? 1.0f : -1.0f;
+    }
+    CHECK_STATUS(rotormix_multirotor_init(&custom, 6, x, y, s, &g_model), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_multirotor_set_fitness(&custom, 2, 0.0f), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_multirotor_allocate(&custom, 3, 48, &hover, &out), ROTORMIX_STATUS_OK);
+    CHECK_A(out.thrusts, EXP_HEXA_HOVER_THRUSTS, 6);
+
+    /* Errors: nothing is written. */
+    out.thrusts[0] = 42.0f;
+    CHECK_STATUS(rotormix_multirotor_allocate(&hexa, 3, 48, &wnan, &out), ROTORMIX_STATUS_NON_FINITE_INPUT);
+    CHECK_STATUS(rotormix_multirotor_allocate(&hexa, 0, 48, &hover, &out), ROTORMIX_STATUS_INVALID_ITERATIONS);
+    CHECK_STATUS(rotormix_multirotor_allocate(&hexa, 3, 0, &hover, &out), ROTORMIX_STATUS_INVALID_ITERATIONS);
+    CHECK_STATUS(rotormix_multirotor_allocate(&zeroed, 3, 48, &hover, &out), ROTORMIX_STATUS_NOT_INITIALIZED);
+    CHECK_STATUS(rotormix_multirotor_allocate(&hexa, 3, 48, NULL, &out), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_multirotor_allocate(&hexa, 3, 48, &hover, NULL), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK(out.thrusts[0] == 42.0f);
+    CHECK_STATUS(rotormix_multirotor_set_failed(&hexa, 6, true), EXP_HEXA_BAD_ROTOR_STATUS);
+    CHECK_STATUS(rotormix_multirotor_set_fitness(&hexa, 0, 2.5f), ROTORMIX_STATUS_INVALID_FITNESS);
+    CHECK_STATUS(rotormix_multirotor_init_preset(&zeroed, 7, 0.17f, &g_model), ROTORMIX_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(rotormix_multirotor_init(&zeroed, 13, x, y, s, &g_model), ROTORMIX_STATUS_INVALID_ROTOR);
+    CHECK_STATUS(rotormix_multirotor_init(&zeroed, 6, x, NULL, s, &g_model), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_multirotor_allocate(&zeroed, 3, 48, &hover, &out), ROTORMIX_STATUS_NOT_INITIALIZED);
+}
+
 static int run_suite(const char *language) {
     test_layout();
     test_status();
@@ -935,6 +997,7 @@ static int run_suite(const char *language) {
     test_estimator();
     test_pipeline();
     test_allocator();
+    test_multirotor();
     printf("rotormix %s test\n", language);
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed == 0 ? 0 : 1;
