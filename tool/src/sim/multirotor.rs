@@ -1,35 +1,33 @@
-//! The simulator's low-level controller for vehicles with N ≠ 4 rotors, until the core gains an
-//! N-rotor allocator (the core's [`rotormix::pipeline::Pipeline`], with its iterative mixer and
-//! Algorithm 1, solves the quadrotor's 4×4 system only).
+//! The simulator's low-level controller for vehicles with N ≠ 4 rotors, on the core's N-rotor
+//! allocation ([`rotormix::multirotor`]: the iterative mixer for N rotors and Algorithm 1
+//! generalized with strict priorities).
 //!
 //! Per tick, given ω_des, ω̇_des, c_des and the gyro ω̂:
-//! 1. η̂, the body torque of the estimated rotor thrusts f̂_i (eq. 7, as the core's torque
-//!    estimator does, for N rotors) by eq. (1) with a constant κ;
+//! 1. η̂, the body torque of the estimated rotor thrusts f̂_i (eq. 7 stepped exactly by the core's
+//!    [`LagDecay::relax`], as the core's torque estimator does) by eq. (1) with κ_i = κ(f̂_i);
 //! 2. η_des from the core's body-rate controller (eq. 12, or the proportional one; both output body
 //!    torques and do not depend on the rotor count);
-//! 3. the thrusts of the minimum-norm solution of eqs. (1)–(2) with the constant κ = κ(m g / N)
-//!    ([`MultirotorGeometry::minimum_norm`]), then this saturation rule, in the priority order of
-//!    Algorithm 1 (roll and pitch torque last):
-//!    * every f_i in [γ_i f_min, γ_i f_max]: done;
-//!    * else the yaw torque gives way: η_z is scaled by the largest λ in [0, 1] that meets every
-//!      limit ([`Stages::YAW`]; there is no assured yaw torque here);
-//!    * if even η_z = 0 breaks a limit, the collective thrust gives way (η_z = 0): F is moved to
-//!      the nearest value at which roll and pitch torque fit ([`Stages::COLLECTIVE_THRUST`]);
-//!    * if no collective thrust fits, the thrusts (η_z = 0, F as desired) are clipped to their
-//!      limits ([`Stages::CLIPPING`]): roll and pitch are not met exactly;
+//! 3. the core's [`MultirotorAllocator`]: the iterative mixer (eq. 13 for N rotors, minimum thrust
+//!    spread), then, if a rotor is out of its limits, roll and pitch, collective thrust and yaw in
+//!    strict priority, each the best achievable given the ones above it; its report of the axes
+//!    that gave way becomes the [`Stages`] bits: yaw → [`Stages::YAW`], collective thrust →
+//!    [`Stages::COLLECTIVE_THRUST`], roll or pitch → [`Stages::CLIPPING`] (there is no assured yaw
+//!    torque here);
 //! 4. the commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range).
 //!
-//! With [`SaturationMode::Clipping`] the thrusts of step 3 are clipped directly. The mixer choice
-//! ([`super::flight::Mixing`]) does not apply: κ is constant. Non-finite inputs or results never
-//! reach the motors: the tick is a fault and the last valid commands are sent (`u_min` before the
-//! first), as the core pipeline does.
+//! With [`SaturationMode::Clipping`] the mix is clipped to the limits instead
+//! ([`MultirotorAllocator::clipping`]), and any axis that gave way is [`Stages::CLIPPING`]. The
+//! mixer choice ([`super::flight::Mixing`]) does not apply: the N-rotor mixer always iterates κ(f).
+//! Non-finite inputs or results never reach the motors: the tick is a fault and the last valid
+//! commands are sent (`u_min` before the first), as the core pipeline does.
 
 use super::flight::SaturationMode;
 use crate::model::multirotor::MultirotorGeometry;
 use nalgebra::Vector3;
 use rotormix::airframe::Wrench;
+use rotormix::multirotor::{Axes, Multirotor, MultirotorAllocator, PerRotor, MAX_ROTORS};
 use rotormix::pipeline::PipelineInput;
-use rotormix::rate_control::{MotorTimeConstants, RateController};
+use rotormix::rate_control::{LagDecay, MotorTimeConstants, RateController};
 use rotormix::rotor::RotorModel;
 use rotormix::saturation::Stages;
 use rotormix::GRAVITY;
@@ -49,15 +47,12 @@ pub struct MultirotorOutput {
 #[derive(Clone, Debug)]
 pub struct MultirotorController {
     mass: f64,
-    geometry: MultirotorGeometry,
-    rotor: RotorModel<f64>,
-    fitness: Vec<f64>,
-    kappa: f64,
+    frame: Multirotor<f64>,
+    allocator: MultirotorAllocator,
     controller: RateController<f64>,
     saturation: SaturationMode,
-    /// e^{−ts/α_up}, e^{−ts/α_down}.
-    decay: (f64, f64),
-    estimate: Vec<f64>,
+    decay: LagDecay<f64>,
+    estimate: PerRotor<f64>,
     safe: Vec<f64>,
 }
 
@@ -82,6 +77,25 @@ pub struct MultirotorConfig {
     pub saturation: SaturationMode,
 }
 
+/// The core airframe of `geometry`: rotor i's position and drag-torque sign are read off its column
+/// of eq. (1) (the wrench of one newton on rotor i alone with κ = 1 m is (y_i, −x_i, s_i, 1)).
+fn core_frame(geometry: &MultirotorGeometry, rotor: RotorModel<f64>) -> Result<Multirotor<f64>, rotormix::Error> {
+    let n = geometry.len();
+    if n > MAX_ROTORS {
+        return Err(rotormix::Error::InvalidRotor);
+    }
+    let mut positions = Vec::with_capacity(n);
+    let mut directions = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut unit = vec![0.0; n];
+        unit[i] = 1.0;
+        let column = geometry.wrench(&unit, 1.0).torque;
+        positions.push([-column.y, column.x]);
+        directions.push(column.z);
+    }
+    Multirotor::new(&positions, &directions, rotor)
+}
+
 impl MultirotorController {
     /// The controller, its thrust estimate starting at the hover thrusts.
     pub fn new(c: MultirotorConfig) -> Result<Self, rotormix::Error> {
@@ -91,21 +105,25 @@ impl MultirotorController {
         if c.fitness.len() != c.geometry.len() {
             return Err(rotormix::Error::InvalidFitness);
         }
-        let n = c.geometry.len();
-        let kappa = c.rotor.kappa(c.mass * GRAVITY / n as f64);
-        let hover = c.geometry.minimum_norm(&Wrench::new(Vector3::zeros(), c.mass * GRAVITY), kappa);
-        let decay = ((-c.sample_time / c.motor.alpha_up).exp(), (-c.sample_time / c.motor.alpha_down).exp());
-        let safe = vec![c.rotor.command_range().0; n];
+        let mut frame = core_frame(&c.geometry, c.rotor)?;
+        for (i, &g) in c.fitness.iter().enumerate() {
+            frame.set_fitness(i, g)?;
+        }
+        let prioritizing = MultirotorAllocator::default();
+        let allocator = match c.saturation {
+            SaturationMode::Clipping => prioritizing.clipping(),
+            SaturationMode::Prioritizing(_) => prioritizing,
+        };
+        let hover = allocator.allocate(&frame, &Wrench::new(Vector3::zeros(), c.mass * GRAVITY))?;
+        let safe = vec![c.rotor.command_range().0; frame.len()];
         Ok(Self {
             mass: c.mass,
-            geometry: c.geometry,
-            rotor: c.rotor,
-            fitness: c.fitness,
-            kappa,
+            frame,
+            allocator,
             controller: c.controller,
             saturation: c.saturation,
-            decay,
-            estimate: hover,
+            decay: c.motor.decay(c.sample_time),
+            estimate: hover.thrusts,
             safe,
         })
     }
@@ -117,80 +135,49 @@ impl MultirotorController {
         if !values.iter().flat_map(|v| v.iter()).chain([&input.collective_thrust]).all(|x| x.is_finite()) {
             return Err(self.safe.clone());
         }
-        let estimate = self.geometry.wrench(&self.estimate, self.kappa).torque;
+        let estimate = self.frame.wrench(&self.estimate, &self.frame.kappa(&self.estimate)).torque;
         let torque = self.controller.torque(sp, &input.rate, &estimate);
         let desired = Wrench::new(torque, self.mass * input.collective_thrust);
-        let (thrusts, stages) = self.allocate(&desired);
-        let commands: Vec<f64> = thrusts.iter().zip(&self.fitness).map(|(&f, &g)| self.rotor.command(f / g)).collect();
-        if !commands.iter().chain(&thrusts).all(|x| x.is_finite()) {
+        let Ok(a) = self.allocator.allocate(&self.frame, &desired) else {
             return Err(self.safe.clone());
+        };
+        let n = self.frame.len();
+        for (e, &f) in self.estimate.iter_mut().zip(&a.thrusts).take(n) {
+            *e = self.decay.relax(*e, f);
         }
-        for (e, &f) in self.estimate.iter_mut().zip(&thrusts) {
-            let decay = if f >= *e { self.decay.0 } else { self.decay.1 };
-            *e = f + (*e - f) * decay;
+        self.safe.clone_from(&a.commands[..n].to_vec());
+        Ok(MultirotorOutput {
+            commands: a.commands[..n].to_vec(),
+            thrusts: a.thrusts[..n].to_vec(),
+            stages: self.stages(a.gave_way),
+        })
+    }
+
+    /// The [`Stages`] bits of the axes that gave way (see the module documentation).
+    fn stages(&self, gave_way: Axes) -> Stages {
+        if gave_way.none() {
+            return Stages(0);
         }
-        self.safe.clone_from(&commands);
-        Ok(MultirotorOutput { commands, thrusts, stages: Stages(stages) })
+        if self.saturation == SaturationMode::Clipping {
+            return Stages(Stages::CLIPPING);
+        }
+        let mut s = 0;
+        if gave_way.has(Axes::YAW) {
+            s |= Stages::YAW;
+        }
+        if gave_way.has(Axes::COLLECTIVE_THRUST) {
+            s |= Stages::COLLECTIVE_THRUST;
+        }
+        if gave_way.has(Axes::ROLL) || gave_way.has(Axes::PITCH) {
+            s |= Stages::CLIPPING;
+        }
+        Stages(s)
     }
 
     /// Per rotor, the thrust limits [γ_i f_min, γ_i f_max], N.
+    #[cfg(test)]
     fn limits(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.fitness.iter().map(|&g| (g * self.rotor.thrust_min(), g * self.rotor.thrust_max()))
-    }
-
-    /// Step 3 of the module documentation: the thrusts and the [`Stages`] bits that acted.
-    fn allocate(&self, w: &Wrench<f64>) -> (Vec<f64>, u8) {
-        let solve =
-            |torque: Vector3<f64>, thrust: f64| self.geometry.minimum_norm(&Wrench::new(torque, thrust), self.kappa);
-        let full = solve(w.torque, w.collective_thrust);
-        if self.within_limits(&full) {
-            return (full, 0);
-        }
-        if self.saturation == SaturationMode::Clipping {
-            return (self.clip(&full), Stages::CLIPPING);
-        }
-        let roll_pitch = Vector3::new(w.torque.x, w.torque.y, 0.0);
-        let no_yaw = solve(roll_pitch, w.collective_thrust);
-        // f(λ) = no_yaw + λ (full − no_yaw): the largest λ in [0, 1] inside the limits.
-        let yaw: Vec<f64> = full.iter().zip(&no_yaw).map(|(a, b)| a - b).collect();
-        if let Some((_, hi)) = self.feasible(&no_yaw, &yaw).filter(|&(lo, hi)| hi >= 0.0 && lo <= 1.0) {
-            let lambda = hi.min(1.0);
-            return (no_yaw.iter().zip(&yaw).map(|(a, b)| a + lambda * b).collect(), Stages::YAW);
-        }
-        // f(F) = roll_pitch_only + F h, h the thrusts per newton of collective thrust.
-        let base = solve(roll_pitch, 0.0);
-        let per_newton = solve(Vector3::zeros(), 1.0);
-        if let Some((lo, hi)) = self.feasible(&base, &per_newton) {
-            let f = w.collective_thrust.clamp(lo, hi);
-            return (
-                base.iter().zip(&per_newton).map(|(a, h)| a + f * h).collect(),
-                Stages::YAW | Stages::COLLECTIVE_THRUST,
-            );
-        }
-        (self.clip(&no_yaw), Stages::YAW | Stages::CLIPPING)
-    }
-
-    fn within_limits(&self, f: &[f64]) -> bool {
-        f.iter().zip(self.limits()).all(|(&x, (lo, hi))| x >= lo && x <= hi)
-    }
-
-    fn clip(&self, f: &[f64]) -> Vec<f64> {
-        f.iter().zip(self.limits()).map(|(&x, (lo, hi))| x.clamp(lo, hi)).collect()
-    }
-
-    /// The interval of s for which every a_i + s b_i lies in its rotor's limits, if not empty.
-    fn feasible(&self, a: &[f64], b: &[f64]) -> Option<(f64, f64)> {
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-        for ((&a, &b), (f_lo, f_hi)) in a.iter().zip(b).zip(self.limits()) {
-            if b.abs() > 1e-12 {
-                let (s0, s1) = ((f_lo - a) / b, (f_hi - a) / b);
-                lo = lo.max(s0.min(s1));
-                hi = hi.min(s0.max(s1));
-            } else if a < f_lo || a > f_hi {
-                return None;
-            }
-        }
-        (lo <= hi).then_some((lo, hi))
+        (0..self.frame.len()).map(|i| (self.frame.lower()[i], self.frame.upper()[i]))
     }
 }
 
@@ -248,7 +235,8 @@ mod tests {
     fn saturation_gives_up_yaw_first_then_thrust_and_stays_in_limits() {
         let cases = [
             (Vector3::new(0.0, 0.0, 40.0), GRAVITY, Stages::YAW),
-            (Vector3::new(0.0, 0.0, 40.0), 3.0 * GRAVITY, Stages::COLLECTIVE_THRUST),
+            // 3.5 g of 1.5 kg is 51.5 N, beyond the 47.2 N the six rotors (one at γ = 0.9) give.
+            (Vector3::new(0.0, 0.0, 40.0), 3.5 * GRAVITY, Stages::COLLECTIVE_THRUST),
             (Vector3::new(400.0, 0.0, 0.0), GRAVITY, Stages::CLIPPING),
         ];
         for (rate, thrust, flag) in cases {
@@ -266,7 +254,8 @@ mod tests {
     fn yaw_saturation_keeps_roll_pitch_and_thrust() {
         let mut c = hexa();
         let out = c.step(&input(Vector3::new(0.0, 0.0, 40.0), GRAVITY)).unwrap();
-        let w = c.geometry.wrench(&out.thrusts, c.kappa);
+        let f: PerRotor<f64> = core::array::from_fn(|i| out.thrusts.get(i).copied().unwrap_or(0.0));
+        let w = c.frame.wrench(&f, &c.frame.kappa(&f));
         assert!((w.collective_thrust - 1.5 * GRAVITY).abs() < 1e-9);
         assert!(w.torque.x.abs() < 1e-9 && w.torque.y.abs() < 1e-9);
         assert!(w.torque.z > 0.0, "the yaw torque keeps its sign: {}", w.torque.z);
