@@ -419,8 +419,9 @@ pub struct MultirotorAllocator {
     prioritizing: bool,
 }
 
-/// Default active-set iteration budget per allocation (all levels together).
-pub const DEFAULT_BUDGET: u8 = 48;
+/// Default active-set iteration budget per allocation (all levels together). The benchmark tables
+/// (`benches/multirotor.rs`) need at most 21 for six rotors and 46 for twelve.
+pub const DEFAULT_BUDGET: u8 = 96;
 
 impl Default for MultirotorAllocator {
     fn default() -> Self {

@@ -5,7 +5,7 @@
 //! * **unsat**: hover thrust ±10 %, roll and pitch torque within ±0.02 N m and yaw torque within
 //!   ±0.002 N m per four rotors (every entry within the healthy frame's limits);
 //! * **sat**: 1.15 × hover thrust, roll and pitch within ±0.3 N m and yaw within ±0.06 N m per four
-//!   rotors (every entry saturates the healthy frame).
+//!   rotors (all but a few entries saturate the healthy frame; the benchmark prints how many).
 
 use super::{Rng, TABLE};
 use nalgebra::Vector3;
