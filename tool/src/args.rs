@@ -117,6 +117,10 @@ pub struct Diagnose {
     /// order), e.g. 5,6,7,8.
     #[arg(long, value_delimiter = ',')]
     pub motor_channels: Option<Vec<usize>>,
+    /// Write autopilot parameter files (px4.params, ardupilot.parm, betaflight.txt) into this
+    /// folder when a finding changes the thrust map, the drag torque or the rotor fitness.
+    #[arg(long)]
+    pub params_out: Option<PathBuf>,
 }
 
 impl From<Diagnose> for cli::diagnose::DiagnoseArgs {
@@ -130,6 +134,7 @@ impl From<Diagnose> for cli::diagnose::DiagnoseArgs {
             mass: a.mass,
             rate: a.rate,
             motor_channels: a.motor_channels,
+            params_out: a.params_out,
         }
     }
 }
@@ -158,6 +163,13 @@ pub struct FitRotor {
     /// Write the `[motor]` table (and `[effects.battery_sag]`) to this TOML file.
     #[arg(long)]
     pub model_out: Option<PathBuf>,
+    /// Write the autopilot parameter files (px4.params, ardupilot.parm, betaflight.txt) into this folder.
+    #[arg(long)]
+    pub params_out: Option<PathBuf>,
+    /// The vehicle's rotor directions in the autopilot's rotor order, e.g. ccw,ccw,cw,cw (PX4's quad
+    /// X), for PX4's per-rotor CA_ROTORn_KM and CA_ROTORn_CT.
+    #[arg(long)]
+    pub spin: Option<String>,
 }
 
 impl From<FitRotor> for cli::fit_rotor::FitRotorArgs {
@@ -170,6 +182,8 @@ impl From<FitRotor> for cli::fit_rotor::FitRotorArgs {
             min_thrust: a.min_thrust,
             plot: a.plot,
             model_out: a.model_out,
+            params_out: a.params_out,
+            spin: a.spin,
         }
     }
 }

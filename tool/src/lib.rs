@@ -10,6 +10,7 @@
 //! world frame z up, gravity (0, 0, −9.81) m/s²; rotors numbered and signed as in eq. (1).
 #![warn(missing_docs)]
 
+pub mod autopilot;
 pub mod cli;
 pub mod conceal;
 pub mod diagnose;

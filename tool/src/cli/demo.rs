@@ -33,6 +33,7 @@ pub fn run(dir: &Path) -> Result<(), String> {
         mass: None,
         rate: None,
         motor_channels: None,
+        params_out: None,
     };
     let start = Instant::now();
     let diagnosis = run_and_keep(&args)?;

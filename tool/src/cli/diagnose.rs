@@ -10,10 +10,12 @@
 //! output is written atomically and none may name an input. The command succeeds whenever the
 //! diagnosis ran, whatever its verdict.
 
+use crate::autopilot::ThrustCurve;
 use crate::diagnose::report::{param_text, to_report, windows_text};
 use crate::diagnose::{self, html, plots, Diagnosis, Options, Stage};
 use crate::io;
 use crate::model::VehicleModel;
+use crate::physics::registry::EffectKind;
 use crate::recording::Recording;
 use crate::report::Report;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -44,6 +46,9 @@ pub struct DiagnoseArgs {
     /// ULog only: take the motor commands from these actuator_outputs channels (1-based, rotor
     /// order), e.g. 5,6,7,8.
     pub motor_channels: Option<Vec<usize>>,
+    /// Write autopilot parameter files (px4.params, ardupilot.parm, betaflight.txt) into this
+    /// folder when a finding changes the thrust map, the drag torque or the rotor fitness.
+    pub params_out: Option<PathBuf>,
 }
 
 /// The uniform clock a ULog is resampled on when its motor commands are logged slower than
@@ -146,6 +151,9 @@ fn outputs(args: &DiagnoseArgs) -> Vec<PathBuf> {
         for f in ["report.html", "report.json", "corrected.toml", "residuals.svg", "resimulation.svg"] {
             out.push(dir.join(f));
         }
+    }
+    if let Some(dir) = &args.params_out {
+        out.extend(crate::autopilot::files::ALL.map(|a| dir.join(crate::autopilot::files::file_name(a))));
     }
     out
 }
@@ -319,6 +327,26 @@ pub fn run(args: &DiagnoseArgs) -> Result<(), String> {
     run_and_keep(args).map(drop)
 }
 
+/// The effects whose findings change what an autopilot is told about its rotors.
+const AUTOPILOT_EFFECTS: [EffectKind; 3] =
+    [EffectKind::ThrustCurve, EffectKind::DragTorqueCurve, EffectKind::RotorFitness];
+
+/// Autopilot settings of the corrected model ([`crate::autopilot`]) when one of its findings is a
+/// thrust map, drag torque or fitness, in the model's rotor order (PX4's `CA_ROTORn` order for a
+/// model from `rotormix convert`), and the parameter files written into `dir`.
+fn autopilot_settings(d: &Diagnosis, dir: Option<&Path>, inputs: &[&Path]) -> Result<Option<String>, String> {
+    if !AUTOPILOT_EFFECTS.iter().any(|k| d.corrected.effect(*k).is_some()) {
+        return Ok(None);
+    }
+    let (curve, rotors) = ThrustCurve::from_model(&d.corrected).map_err(|e| format!("autopilot settings: {e}"))?;
+    let Some(all) = crate::autopilot::settings(&curve, Some(&rotors)) else { return Ok(None) };
+    let mut text = crate::autopilot::report(&all);
+    if let Some(dir) = dir {
+        text += &crate::autopilot::files::write_all(&all, "the corrected model of a flight", dir, inputs)?;
+    }
+    Ok(Some(text))
+}
+
 /// `rotormix diagnose`, returning the diagnosis (for the demo, which compares it with a sealed
 /// answer afterwards).
 pub fn run_and_keep(args: &DiagnoseArgs) -> Result<Diagnosis, String> {
@@ -349,6 +377,9 @@ pub fn run_and_keep(args: &DiagnoseArgs) -> Result<Diagnosis, String> {
     report.validate().map_err(|e| format!("internal error: the diagnosis report is invalid ({e})"))?;
     let summary = format!("{} rows over {:.1} s, {} rotors", rec.len(), rec.duration(), rec.u.len());
     print!("{}", terminal_report(&report, &d, &summary));
+    if let Some(text) = autopilot_settings(&d, args.params_out.as_deref(), &inputs_paths)? {
+        print!("\n{text}");
+    }
     let mut comments =
         vec![format!("corrected by rotormix diagnose: {} against {}", file_name(&args.recording), inputs.model_name)];
     if report.findings.is_empty() {

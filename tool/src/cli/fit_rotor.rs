@@ -1,9 +1,10 @@
 //! `rotormix fit-rotor STAND.csv [--columns ...] [--u-range a,b] [--plot DIR] [--model-out motor.toml]`:
 //! f(u), τ(u) and κ(f) from thrust-stand data (the paper's Figs. 3–4).
 
+use crate::autopilot::{self, RotorSetup, Spin, ThrustCurve};
 use crate::stand::{self, ColumnChoice, StandFit, StandOptions, StandTable};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The arguments of `rotormix fit-rotor` as plain data (the binary parses them from the command line).
 #[derive(Clone, Debug)]
@@ -23,6 +24,39 @@ pub struct FitRotorArgs {
     pub plot: Option<PathBuf>,
     /// Write the `[motor]` table (and `[effects.battery_sag]`) to this TOML file.
     pub model_out: Option<PathBuf>,
+    /// Write the autopilot parameter files ([`autopilot::files::file_name`]) into this folder.
+    pub params_out: Option<PathBuf>,
+    /// The vehicle's rotor directions in the autopilot's order (`ccw,ccw,cw,cw`), for PX4's
+    /// per-rotor `CA_ROTORn_KM` and `CA_ROTORn_CT`.
+    pub spin: Option<String>,
+}
+
+/// The rotors of `--spin` (healthy: fitness 1).
+pub fn spins(spec: &str) -> Result<Vec<RotorSetup>, String> {
+    spec.split(',')
+        .map(|s| {
+            let spin = Spin::parse(s).ok_or_else(|| format!("--spin: `{}` is neither ccw nor cw", s.trim()))?;
+            Ok(RotorSetup { spin, fitness: 1.0 })
+        })
+        .collect()
+}
+
+/// The autopilot settings of a stand fit, as text, and the parameter files written into `dir`.
+pub fn autopilot_settings(
+    fit: &StandFit,
+    source: &str,
+    spin: Option<&str>,
+    dir: Option<&Path>,
+    inputs: &[&Path],
+) -> Result<String, String> {
+    let spins = spin.map(spins).transpose()?;
+    let all = autopilot::settings(&ThrustCurve::from_stand(fit), spins.as_deref())
+        .ok_or("autopilot settings: fewer than three stand rows in the commands an autopilot's form spans")?;
+    let mut text = autopilot::report(&all);
+    if let Some(dir) = dir {
+        text += &autopilot::files::write_all(&all, source, dir, inputs)?;
+    }
+    Ok(text)
 }
 
 /// The stand options these arguments ask for.
@@ -142,6 +176,8 @@ pub fn report(table: &StandTable, fit: &StandFit) -> String {
 pub fn run(args: &FitRotorArgs) -> Result<(), String> {
     let (table, fit) = fit_file(args)?;
     print!("{}", report(&table, &fit));
+    let source = args.stand.display().to_string();
+    print!("{}", autopilot_settings(&fit, &source, args.spin.as_deref(), args.params_out.as_deref(), &[&args.stand])?);
     let stem = args.stand.file_stem().map_or("stand".to_string(), |s| s.to_string_lossy().into_owned());
     if let Some(dir) = &args.plot {
         for p in stand::plot(&fit, &stem, dir, &stem)? {

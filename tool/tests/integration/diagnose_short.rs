@@ -101,6 +101,7 @@ fn px4_diagnosis_states_the_cut_and_the_thrust_scale() {
         mass: None,
         rate: None,
         motor_channels: None,
+        params_out: None,
     };
     let inputs = read_inputs(&args).unwrap();
     assert!(inputs.conversion_notes.iter().any(|n| n.contains("cut")), "{:?}", inputs.conversion_notes);

@@ -71,6 +71,7 @@ fn report_html_loads_in_headless_chromium_and_shows_the_findings() {
         mass: None,
         rate: None,
         motor_channels: None,
+        params_out: None,
     };
     run(&args).unwrap();
     let html = out.join("report.html");

@@ -4,7 +4,7 @@
 //! With `ROTORMIX_STAND_DOCS=DIR` set, also writes the figures and `[motor]` tables of
 //! `docs/real-data.md` into DIR (the same code path as `rotormix fit-rotor --plot DIR --model-out`).
 
-use rotormix_tool::cli::fit_rotor::{fit_file, report, run, FitRotorArgs};
+use rotormix_tool::cli::fit_rotor::{autopilot_settings, fit_file, report, run, FitRotorArgs};
 use std::path::{Path, PathBuf};
 
 fn raw_data() -> Option<PathBuf> {
@@ -77,6 +77,50 @@ pub const CASES: &[(&str, &str, &str, &str, f64, bool)] = &[
     ),
 ];
 
+/// PX4's curve rebuilt from the written `px4.params` alone (THR_MDL_FAC and CT) against the stand's
+/// eq. (3) fit: within twice the fit's residual over the measured commands, or else the settings
+/// say where it cannot follow, and the largest deviation they state is the one found here.
+fn px4_file_reproduces_the_stand(name: &str, fit: &rotormix_tool::stand::StandFit) {
+    let dir = std::env::temp_dir().join(format!("rotormix-params-{}-{name}", std::process::id()));
+    let text = autopilot_settings(fit, name, Some("ccw,ccw,cw,cw"), Some(&dir), &[]).unwrap();
+    eprintln!("{text}");
+    let params = std::fs::read_to_string(dir.join("px4.params")).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let value = |key: &str| -> f64 {
+        let row = params.lines().find(|l| l.split('\t').nth(2) == Some(key)).unwrap_or_else(|| panic!("{name}: {key}"));
+        row.split('\t').nth(3).unwrap().parse().unwrap()
+    };
+    let (f, ct) = (value("THR_MDL_FAC"), value("CA_ROTOR0_CT"));
+    assert!((0.0..=1.0).contains(&f), "{name}: THR_MDL_FAC {f}");
+    // The output minimum: where eq. (3) crosses zero (its vertex if it stays above zero), at most
+    // the lowest command measured (3 decimals).
+    let (k2, k1, k0) = (fit.thrust.poly.k2, fit.thrust.poly.k1, fit.thrust.poly.k0);
+    let d = (k1 * k1 - 4.0 * k2 * k0).max(0.0);
+    let root = if k2.abs() < 1e-12 { -k0 / k1 } else { (-k1 + d.sqrt()) / (2.0 * k2) };
+    let start = (root.clamp(0.0, fit.u_span.0) * 1000.0 + 1e-9).floor() / 1000.0;
+    let worst = (0..=200)
+        .map(|k| fit.u_span.0.max(start) + (fit.u_span.1 - fit.u_span.0.max(start)) * k as f64 / 200.0)
+        .map(|u| {
+            let s = (u - start) / (1.0 - start);
+            (ct * ((1.0 - f) * s + f * s * s) - fit.thrust.poly.eval(u)).abs()
+        })
+        .fold(0.0, f64::max);
+    let px4 = text.split("  ArduPilot").next().unwrap();
+    if worst <= 2.0 * fit.thrust.rms {
+        assert!(px4.contains("follows the eq. (3) fit"), "{name}: {worst} within the band but:\n{px4}");
+    } else {
+        assert!(px4.contains("cannot follow the measured curve"), "{name}: {worst} beyond the band but:\n{px4}");
+    }
+    // The printed values are rounded (3 decimals): the deviation they imply agrees to that.
+    let after = |marker: &str| px4.split_once(marker).map(|(_, rest)| rest);
+    let stated: f64 =
+        after("up to ").or_else(|| after("at most ")).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!((stated - worst).abs() <= 0.002 * ct + 1e-4, "{name}: stated {stated}, rebuilt {worst}");
+    if fit.kappa_constant.is_some() {
+        assert!(value("CA_ROTOR0_KM") > 0.0 && value("CA_ROTOR2_KM") < 0.0, "{name}: KM signs");
+    }
+}
+
 #[test]
 fn real_stand_sets_fit() {
     let Some(raw) = raw_data() else {
@@ -94,9 +138,12 @@ fn real_stand_sets_fit() {
             min_thrust: 0.02,
             plot: None,
             model_out: None,
+            params_out: None,
+            spin: None,
         };
         let (table, fit) = fit_file(&args).unwrap_or_else(|e| panic!("{name}: {e}"));
         eprintln!("== {name}\n{}", report(&table, &fit));
+        px4_file_reproduces_the_stand(name, &fit);
         // The full polynomial reproduces the data at least as well as the pure quadratic.
         assert!(fit.thrust.rms <= fit.thrust_pure.rms * 1.0001, "{name}");
         // And within 10 % of the largest thrust (the Crazyflie stand's load cell is the noisiest).
