@@ -46,6 +46,10 @@
 //! The result reports the allocated and the unallocated wrench (desired − allocated, for
 //! anti-windup) and which axes gave way.
 
+// Several per-rotor arrays are indexed side by side over 0..N with N provably at most 12, so
+// no index check (and no panic path, which the firmware's link test forbids) remains.
+#![allow(clippy::needless_range_loop)]
+
 mod active_set;
 
 use crate::airframe::Wrench;
@@ -146,7 +150,7 @@ impl Preset {
 
     /// Rotor i's arm angle in degrees and drag-torque sign.
     fn rotor(self, i: usize) -> (f64, f64) {
-        let alternating = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let alternating = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
         let k = i as f64;
         match self {
             Preset::QuadX => (45.0 - 90.0 * k, alternating),

@@ -181,10 +181,11 @@ fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
         }
         a.swap(col, p);
         b.swap(col, p);
+        let pivot = a[col].clone();
         for r in col + 1..m {
-            let factor = a[r][col] / a[col][col];
-            for c in col..m {
-                a[r][c] -= factor * a[col][c];
+            let factor = a[r][col] / pivot[col];
+            for (x, &p) in a[r].iter_mut().zip(&pivot).skip(col) {
+                *x -= factor * p;
             }
             b[r] -= factor * b[col];
         }

@@ -2,6 +2,10 @@
 //! orthonormalization in priority order, and the primal active-set method of the prioritized
 //! saturation (levels 1–4 of the module documentation of [`super`]).
 
+// Several per-rotor arrays are indexed side by side over 0..N with N provably at most 12, so
+// no index check (and no panic path, which the firmware's link test forbids) remains.
+#![allow(clippy::needless_range_loop)]
+
 use super::{Multirotor, PerRotor, MAX_ROTORS};
 use crate::scalar::{clamp, max};
 use crate::Real;
