@@ -10,7 +10,8 @@
 //!   model's `[u_min, u_max]` (the paper's normalized ESC input `[-1, 1]`).
 //! * Body frame x forward, y left, z up (the paper's Fig. 2); world frame z up, gravity
 //!   (0, 0, −9.81) m/s².
-//! * Rotors numbered 1..4 (indices 0..3) and signed as in eq. (1).
+//! * Rotors numbered 1..4 (indices 0..3) and signed as in eq. (1); N-rotor presets number
+//!   clockwise from rotor 1 of eq. (1) ([`multirotor::Preset`]).
 //!
 //! ## Layers
 //! The core modules below are `no_std` (without the default `std` feature) and never allocate:
@@ -21,6 +22,7 @@
 //! | [`airframe`] | eqs. 1–2 | rotor positions and drag-torque signs, allocation as a function of κ_i |
 //! | [`mixer`] | eq. 13, Table II | one-shot and iterative thrust mixers, achieved wrench |
 //! | [`saturation`] | Alg. 1, Fig. 9 | yaw-torque and collective-thrust saturation, clipping, assured yaw torque |
+//! | [`multirotor`] | eqs. 1–2, 13 and Alg. 1 for N rotors | 4 to 12 rotors, presets, failed rotors, prioritized allocation (docs/multirotor.md) |
 //! | [`lqr`] | eqs. 9–11 | continuous and discrete Riccati solvers, body-rate gain synthesis |
 //! | [`rate_control`] | eqs. 6–8, 12 | LQR and proportional body-rate controllers, torque estimator |
 //! | [`pipeline`] | sections II–V | one control tick: rates in, motor commands out, with status |
