@@ -219,3 +219,25 @@ impl From<Suite> for cli::score::SuiteArgs {
         Self { out: a.out, full: a.full }
     }
 }
+
+/// Arguments of `rotormix fleet`.
+#[derive(clap::Args)]
+pub struct Fleet {
+    /// Folders (searched recursively for .ulg and .csv), files, or patterns with * and ? in the
+    /// last component. A CSV is diagnosed against nominal.toml, model.toml or STEM.toml beside it.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output folder: flights/ID/report.json, flights.csv, findings.csv, findings.parquet,
+    /// errors.csv, trends.csv, trends/VEHICLE.svg.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Threads (default: every core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+impl From<Fleet> for cli::fleet::FleetArgs {
+    fn from(a: Fleet) -> Self {
+        Self { inputs: a.inputs, out: a.out, jobs: a.jobs }
+    }
+}

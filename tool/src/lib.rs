@@ -14,6 +14,7 @@ pub mod autopilot;
 pub mod cli;
 pub mod conceal;
 pub mod diagnose;
+pub mod fleet;
 pub mod io;
 pub mod model;
 pub mod physics;

@@ -33,6 +33,8 @@ enum Command {
     Diagnose(args::Diagnose),
     /// Fit the rotor thrust and drag-torque polynomials (eqs. 3-4) to thrust-stand data.
     FitRotor(args::FitRotor),
+    /// Diagnose many recordings and ULogs in one batch: per-flight reports, summary tables, trends.
+    Fleet(args::Fleet),
     /// Diagnose concealed cases blind and compare with their sealed answers.
     Score(args::Score),
     /// Generate the blind suite (rotormix conceal) and score it.
@@ -47,6 +49,7 @@ fn main() -> ExitCode {
         Some(Command::Conceal(a)) => rotormix_tool::cli::conceal::run(&a.into()).map_err(Into::into),
         Some(Command::Diagnose(a)) => rotormix_tool::cli::diagnose::run(&a.into()).map_err(Into::into),
         Some(Command::FitRotor(a)) => rotormix_tool::cli::fit_rotor::run(&a.into()).map_err(Into::into),
+        Some(Command::Fleet(a)) => rotormix_tool::cli::fleet::run(&a.into()).map_err(Into::into),
         Some(Command::Score(a)) => rotormix_tool::cli::score::run(&a.into()).map_err(Into::into),
         Some(Command::Suite(a)) => rotormix_tool::cli::score::run_suite_cmd(&a.into()).map_err(Into::into),
     };

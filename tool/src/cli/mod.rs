@@ -7,4 +7,5 @@ pub mod demo;
 pub mod diagnose;
 pub mod experiments;
 pub mod fit_rotor;
+pub mod fleet;
 pub mod score;

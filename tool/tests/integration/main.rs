@@ -14,6 +14,7 @@ mod diagnose_recovery;
 mod diagnose_short;
 mod diagnose_sim_catalogue;
 mod diagnose_sim_closed_loop;
+mod fleet_cli;
 mod formats_csv;
 mod formats_io;
 mod formats_model;
