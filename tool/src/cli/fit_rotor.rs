@@ -172,6 +172,38 @@ pub fn report(table: &StandTable, fit: &StandFit) -> String {
     s
 }
 
+/// The fit as JSON: f(u) and τ(u) of eqs. (3)-(4) ([k2, k1, k0], N and N m, u in [0, 1]) with their
+/// RMS residuals, the constant κ (m), the battery-sag exponent, the rows used and the command span,
+/// and every autopilot's settings (name and value) with the largest deviation of its form, N.
+pub fn fit_json(fit: &StandFit) -> String {
+    let poly =
+        |p: &rotormix::rotor::PolynomialFit<f64>| serde_json::json!({"coefficients": p.poly.to_array(), "rms": p.rms});
+    let autopilots = autopilot::settings(&ThrustCurve::from_stand(fit), None).unwrap_or_default();
+    let settings: Vec<serde_json::Value> = autopilots
+        .iter()
+        .map(|a| {
+            let params: serde_json::Map<String, serde_json::Value> =
+                a.settings.iter().map(|s| (s.name.clone(), serde_json::json!(s.value))).collect();
+            serde_json::json!({
+                "autopilot": a.autopilot.name(),
+                "parameters": params,
+                "max_deviation": a.agreement.max_deviation.0,
+                "follows": a.agreement.outside.is_none(),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "thrust": poly(&fit.thrust),
+        "torque": fit.torque.as_ref().map(poly),
+        "kappa": fit.kappa_constant.map(|(k, _)| k),
+        "battery_sag_exponent": fit.battery_sag.filter(|_| fit.voltage_normalised).map(|b| b.exponent),
+        "rows": fit.used.len(),
+        "u_span": [fit.u_span.0, fit.u_span.1],
+        "autopilots": settings,
+    })
+    .to_string()
+}
+
 /// `rotormix fit-rotor`.
 pub fn run(args: &FitRotorArgs) -> Result<(), String> {
     let (table, fit) = fit_file(args)?;
