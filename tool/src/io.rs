@@ -3,8 +3,10 @@
 //!
 //! Every writer goes through [`write_atomic`]: the bytes go to a temporary file in the target's
 //! directory, which is flushed to disk and then renamed over the target, so a reader (or a crash)
-//! never sees a half-written file. [`check_not_input`] lets a command refuse an output path that
-//! names one of its inputs, so inputs are never modified.
+//! never sees a half-written file. [`check_outputs`] is the one output policy of every command,
+//! checked before any work starts: no output names an input or another output, and every output
+//! directory exists or can be created, so inputs are never modified and no run fails half-way
+//! through writing.
 
 use std::fmt;
 use std::fs;
@@ -154,29 +156,122 @@ fn parent_dir(path: &Path) -> &Path {
     }
 }
 
+fn next_temp() -> u64 {
+    TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+}
+
 /// A fresh temporary file name next to `path`: `.<name>.tmp-<pid>-<n>`.
 fn temp_path(path: &Path) -> Option<PathBuf> {
     let file_name = path.file_name()?.to_string_lossy();
-    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let n = next_temp();
     Some(parent_dir(path).join(format!(".{file_name}.tmp-{}-{n}", std::process::id())))
 }
 
 /// Refuses an output path that names one of the inputs (the same file, also through another path
 /// or a link), so that a command never modifies its inputs.
 pub fn check_not_input(output: &Path, inputs: &[&Path]) -> Result<(), FormatError> {
-    let Some(out) = canonical(output) else { return Ok(()) };
-    match inputs.iter().find(|i| canonical(i).as_ref() == Some(&out)) {
+    match inputs.iter().find(|i| same_file(output, i)) {
         Some(input) => Err(FormatError::file(
             &output.display().to_string(),
-            format!("refusing to write over the input {}", input.display()),
+            format!("refusing to write over the input {}: choose another output path", input.display()),
         )),
         None => Ok(()),
     }
 }
 
-/// The canonical path of an existing file, or of a not-yet-existing file in an existing directory.
-fn canonical(path: &Path) -> Option<PathBuf> {
-    fs::canonicalize(path).ok().or_else(|| Some(fs::canonicalize(parent_dir(path)).ok()?.join(path.file_name()?)))
+/// The one output policy of every command, checked before any work starts: no output names an
+/// input (same path, link or inode) or another output of the same run; no output file is an
+/// existing directory and no output directory an existing file; the directory of every output
+/// exists or can be created, and is writable. `files` are the files the run writes (those inside
+/// an output directory included), `dirs` the directories it creates.
+pub fn check_outputs(inputs: &[&Path], files: &[&Path], dirs: &[&Path]) -> Result<(), FormatError> {
+    let err = |p: &Path, m: String| FormatError::file(&p.display().to_string(), m);
+    for (k, file) in files.iter().enumerate() {
+        check_not_input(file, inputs)?;
+        if let Some(other) = files[..k].iter().find(|o| same_file(file, o)) {
+            return Err(err(file, format!("also given as the output {}: give each output its own path", other.display())));
+        }
+        if file.is_dir() {
+            return Err(err(file, "is a directory; an output file path is needed here".into()));
+        }
+        check_creatable_dir(parent_dir(file))?;
+    }
+    for dir in dirs {
+        if let Some(input) = inputs.iter().find(|i| same_file(dir, i)) {
+            return Err(err(dir, format!("is the input {}: choose another output directory", input.display())));
+        }
+        check_creatable_dir(dir)?;
+    }
+    Ok(())
+}
+
+/// `dir` is a directory, or can be created: its nearest existing ancestor is a writable directory.
+fn check_creatable_dir(dir: &Path) -> Result<(), FormatError> {
+    let name = dir.display().to_string();
+    let mut existing = dir;
+    while !existing.exists() {
+        existing = match existing.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+    }
+    if !existing.is_dir() {
+        let why = if existing == dir {
+            "exists but is not a directory: choose another output directory or remove the file".to_string()
+        } else {
+            format!("cannot be created: {} is not a directory", existing.display())
+        };
+        return Err(FormatError::file(&name, why));
+    }
+    // Writable: create and remove a probe file (the only reliable test across platforms).
+    let probe = existing.join(format!(".rotormix-probe-{}-{}", std::process::id(), next_temp()));
+    match fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+        Ok(_) => {
+            let _ = fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(FormatError::file(&name, format!("cannot write into {}: {e}", existing.display()))),
+    }
+}
+
+/// `true` when `a` and `b` name the same file: the same canonical path (links resolved; for a
+/// file that does not exist yet, its nearest existing ancestor resolved) or the same inode.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    if canonical(a) == canonical(b) {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        if let (Ok(x), Ok(y)) = (fs::metadata(a), fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    false
+}
+
+/// The canonical form of `path`: its nearest existing ancestor canonicalized, then the components
+/// that do not exist yet.
+fn canonical(path: &Path) -> PathBuf {
+    let absolute = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir().unwrap_or_default().join(path)
+    };
+    let mut rest = Vec::new();
+    let mut head = absolute.as_path();
+    loop {
+        if let Ok(c) = fs::canonicalize(head) {
+            return rest.iter().rev().fold(c, |acc: PathBuf, part| acc.join(part));
+        }
+        match (head.parent(), head.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                head = parent;
+            }
+            _ => return absolute,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -3,8 +3,11 @@
 //! but never which effects were concealed: those are sealed in `DIR/answer.json`.
 
 use crate::conceal::{self, ConcealSpec, Noise, Selection, ANSWER_FILE, NOMINAL_FILE, RECORDING_FILE};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// The files of a case, written into its directory.
+pub const CASE_FILES: [&str; 3] = [RECORDING_FILE, NOMINAL_FILE, ANSWER_FILE];
 
 /// The arguments of `rotormix conceal` as plain data (the binary parses them from the command line).
 #[derive(Clone, Debug)]
@@ -40,6 +43,9 @@ pub fn run(args: &ConcealArgs) -> Result<(), String> {
     if answer_path.exists() && !args.force {
         return Err(conceal::ConcealError::Exists(args.out.clone()).to_string());
     }
+    let files: Vec<PathBuf> = CASE_FILES.iter().map(|f| args.out.join(f)).collect();
+    let file_refs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    crate::io::check_outputs(&[], &file_refs, &[&args.out]).map_err(|e| e.to_string())?;
     let started = Instant::now();
     let case = conceal::generate(&spec).map_err(|e| e.to_string())?;
     conceal::write_case(&args.out, &case, args.force).map_err(|e| e.to_string())?;
@@ -59,7 +65,7 @@ pub fn run(args: &ConcealArgs) -> Result<(), String> {
         Selection::Effects(v) => format!("{} effect(s)", v.len()),
     };
     println!("  concealed: {concealed}; the answer is sealed in {}", answer_path.display());
-    for file in [RECORDING_FILE, NOMINAL_FILE, ANSWER_FILE] {
+    for file in CASE_FILES {
         println!("  wrote {}", args.out.join(file).display());
     }
     Ok(())

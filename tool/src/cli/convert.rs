@@ -109,6 +109,8 @@ pub fn hover_thrust_estimate(data: &ulog::ULogData) -> Option<f64> {
 
 /// `rotormix convert`.
 pub fn run(args: &ConvertArgs) -> Result<(), String> {
+    let outputs: Vec<&Path> = std::iter::once(args.output.as_path()).chain(args.model_out.as_deref()).collect();
+    crate::io::check_outputs(&[&args.input], &outputs, &[]).map_err(|e| e.to_string())?;
     let (c, model, assumed) = convert_file(args)?;
     let r = &c.recording;
     println!("{}: {} rows, {:.2} s, {} rotors", args.input.display(), r.len(), r.duration(), r.u.len());

@@ -326,9 +326,10 @@ pub fn run_and_keep(args: &DiagnoseArgs) -> Result<Diagnosis, String> {
     if let Some(m) = &args.model {
         inputs_paths.push(m);
     }
-    for o in outputs(args) {
-        io::check_not_input(&o, &inputs_paths).map_err(|e| e.to_string())?;
-    }
+    let files = outputs(args);
+    let file_refs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    let dirs: Vec<&Path> = args.out.iter().map(PathBuf::as_path).collect();
+    io::check_outputs(&inputs_paths, &file_refs, &dirs).map_err(|e| e.to_string())?;
     let inputs = read_inputs(args)?;
     if !inputs.conversion_notes.is_empty() {
         println!("converted {} in memory:", args.recording.display());

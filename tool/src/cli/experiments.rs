@@ -14,9 +14,23 @@ use std::error::Error;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The figures [`run`] writes into its output directory.
+pub const PLOT_FILES: [&str; 7] = [
+    "fig6_back_and_forth.svg",
+    "fig7_tracking_errors.svg",
+    "fig8_hover_yaw.svg",
+    "fig9_prioritizing.svg",
+    "fig9_clipping.svg",
+    "fig9_asymmetric_prioritizing.svg",
+    "fig9_asymmetric_clipping.svg",
+];
+
 /// Runs every experiment (`quick`: CI-sized), prints the tables and writes the plots into `out`.
 /// Returns the printed report.
 pub fn run(out: &Path, quick: bool) -> Result<String, Box<dyn Error>> {
+    let files: Vec<std::path::PathBuf> = PLOT_FILES.iter().map(|f| out.join(f)).collect();
+    let file_refs: Vec<&Path> = files.iter().map(|f| f.as_path()).collect();
+    crate::io::check_outputs(&[], &file_refs, &[out])?;
     let scale = if quick { Scale::quick() } else { Scale::full() };
     let bar = ProgressBar::new(scale.flights());
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} flights {msg}")?);
@@ -135,7 +149,14 @@ struct Panel {
 const CASE_COLORS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44)];
 
 fn draw(path: &Path, title: &str, x_label: &str, panels: &[Panel]) -> Result<(), Box<dyn Error>> {
-    let root = SVGBackend::new(path, (900, 260 * panels.len() as u32 + 40)).into_drawing_area();
+    let mut svg = String::new();
+    draw_into(&mut svg, title, x_label, panels)?;
+    crate::io::write_atomic(path, svg.as_bytes())?;
+    Ok(())
+}
+
+fn draw_into(svg: &mut String, title: &str, x_label: &str, panels: &[Panel]) -> Result<(), Box<dyn Error>> {
+    let root = SVGBackend::with_string(svg, (900, 260 * panels.len() as u32 + 40)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 20))?;
     for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {

@@ -3,7 +3,7 @@
 
 use crate::stand::{self, ColumnChoice, StandFit, StandOptions, StandTable};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The arguments of `rotormix fit-rotor` as plain data (the binary parses them from the command line).
 #[derive(Clone, Debug)]
@@ -140,17 +140,21 @@ pub fn report(table: &StandTable, fit: &StandFit) -> String {
 
 /// `rotormix fit-rotor`.
 pub fn run(args: &FitRotorArgs) -> Result<(), String> {
+    let stem = args.stand.file_stem().map_or("stand".to_string(), |s| s.to_string_lossy().into_owned());
+    let plots: Vec<PathBuf> = args.plot.iter().flat_map(|d| stand::plot_files(d, &stem)).collect();
+    let files: Vec<&Path> = args.model_out.iter().chain(&plots).map(PathBuf::as_path).collect();
+    let dirs: Vec<&Path> = args.plot.iter().map(PathBuf::as_path).collect();
+    crate::io::check_outputs(&[&args.stand], &files, &dirs).map_err(|e| e.to_string())?;
     let (table, fit) = fit_file(args)?;
     print!("{}", report(&table, &fit));
-    let stem = args.stand.file_stem().map_or("stand".to_string(), |s| s.to_string_lossy().into_owned());
     if let Some(dir) = &args.plot {
         for p in stand::plot(&fit, &stem, dir, &stem)? {
             println!("wrote {}", p.display());
         }
     }
     if let Some(path) = &args.model_out {
-        std::fs::write(path, fit.motor_toml(&args.stand.display().to_string()))
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        crate::io::write_atomic(path, fit.motor_toml(&args.stand.display().to_string()).as_bytes())
+            .map_err(|e| e.to_string())?;
         println!("wrote {}", path.display());
     }
     Ok(())

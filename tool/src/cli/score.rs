@@ -101,8 +101,15 @@ pub fn run(args: &ScoreArgs) -> Result<(), String> {
 
 /// Generates the suite's cases under `out` and scores them; returns the scores.
 pub fn run_suite(out: &Path, full: bool) -> Result<Vec<CaseScore>, String> {
+    let cases = suite_cases(full);
+    let case_dirs: Vec<PathBuf> = cases.iter().map(|c| out.join(&c.name)).collect();
+    let files: Vec<PathBuf> =
+        case_dirs.iter().flat_map(|d| super::conceal::CASE_FILES.iter().map(move |f| d.join(f))).collect();
+    let file_refs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    let dir_refs: Vec<&Path> = std::iter::once(out).chain(case_dirs.iter().map(PathBuf::as_path)).collect();
+    crate::io::check_outputs(&[], &file_refs, &dir_refs).map_err(|e| e.to_string())?;
     let mut dirs = Vec::new();
-    for c in suite_cases(full) {
+    for c in cases {
         let dir = out.join(&c.name);
         let case = generate(&c.spec).map_err(|e| format!("{}: {e}", c.name))?;
         write_case(&dir, &case, true).map_err(|e| format!("{}: {e}", c.name))?;

@@ -15,7 +15,7 @@ pub mod plot;
 
 pub use fit::{fit, BatterySagFit, StandFit};
 pub use import::{parse, read};
-pub use plot::plot;
+pub use plot::{plot, plot_files};
 
 use std::fmt;
 

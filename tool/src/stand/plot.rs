@@ -10,13 +10,15 @@ use std::path::{Path, PathBuf};
 /// and the constant κ, like Fig. 4) into `dir`. Returns the files written.
 pub fn plot(fit: &StandFit, title: &str, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, String> {
     use plotters::prelude::*;
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the directory: {e}", dir.display()))?;
     let mut written = Vec::new();
     let e = |x: &dyn fmt::Display| x.to_string();
+    let save = |path: &std::path::Path, svg: &str| crate::io::write_atomic(path, svg.as_bytes()).map_err(|x| x.to_string());
 
-    let path = dir.join(format!("{stem}-thrust.svg"));
+    let [thrust_path, kappa_path] = plot_files(dir, stem);
+    let mut svg = String::new();
     {
-        let root = SVGBackend::new(&path, (720, 480)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let (u0, u1) = (fit.u_span.0.min(0.0), fit.u_span.1.max(fit.u_span.0 + 1e-6));
         let fmax = fit.used.iter().map(|r| r.thrust).fold(0.0, f64::max) * 1.1;
@@ -61,11 +63,12 @@ pub fn plot(fit: &StandFit, title: &str, dir: &Path, stem: &str) -> Result<Vec<P
             .map_err(|x| e(&x))?;
         root.present().map_err(|x| e(&x))?;
     }
-    written.push(path);
+    save(&thrust_path, &svg)?;
+    written.push(thrust_path);
 
     if let (Some(_), Some((kc, _))) = (fit.torque, fit.kappa_constant) {
-        let path = dir.join(format!("{stem}-kappa.svg"));
-        let root = SVGBackend::new(&path, (720, 480)).into_drawing_area();
+        let mut svg = String::new();
+        let root = SVGBackend::with_string(&mut svg, (720, 480)).into_drawing_area();
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let fmax = fit.used.iter().map(|r| r.thrust).fold(0.0, f64::max);
         let pts: Vec<(f64, f64)> = fit
@@ -119,7 +122,13 @@ pub fn plot(fit: &StandFit, title: &str, dir: &Path, stem: &str) -> Result<Vec<P
         root.present().map_err(|x| e(&x))?;
         drop(chart);
         drop(root);
-        written.push(path);
+        save(&kappa_path, &svg)?;
+        written.push(kappa_path);
     }
     Ok(written)
+}
+
+/// The figures [`plot()`] may write into `dir`: `<stem>-thrust.svg` and `<stem>-kappa.svg`.
+pub fn plot_files(dir: &Path, stem: &str) -> [PathBuf; 2] {
+    [dir.join(format!("{stem}-thrust.svg")), dir.join(format!("{stem}-kappa.svg"))]
 }
