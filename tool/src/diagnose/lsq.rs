@@ -248,8 +248,16 @@ pub fn solve_bounded(g: &DMatrix<f64>, b: &DVector<f64>, bounds: &Bounds) -> Sol
     Solve { delta, at_bound: fixed.iter().map(Option::is_some).collect() }
 }
 
+/// The most sweeps the SVD of [`pseudo_inverse`] may take (a well-posed matrix of the sizes here
+/// converges in a few dozen).
+pub const MAX_SVD_ITERATIONS: usize = 10_000;
+
 /// Pseudo-inverse of a symmetric positive semi-definite matrix, Jacobi-scaled, dropping
 /// directions below 1e-10 of the largest singular value.
+///
+/// Bounded: the SVD stops after [`MAX_SVD_ITERATIONS`]. A matrix holding a non-finite entry (which
+/// the readers' range checks keep out) or one whose SVD does not converge carries no usable
+/// information: the result is the zero matrix (no parameter moves), never NaN.
 pub fn pseudo_inverse(g: &DMatrix<f64>) -> DMatrix<f64> {
     let p = g.nrows();
     if p == 0 {
@@ -257,10 +265,20 @@ pub fn pseudo_inverse(g: &DMatrix<f64>) -> DMatrix<f64> {
     }
     let s: Vec<f64> = (0..p).map(|j| if g[(j, j)] > 0.0 { 1.0 / g[(j, j)].sqrt() } else { 0.0 }).collect();
     let scaled = DMatrix::from_fn(p, p, |i, j| g[(i, j)] * s[i] * s[j]);
-    let svd = scaled.svd(true, true);
+    if scaled.iter().any(|x| !x.is_finite()) {
+        return DMatrix::zeros(p, p);
+    }
+    let Some(svd) = scaled.try_svd(true, true, f64::EPSILON, MAX_SVD_ITERATIONS) else {
+        return DMatrix::zeros(p, p);
+    };
     let tol = svd.singular_values.max() * 1e-10;
     let inv = svd.pseudo_inverse(tol.max(1e-300)).unwrap_or_else(|_| DMatrix::zeros(p, p));
-    DMatrix::from_fn(p, p, |i, j| inv[(i, j)] * s[i] * s[j])
+    let out = DMatrix::from_fn(p, p, |i, j| inv[(i, j)] * s[i] * s[j]);
+    if out.iter().all(|x| x.is_finite()) {
+        out
+    } else {
+        DMatrix::zeros(p, p)
+    }
 }
 
 /// The Bayesian information criterion in effective samples: n_eff ln(SSE_eff / n_eff) + k ln n_eff.
@@ -284,5 +302,14 @@ mod tests {
         assert_eq!(bounded.delta[1], 0.0);
         assert!(bounded.at_bound[1] && !bounded.at_bound[0]);
         assert!((bounded.delta[0] - 1.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn pseudo_inverse_of_non_finite_matrices_returns_at_once() {
+        for bad in [f64::INFINITY, f64::NAN, 1e300] {
+            let g = DMatrix::from_row_slice(2, 2, &[bad, 1.0, 1.0, bad * bad]);
+            let inv = pseudo_inverse(&g);
+            assert!(inv.iter().all(|x| x.is_finite()), "{bad}: {inv}");
+        }
     }
 }

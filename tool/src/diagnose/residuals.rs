@@ -50,6 +50,13 @@ pub fn valid_rows(s: &Samples, plant: &Plant, opts: &Options) -> Vec<bool> {
             *v = s.t[k] - t0 >= settle && t1 - s.t[k] >= half;
         }
     }
+    // Rows whose derivative window reaches a repaired glitch.
+    for &g in &s.glitch_rows {
+        let reach = half + opts.settle_extra_s;
+        let lo = s.t.partition_point(|&t| t < s.t[g] - reach);
+        let hi = s.t.partition_point(|&t| t <= s.t[g] + reach);
+        v[lo..hi].fill(false);
+    }
     if let Some(contact) = ground_contact(s) {
         for (v, c) in v.iter_mut().zip(contact) {
             *v &= !c;

@@ -34,6 +34,9 @@ pub struct Samples {
     pub segments: Vec<Segment>,
     /// The zero-phase derivative (local quadratic) operator.
     pub derivative: RowFilter,
+    /// Rows holding a repaired single-sample glitch ([`crate::recording::glitch`]): kept out of
+    /// every fit and noise floor, with the rows whose derivative reaches them.
+    pub glitch_rows: Vec<usize>,
     /// Notes for the report (channels dropped, gaps found).
     pub notes: Vec<String>,
 }
@@ -74,6 +77,26 @@ impl Samples {
         if segments.len() > 1 {
             notes.push(format!("{} logging gaps: no derivative or fit across them", segments.len() - 1));
         }
+        let glitch_rows: Vec<usize> = {
+            let mut rows: Vec<usize> = rec.glitches.iter().map(|g| g.row).filter(|&k| k < n).collect();
+            rows.dedup();
+            rows
+        };
+        if !rec.glitches.is_empty() {
+            let list: Vec<String> = rec
+                .glitches
+                .iter()
+                .take(5)
+                .map(|g| format!("{} = {:e} at t = {:.3} s (row {})", g.column, g.value, rec.t[g.row.min(n - 1)], g.row))
+                .collect();
+            notes.push(format!(
+                "{} single-sample glitch{} repaired and kept out of the fits and noise floors: {}{}",
+                rec.glitches.len(),
+                if rec.glitches.len() == 1 { "" } else { "es" },
+                list.join("; "),
+                if rec.glitches.len() > 5 { "; …" } else { "" }
+            ));
+        }
         let mut optional = |name: &str, col: &[f64]| {
             let filled = fill_missing(col);
             if filled.is_none() {
@@ -110,6 +133,7 @@ impl Samples {
             w_dot,
             segments,
             derivative,
+            glitch_rows,
             notes,
         })
     }

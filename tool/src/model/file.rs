@@ -259,6 +259,11 @@ fn read_effects(effects: &Table<'_, '_, '_>, rotors: usize) -> Result<Vec<Effect
             .collect::<Result<BTreeMap<_, _>, FormatError>>()?;
         let effect =
             Effect::from_parameters(id.get_ref(), &params, rotors).map_err(|e| effect_error(effects, &t, e))?;
+        if let Effect::BatterySag { v_ref, .. } = effect {
+            if !(super::plausible::V_REF_RANGE.0..=super::plausible::V_REF_RANGE.1).contains(&v_ref) {
+                return Err(t.error("v_ref", format!("must be a battery voltage in [0.1, 1000] V, got {v_ref} V")));
+            }
+        }
         found.push((id.span().start, effect));
     }
     // The TOML map is ordered by key; keep the file's order.
@@ -332,11 +337,18 @@ fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), F
     if let Err(e) = physically_valid(model) {
         return Err(at(key_of(e, model), format!("physically impossible: {}", e.describe())));
     }
+    if let Err(e) = super::check_ranges(model) {
+        return Err(at(e.key, e.message));
+    }
     let effective = model.effective();
     if let Err(e) = physically_valid(&effective) {
         let key = key_of(e, &effective);
         let key = effect_replacing(key).map_or("effects".to_string(), |kind| format!("effects.{kind}"));
         return Err(at(&key, format!("physically impossible with the effects applied: {}", e.describe())));
+    }
+    if let Err(e) = super::check_ranges(&effective) {
+        let key = effect_replacing(e.key).map_or("effects".to_string(), |kind| format!("effects.{kind}"));
+        return Err(at(&key, format!("with the effects applied: {}", e.message)));
     }
     Ok(())
 }

@@ -7,6 +7,9 @@
 
 pub mod file;
 pub mod multirotor;
+pub mod plausible;
+
+pub use plausible::{check_ranges, plausibility, Implausible};
 
 use crate::physics::effects::{Effect, EffectKind};
 use crate::physics::plant::Plant;

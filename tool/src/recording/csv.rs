@@ -249,6 +249,11 @@ pub fn parse(text: &str, name: &str, rotors: usize, command_range: (f64, f64)) -
     let mut rec = assemble(&header, cols.data, rotors);
     check_quaternions(&header, name, &cols.lines, &mut rec)?;
     check_sufficient(name, &rec)?;
+    super::glitch::screen(&mut rec).map_err(|r| {
+        let (row, column) = r.place();
+        let col = header.names.iter().position(|n| n == column).unwrap_or_default();
+        header.column_error(name, cols.lines[row], col, r.to_string())
+    })?;
     Ok(rec)
 }
 
@@ -274,7 +279,7 @@ fn assemble(header: &Header, mut data: Vec<Vec<f64>>, rotors: usize) -> Recordin
     let w = group((0..rotors).map(Slot::W).collect());
     let ignored_columns =
         header.names.iter().zip(&header.slots).filter(|(_, s)| s.is_none()).map(|(n, _)| n.clone()).collect();
-    Recording { t, u, gyro, acc, q, pos, vel, vbat, w, ignored_columns }
+    Recording { t, u, gyro, acc, q, pos, vel, vbat, w, ignored_columns, glitches: Vec::new() }
 }
 
 fn check_quaternions(header: &Header, name: &str, lines: &[usize], rec: &mut Recording) -> Result<(), FormatError> {

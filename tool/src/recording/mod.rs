@@ -2,6 +2,9 @@
 //! Reading it from CSV lives in [`csv`].
 
 pub mod csv;
+pub mod glitch;
+
+pub use glitch::Glitch;
 
 /// A recording: time, motor commands, IMU and attitude, and the optional channels. Every vector
 /// has one entry per row; optional channels hold `NaN` where a row has no value.
@@ -27,6 +30,9 @@ pub struct Recording {
     pub w: Option<Vec<Vec<f64>>>,
     /// Columns of the file that the spec does not know (ignored, listed in the report).
     pub ignored_columns: Vec<String>,
+    /// Single-sample glitches found and repaired when the recording was read ([`glitch`]); the
+    /// diagnosis keeps their rows out of every fit and noise floor.
+    pub glitches: Vec<Glitch>,
 }
 
 impl Recording {

@@ -228,6 +228,17 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
     if opts.airborne_only {
         t0 += keep_airborne(data, &mut rec, t0, command_range, &mut notes)?;
     }
+    crate::recording::glitch::screen(&mut rec).map_err(|r| {
+        let (row, column) = r.place();
+        ULogError::new(format!("{column} at t = {:.3} s: {r}", rec.t.get(row).copied().unwrap_or(0.0)))
+    })?;
+    if !rec.glitches.is_empty() {
+        notes.push(format!(
+            "{} single-sample glitch{} repaired (listed in the diagnosis notes)",
+            rec.glitches.len(),
+            if rec.glitches.len() == 1 { "" } else { "es" }
+        ));
+    }
     if let Some(why) = &data.incomplete {
         notes.push(format!("the log ends early ({why}); its valid part was used"));
     }

@@ -170,7 +170,7 @@ fn written_recordings_read_back_equal() {
     let mut l = lines(400, 100.0);
     l[30] = row_with(28, 16, "");
     let mut r = read(&l).unwrap();
-    r.vel = Some([vec![0.25; 400], vec![-1e-7; 400], vec![3.0e5; 400]]);
+    r.vel = Some([vec![0.25; 400], vec![-1e-7; 400], vec![3.0e2; 400]]);
     r.w = Some(vec![vec![1500.5; 400], vec![f64::NAN; 400], vec![1e3; 400], vec![0.0; 400]]);
     let dir = std::env::temp_dir().join(format!("rotormix-formats-csv-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
