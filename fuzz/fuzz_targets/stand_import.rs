@@ -17,5 +17,5 @@ fuzz_target!(|data: &[u8]| {
     if let Some(q) = fit.torque {
         assert!(q.poly.to_array().iter().all(|x| x.is_finite()), "non-finite torque fit");
     }
-    assert!(fit.motor_check().is_ok() || fit.motor_check().is_err());
+    assert!(fit.motor_check().is_ok(), "fit accepted with an unusable [motor] table");
 });

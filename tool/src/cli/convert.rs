@@ -48,10 +48,18 @@ pub fn options(args: &ConvertArgs) -> Result<ConvertOptions, String> {
         "origin" => HeightReference::Origin,
         other => return Err(format!("--height: `{other}` is not takeoff, dist-bottom or origin")),
     };
+    check_mass(args.mass)?;
     let motors = match &args.motor_channels {
         Some(ch) => {
             if ch.contains(&0) {
                 return Err("--motor-channels are 1-based".into());
+            }
+            if let Some(n) = args.rotors.filter(|&n| n != ch.len()) {
+                return Err(format!(
+                    "--motor-channels gives {} channels for {n} rotors: give one channel per rotor, in the paper's \
+                     rotor order",
+                    ch.len()
+                ));
             }
             MotorSource::ActuatorOutputs {
                 instance: args.outputs_instance,
@@ -74,10 +82,36 @@ pub fn options(args: &ConvertArgs) -> Result<ConvertOptions, String> {
     })
 }
 
+/// Refuses a `--mass` that is not a vehicle mass (finite, within the model reader's range).
+pub fn check_mass(mass: Option<f64>) -> Result<(), String> {
+    let (lo, hi) = crate::model::plausible::MASS_RANGE;
+    match mass {
+        Some(m) if !(m >= lo && m <= hi) => {
+            Err(format!("--mass: {m} is not a vehicle mass; give it in kilograms, between {lo} and {hi}"))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The rotor count a log declares (`CA_ROTOR_COUNT`), if any.
+fn declared_rotors(data: &ulog::ULogData) -> Option<usize> {
+    data.param("CA_ROTOR_COUNT").filter(|&n| n >= 1.0).map(|n| n as usize)
+}
+
 /// Reads, converts and reports; the recording and model are returned for callers (the diagnosis
 /// path) that do not write files.
 pub fn convert_file(args: &ConvertArgs) -> Result<(ulog::Converted, VehicleModel, Vec<String>), String> {
     let data = ulog::read(&args.input).map_err(|e| e.to_string())?;
+    if let (Some(ch), None, Some(n)) = (&args.motor_channels, args.rotors, declared_rotors(&data)) {
+        if ch.len() != n {
+            return Err(format!(
+                "{}: --motor-channels gives {} channels but the log declares {n} rotors (CA_ROTOR_COUNT): give one \
+                 channel per rotor, or --rotors if the parameter is wrong",
+                args.input.display(),
+                ch.len()
+            ));
+        }
+    }
     let converted = ulog::convert(&data, &options(args)?).map_err(|e| format!("{}: {e}", args.input.display()))?;
     let nominal = NominalOptions {
         mass: args.mass,

@@ -326,6 +326,15 @@ pub fn run_and_keep(args: &DiagnoseArgs) -> Result<Diagnosis, String> {
     if let Some(m) = &args.model {
         inputs_paths.push(m);
     }
+    if args.mass.is_some() && (args.model.is_some() || !is_ulog(&args.recording)) {
+        return Err("--mass is used only for a ULog diagnosed without --model (the nominal model's mass); \
+                    give the mass in the model file instead"
+            .into());
+    }
+    super::convert::check_mass(args.mass)?;
+    if args.motor_channels.is_some() && !is_ulog(&args.recording) {
+        return Err("--motor-channels is used only for a PX4 ULog (a CSV recording names its u1..uN columns)".into());
+    }
     let files = outputs(args);
     let file_refs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
     let dirs: Vec<&Path> = args.out.iter().map(PathBuf::as_path).collect();
@@ -344,7 +353,13 @@ pub fn run_and_keep(args: &DiagnoseArgs) -> Result<Diagnosis, String> {
         }
     }
     let rec = &inputs.recording;
-    let d = run_diagnosis(&inputs, &Options::default())?;
+    let warnings = crate::model::plausibility(&inputs.model);
+    for w in &warnings {
+        eprintln!("warning: {}: {}: {}", inputs.model_name, w.key, w.message);
+    }
+    let mut d =
+        run_diagnosis(&inputs, &Options::default()).map_err(|e| format!("{}: {e}", args.recording.display()))?;
+    d.notes.extend(warnings.iter().map(|w| format!("implausible model value {}: {}", w.key, w.message)));
     let report = to_report(&d, &file_name(&args.recording), &inputs.model_name, &rec.ignored_columns);
     // Validate before anything is printed as final or written.
     report.validate().map_err(|e| format!("internal error: the diagnosis report is invalid ({e})"))?;

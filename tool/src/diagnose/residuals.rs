@@ -184,11 +184,10 @@ pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
     let valid: Vec<usize> = (0..s.len()).filter(|&k| res.valid[k]).collect();
     let stride = valid.len().div_ceil(opts.max_fit_rows.max(1)).max(1);
     let rows: Vec<usize> = valid.iter().step_by(stride).copied().collect();
-    let (t0, t1) = (s.t[0], s.t[s.len() - 1]);
+    // Folds are contiguous blocks of recorded time (logging gaps cut out).
+    let clock = s.covered_time();
+    let span = s.duration().max(1e-9);
     let folds = opts.folds.max(2);
-    let fold = rows
-        .iter()
-        .map(|&k| ((((s.t[k] - t0) / (t1 - t0).max(1e-9)) * folds as f64) as usize).min(folds - 1))
-        .collect();
+    let fold = rows.iter().map(|&k| (((clock[k] / span) * folds as f64) as usize).min(folds - 1)).collect();
     Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), tau: res.tau.map(|t| (t / stride as f64).max(1.0)) }
 }

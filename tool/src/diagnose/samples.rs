@@ -52,9 +52,25 @@ impl Samples {
         self.t.is_empty()
     }
 
-    /// Duration, s.
+    /// Covered duration, s: the time inside the segments, logging gaps left out, so that every
+    /// rate, block and fold counts only the time that was recorded.
     pub fn duration(&self) -> f64 {
-        self.t.last().copied().unwrap_or(0.0) - self.t.first().copied().unwrap_or(0.0)
+        self.segments.iter().map(|g| self.t[g.end - 1] - self.t[g.start]).sum()
+    }
+
+    /// Covered time of each row, s: the time since the first row with the logging gaps cut out
+    /// (what folds are laid out on).
+    pub fn covered_time(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.len()];
+        let mut offset = 0.0;
+        for g in &self.segments {
+            let t0 = self.t[g.start];
+            for (o, &t) in out[g.start..g.end].iter_mut().zip(&self.t[g.start..g.end]) {
+                *o = offset + (t - t0);
+            }
+            offset += self.t[g.end - 1] - t0;
+        }
+        out
     }
 
     /// Number of rotors.
@@ -75,7 +91,12 @@ impl Samples {
         let segments = segments(&rec.t, opts.gap_factor);
         let mut notes = Vec::new();
         if segments.len() > 1 {
-            notes.push(format!("{} logging gaps: no derivative or fit across them", segments.len() - 1));
+            let gaps: f64 = segments.windows(2).map(|w| rec.t[w[1].start] - rec.t[w[0].end - 1]).sum();
+            notes.push(format!(
+                "{} logging gaps ({gaps:.1} s in all): no derivative or fit across them; rates, noise blocks and \
+                 folds count only the recorded time",
+                segments.len() - 1
+            ));
         }
         let glitch_rows: Vec<usize> = {
             let mut rows: Vec<usize> = rec.glitches.iter().map(|g| g.row).filter(|&k| k < n).collect();

@@ -105,6 +105,19 @@ fn rotor_number(name: &str, prefix: char) -> Option<usize> {
 }
 
 fn parse_header(file: &str, line: usize, text: &str, rotors: usize) -> Result<Header, FormatError> {
+    if !text.contains(',') {
+        if let Some(sep) = [';', '\t', '|'].into_iter().find(|&c| text.contains(c)) {
+            let shown = if sep == '\t' { "tab".to_string() } else { format!("`{sep}`") };
+            let e = FormatError::file(
+                file,
+                format!(
+                    "the header is separated by {shown}, but a recording CSV is comma-separated (spec section 1): \
+                     re-export it with `,` as the separator (and `.` as the decimal mark)"
+                ),
+            );
+            return Err(e.at_line(line));
+        }
+    }
     let known = Slot::all(rotors);
     let mut header = Header { names: Vec::new(), slots: Vec::new() };
     for (col, raw) in text.split(',').enumerate() {

@@ -4,7 +4,7 @@
 use super::{StandError, StandOptions, StandRow, StandTable};
 use crate::model::{file, DragSpec, MotorSpec};
 use crate::physics::effects::Effect;
-use rotormix::rotor::{fit_pure_quadratic, fit_quadratic, fit_rotor, PolynomialFit, StandSample};
+use rotormix::rotor::{fit_pure_quadratic, fit_quadratic, fit_rotor, PolynomialFit, Quadratic, StandSample};
 
 /// One bin's visits: (u, V, f).
 type Visit = (i64, Vec<(f64, f64, f64)>);
@@ -58,14 +58,29 @@ impl StandFit {
         Some(tau.eval(u) / f)
     }
 
+    /// Checks that the `[motor]` table of these fits is a rotor model the model reader accepts
+    /// (thrust increasing and positive over u ∈ [0, 1], drag torque valid), with placeholder time
+    /// constants (a static stand cannot measure them) and κ = 0.01 m without a torque column.
+    pub fn motor_check(&self) -> Result<(), String> {
+        rotor_model_of(self.motor_spec(0.02, 0.02, 0.01))
+    }
+
+    /// `true` when the fitted τ(u) makes a valid rotor model with the fitted f(u) (drag torque
+    /// positive over the thrust range); otherwise the `[motor]` table uses the constant κ.
+    pub fn torque_usable(&self) -> bool {
+        self.torque.is_some_and(|t| self.torque_usable_with(t))
+    }
+
     /// The `[motor]` table of these fits (u in [0, 1]); the time constants are not measurable by a
-    /// static stand and must be given. Without a torque column `kappa` is used.
+    /// static stand and must be given. Without a torque column `kappa` is used; with a τ(u) fit
+    /// that is not positive over the thrust range ([`StandFit::torque_usable`]), the fitted constant κ.
     pub fn motor_spec(&self, alpha_up: f64, alpha_down: f64, kappa: f64) -> MotorSpec {
         MotorSpec {
             thrust: self.thrust.poly.to_array(),
-            drag: match self.torque {
-                Some(t) => DragSpec::Torque(t.poly.to_array()),
-                None => DragSpec::Kappa(kappa),
+            drag: match (self.torque, self.kappa_constant) {
+                (Some(t), _) if self.torque_usable_with(t) => DragSpec::Torque(t.poly.to_array()),
+                (Some(_), Some((k, _))) => DragSpec::Kappa(k),
+                _ => DragSpec::Kappa(kappa),
             },
             alpha_up,
             alpha_down,
@@ -74,6 +89,20 @@ impl StandFit {
             fitness: None,
             v_ref: self.battery_sag.filter(|_| self.voltage_normalised).map(|b| b.v_ref),
         }
+    }
+
+    fn torque_usable_with(&self, t: PolynomialFit<f64>) -> bool {
+        let spec = MotorSpec {
+            thrust: self.thrust.poly.to_array(),
+            drag: DragSpec::Torque(t.poly.to_array()),
+            alpha_up: 0.02,
+            alpha_down: 0.02,
+            u_min: 0.0,
+            u_max: 1.0,
+            fitness: None,
+            v_ref: None,
+        };
+        rotor_model_of(spec).is_ok()
     }
 
     /// The `[motor]` table (and `[effects.battery_sag]` when fitted) as TOML text for a model file
@@ -88,6 +117,9 @@ impl StandFit {
         );
         if let Some(t) = self.torque {
             s += &format!("# drag torque RMS residual {:.3e} N m\n", t.rms);
+            if !self.torque_usable() {
+                s += "# the fitted tau(u) is not positive over the thrust range: the constant kappa is used instead\n";
+            }
         }
         const STATIC: &str = "not measurable on a static stand, give it";
         let mut unknown = vec![("alpha_up", STATIC), ("alpha_down", STATIC)];
@@ -117,6 +149,7 @@ pub fn fit(table: &StandTable, opts: &StandOptions) -> Result<StandFit, StandErr
             opts.min_thrust_fraction
         )));
     }
+    check_distinct_commands(&used, 3).map_err(err)?;
     let battery_sag = if used.iter().all(|r| r.voltage.is_some_and(|v| v > 0.0)) { sag(&used) } else { None };
     // Only a physical (positive, significant) sag is used to refer the data to v_ref.
     let voltage_normalised = battery_sag.is_some_and(|b| b.exponent > 0.0 && b.exponent > 2.0 * b.std_error);
@@ -149,7 +182,8 @@ pub fn fit(table: &StandTable, opts: &StandOptions) -> Result<StandFit, StandErr
         (fit_quadratic(pts()).map_err(e)?, None, None, None)
     };
     let u_span = used.iter().fold((f64::MAX, f64::MIN), |(a, b), r| (a.min(r.u), b.max(r.u)));
-    Ok(StandFit {
+    check_increasing(&used, &thrust.poly, u_span).map_err(err)?;
+    let fit = StandFit {
         thrust,
         thrust_pure,
         torque,
@@ -160,7 +194,54 @@ pub fn fit(table: &StandTable, opts: &StandOptions) -> Result<StandFit, StandErr
         dropped,
         u_span,
         voltage_normalised,
-    })
+    };
+    fit.motor_check().map_err(|e| err(format!("the fitted [motor] table is not a usable rotor model: {e}")))?;
+    Ok(fit)
+}
+
+/// The core's rotor-model check of a `[motor]` table (what the model reader applies).
+fn rotor_model_of(spec: MotorSpec) -> Result<(), String> {
+    let mut m = crate::model::VehicleModel::paper_reference();
+    m.motor = spec;
+    m.rotor_model().map(drop).map_err(|e| e.describe().to_string())
+}
+
+/// Distinct commands each fitted coefficient needs, so that a fit is tested by the data and not
+/// merely interpolated through it (a quadratic through 3 commands fits exactly, whatever the rotor).
+pub const COMMANDS_PER_COEFFICIENT: usize = 3;
+
+/// Refuses fewer than [`COMMANDS_PER_COEFFICIENT`] distinct commands per coefficient.
+fn check_distinct_commands(rows: &[StandRow], coefficients: usize) -> Result<(), String> {
+    let mut u: Vec<f64> = rows.iter().map(|r| r.raw_command).collect();
+    u.sort_by(f64::total_cmp);
+    u.dedup();
+    let need = COMMANDS_PER_COEFFICIENT * coefficients;
+    if u.len() < need {
+        return Err(format!(
+            "only {} distinct commands above spin-up: f(u) = k2 u² + k1 u + k0 has {coefficients} coefficients and \
+             needs at least {need} distinct commands to be tested rather than fitted exactly; measure more command steps",
+            u.len()
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a thrust that decreases with the command: the fit falls from the lower to the upper
+/// end of the measured span, or the mean thrust of the top quarter of commands is below that of
+/// the bottom quarter (a reversed command or thrust column).
+fn check_increasing(rows: &[StandRow], poly: &Quadratic<f64>, (u0, u1): (f64, f64)) -> Result<(), String> {
+    let mut by_u: Vec<&StandRow> = rows.iter().collect();
+    by_u.sort_by(|a, b| a.u.total_cmp(&b.u));
+    let q = (by_u.len() / 4).max(1);
+    let mean = |rs: &[&StandRow]| rs.iter().map(|r| r.thrust).sum::<f64>() / rs.len() as f64;
+    let (low, high) = (mean(&by_u[..q]), mean(&by_u[by_u.len() - q..]));
+    if high <= low || poly.eval(u1) <= poly.eval(u0) {
+        return Err(format!(
+            "thrust decreases with the command ({high:.4} N in the top quarter of commands, {low:.4} N in the bottom \
+             quarter): is the command column reversed, or the wrong column taken as thrust? (see --columns)"
+        ));
+    }
+    Ok(())
 }
 
 /// The battery-sag exponent from thrust at equal commands and different voltages.

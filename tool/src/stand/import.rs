@@ -363,6 +363,10 @@ fn command_range(
     Ok((lo, hi))
 }
 
+/// A raw command may lie outside the command range by this fraction of it (ESC calibration
+/// overshoot); further out it is refused.
+pub const COMMAND_RANGE_TOLERANCE: f64 = 0.02;
+
 /// Parses a stand file's text (`name` is used in messages).
 pub fn parse(text: &str, name: &str, opts: &StandOptions) -> Result<StandTable, StandError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -394,6 +398,15 @@ pub fn parse(text: &str, name: &str, opts: &StandOptions) -> Result<StandTable, 
         notes.push(format!("{skipped} rows without a command or thrust value skipped"));
     }
     let (lo, hi) = command_range(&h, &c.command, &raw, opts, &mut notes)?;
+    let tol = COMMAND_RANGE_TOLERANCE * (hi - lo);
+    if let Some(r) = raw.iter().find(|r| r.1 < lo - tol || r.1 > hi + tol) {
+        let msg = format!(
+            "command {} outside the command range {lo}..{hi} (give the ESC's range with --u-range a,b, or the \
+             column's unit with --columns u=NAME:UNIT)",
+            r.1
+        );
+        return Err(h.error(Some(r.0), Some(c.command.label.clone()), msg));
+    }
     let rows = si_rows(&c, raw, (lo, hi), opts.rotors, &mut notes);
     Ok(StandTable { source: name.to_string(), rows, notes })
 }

@@ -115,6 +115,12 @@ pub fn to_recording(data: &ULogData) -> Result<Recording, ULogError> {
 
 /// Maps the log's topics to a spec recording (see `docs/real-data.md` for the mapping).
 pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULogError> {
+    if data.topics.is_empty() {
+        let why = data.incomplete.as_deref().map_or(String::new(), |w| format!(" ({w})"));
+        return Err(ULogError::new(format!(
+            "the log holds no logged topic at all{why}: a truncated or empty log (only its header and definitions?)"
+        )));
+    }
     let mut notes = Vec::new();
     let gap = opts.max_gap_factor;
     let (motors, command_range) = motor_series(data, opts, &mut notes)?;
@@ -677,13 +683,25 @@ fn battery_series(data: &ULogData, gap: f64, notes: &mut Vec<String>) -> Result<
         notes.push("vbat: not in the log (no battery_status)".into());
         return Ok(None);
     };
-    let v: Vec<f64> = b.require("voltage_v")?.iter().map(|&v| if v > 0.0 { v } else { f64::NAN }).collect();
+    let Some(volts) = b.field("voltage_v") else {
+        notes.push("vbat: battery_status[0] has no voltage_v field; left out".into());
+        return Ok(None);
+    };
+    let v: Vec<f64> = volts.iter().map(|&v| if v > 0.0 { v } else { f64::NAN }).collect();
     if !v.iter().any(|x| x.is_finite()) {
         notes.push("vbat: battery_status[0].voltage_v is never positive; left out".into());
         return Ok(None);
     }
     notes.push(format!("vbat: battery_status[0].voltage_v (unfiltered, under load), {}", time_note(b)));
-    Ok(Some(Series::new("battery_status", b.sample_time_us()?.to_vec(), vec![v], Interp::Linear, gap)?))
+    // An optional channel: a battery topic that cannot be used is left out, never a refusal.
+    let series = b.sample_time_us().and_then(|t| Series::new("battery_status", t.to_vec(), vec![v], Interp::Linear, gap));
+    match series {
+        Ok(s) => Ok(Some(s)),
+        Err(e) => {
+            notes.push(format!("vbat: battery_status[0] left out ({e})"));
+            Ok(None)
+        }
+    }
 }
 
 fn esc_series(data: &ULogData, n: usize, gap: f64, notes: &mut Vec<String>) -> Result<Option<Series>, ULogError> {

@@ -22,7 +22,7 @@ pub use params::{
     nominal_model, nominal_model_with, NominalOptions, ASSUMED_ALPHA, ASSUMED_ARM, ASSUMED_MASS, PX4_DEFAULT_KM,
 };
 
-use px4_ulog::stream_parser::model::{FlattenedFieldType, ParameterMessage};
+use px4_ulog::stream_parser::model::{Completeness, FlattenedFieldType, ParameterMessage};
 use px4_ulog::stream_parser::{read_file_with_simple_callback, Message, SimpleCallbackResult};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -156,6 +156,7 @@ pub fn read_filtered(path: &Path, keep: &dyn Fn(&str) -> bool) -> Result<ULogDat
     if !path.is_file() {
         return Err(ULogError::new(format!("{name}: no such file")));
     }
+    check_magic(path, &name)?;
     let mut data = ULogData::default();
     // (topic, multi id) -> index into data.topics[topic]
     let mut slots: BTreeMap<(String, u8), usize> = BTreeMap::new();
@@ -206,14 +207,44 @@ pub fn read_filtered(path: &Path, keep: &dyn Fn(&str) -> bool) -> Result<ULogDat
     };
     let completeness = read_file_with_simple_callback(path_str, &mut callback)
         .map_err(|e| ULogError::new(format!("{name}: not a readable ULog file: {e}")))?;
-    if completeness.is_incomplete() {
-        data.incomplete = Some(format!("{completeness:?}"));
-    }
+    data.incomplete = match completeness {
+        Completeness::Complete => None,
+        Completeness::Truncated => Some("the file ends part-way through a record (a truncated log)".into()),
+        Completeness::MalformedRecord(why) => Some(format!("a malformed record: {why}")),
+    };
     // Multi-instance topics in multi-id order.
     for instances in data.topics.values_mut() {
         instances.sort_by_key(|t| t.multi_id);
     }
     Ok(data)
+}
+
+/// The 7 bytes every ULog file starts with (then a version byte and a 64-bit timestamp).
+pub const ULOG_MAGIC: [u8; 7] = [b'U', b'L', b'o', b'g', 0x01, 0x12, 0x35];
+
+/// The 16-byte ULog file header must be there and start with [`ULOG_MAGIC`].
+fn check_magic(path: &Path, name: &str) -> Result<(), ULogError> {
+    use std::io::Read as _;
+    let mut head = Vec::with_capacity(16);
+    std::fs::File::open(path)
+        .and_then(|f| f.take(16).read_to_end(&mut head))
+        .map_err(|e| ULogError::new(format!("{name}: cannot read: {e}")))?;
+    if head.is_empty() {
+        return Err(ULogError::new(format!("{name}: the file is empty (0 bytes), not a PX4 ULog; was the copy complete?")));
+    }
+    let n = head.len().min(ULOG_MAGIC.len());
+    if head[..n] != ULOG_MAGIC[..n] {
+        return Err(ULogError::new(format!(
+            "{name}: not a PX4 ULog file: it does not start with the ULog magic bytes `ULog\\x01\\x12\\x35`"
+        )));
+    }
+    if head.len() < 16 {
+        return Err(ULogError::new(format!(
+            "{name}: a truncated ULog: the 16-byte file header is cut after {} bytes",
+            head.len()
+        )));
+    }
+    Ok(())
 }
 
 fn is_definitions(stage: &px4_ulog::stream_parser::LogStage) -> bool {
