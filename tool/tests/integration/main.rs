@@ -19,6 +19,7 @@ mod formats_io;
 mod formats_model;
 mod formats_real;
 mod formats_report;
+mod hostile_input;
 mod html_report;
 mod sim_cli;
 mod sim_effects;
