@@ -189,7 +189,10 @@ pub fn check_outputs(inputs: &[&Path], files: &[&Path], dirs: &[&Path]) -> Resul
     for (k, file) in files.iter().enumerate() {
         check_not_input(file, inputs)?;
         if let Some(other) = files[..k].iter().find(|o| same_file(file, o)) {
-            return Err(err(file, format!("also given as the output {}: give each output its own path", other.display())));
+            return Err(err(
+                file,
+                format!("also given as the output {}: give each output its own path", other.display()),
+            ));
         }
         if file.is_dir() {
             return Err(err(file, "is a directory; an output file path is needed here".into()));
@@ -253,11 +256,8 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// The canonical form of `path`: its nearest existing ancestor canonicalized, then the components
 /// that do not exist yet.
 fn canonical(path: &Path) -> PathBuf {
-    let absolute = if path.is_absolute() {
-        path.to_path_buf()
-    } else {
-        std::env::current_dir().unwrap_or_default().join(path)
-    };
+    let absolute =
+        if path.is_absolute() { path.to_path_buf() } else { std::env::current_dir().unwrap_or_default().join(path) };
     let mut rest = Vec::new();
     let mut head = absolute.as_path();
     loop {

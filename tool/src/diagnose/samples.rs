@@ -108,7 +108,9 @@ impl Samples {
                 .glitches
                 .iter()
                 .take(5)
-                .map(|g| format!("{} = {:e} at t = {:.3} s (row {})", g.column, g.value, rec.t[g.row.min(n - 1)], g.row))
+                .map(|g| {
+                    format!("{} = {:e} at t = {:.3} s (row {})", g.column, g.value, rec.t[g.row.min(n - 1)], g.row)
+                })
                 .collect();
             notes.push(format!(
                 "{} single-sample glitch{} repaired and kept out of the fits and noise floors: {}{}",

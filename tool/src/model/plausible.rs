@@ -78,7 +78,7 @@ pub fn check_ranges(m: &VehicleModel) -> Result<(), Implausible> {
         within("motor.u_max", u, (-MAX_COMMAND, MAX_COMMAND), "")?;
     }
     let f_max = full_thrust(m);
-    if !(f_max.abs() <= MAX_THRUST) {
+    if !(-MAX_THRUST..=MAX_THRUST).contains(&f_max) {
         return Err(out("motor.thrust", format!("{f_max} N at u_max is beyond {MAX_THRUST:e} N per rotor")));
     }
     if let DragSpec::Kappa(k) = m.motor.drag {

@@ -164,8 +164,7 @@ fn robust_span(x: &[f64]) -> f64 {
 
 /// The median of the non-zero steps between consecutive finite values.
 fn typical_step(x: &[f64]) -> f64 {
-    let mut d: Vec<f64> =
-        x.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| d.is_finite() && *d > 0.0).collect();
+    let mut d: Vec<f64> = x.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|d| d.is_finite() && *d > 0.0).collect();
     median(&mut d)
 }
 

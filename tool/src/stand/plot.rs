@@ -13,7 +13,8 @@ pub fn plot(fit: &StandFit, title: &str, dir: &Path, stem: &str) -> Result<Vec<P
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the directory: {e}", dir.display()))?;
     let mut written = Vec::new();
     let e = |x: &dyn fmt::Display| x.to_string();
-    let save = |path: &std::path::Path, svg: &str| crate::io::write_atomic(path, svg.as_bytes()).map_err(|x| x.to_string());
+    let save =
+        |path: &std::path::Path, svg: &str| crate::io::write_atomic(path, svg.as_bytes()).map_err(|x| x.to_string());
 
     let [thrust_path, kappa_path] = plot_files(dir, stem);
     let mut svg = String::new();

@@ -694,7 +694,8 @@ fn battery_series(data: &ULogData, gap: f64, notes: &mut Vec<String>) -> Result<
     }
     notes.push(format!("vbat: battery_status[0].voltage_v (unfiltered, under load), {}", time_note(b)));
     // An optional channel: a battery topic that cannot be used is left out, never a refusal.
-    let series = b.sample_time_us().and_then(|t| Series::new("battery_status", t.to_vec(), vec![v], Interp::Linear, gap));
+    let series =
+        b.sample_time_us().and_then(|t| Series::new("battery_status", t.to_vec(), vec![v], Interp::Linear, gap));
     match series {
         Ok(s) => Ok(Some(s)),
         Err(e) => {

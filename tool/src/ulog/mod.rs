@@ -230,7 +230,9 @@ fn check_magic(path: &Path, name: &str) -> Result<(), ULogError> {
         .and_then(|f| f.take(16).read_to_end(&mut head))
         .map_err(|e| ULogError::new(format!("{name}: cannot read: {e}")))?;
     if head.is_empty() {
-        return Err(ULogError::new(format!("{name}: the file is empty (0 bytes), not a PX4 ULog; was the copy complete?")));
+        return Err(ULogError::new(format!(
+            "{name}: the file is empty (0 bytes), not a PX4 ULog; was the copy complete?"
+        )));
     }
     let n = head.len().min(ULOG_MAGIC.len());
     if head[..n] != ULOG_MAGIC[..n] {

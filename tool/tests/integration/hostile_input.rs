@@ -130,7 +130,11 @@ fn refused(dir: &Path, args: &[&dyn AsRef<std::ffi::OsStr>], says: &str, kept: &
     for (p, b) in kept.iter().zip(before) {
         assert_eq!(std::fs::read(p).unwrap(), b, "{} changed", p.display());
     }
-    let left: Vec<_> = std::fs::read_dir(dir).unwrap().flatten().filter(|e| e.file_name().to_string_lossy().contains(".tmp-")).collect();
+    let left: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
     assert!(left.is_empty(), "{left:?}");
 }
 
@@ -193,7 +197,12 @@ fn a_gyro_glitch_never_sets_the_noise_floor() {
         assert_eq!((back.glitches[0].row, back.glitches[0].value), (row, value));
         let noisy = floors(&back, &model).0;
         for c in 0..6 {
-            assert!(noisy[c] > 0.0 && (noisy[c] / clean[c] - 1.0).abs() < 1e-9, "channel {c}: {} vs {}", noisy[c], clean[c]);
+            assert!(
+                noisy[c] > 0.0 && (noisy[c] / clean[c] - 1.0).abs() < 1e-9,
+                "channel {c}: {} vs {}",
+                noisy[c],
+                clean[c]
+            );
         }
     }
 }
@@ -204,7 +213,10 @@ fn an_absurd_last_timestamp_is_refused() {
     let last = rec.len() - 1;
     rec.t[last] = 1e308;
     let e = reparse(&rec).unwrap_err();
-    assert!(e.starts_with(&format!("flight.csv:{}:1 (column t)", last + 2)) && e.contains("corrupted timestamp"), "{e}");
+    assert!(
+        e.starts_with(&format!("flight.csv:{}:1 (column t)", last + 2)) && e.contains("corrupted timestamp"),
+        "{e}"
+    );
 }
 
 #[test]
