@@ -10,7 +10,7 @@
 #   5. thumbv7em-none-eabihf build + rust-lld link + code size
 #   6. C99 and C++14 tests   against Rust-computed expectations; C test under valgrind and ASan/UBSan
 #   7. PX4 sketch            compiled against stand-in headers, linked and started
-#   8. fuzz target build     opt-in (ROTORMIX_FUZZ_BUILD=1 / ROTORMIX_FUZZ_SECONDS=N), needs nightly + cargo-fuzz
+#   8. fuzz target builds    opt-in (ROTORMIX_FUZZ_BUILD=1 / ROTORMIX_FUZZ_SECONDS=N), needs nightly + cargo-fuzz
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -127,9 +127,14 @@ step "8. fuzz target build"
 if [ -z "${ROTORMIX_FUZZ_BUILD:-}${ROTORMIX_FUZZ_SECONDS:-}" ]; then
     echo "NOTICE: fuzz build SKIPPED (set ROTORMIX_FUZZ_BUILD=1 or ROTORMIX_FUZZ_SECONDS=30)"
 elif cargo +nightly --version >/dev/null 2>&1 && cargo +nightly fuzz --version >/dev/null 2>&1; then
-    (cd fuzz && cargo +nightly fuzz build pipeline)
+    (cd fuzz && cargo +nightly fuzz build -O)
     if [ -n "${ROTORMIX_FUZZ_SECONDS:-}" ]; then
-        (cd fuzz && cargo +nightly fuzz run pipeline -- -max_total_time="$ROTORMIX_FUZZ_SECONDS")
+        # One target at a time; the file readers with their seeds and a per-input time limit.
+        (cd fuzz && cargo +nightly fuzz run -O pipeline -- -max_total_time="$ROTORMIX_FUZZ_SECONDS")
+        for t in recording_csv model_toml ulog_convert stand_import; do
+            (cd fuzz && mkdir -p "corpus/$t" && cargo +nightly fuzz run -O "$t" "corpus/$t" "seeds/$t" -- \
+                -max_total_time="$ROTORMIX_FUZZ_SECONDS" -timeout=10 -max_len=65536)
+        done
     fi
 else
     echo "NOTICE: nightly toolchain or cargo-fuzz missing: fuzz build SKIPPED (cargo install cargo-fuzz)"
