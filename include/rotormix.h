@@ -23,6 +23,11 @@
 #include <stdint.h>
 
 /**
+ * Largest iteration count of the iterative mixer.
+ */
+#define ROTORMIX_MAX_ITERATIONS 16
+
+/**
  * Algorithm 1 acted with stage 1, yaw-torque saturation (section V-A).
  */
 #define ROTORMIX_STAGE_YAW 1
@@ -41,11 +46,6 @@
  * Thrusts were clipped (stage 3, section V-C): roll and pitch are not met exactly.
  */
 #define ROTORMIX_STAGE_CLIPPING 8
-
-/**
- * Largest iteration count of the iterative mixer.
- */
-#define ROTORMIX_MAX_ITERATIONS 16
 
 /**
  * The result of every `rotormix_` function (a fixed-width `uint32_t`). The values are stable: new
@@ -239,12 +239,350 @@ typedef uint32_t rotormix_gain_synthesis;
 #endif // __cplusplus
 
 /**
+ * The hot-path form of kappa(f) (the `form` field of `rotormix_kappa_fit`; see
+ * `rotormix::rotor::kappa`).
+ */
+enum rotormix_kappa_fit_form
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * The constant-kappa model.
+   */
+  ROTORMIX_KAPPA_FIT_FORM_CONSTANT = 0,
+  /**
+   * One polynomial in f over the thrust range (eq. 5f).
+   */
+  ROTORMIX_KAPPA_FIT_FORM_POLYNOMIAL = 1,
+  /**
+   * Degree-4 polynomials on intervals graded towards the thrust map's vertex (eq. 5s).
+   */
+  ROTORMIX_KAPPA_FIT_FORM_SEGMENTED = 2,
+  /**
+   * Eq. (5) itself: no fit met the tolerance of 1e-6.
+   */
+  ROTORMIX_KAPPA_FIT_FORM_EXACT = 3,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum rotormix_kappa_fit_form rotormix_kappa_fit_form;
+#else
+typedef uint32_t rotormix_kappa_fit_form;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
+ * Rotor geometry and drag-torque directions (eqs. 1-2). Opaque storage: initialize with
+ * `rotormix_airframe_init_quad_x` or `rotormix_airframe_init_rotors`.
+ */
+typedef struct rotormix_airframe {
+  uint64_t _tag;
+  uint64_t _data[20];
+} rotormix_airframe;
+
+/**
+ * Body torque eta (N m, body frame x forward, y left, z up) and collective thrust F = m c (N) of
+ * eqs. (1)-(2).
+ */
+typedef struct rotormix_wrench {
+  /**
+   * eta = (eta_x, eta_y, eta_z), N m.
+   */
+  float torque[3];
+  /**
+   * Collective thrust F, N.
+   */
+  float collective_thrust;
+} rotormix_wrench;
+
+/**
+ * The weights of the LQR cost (10), diagonal: Q = diag(q_rate, q_torque), R = diag(r).
+ */
+typedef struct rotormix_lqr_weights {
+  /**
+   * Weights on the body-rate error (x, y, z), >= 0.
+   */
+  float q_rate[3];
+  /**
+   * Weights on the torque error (x, y, z), >= 0.
+   */
+  float q_torque[3];
+  /**
+   * Input weights (x, y, z), > 0.
+   */
+  float r[3];
+} rotormix_lqr_weights;
+
+/**
+ * The LQR gain K_lqr of eq. (11), row-major: row i is the torque axis (x, y, z); columns 0-2
+ * multiply the rate error (rad/s), columns 3-5 the torque error (N m).
+ */
+typedef struct rotormix_lqr_gain {
+  /**
+   * K_lqr, 3 rows by 6 columns.
+   */
+  float k[3][6];
+} rotormix_lqr_gain;
+
+/**
+ * A thrust mixer: one-shot (constant kappa) or iterative (section IV, eq. 13). Opaque storage:
+ * initialize with `rotormix_mixer_init_one_shot` or `rotormix_mixer_init_iterative`.
+ */
+typedef struct rotormix_mixer {
+  uint64_t _tag;
+  uint64_t _data[12];
+} rotormix_mixer;
+
+/**
+ * Four rotors of one model with fitness factors gamma_i (section II). Opaque storage: initialize
+ * with `rotormix_rotor_set_init` or `rotormix_rotor_set_init_uniform`.
+ */
+typedef struct rotormix_rotor_set {
+  uint64_t _tag;
+  uint64_t _data[159];
+} rotormix_rotor_set;
+
+/**
+ * Rotor thrusts that solve eqs. (1)-(2), in the form Algorithm 1 continues from.
+ */
+typedef struct rotormix_mix {
+  /**
+   * Rotor thrusts f_i, N (may lie outside the rotor limits: saturation comes next).
+   */
+  float thrusts[4];
+  /**
+   * The kappa_i (m) used in the last solve (eq. 5).
+   */
+  float kappa[4];
+  /**
+   * Particular solution f_p of the roll, pitch and thrust rows, N.
+   */
+  float particular[4];
+  /**
+   * Mixer iterations run (1 for the one-shot mixer).
+   */
+  uint8_t iterations;
+} rotormix_mix;
+
+/**
+ * A mix and the wrench its thrusts actually achieve with kappa evaluated at them (eq. 5).
+ */
+typedef struct rotormix_mixer_output {
+  /**
+   * The mix.
+   */
+  struct rotormix_mix mix;
+  /**
+   * The wrench of eqs. (1)-(2) at the mixed thrusts with kappa_i = kappa(f_i).
+   */
+  struct rotormix_wrench achieved;
+} rotormix_mixer_output;
+
+/**
+ * The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
+ * commands, with its torque-estimator state. Opaque storage: initialize with
+ * `rotormix_pipeline_init`.
+ */
+typedef struct rotormix_pipeline {
+  uint64_t _tag;
+  uint64_t _data[207];
+} rotormix_pipeline;
+
+/**
+ * The first-order rotor-thrust time constants of eq. (7), s (the paper's motors: 11 ms, 27 ms).
+ */
+typedef struct rotormix_motor_time_constants {
+  /**
+   * alpha_up (thrust rising), s, > 0.
+   */
+  float alpha_up;
+  /**
+   * alpha_down (thrust falling), s, > 0.
+   */
+  float alpha_down;
+} rotormix_motor_time_constants;
+
+/**
+ * A body-rate controller: LQR (eq. 12) or proportional. Opaque storage: initialize with
+ * `rotormix_rate_controller_init_lqr`, `_init_lqr_gain` or `_init_proportional`.
+ */
+typedef struct rotormix_rate_controller {
+  uint64_t _tag;
+  uint64_t _data[14];
+} rotormix_rate_controller;
+
+/**
+ * How rotor thrusts are brought inside their limits.
+ */
+typedef struct rotormix_saturation_config {
+  /**
+   * A `rotormix_saturation_scheme` value.
+   */
+  uint32_t scheme;
+  /**
+   * eta_z,assured, N m, >= 0 (PRIORITIZING only; 0 lets yaw give way entirely).
+   */
+  float assured_yaw_torque;
+} rotormix_saturation_config;
+
+/**
+ * Everything a pipeline needs; `rotormix_pipeline_init` validates it.
+ */
+typedef struct rotormix_pipeline_config {
+  /**
+   * Vehicle mass m, kg.
+   */
+  float mass;
+  /**
+   * Geometry (initialized object, copied).
+   */
+  struct rotormix_airframe airframe;
+  /**
+   * Rotors (initialized object, copied).
+   */
+  struct rotormix_rotor_set rotors;
+  /**
+   * Motor time constants for the torque estimator (eq. 7).
+   */
+  struct rotormix_motor_time_constants motor;
+  /**
+   * Control period, s.
+   */
+  float sample_time;
+  /**
+   * Body-rate controller (initialized object, copied).
+   */
+  struct rotormix_rate_controller controller;
+  /**
+   * Thrust mixer (initialized object, copied).
+   */
+  struct rotormix_mixer mixer;
+  /**
+   * Saturation scheme.
+   */
+  struct rotormix_saturation_config saturation;
+} rotormix_pipeline_config;
+
+/**
+ * The desired body rates and their derivative from the high-level controller (body frame).
+ */
+typedef struct rotormix_rate_setpoint {
+  /**
+   * omega_des, rad/s.
+   */
+  float rate[3];
+  /**
+   * d(omega_des)/dt, rad/s^2 (feed-forward; zero when the high level gives none).
+   */
+  float rate_derivative[3];
+} rotormix_rate_setpoint;
+
+/**
+ * One control tick's inputs.
+ */
+typedef struct rotormix_pipeline_input {
+  /**
+   * omega_des and its derivative from the high-level controller, body frame.
+   */
+  struct rotormix_rate_setpoint setpoint;
+  /**
+   * Desired mass-normalized collective thrust c_des, m/s^2.
+   */
+  float collective_thrust;
+  /**
+   * Measured body rates (gyro), rad/s.
+   */
+  float rate[3];
+} rotormix_pipeline_input;
+
+/**
+ * One control tick's outputs.
+ */
+typedef struct rotormix_pipeline_output {
+  /**
+   * Motor commands u_i in [u_min, u_max], always finite. On NON_FINITE_INPUT: the safe
+   * commands (the last valid ones; u_min before the first valid tick).
+   */
+  float commands[4];
+  /**
+   * The rotor thrusts the commands are meant to produce, N (0 on a fault).
+   */
+  float thrusts[4];
+  /**
+   * The mixer inputs: eta_des (N m) from the rate controller and m c_des (N) (0 on a fault).
+   */
+  struct rotormix_wrench desired;
+  /**
+   * The wrench the thrusts achieve (kappa of the mix), N m and N (0 on a fault).
+   */
+  struct rotormix_wrench achieved;
+  /**
+   * `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0 on a fault).
+   */
+  uint8_t stages;
+  /**
+   * Mixer iterations run (0 on a fault).
+   */
+  uint8_t iterations;
+} rotormix_pipeline_output;
+
+/**
+ * Control allocation in one call per tick: desired wrench -> thrust mixer (eq. 13) -> Algorithm 1
+ * -> motor commands, for a flight stack with its own rate controller. Opaque storage: initialize
+ * with `rotormix_allocator_init`.
+ */
+typedef struct rotormix_allocator {
+  uint64_t _tag;
+  uint64_t _data[191];
+} rotormix_allocator;
+
+/**
+ * What one allocation produced (`rotormix_allocate`).
+ */
+typedef struct rotormix_allocation {
+  /**
+   * Motor commands u_i in [u_min, u_max], finite.
+   */
+  float commands[4];
+  /**
+   * The rotor thrusts the commands are meant to produce, N.
+   */
+  float thrusts[4];
+  /**
+   * The wrench the thrusts achieve (kappa of the mix), N m and N.
+   */
+  struct rotormix_wrench achieved;
+  /**
+   * What the saturation gave up: desired minus achieved wrench, N m and N.
+   */
+  struct rotormix_wrench unallocated;
+  /**
+   * `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0: the mix was feasible).
+   */
+  uint8_t stages;
+  /**
+   * Mixer iterations run.
+   */
+  uint8_t iterations;
+} rotormix_allocation;
+
+/**
+ * The rotor-thrust and torque estimator of eq. (7) (section III). Opaque storage: initialize with
+ * `rotormix_torque_estimator_init`.
+ */
+typedef struct rotormix_torque_estimator {
+  uint64_t _tag;
+  uint64_t _data[5];
+} rotormix_torque_estimator;
+
+/**
  * A validated rotor model (eqs. 3-5). Opaque storage: initialize with
  * `rotormix_rotor_model_init`.
  */
 typedef struct rotormix_rotor_model {
   uint64_t _tag;
-  uint64_t _data[8];
+  uint64_t _data[127];
 } rotormix_rotor_model;
 
 /**
@@ -319,6 +657,25 @@ typedef struct rotormix_rotor_limits {
 } rotormix_rotor_limits;
 
 /**
+ * The hot-path form of kappa(f) of a rotor model and its stated error.
+ */
+typedef struct rotormix_kappa_fit {
+  /**
+   * A `rotormix_kappa_fit_form` value.
+   */
+  uint32_t form;
+  /**
+   * The polynomial's degree (POLYNOMIAL) or the number of intervals (SEGMENTED); else 0.
+   */
+  uint32_t pieces;
+  /**
+   * The stated maximum relative error |kappa_fit(f) - kappa(f)| / kappa(f) against eq. (5) over
+   * the thrust range (0 for CONSTANT and EXACT).
+   */
+  float max_error;
+} rotormix_kappa_fit;
+
+/**
  * One thrust-stand measurement (the paper's Figs. 3-4).
  */
 typedef struct rotormix_stand_sample {
@@ -373,98 +730,6 @@ typedef struct rotormix_rotor_fit {
 } rotormix_rotor_fit;
 
 /**
- * Four rotors of one model with fitness factors gamma_i (section II). Opaque storage: initialize
- * with `rotormix_rotor_set_init` or `rotormix_rotor_set_init_uniform`.
- */
-typedef struct rotormix_rotor_set {
-  uint64_t _tag;
-  uint64_t _data[18];
-} rotormix_rotor_set;
-
-/**
- * Rotor geometry and drag-torque directions (eqs. 1-2). Opaque storage: initialize with
- * `rotormix_airframe_init_quad_x` or `rotormix_airframe_init_rotors`.
- */
-typedef struct rotormix_airframe {
-  uint64_t _tag;
-  uint64_t _data[20];
-} rotormix_airframe;
-
-/**
- * Body torque eta (N m, body frame x forward, y left, z up) and collective thrust F = m c (N) of
- * eqs. (1)-(2).
- */
-typedef struct rotormix_wrench {
-  /**
-   * eta = (eta_x, eta_y, eta_z), N m.
-   */
-  float torque[3];
-  /**
-   * Collective thrust F, N.
-   */
-  float collective_thrust;
-} rotormix_wrench;
-
-/**
- * A thrust mixer: one-shot (constant kappa) or iterative (section IV, eq. 13). Opaque storage:
- * initialize with `rotormix_mixer_init_one_shot` or `rotormix_mixer_init_iterative`.
- */
-typedef struct rotormix_mixer {
-  uint64_t _tag;
-  uint64_t _data[12];
-} rotormix_mixer;
-
-/**
- * Rotor thrusts that solve eqs. (1)-(2), in the form Algorithm 1 continues from.
- */
-typedef struct rotormix_mix {
-  /**
-   * Rotor thrusts f_i, N (may lie outside the rotor limits: saturation comes next).
-   */
-  float thrusts[4];
-  /**
-   * The kappa_i (m) used in the last solve (eq. 5).
-   */
-  float kappa[4];
-  /**
-   * Particular solution f_p of the roll, pitch and thrust rows, N.
-   */
-  float particular[4];
-  /**
-   * Mixer iterations run (1 for the one-shot mixer).
-   */
-  uint8_t iterations;
-} rotormix_mix;
-
-/**
- * A mix and the wrench its thrusts actually achieve with kappa evaluated at them (eq. 5).
- */
-typedef struct rotormix_mixer_output {
-  /**
-   * The mix.
-   */
-  struct rotormix_mix mix;
-  /**
-   * The wrench of eqs. (1)-(2) at the mixed thrusts with kappa_i = kappa(f_i).
-   */
-  struct rotormix_wrench achieved;
-} rotormix_mixer_output;
-
-/**
- * How rotor thrusts are brought inside their limits.
- */
-typedef struct rotormix_saturation_config {
-  /**
-   * A `rotormix_saturation_scheme` value.
-   */
-  uint32_t scheme;
-  /**
-   * eta_z,assured, N m, >= 0 (PRIORITIZING only; 0 lets yaw give way entirely).
-   */
-  float assured_yaw_torque;
-} rotormix_saturation_config;
-
-/**
  * The thrusts after Algorithm 1, which stages acted, and the wrench the thrusts achieve.
  */
 typedef struct rotormix_saturation_output {
@@ -482,324 +747,9 @@ typedef struct rotormix_saturation_output {
   uint8_t stages;
 } rotormix_saturation_output;
 
-/**
- * The weights of the LQR cost (10), diagonal: Q = diag(q_rate, q_torque), R = diag(r).
- */
-typedef struct rotormix_lqr_weights {
-  /**
-   * Weights on the body-rate error (x, y, z), >= 0.
-   */
-  float q_rate[3];
-  /**
-   * Weights on the torque error (x, y, z), >= 0.
-   */
-  float q_torque[3];
-  /**
-   * Input weights (x, y, z), > 0.
-   */
-  float r[3];
-} rotormix_lqr_weights;
-
-/**
- * The LQR gain K_lqr of eq. (11), row-major: row i is the torque axis (x, y, z); columns 0-2
- * multiply the rate error (rad/s), columns 3-5 the torque error (N m).
- */
-typedef struct rotormix_lqr_gain {
-  /**
-   * K_lqr, 3 rows by 6 columns.
-   */
-  float k[3][6];
-} rotormix_lqr_gain;
-
-/**
- * A body-rate controller: LQR (eq. 12) or proportional. Opaque storage: initialize with
- * `rotormix_rate_controller_init_lqr`, `_init_lqr_gain` or `_init_proportional`.
- */
-typedef struct rotormix_rate_controller {
-  uint64_t _tag;
-  uint64_t _data[14];
-} rotormix_rate_controller;
-
-/**
- * The first-order rotor-thrust time constants of eq. (7), s (the paper's motors: 11 ms, 27 ms).
- */
-typedef struct rotormix_motor_time_constants {
-  /**
-   * alpha_up (thrust rising), s, > 0.
-   */
-  float alpha_up;
-  /**
-   * alpha_down (thrust falling), s, > 0.
-   */
-  float alpha_down;
-} rotormix_motor_time_constants;
-
-/**
- * The desired body rates and their derivative from the high-level controller (body frame).
- */
-typedef struct rotormix_rate_setpoint {
-  /**
-   * omega_des, rad/s.
-   */
-  float rate[3];
-  /**
-   * d(omega_des)/dt, rad/s^2 (feed-forward; zero when the high level gives none).
-   */
-  float rate_derivative[3];
-} rotormix_rate_setpoint;
-
-/**
- * The rotor-thrust and torque estimator of eq. (7) (section III). Opaque storage: initialize with
- * `rotormix_torque_estimator_init`.
- */
-typedef struct rotormix_torque_estimator {
-  uint64_t _tag;
-  uint64_t _data[5];
-} rotormix_torque_estimator;
-
-/**
- * The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
- * commands, with its torque-estimator state. Opaque storage: initialize with
- * `rotormix_pipeline_init`.
- */
-typedef struct rotormix_pipeline {
-  uint64_t _tag;
-  uint64_t _data[80];
-} rotormix_pipeline;
-
-/**
- * Everything a pipeline needs; `rotormix_pipeline_init` validates it.
- */
-typedef struct rotormix_pipeline_config {
-  /**
-   * Vehicle mass m, kg.
-   */
-  float mass;
-  /**
-   * Diagonal inertia J (x, y, z), kg m^2.
-   */
-  float inertia[3];
-  /**
-   * Geometry (initialized object, copied).
-   */
-  struct rotormix_airframe airframe;
-  /**
-   * Rotors (initialized object, copied).
-   */
-  struct rotormix_rotor_set rotors;
-  /**
-   * Motor time constants for the torque estimator (eq. 7).
-   */
-  struct rotormix_motor_time_constants motor;
-  /**
-   * Control period, s.
-   */
-  float sample_time;
-  /**
-   * Body-rate controller (initialized object, copied).
-   */
-  struct rotormix_rate_controller controller;
-  /**
-   * Thrust mixer (initialized object, copied).
-   */
-  struct rotormix_mixer mixer;
-  /**
-   * Saturation scheme.
-   */
-  struct rotormix_saturation_config saturation;
-} rotormix_pipeline_config;
-
-/**
- * One control tick's inputs.
- */
-typedef struct rotormix_pipeline_input {
-  /**
-   * omega_des and its derivative from the high-level controller, body frame.
-   */
-  struct rotormix_rate_setpoint setpoint;
-  /**
-   * Desired mass-normalized collective thrust c_des, m/s^2.
-   */
-  float collective_thrust;
-  /**
-   * Measured body rates (gyro), rad/s.
-   */
-  float rate[3];
-} rotormix_pipeline_input;
-
-/**
- * One control tick's outputs.
- */
-typedef struct rotormix_pipeline_output {
-  /**
-   * Motor commands u_i in [u_min, u_max], always finite. On NON_FINITE_INPUT: the safe
-   * commands (the last valid ones; u_min before the first valid tick).
-   */
-  float commands[4];
-  /**
-   * The rotor thrusts the commands are meant to produce, N (0 on a fault).
-   */
-  float thrusts[4];
-  /**
-   * The mixer inputs: eta_des (N m) from the rate controller and m c_des (N) (0 on a fault).
-   */
-  struct rotormix_wrench desired;
-  /**
-   * The wrench the thrusts achieve (kappa of the mix), N m and N (0 on a fault).
-   */
-  struct rotormix_wrench achieved;
-  /**
-   * `ROTORMIX_STAGE_*` bits of the stages of Algorithm 1 that acted (0 on a fault).
-   */
-  uint8_t stages;
-  /**
-   * Mixer iterations run (0 on a fault).
-   */
-  uint8_t iterations;
-} rotormix_pipeline_output;
-
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
-
-/**
- * Builds and validates a rotor model from `params` into `model`.
- *
- * Errors: NULL_POINTER; INVALID_ARGUMENT (unknown torque_model); NON_FINITE_PARAMETER;
- * INVALID_COMMAND_RANGE (u_min >= u_max); THRUST_NOT_MONOTONIC (f(u) not strictly increasing on
- * [u_min, u_max], eq. 3); INVALID_THRUST_RANGE (f(u_max) <= 0, or f_min >= f_max after
- * rounding); INVALID_DRAG_TORQUE (tau or kappa
- * not positive where the thrust is, eqs. 4-5).
- */
-rotormix_status rotormix_rotor_model_init(struct rotormix_rotor_model *model,
-                                          const struct rotormix_rotor_params *params);
-
-/**
- * Narrows the usable thrust of an initialized model to [f_min, f_max] N (e.g. the paper's Fig. 9:
- * 0.8 N and 1.6 N). On error the model is left unchanged.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_PARAMETER; INVALID_THRUST_RANGE (limits
- * outside what the rotor produces, or f_min >= f_max).
- */
-rotormix_status rotormix_rotor_model_set_thrust_limits(struct rotormix_rotor_model *model,
-                                                       float f_min,
-                                                       float f_max);
-
-/**
- * The command range and thrust limits of the model.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED.
- */
-rotormix_status rotormix_rotor_model_limits(const struct rotormix_rotor_model *model,
-                                            struct rotormix_rotor_limits *limits);
-
-/**
- * The thrust and drag-torque polynomials of the model (eqs. 3-4; for the constant-kappa model,
- * `torque` is kappa times the thrust polynomial).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED.
- */
-rotormix_status rotormix_rotor_model_params(const struct rotormix_rotor_model *model,
-                                            struct rotormix_rotor_params *params);
-
-/**
- * Thrust f(u) of eq. (3), N, for the command `u` (not clamped).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (u is NaN or infinite).
- */
-rotormix_status rotormix_rotor_thrust(const struct rotormix_rotor_model *model,
-                                      float u,
-                                      float *thrust);
-
-/**
- * Drag torque tau(u) of eq. (4), N m, for the command `u` (not clamped).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_rotor_drag_torque(const struct rotormix_rotor_model *model,
-                                           float u,
-                                           float *torque);
-
-/**
- * The command u(f) producing thrust `f` N: eq. (3) inverted, clamped to [u_min, u_max].
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_rotor_command(const struct rotormix_rotor_model *model, float f, float *u);
-
-/**
- * The drag-torque coefficient kappa(f) of eq. (5), m (held constant below max(f_min, 2 % f_max)).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_rotor_kappa(const struct rotormix_rotor_model *model,
-                                     float f,
-                                     float *kappa);
-
-/**
- * Fits f(u) (eq. 3) and tau(u) (eq. 4) to `count` thrust-stand samples by least squares (the
- * paper's Figs. 3-4). Build a model from the result with `rotormix_rotor_model_init`.
- *
- * Errors: NULL_POINTER; NOT_ENOUGH_SAMPLES (fewer than three distinct commands, or count = 0);
- * NON_FINITE_PARAMETER (a sample is NaN or infinite).
- */
-rotormix_status rotormix_fit_rotor(const struct rotormix_stand_sample *samples,
-                                   uint32_t count,
-                                   struct rotormix_rotor_fit *fit);
-
-/**
- * Four rotors of `model` with fitness factors gamma_i (4 values, each in (0, 2]): f_i = gamma_i
- * f(u_i), limits [gamma_i f_min, gamma_i f_max].
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED (model); NON_FINITE_PARAMETER; INVALID_FITNESS.
- */
-rotormix_status rotormix_rotor_set_init(struct rotormix_rotor_set *set,
-                                        const struct rotormix_rotor_model *model,
-                                        const float *fitness);
-
-/**
- * Four identical rotors of `model` (gamma_i = 1).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED (model).
- */
-rotormix_status rotormix_rotor_set_init_uniform(struct rotormix_rotor_set *set,
-                                                const struct rotormix_rotor_model *model);
-
-/**
- * The per-rotor thrust limits gamma_i f_min and gamma_i f_max (4 values each), N.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED.
- */
-rotormix_status rotormix_rotor_set_limits(const struct rotormix_rotor_set *set,
-                                          float *lower,
-                                          float *upper);
-
-/**
- * Motor commands u_i = u(f_i / gamma_i) (eq. 3 inverted, clamped) for 4 thrusts (N).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_rotor_set_commands(const struct rotormix_rotor_set *set,
-                                            const float *thrusts,
-                                            float *commands);
-
-/**
- * True thrusts f_i = gamma_i f(u_i), N, for 4 motor commands.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_rotor_set_thrusts(const struct rotormix_rotor_set *set,
-                                           const float *commands,
-                                           float *thrusts);
-
-/**
- * kappa_i(f_i) = kappa(f_i / gamma_i) (eq. 5), m, for 4 thrusts (N).
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_rotor_set_kappa(const struct rotormix_rotor_set *set,
-                                         const float *thrusts,
-                                         float *kappa);
 
 /**
  * The paper's quad X with arm length `arm_length` m, numbered and signed as in eq. (1): rotor 1
@@ -841,6 +791,30 @@ rotormix_status rotormix_airframe_wrench(const struct rotormix_airframe *airfram
 rotormix_status rotormix_airframe_allocation(const struct rotormix_airframe *airframe,
                                              const float *kappa,
                                              float *matrix);
+
+/**
+ * K_lqr of eq. (11) from the continuous-time Riccati equation for the body-rate system (9) with
+ * diagonal inertia J (3 values, kg m^2), motor time constant alpha (s, eq. 8) and weights (10).
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA; and the core's INVALID_WEIGHTS,
+ * INVALID_TIME_CONSTANT, SINGULAR, RICCATI_NO_CONVERGENCE.
+ */
+rotormix_status rotormix_lqr_gain_continuous(const float *inertia,
+                                             float alpha,
+                                             const struct rotormix_lqr_weights *weights,
+                                             struct rotormix_lqr_gain *gain);
+
+/**
+ * As `rotormix_lqr_gain_continuous`, from the discrete-time Riccati equation of system (9)
+ * sampled with zero-order hold at `sample_time` s.
+ *
+ * Errors: as `rotormix_lqr_gain_continuous`, and the core's INVALID_SAMPLE_TIME.
+ */
+rotormix_status rotormix_lqr_gain_discrete(const float *inertia,
+                                           float alpha,
+                                           const struct rotormix_lqr_weights *weights,
+                                           float sample_time,
+                                           struct rotormix_lqr_gain *gain);
 
 /**
  * The one-shot mixer: constant kappa (m, e.g. kappa at hover thrust), A(kappa)^-1 precomputed.
@@ -887,43 +861,70 @@ rotormix_status rotormix_mixer_mix(const struct rotormix_mixer *mixer,
                                    struct rotormix_mixer_output *output);
 
 /**
- * Brings a mix inside the rotor limits with Algorithm 1 (or plain clipping); `desired` is the
- * wrench the mix was solved for. The output's `stages` holds ROTORMIX_STAGE_* bits.
+ * Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
+ * (m g / 4 per rotor) and the safe commands at u_min. The objects inside `config` are copied.
  *
- * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ARGUMENT (unknown scheme);
- * NON_FINITE_PARAMETER / INVALID_ASSURED_YAW_TORQUE (assured yaw torque NaN or < 0);
- * NON_FINITE_INPUT (desired wrench or mix).
+ * Errors: NULL_POINTER; NOT_INITIALIZED (an object inside config); INVALID_ARGUMENT (unknown
+ * saturation scheme); NON_FINITE_PARAMETER; INVALID_MASS; INVALID_TIME_CONSTANT;
+ * INVALID_SAMPLE_TIME; INVALID_ASSURED_YAW_TORQUE.
  */
-rotormix_status rotormix_saturate(const struct rotormix_saturation_config *config,
-                                  const struct rotormix_airframe *airframe,
-                                  const struct rotormix_rotor_set *rotors,
+rotormix_status rotormix_pipeline_init(struct rotormix_pipeline *pipeline,
+                                       const struct rotormix_pipeline_config *config);
+
+/**
+ * One control tick: rate controller (eq. 12) -> mixer (eq. 13) -> Algorithm 1 -> motor commands
+ * u_i = u(f_i / gamma_i). Advances the torque estimator.
+ *
+ * Fault behaviour: on non-finite inputs (or a non-finite result) it returns NON_FINITE_INPUT and
+ * writes the safe commands (the last valid commands; u_min before the first valid tick) to
+ * `output->commands`, zeroes the other output fields and leaves the estimator untouched. Motor
+ * commands are always finite and inside [u_min, u_max].
+ *
+ * Errors: NULL_POINTER (pipeline or output NULL: nothing written; input NULL: the safe commands
+ * are written as for a fault); NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_pipeline_step(struct rotormix_pipeline *pipeline,
+                                       const struct rotormix_pipeline_input *input,
+                                       struct rotormix_pipeline_output *output);
+
+/**
+ * Restarts the torque estimate from 4 rotor thrusts (N), e.g. after the motors were off.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_pipeline_reset(struct rotormix_pipeline *pipeline, const float *thrusts);
+
+/**
+ * The torque estimator's current thrust estimates (4 values, N).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_pipeline_estimated_thrusts(const struct rotormix_pipeline *pipeline,
+                                                    float *thrusts);
+
+/**
+ * Initializes `allocator` from initialized objects (copied) and a saturation scheme.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (airframe, rotors or mixer); INVALID_ARGUMENT (unknown
+ * saturation scheme); NON_FINITE_PARAMETER / INVALID_ASSURED_YAW_TORQUE (assured yaw torque NaN or
+ * < 0).
+ */
+rotormix_status rotormix_allocator_init(struct rotormix_allocator *allocator,
+                                        const struct rotormix_airframe *airframe,
+                                        const struct rotormix_rotor_set *rotors,
+                                        const struct rotormix_mixer *mixer,
+                                        const struct rotormix_saturation_config *saturation);
+
+/**
+ * Allocates the desired wrench (body torque N m, collective thrust N) in one call: thrust mixer
+ * (eq. 13), Algorithm 1 (section V), motor commands u_i = u(f_i / gamma_i). `allocation` gets the
+ * commands, the thrusts, the achieved and the unallocated wrench and the stages that acted.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (the desired wrench; nothing is written).
+ */
+rotormix_status rotormix_allocate(const struct rotormix_allocator *allocator,
                                   const struct rotormix_wrench *desired,
-                                  const struct rotormix_mix *mix,
-                                  struct rotormix_saturation_output *output);
-
-/**
- * K_lqr of eq. (11) from the continuous-time Riccati equation for the body-rate system (9) with
- * diagonal inertia J (3 values, kg m^2), motor time constant alpha (s, eq. 8) and weights (10).
- *
- * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_INERTIA; and the core's INVALID_WEIGHTS,
- * INVALID_TIME_CONSTANT, SINGULAR, RICCATI_NO_CONVERGENCE.
- */
-rotormix_status rotormix_lqr_gain_continuous(const float *inertia,
-                                             float alpha,
-                                             const struct rotormix_lqr_weights *weights,
-                                             struct rotormix_lqr_gain *gain);
-
-/**
- * As `rotormix_lqr_gain_continuous`, from the discrete-time Riccati equation of system (9)
- * sampled with zero-order hold at `sample_time` s.
- *
- * Errors: as `rotormix_lqr_gain_continuous`, and the core's INVALID_SAMPLE_TIME.
- */
-rotormix_status rotormix_lqr_gain_discrete(const float *inertia,
-                                           float alpha,
-                                           const struct rotormix_lqr_weights *weights,
-                                           float sample_time,
-                                           struct rotormix_lqr_gain *gain);
+                                  struct rotormix_allocation *allocation);
 
 /**
  * The LQR body-rate controller of eq. (12), with K_lqr synthesized from J (3 values, kg m^2), the
@@ -1029,46 +1030,179 @@ rotormix_status rotormix_torque_estimator_torque(const struct rotormix_torque_es
                                                  float *torque);
 
 /**
- * Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
- * (m g / 4 per rotor) and the safe commands at u_min. The objects inside `config` are copied.
+ * Builds and validates a rotor model from `params` into `model`. As for a model file, a thrust map
+ * that falls only below its vertex u* = -k1 / (2 k2) inside [u_min, u_max] (as real thrust-stand
+ * fits do near idle) is accepted on its increasing part: the command range starts just above u*
+ * (`rotormix_rotor_model_limits` reports it).
  *
- * Errors: NULL_POINTER; NOT_INITIALIZED (an object inside config); INVALID_ARGUMENT (unknown
- * saturation scheme); NON_FINITE_PARAMETER; INVALID_MASS; INVALID_INERTIA;
- * INVALID_TIME_CONSTANT; INVALID_SAMPLE_TIME; INVALID_ASSURED_YAW_TORQUE.
+ * Errors: NULL_POINTER; INVALID_ARGUMENT (unknown torque_model); NON_FINITE_PARAMETER;
+ * INVALID_COMMAND_RANGE (u_min >= u_max); THRUST_NOT_MONOTONIC (f(u) not strictly increasing at
+ * u_max, or falling at u_min with no vertex inside the range, eq. 3); INVALID_THRUST_RANGE
+ * (f(u_max) <= 0, or f_min >= f_max after rounding); INVALID_DRAG_TORQUE (tau or kappa not
+ * positive where the thrust is, eqs. 4-5).
  */
-rotormix_status rotormix_pipeline_init(struct rotormix_pipeline *pipeline,
-                                       const struct rotormix_pipeline_config *config);
+rotormix_status rotormix_rotor_model_init(struct rotormix_rotor_model *model,
+                                          const struct rotormix_rotor_params *params);
 
 /**
- * One control tick: rate controller (eq. 12) -> mixer (eq. 13) -> Algorithm 1 -> motor commands
- * u_i = u(f_i / gamma_i). Advances the torque estimator.
+ * Narrows the usable thrust of an initialized model to [f_min, f_max] N (e.g. the paper's Fig. 9:
+ * 0.8 N and 1.6 N). On error the model is left unchanged.
  *
- * Fault behaviour: on non-finite inputs (or a non-finite result) it returns NON_FINITE_INPUT and
- * writes the safe commands (the last valid commands; u_min before the first valid tick) to
- * `output->commands`, zeroes the other output fields and leaves the estimator untouched. Motor
- * commands are always finite and inside [u_min, u_max].
- *
- * Errors: NULL_POINTER (pipeline or output NULL: nothing written; input NULL: the safe commands
- * are written as for a fault); NOT_INITIALIZED; NON_FINITE_INPUT.
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_PARAMETER; INVALID_THRUST_RANGE (limits
+ * outside what the rotor produces, or f_min >= f_max).
  */
-rotormix_status rotormix_pipeline_step(struct rotormix_pipeline *pipeline,
-                                       const struct rotormix_pipeline_input *input,
-                                       struct rotormix_pipeline_output *output);
+rotormix_status rotormix_rotor_model_set_thrust_limits(struct rotormix_rotor_model *model,
+                                                       float f_min,
+                                                       float f_max);
 
 /**
- * Restarts the torque estimate from 4 rotor thrusts (N), e.g. after the motors were off.
- *
- * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
- */
-rotormix_status rotormix_pipeline_reset(struct rotormix_pipeline *pipeline, const float *thrusts);
-
-/**
- * The torque estimator's current thrust estimates (4 values, N).
+ * The command range and thrust limits of the model.
  *
  * Errors: NULL_POINTER; NOT_INITIALIZED.
  */
-rotormix_status rotormix_pipeline_estimated_thrusts(const struct rotormix_pipeline *pipeline,
-                                                    float *thrusts);
+rotormix_status rotormix_rotor_model_limits(const struct rotormix_rotor_model *model,
+                                            struct rotormix_rotor_limits *limits);
+
+/**
+ * The thrust and drag-torque polynomials of the model (eqs. 3-4; for the constant-kappa model,
+ * `torque` is kappa times the thrust polynomial).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_rotor_model_params(const struct rotormix_rotor_model *model,
+                                            struct rotormix_rotor_params *params);
+
+/**
+ * Thrust f(u) of eq. (3), N, for the command `u` (not clamped).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (u is NaN or infinite).
+ */
+rotormix_status rotormix_rotor_thrust(const struct rotormix_rotor_model *model,
+                                      float u,
+                                      float *thrust);
+
+/**
+ * Drag torque tau(u) of eq. (4), N m, for the command `u` (not clamped).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_drag_torque(const struct rotormix_rotor_model *model,
+                                           float u,
+                                           float *torque);
+
+/**
+ * The command u(f) producing thrust `f` N: eq. (3) inverted, clamped to [u_min, u_max].
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_command(const struct rotormix_rotor_model *model, float f, float *u);
+
+/**
+ * The drag-torque coefficient kappa(f) of eq. (5), m (held constant below max(f_min, 2 % f_max)).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_kappa(const struct rotormix_rotor_model *model,
+                                     float f,
+                                     float *kappa);
+
+/**
+ * kappa(f) as the mixer evaluates it, m: the model's fit (within its stated error of eq. 5, see
+ * `rotormix_rotor_model_kappa_fit`), held constant below max(f_min, 2 % f_max) and above f_max.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_fitted_kappa(const struct rotormix_rotor_model *model,
+                                            float f,
+                                            float *kappa);
+
+/**
+ * Which form of kappa(f) the mixer uses for this model, and its stated error against eq. (5).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_rotor_model_kappa_fit(const struct rotormix_rotor_model *model,
+                                               struct rotormix_kappa_fit *fit);
+
+/**
+ * Fits f(u) (eq. 3) and tau(u) (eq. 4) to `count` thrust-stand samples by least squares (the
+ * paper's Figs. 3-4). Build a model from the result with `rotormix_rotor_model_init`.
+ *
+ * Errors: NULL_POINTER; NOT_ENOUGH_SAMPLES (fewer than three distinct commands, or count = 0);
+ * NON_FINITE_PARAMETER (a sample is NaN or infinite).
+ */
+rotormix_status rotormix_fit_rotor(const struct rotormix_stand_sample *samples,
+                                   uint32_t count,
+                                   struct rotormix_rotor_fit *fit);
+
+/**
+ * Four rotors of `model` with fitness factors gamma_i (4 values, each in (0, 2]): f_i = gamma_i
+ * f(u_i), limits [gamma_i f_min, gamma_i f_max].
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (model); NON_FINITE_PARAMETER; INVALID_FITNESS.
+ */
+rotormix_status rotormix_rotor_set_init(struct rotormix_rotor_set *set,
+                                        const struct rotormix_rotor_model *model,
+                                        const float *fitness);
+
+/**
+ * Four identical rotors of `model` (gamma_i = 1).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (model).
+ */
+rotormix_status rotormix_rotor_set_init_uniform(struct rotormix_rotor_set *set,
+                                                const struct rotormix_rotor_model *model);
+
+/**
+ * The per-rotor thrust limits gamma_i f_min and gamma_i f_max (4 values each), N.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_rotor_set_limits(const struct rotormix_rotor_set *set,
+                                          float *lower,
+                                          float *upper);
+
+/**
+ * Motor commands u_i = u(f_i / gamma_i) (eq. 3 inverted, clamped) for 4 thrusts (N).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_set_commands(const struct rotormix_rotor_set *set,
+                                            const float *thrusts,
+                                            float *commands);
+
+/**
+ * True thrusts f_i = gamma_i f(u_i), N, for 4 motor commands.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_set_thrusts(const struct rotormix_rotor_set *set,
+                                           const float *commands,
+                                           float *thrusts);
+
+/**
+ * kappa_i(f_i) = kappa(f_i / gamma_i) (eq. 5), m, for 4 thrusts (N).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_rotor_set_kappa(const struct rotormix_rotor_set *set,
+                                         const float *thrusts,
+                                         float *kappa);
+
+/**
+ * Brings a mix inside the rotor limits with Algorithm 1 (or plain clipping); `desired` is the
+ * wrench the mix was solved for. The output's `stages` holds ROTORMIX_STAGE_* bits.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ARGUMENT (unknown scheme);
+ * NON_FINITE_PARAMETER / INVALID_ASSURED_YAW_TORQUE (assured yaw torque NaN or < 0);
+ * NON_FINITE_INPUT (desired wrench or mix).
+ */
+rotormix_status rotormix_saturate(const struct rotormix_saturation_config *config,
+                                  const struct rotormix_airframe *airframe,
+                                  const struct rotormix_rotor_set *rotors,
+                                  const struct rotormix_wrench *desired,
+                                  const struct rotormix_mix *mix,
+                                  struct rotormix_saturation_output *output);
 
 /**
  * The C name (`"ROTORMIX_STATUS_..."`) of a status code, as a static NUL-terminated string.

@@ -1,6 +1,7 @@
 //! `rotormix fit-rotor STAND.csv [--columns ...] [--u-range a,b] [--plot DIR] [--model-out motor.toml]`:
 //! f(u), τ(u) and κ(f) from thrust-stand data (the paper's Figs. 3–4).
 
+use crate::autopilot::{self, Autopilot, RotorSetup, Spin, ThrustCurve};
 use crate::stand::{self, ColumnChoice, StandFit, StandOptions, StandTable};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -23,6 +24,39 @@ pub struct FitRotorArgs {
     pub plot: Option<PathBuf>,
     /// Write the `[motor]` table (and `[effects.battery_sag]`) to this TOML file.
     pub model_out: Option<PathBuf>,
+    /// Write the autopilot parameter files ([`autopilot::files::file_name`]) into this folder.
+    pub params_out: Option<PathBuf>,
+    /// The vehicle's rotor directions in the autopilot's order (`ccw,ccw,cw,cw`), for PX4's
+    /// per-rotor `CA_ROTORn_KM` and `CA_ROTORn_CT`.
+    pub spin: Option<String>,
+}
+
+/// The rotors of `--spin` (healthy: fitness 1).
+pub fn spins(spec: &str) -> Result<Vec<RotorSetup>, String> {
+    spec.split(',')
+        .map(|s| {
+            let spin = Spin::parse(s).ok_or_else(|| format!("--spin: `{}` is neither ccw nor cw", s.trim()))?;
+            Ok(RotorSetup { spin, fitness: 1.0 })
+        })
+        .collect()
+}
+
+/// The autopilot settings of a stand fit, as text, and the parameter files written into `dir`.
+pub fn autopilot_settings(
+    fit: &StandFit,
+    source: &str,
+    spin: Option<&str>,
+    dir: Option<&Path>,
+    inputs: &[&Path],
+) -> Result<String, String> {
+    let spins = spin.map(spins).transpose()?;
+    let all = autopilot::settings(&ThrustCurve::from_stand(fit), spins.as_deref())
+        .ok_or("autopilot settings: fewer than three stand rows in the commands an autopilot's form spans")?;
+    let mut text = autopilot::report(&all);
+    if let Some(dir) = dir {
+        text += &autopilot::files::write_all(&all, source, dir, inputs)?;
+    }
+    Ok(text)
 }
 
 /// The stand options these arguments ask for.
@@ -138,15 +172,25 @@ pub fn report(table: &StandTable, fit: &StandFit) -> String {
     s
 }
 
+/// The files `--params-out DIR` writes, one per autopilot.
+fn autopilot_files(dir: &Path) -> Vec<PathBuf> {
+    [Autopilot::Px4, Autopilot::ArduPilot, Autopilot::Betaflight]
+        .map(|a| dir.join(autopilot::files::file_name(a)))
+        .into()
+}
+
 /// `rotormix fit-rotor`.
 pub fn run(args: &FitRotorArgs) -> Result<(), String> {
     let stem = args.stand.file_stem().map_or("stand".to_string(), |s| s.to_string_lossy().into_owned());
     let plots: Vec<PathBuf> = args.plot.iter().flat_map(|d| stand::plot_files(d, &stem)).collect();
-    let files: Vec<&Path> = args.model_out.iter().chain(&plots).map(PathBuf::as_path).collect();
-    let dirs: Vec<&Path> = args.plot.iter().map(PathBuf::as_path).collect();
+    let params: Vec<PathBuf> = args.params_out.iter().flat_map(|d| autopilot_files(d)).collect();
+    let files: Vec<&Path> = args.model_out.iter().chain(&plots).chain(&params).map(PathBuf::as_path).collect();
+    let dirs: Vec<&Path> = args.plot.iter().chain(&args.params_out).map(PathBuf::as_path).collect();
     crate::io::check_outputs(&[&args.stand], &files, &dirs).map_err(|e| e.to_string())?;
     let (table, fit) = fit_file(args)?;
     print!("{}", report(&table, &fit));
+    let source = args.stand.display().to_string();
+    print!("{}", autopilot_settings(&fit, &source, args.spin.as_deref(), args.params_out.as_deref(), &[&args.stand])?);
     if let Some(dir) = &args.plot {
         for p in stand::plot(&fit, &stem, dir, &stem)? {
             println!("wrote {}", p.display());
