@@ -266,12 +266,12 @@ fn motor_channels_must_match_the_rotor_count() {
     };
     let e = rotormix_tool::cli::convert::options(&args).unwrap_err();
     assert!(e.contains("3 channels for 4 rotors"), "{e}");
-    // Against the log's own rotor count, when it declares one.
-    let log = ulog::read(&ulog_fixture()).unwrap();
-    if let Some(n) = log.param("CA_ROTOR_COUNT").filter(|&n| n >= 1.0) {
-        let e = rotormix_tool::cli::convert::convert_file(&ConvertArgs { rotors: None, ..args }).unwrap_err();
-        assert!(e.contains(&format!("the log declares {n} rotors")), "{e}");
-    }
+    // Against the log's own rotor count (the SITL flight declares CA_ROTOR_COUNT = 4).
+    let events = ulog_fixture().with_file_name("sample_px4_events.ulg");
+    let n = ulog::read(&events).unwrap().param("CA_ROTOR_COUNT").expect("the SITL log declares its rotors");
+    let args = ConvertArgs { input: events, rotors: None, ..args };
+    let e = rotormix_tool::cli::convert::convert_file(&args).unwrap_err();
+    assert!(e.contains(&format!("gives 3 channels but the log declares {n} rotors")), "{e}");
 }
 
 /// A stand table: `u` in µs and thrust in N per row.
@@ -386,4 +386,26 @@ fn too_short_names_the_file_and_agrees_with_the_docs() {
     assert!(e.starts_with("short.csv: too short") && e.contains(&format!("at least {} s", csv::MIN_DURATION)), "{e}");
     let docs = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/formats.md")).unwrap();
     assert!(docs.contains(&format!("`MIN_DURATION` = {} s", csv::MIN_DURATION)));
+}
+
+#[test]
+fn an_unusable_optional_battery_topic_never_refuses_the_log() {
+    let events = ulog_fixture().with_file_name("sample_px4_events.ulg");
+    let log = ulog::read(&events).unwrap();
+    assert!(log.topic("battery_status", 0).is_some(), "the SITL log has a battery topic");
+    let opts = ulog::ConvertOptions::default();
+    // Without its voltage field, with a single message, or absent: converted, vbat left out, said.
+    let mut no_voltage = log.clone();
+    no_voltage.topics.get_mut("battery_status").unwrap()[0].fields.remove("voltage_v");
+    let mut one_message = log.clone();
+    for col in one_message.topics.get_mut("battery_status").unwrap()[0].fields.values_mut() {
+        col.truncate(1);
+    }
+    let mut absent = log.clone();
+    absent.topics.remove("battery_status");
+    for (what, data) in [("no voltage_v", no_voltage), ("one message", one_message), ("absent", absent)] {
+        let c = ulog::convert(&data, &opts).unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert!(c.recording.vbat.is_none(), "{what}");
+        assert!(c.notes.iter().any(|n| n.starts_with("vbat:")), "{what}: {:?}", c.notes);
+    }
 }
