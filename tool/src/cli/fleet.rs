@@ -2,7 +2,7 @@
 //! diagnosed in one batch ([`crate::fleet`]).
 
 use std::io::IsTerminal as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The arguments of `rotormix fleet` as plain data.
 #[derive(Clone, Debug)]
@@ -15,12 +15,19 @@ pub struct FleetArgs {
     pub jobs: Option<usize>,
 }
 
+/// The summary files written into the output folder (beside one folder per flight).
+pub const SUMMARY_FILES: [&str; 5] = ["flights.csv", "findings.csv", "errors.csv", "findings.parquet", "trends.csv"];
+
 /// `rotormix fleet`.
 pub fn run(args: &FleetArgs) -> Result<(), String> {
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if jobs == 0 {
         return Err("--jobs: give at least 1".into());
     }
+    let inputs: Vec<&Path> = args.inputs.iter().map(PathBuf::as_path).collect();
+    let files: Vec<PathBuf> = SUMMARY_FILES.iter().map(|f| args.out.join(f)).collect();
+    let file_refs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    crate::io::check_outputs(&inputs, &file_refs, &[&args.out]).map_err(|e| e.to_string())?;
     let progress = std::io::stderr().is_terminal() && std::env::var_os("CI").is_none();
     let s = crate::fleet::fleet(&args.inputs, &args.out, jobs, progress)?;
     let r = s.run;
