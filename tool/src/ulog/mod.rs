@@ -205,8 +205,15 @@ pub fn read_filtered(path: &Path, keep: &dyn Fn(&str) -> bool) -> Result<ULogDat
         }
         SimpleCallbackResult::KeepReading
     };
-    let completeness = read_file_with_simple_callback(path_str, &mut callback)
-        .map_err(|e| ULogError::new(format!("{name}: not a readable ULog file: {e}")))?;
+    // PX4's parser can panic on a malformed record (found by fuzzing: a slice index past a short
+    // message); that is a broken file, not a crash of the tool.
+    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        read_file_with_simple_callback(path_str, &mut callback)
+    }))
+    .map_err(|_| {
+        ULogError::new(format!("{name}: not a readable ULog file: the parser failed on a malformed record"))
+    })?;
+    let completeness = parsed.map_err(|e| ULogError::new(format!("{name}: not a readable ULog file: {e}")))?;
     data.incomplete = match completeness {
         Completeness::Complete => None,
         Completeness::Truncated => Some("the file ends part-way through a record (a truncated log)".into()),

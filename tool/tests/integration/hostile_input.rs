@@ -358,6 +358,10 @@ fn empty_and_truncated_ulogs_say_so() {
     std::fs::write(&other, b"PK\x03\x04 a zip file, not a log").unwrap();
     let e = ulog::read(&other).unwrap_err().to_string();
     assert!(e.contains("not a PX4 ULog file") && e.contains("magic"), "{e}");
+    // A malformed record on which PX4's parser panics (found by the ulog_convert fuzz target).
+    let crash = ulog_fixture().with_file_name("fuzz-crash-parser-slice.ulg");
+    let e = ulog::read(&crash).unwrap_err().to_string();
+    assert!(e.contains("fuzz-crash-parser-slice.ulg") && e.contains("malformed record"), "{e}");
     // Cut inside its data: read, said in words (not in Rust's Debug form).
     let cut = dir.join("cut.ulg");
     std::fs::write(&cut, &bytes[..bytes.len() / 2 + 3]).unwrap();
