@@ -204,21 +204,31 @@ pub fn fit_json(fit: &StandFit) -> String {
     .to_string()
 }
 
+/// The files `--params-out DIR` writes, one per autopilot.
+fn autopilot_files(dir: &Path) -> Vec<PathBuf> {
+    autopilot::files::ALL.map(|a| dir.join(autopilot::files::file_name(a))).into()
+}
+
 /// `rotormix fit-rotor`.
 pub fn run(args: &FitRotorArgs) -> Result<(), String> {
+    let stem = args.stand.file_stem().map_or("stand".to_string(), |s| s.to_string_lossy().into_owned());
+    let plots: Vec<PathBuf> = args.plot.iter().flat_map(|d| stand::plot_files(d, &stem)).collect();
+    let params: Vec<PathBuf> = args.params_out.iter().flat_map(|d| autopilot_files(d)).collect();
+    let files: Vec<&Path> = args.model_out.iter().chain(&plots).chain(&params).map(PathBuf::as_path).collect();
+    let dirs: Vec<&Path> = args.plot.iter().chain(&args.params_out).map(PathBuf::as_path).collect();
+    crate::io::check_outputs(&[&args.stand], &files, &dirs).map_err(|e| e.to_string())?;
     let (table, fit) = fit_file(args)?;
     print!("{}", report(&table, &fit));
     let source = args.stand.display().to_string();
     print!("{}", autopilot_settings(&fit, &source, args.spin.as_deref(), args.params_out.as_deref(), &[&args.stand])?);
-    let stem = args.stand.file_stem().map_or("stand".to_string(), |s| s.to_string_lossy().into_owned());
     if let Some(dir) = &args.plot {
         for p in stand::plot(&fit, &stem, dir, &stem)? {
             println!("wrote {}", p.display());
         }
     }
     if let Some(path) = &args.model_out {
-        std::fs::write(path, fit.motor_toml(&args.stand.display().to_string()))
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+        crate::io::write_atomic(path, fit.motor_toml(&args.stand.display().to_string()).as_bytes())
+            .map_err(|e| e.to_string())?;
         println!("wrote {}", path.display());
     }
     Ok(())

@@ -105,6 +105,19 @@ fn rotor_number(name: &str, prefix: char) -> Option<usize> {
 }
 
 fn parse_header(file: &str, line: usize, text: &str, rotors: usize) -> Result<Header, FormatError> {
+    if !text.contains(',') {
+        if let Some(sep) = [';', '\t', '|'].into_iter().find(|&c| text.contains(c)) {
+            let shown = if sep == '\t' { "tab".to_string() } else { format!("`{sep}`") };
+            let e = FormatError::file(
+                file,
+                format!(
+                    "the header is separated by {shown}, but a recording CSV is comma-separated (spec section 1): \
+                     re-export it with `,` as the separator (and `.` as the decimal mark)"
+                ),
+            );
+            return Err(e.at_line(line));
+        }
+    }
     let known = Slot::all(rotors);
     let mut header = Header { names: Vec::new(), slots: Vec::new() };
     for (col, raw) in text.split(',').enumerate() {
@@ -249,6 +262,11 @@ pub fn parse(text: &str, name: &str, rotors: usize, command_range: (f64, f64)) -
     let mut rec = assemble(&header, cols.data, rotors);
     check_quaternions(&header, name, &cols.lines, &mut rec)?;
     check_sufficient(name, &rec)?;
+    super::glitch::screen(&mut rec).map_err(|r| {
+        let (row, column) = r.place();
+        let col = header.names.iter().position(|n| n == column).unwrap_or_default();
+        header.column_error(name, cols.lines[row], col, r.to_string())
+    })?;
     Ok(rec)
 }
 
@@ -274,7 +292,7 @@ fn assemble(header: &Header, mut data: Vec<Vec<f64>>, rotors: usize) -> Recordin
     let w = group((0..rotors).map(Slot::W).collect());
     let ignored_columns =
         header.names.iter().zip(&header.slots).filter(|(_, s)| s.is_none()).map(|(n, _)| n.clone()).collect();
-    Recording { t, u, gyro, acc, q, pos, vel, vbat, w, ignored_columns }
+    Recording { t, u, gyro, acc, q, pos, vel, vbat, w, ignored_columns, glitches: Vec::new() }
 }
 
 fn check_quaternions(header: &Header, name: &str, lines: &[usize], rec: &mut Recording) -> Result<(), FormatError> {
