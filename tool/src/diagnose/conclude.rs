@@ -13,7 +13,6 @@ use super::*;
 use crate::physics::effects::{EffectKind, ParamValue};
 use crate::physics::plant::Plant;
 use nalgebra::DMatrix;
-use std::cell::Cell;
 
 /// [`diagnose`] on an already prepared recording, without the re-simulation (which needs the
 /// recording itself).
@@ -37,13 +36,7 @@ pub fn diagnose_samples(
     let regs = regressors(s, &before.collective, rotor_radius(model, &nominal_plant));
     let located = locate(s, &before.residual, noise_model(&before), &regs, opts, 0.0);
     progress.update(Stage::Locate, 1.0);
-    let eng = Engine {
-        samples: s,
-        nominal: model,
-        measured: meas,
-        design: design(s, &before, opts),
-        predictions: Cell::new(0),
-    };
+    let eng = Engine::new(s, model, meas, design(s, &before, opts));
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
     let (mut hyps, mut notes) = catalogue(&ctx);
@@ -243,8 +236,9 @@ fn param_range(st: &LinState, i: usize) -> (usize, usize) {
 fn uncertainty(eng: &Engine<'_>, st: &LinState, i: usize, cv: &select::Cv) -> BTreeMap<&'static str, ParamValue> {
     let (a, b) = param_range(st, i);
     let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
-    let stats = FoldStats::new(&eng.design, &refs, &st.r);
-    let cov_ls = stats.covariance(&eng.design, &vec![0.0; refs.len()]);
+    let all = eng.with_floor(&refs);
+    let stats = FoldStats::new(&eng.design, &all, &st.r);
+    let cov_ls = stats.covariance(&eng.design, &vec![0.0; all.len()]);
     let p = b - a;
     let k = cv.delta.len() as f64;
     let mean: Vec<f64> = (a..b).map(|j| cv.delta.iter().map(|d| d[j]).sum::<f64>() / k).collect();

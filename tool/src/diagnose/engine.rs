@@ -4,7 +4,7 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::predict_with;
+use super::predict::{predict_with, Hold};
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
@@ -22,6 +22,12 @@ pub struct Engine<'a> {
     pub design: Design,
     /// Number of full predictions run (for timing and progress).
     pub predictions: Cell<usize>,
+    /// The recording's command-hold column at the fit rows (flattened like a residual): how the
+    /// nominal prediction changes when the commands between rows ramp to the next row's command
+    /// instead of being held ([`Hold`]). The plant saw something between the two whenever its
+    /// controller ran faster than the recording; every fit carries this column with a coefficient
+    /// in [0, 1] (the recording's own error, never a finding). Empty: none.
+    pub hold: Vec<f64>,
 }
 
 /// One selected hypothesis with its parameters.
@@ -45,7 +51,19 @@ pub fn effects_of(sel: &[Selected]) -> Vec<Effect> {
     sel.iter().map(Selected::effect).collect()
 }
 
-impl Engine<'_> {
+impl<'a> Engine<'a> {
+    /// The engine for a recording, with the error floor the recording itself has: the command-hold
+    /// column ([`Engine::hold`]), from the nominal model's predictions with held and with ramped
+    /// commands.
+    pub fn new(samples: &'a Samples, nominal: &'a VehicleModel, measured: [Vec<f64>; CH], design: Design) -> Self {
+        let mut eng = Engine { samples, nominal, measured, design, predictions: Cell::new(0), hold: Vec::new() };
+        if let (Some(zero), Some(ramp)) = (eng.predict_fit_with(&[], Hold::Zero), eng.predict_fit_with(&[], Hold::Ramp))
+        {
+            eng.hold = ramp.iter().zip(&zero).map(|(a, b)| a - b).collect();
+        }
+        eng
+    }
+
     /// The nominal model plus `effects`.
     pub fn model_with(&self, effects: &[Effect]) -> VehicleModel {
         let mut m = self.nominal.clone();
@@ -56,9 +74,14 @@ impl Engine<'_> {
     /// Predicted channels at the fit rows (flattened `[fit_row * 6 + c]`), or `None` when the
     /// effects make an invalid model.
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
+        self.predict_fit_with(effects, Hold::Zero)
+    }
+
+    /// [`Engine::predict_fit`] with the commands between rows evolving as `hold` says.
+    pub fn predict_fit_with(&self, effects: &[Effect], hold: Hold) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
         self.predictions.set(self.predictions.get() + 1);
-        let p = predict_with(&plant, self.samples, false);
+        let p = predict_with(&plant, self.samples, false, hold);
         let d = &self.samples.derivative;
         let mut out = Vec::with_capacity(self.design.len() * CH);
         for &k in &self.design.rows {
@@ -89,9 +112,36 @@ impl Engine<'_> {
         out
     }
 
-    /// Whitened sum of squares of a fit-row residual.
+    /// Whitened sum of squares of a fit-row residual, after the best command-hold coefficient in
+    /// [0, 1] ([`Engine::hold`]).
     pub fn wsse(&self, r: &[f64]) -> f64 {
-        r.iter().enumerate().map(|(i, v)| (v * self.design.weight[i % CH]).powi(2)).filter(|v| v.is_finite()).sum()
+        let (mut rr, mut hr, mut hh) = (0.0, 0.0, 0.0);
+        for (i, v) in r.iter().enumerate().filter(|(_, v)| v.is_finite()) {
+            let w2 = self.design.weight[i % CH].powi(2);
+            let h = self.hold.get(i).copied().unwrap_or(0.0);
+            rr += w2 * v * v;
+            hr += w2 * h * v;
+            hh += w2 * h * h;
+        }
+        let beta = if hh > 0.0 { (hr / hh).clamp(0.0, 1.0) } else { 0.0 };
+        (rr - 2.0 * beta * hr + beta * beta * hh).max(0.0)
+    }
+
+    /// `cols` followed by the recording's own columns (the command hold), for every fit.
+    pub fn with_floor<'b>(&'b self, cols: &[&'b [f64]]) -> Vec<&'b [f64]> {
+        let mut out = cols.to_vec();
+        if !self.hold.is_empty() {
+            out.push(&self.hold);
+        }
+        out
+    }
+
+    /// `bounds` followed by the bounds of the recording's own columns ([0, 1]: held to ramped).
+    pub fn floor_bounds(&self, bounds: Bounds) -> Bounds {
+        if self.hold.is_empty() {
+            return bounds;
+        }
+        bounds.join(&Bounds { lo: vec![0.0], hi: vec![1.0] })
     }
 
     /// Jacobian columns (∂ prediction / ∂ θ_j at the fit rows) of the hypotheses in `sel`
@@ -155,9 +205,9 @@ impl Engine<'_> {
                 fresh = true;
             }
             let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
-            let stats = FoldStats::new(&self.design, &refs, &r);
+            let stats = FoldStats::new(&self.design, &self.with_floor(&refs), &r);
             let (g, b) = stats.summed(&|_| true, &[1.0; CH]);
-            let bounds = delta_bounds(&sel);
+            let bounds = self.floor_bounds(delta_bounds(&sel));
             let mut improved = false;
             for _ in 0..5 {
                 let mut damped = g.clone();

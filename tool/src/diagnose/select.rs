@@ -92,10 +92,13 @@ pub struct Selection {
 }
 
 impl Engine<'_> {
+    /// Held-out SSE of `cols` (and the recording's own columns, fitted alongside in every fold)
+    /// on `target`.
     fn cv(&self, cols: &[&[f64]], target: &[f64], bounds: &Bounds) -> Cv {
-        let stats = FoldStats::new(&self.design, cols, target);
-        let (sse, sols) = stats.cross_validate(bounds);
-        let full = stats.fit(&|_| true, bounds).delta;
+        let stats = FoldStats::new(&self.design, &self.with_floor(cols), target);
+        let bounds = self.floor_bounds(bounds.clone());
+        let (sse, sols) = stats.cross_validate(&bounds);
+        let full = stats.fit(&|_| true, &bounds).delta;
         Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect(), full }
     }
 
@@ -318,9 +321,14 @@ fn refine_onset(eng: &Engine<'_>, mut sel: Vec<Selected>) -> Vec<Selected> {
     let Some(last) = sel.last() else { return sel };
     let Effect::RotorFault { rotor, onset, .. } = last.effect() else { return sel };
     let t = &eng.samples.t;
-    let k = t.partition_point(|&x| x < onset);
-    let stride = eng.design.rows.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(1);
-    let (a, b) = (k.saturating_sub(stride + 1).max(1), (k + stride + 1).min(t.len() - 1));
+    // The scan's resolution is the spacing of the fit rows around the onset: the candidates lie
+    // between the fit rows before and after it (never across a stretch of untrusted rows, which
+    // would make the number of candidates grow with the length of that stretch).
+    let rows = &eng.design.rows;
+    let i = rows.partition_point(|&r| t[r] < onset);
+    let before = rows[i.saturating_sub(1).min(rows.len() - 1)];
+    let after = rows[(i + 1).min(rows.len() - 1)];
+    let (a, b) = (before.max(1), (after + 1).min(t.len() - 1).max(before.max(1)));
     let mut candidates = Vec::new();
     for j in a..=b {
         candidates.push(t[j - 1] + 1e-9);
