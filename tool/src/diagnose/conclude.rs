@@ -64,7 +64,11 @@ pub fn diagnose_samples(
         .ok_or_else(|| DiagnoseError::InvalidRecording("the nominal model cannot be evaluated on it".into()))?;
     let mut out = conclude(&eng, &ctx, &before, &sel, located, opts)?;
     out.notes.extend(notes);
-    out.notes.push(format!("{} model evaluations over {} fit rows", eng.predictions.get(), eng.design.len()));
+    out.notes.push(format!(
+        "{} model evaluations over {} fit rows",
+        eng.predictions.load(std::sync::atomic::Ordering::Relaxed),
+        eng.design.len()
+    ));
     progress.update(Stage::Conclude, 1.0);
     Ok(out)
 }

@@ -8,7 +8,7 @@ use super::predict::{predict_with, Hold};
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
-use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Everything a fit needs: the prepared recording, the measured channels, the fit design.
 pub struct Engine<'a> {
@@ -21,7 +21,7 @@ pub struct Engine<'a> {
     /// Fit rows, folds, weights.
     pub design: Design,
     /// Number of full predictions run (for timing and progress).
-    pub predictions: Cell<usize>,
+    pub predictions: AtomicUsize,
     /// The recording's command-hold column at the fit rows (flattened like a residual): how the
     /// nominal prediction changes when the commands between rows ramp to the next row's command
     /// instead of being held ([`Hold`]). The plant saw something between the two whenever its
@@ -56,7 +56,7 @@ impl<'a> Engine<'a> {
     /// column ([`Engine::hold`]), from the nominal model's predictions with held and with ramped
     /// commands.
     pub fn new(samples: &'a Samples, nominal: &'a VehicleModel, measured: [Vec<f64>; CH], design: Design) -> Self {
-        let mut eng = Engine { samples, nominal, measured, design, predictions: Cell::new(0), hold: Vec::new() };
+        let mut eng = Engine { samples, nominal, measured, design, predictions: AtomicUsize::new(0), hold: Vec::new() };
         if let (Some(zero), Some(ramp)) = (eng.predict_fit_with(&[], Hold::Zero), eng.predict_fit_with(&[], Hold::Ramp))
         {
             eng.hold = ramp.iter().zip(&zero).map(|(a, b)| a - b).collect();
@@ -80,7 +80,7 @@ impl<'a> Engine<'a> {
     /// [`Engine::predict_fit`] with the commands between rows evolving as `hold` says.
     pub fn predict_fit_with(&self, effects: &[Effect], hold: Hold) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
-        self.predictions.set(self.predictions.get() + 1);
+        self.predictions.fetch_add(1, Ordering::Relaxed);
         let p = predict_with(&plant, self.samples, false, hold);
         let d = &self.samples.derivative;
         let mut out = Vec::with_capacity(self.design.len() * CH);

@@ -190,13 +190,8 @@ pub fn explain(
     let meas = eng.measured_fit();
     let r0: Vec<f64> = meas.iter().zip(&base_pred).map(|(m, p)| m - p).collect();
     let r0_sse = eng.wsse(&r0);
-    let mut cands = Vec::new();
-    for (i, h) in hyps.iter().enumerate() {
-        if let Some(c) = eng.screen(h, &base_pred, r0_sse) {
-            cands.push(c);
-        }
-        progress(0.6 * (i + 1) as f64 / hyps.len() as f64);
-    }
+    let cands = screen_all(eng, hyps, &base_pred, r0_sse);
+    progress(0.6);
     let mut state = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
     let mut screening = Vec::new();
     let mut confounded = Vec::new();
@@ -242,6 +237,32 @@ pub fn explain(
         progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
     }
     Some(Selection { state, screening, confounded })
+}
+
+/// Screens every hypothesis against the nominal model, on up to two threads (the screens are
+/// independent: each runs its own predictions); candidates in the order of `hyps`.
+fn screen_all(eng: &Engine<'_>, hyps: &[Hypothesis], base_pred: &[f64], r0_sse: f64) -> Vec<Candidate> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 2);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let work = || {
+        let mut out = Vec::new();
+        loop {
+            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let Some(h) = hyps.get(i) else { break };
+            out.extend(eng.screen(h, base_pred, r0_sse).map(|c| (i, c)));
+        }
+        out
+    };
+    let mut all: Vec<(usize, Candidate)> = std::thread::scope(|scope| {
+        let others: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
+        let mut all = work();
+        for o in others {
+            all.extend(o.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        }
+        all
+    });
+    all.sort_by_key(|(i, _)| *i);
+    all.into_iter().map(|(_, c)| c).collect()
 }
 
 /// Plausibility of a candidate at its surrogate (linearised, all-fold) solution, checked before

@@ -204,6 +204,8 @@ pub struct Tally {
     pub passed: usize,
     /// Total diagnosis time, s.
     pub seconds: f64,
+    /// The longest diagnosis of these cases, s.
+    pub max_seconds: f64,
 }
 
 /// The scoreboard as a Markdown table, per effect and overall.
@@ -223,34 +225,47 @@ pub fn scoreboard(scores: &[CaseScore]) -> String {
             t.false_alarms += s.false_alarms.len();
             t.passed += s.pass as usize;
             t.seconds += s.seconds;
+            t.max_seconds = t.max_seconds.max(s.seconds);
         }
         total.cases += 1;
         total.passed += s.pass as usize;
         total.false_alarms += s.false_alarms.len();
         total.seconds += s.seconds;
+        total.max_seconds = total.max_seconds.max(s.seconds);
     }
     let mut out = String::from(
-        "| concealed | cases | named | params in tolerance | false alarms | passed | s per case |\n|---|---:|---:|---:|---:|---:|---:|\n",
+        "| concealed | cases | named | params in tolerance | false alarms | passed | s per case | longest s |\n|---|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for (k, t) in &rows {
         out += &format!(
-            "| {k} | {} | {} | {} | {} | {} | {:.1} |\n",
+            "| {k} | {} | {} | {} | {} | {} | {:.1} | {:.1} |\n",
             t.cases,
             t.detected,
             t.params_ok,
             t.false_alarms,
             t.passed,
-            t.seconds / t.cases.max(1) as f64
+            t.seconds / t.cases.max(1) as f64,
+            t.max_seconds
         );
     }
     out += &format!(
-        "| **all** | {} | | | {} | **{} / {}** | {:.1} |\n",
+        "| **all** | {} | | | {} | **{} / {}** | {:.1} | {:.1} |\n",
         total.cases,
         total.false_alarms,
         total.passed,
         total.cases,
-        total.seconds / total.cases.max(1) as f64
+        total.seconds / total.cases.max(1) as f64,
+        total.max_seconds
     );
+    let mut times: Vec<f64> = scores.iter().map(|s| s.seconds).collect();
+    times.sort_by(f64::total_cmp);
+    if let Some(&median) = times.get(times.len() / 2) {
+        out += &format!(
+            "\nDiagnosis time per case: median {median:.2} s, longest {:.2} s ({:.1} × the median).\n",
+            total.max_seconds,
+            total.max_seconds / median.max(1e-9)
+        );
+    }
     out
 }
 
