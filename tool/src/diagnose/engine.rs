@@ -173,17 +173,16 @@ impl<'a> Engine<'a> {
     /// Jacobian columns of hypothesis `h` of the selection.
     fn jacobian_of(&self, sel: &[Selected], h: usize, base: &[f64]) -> Vec<Vec<f64>> {
         let s = &sel[h];
-        (0..s.theta.len())
-            .map(|j| {
-                let mut trial: Vec<Selected> = sel.to_vec();
-                let step = signed_step(&s.hyp, &s.theta, j);
-                trial[h].theta[j] += step;
-                match self.predict_fit(&effects_of(&trial)) {
-                    Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
-                    None => vec![0.0; base.len()],
-                }
-            })
-            .collect()
+        let params: Vec<usize> = (0..s.theta.len()).collect();
+        par_map(&params, |&j| {
+            let mut trial: Vec<Selected> = sel.to_vec();
+            let step = signed_step(&s.hyp, &s.theta, j);
+            trial[h].theta[j] += step;
+            match self.predict_fit(&effects_of(&trial)) {
+                Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
+                None => vec![0.0; base.len()],
+            }
+        })
     }
 
     /// Bounded Levenberg–Marquardt on the concatenated parameters of `sel` (at most `iters`
@@ -242,6 +241,33 @@ impl<'a> Engine<'a> {
         }
         Some(Refined { sel, r, cols })
     }
+}
+
+/// `f` over `items` on up to two threads (this machine's cores; the items are independent
+/// predictions), results in the order of `items`.
+pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(2);
+    if threads < 2 || items.len() < 2 {
+        return items.iter().map(f).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let mut out = Vec::new();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(x) = items.get(i) else { break };
+            out.push((i, f(x)));
+        }
+        out
+    };
+    let mut all = std::thread::scope(|scope| {
+        let other = scope.spawn(work);
+        let mut all = work();
+        all.extend(other.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        all
+    });
+    all.sort_by_key(|(i, _)| *i);
+    all.into_iter().map(|(_, r)| r).collect()
 }
 
 /// The result of a refinement.

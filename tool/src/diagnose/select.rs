@@ -3,7 +3,7 @@
 //! keep an addition only if it is significant on held-out data, physically plausible and not
 //! pinned at a bound. Near-equal alternatives are recorded as confounded.
 
-use super::engine::{apply_step, delta_bounds, effects_of, Engine, Selected};
+use super::engine::{apply_step, delta_bounds, effects_of, par_map, Engine, Selected};
 use super::hypotheses::{aero, rotors, Context, Hypothesis};
 use super::lsq::{Bounds, FoldStats, CH};
 use super::Options;
@@ -239,30 +239,10 @@ pub fn explain(
     Some(Selection { state, screening, confounded })
 }
 
-/// Screens every hypothesis against the nominal model, on up to two threads (the screens are
-/// independent: each runs its own predictions); candidates in the order of `hyps`.
+/// Screens every hypothesis against the nominal model (in parallel: the screens are
+/// independent, each runs its own predictions); candidates in the order of `hyps`.
 fn screen_all(eng: &Engine<'_>, hyps: &[Hypothesis], base_pred: &[f64], r0_sse: f64) -> Vec<Candidate> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 2);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let work = || {
-        let mut out = Vec::new();
-        loop {
-            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            let Some(h) = hyps.get(i) else { break };
-            out.extend(eng.screen(h, base_pred, r0_sse).map(|c| (i, c)));
-        }
-        out
-    };
-    let mut all: Vec<(usize, Candidate)> = std::thread::scope(|scope| {
-        let others: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
-        let mut all = work();
-        for o in others {
-            all.extend(o.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
-        }
-        all
-    });
-    all.sort_by_key(|(i, _)| *i);
-    all.into_iter().map(|(_, c)| c).collect()
+    par_map(hyps, |h| eng.screen(h, base_pred, r0_sse)).into_iter().flatten().collect()
 }
 
 /// Plausibility of a candidate at its surrogate (linearised, all-fold) solution, checked before
