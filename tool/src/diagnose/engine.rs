@@ -54,12 +54,25 @@ pub fn effects_of(sel: &[Selected]) -> Vec<Effect> {
 impl<'a> Engine<'a> {
     /// The engine for a recording, with the error floor the recording itself has: the command-hold
     /// column ([`Engine::hold`]), from the nominal model's predictions with held and with ramped
-    /// commands.
-    pub fn new(samples: &'a Samples, nominal: &'a VehicleModel, measured: [Vec<f64>; CH], design: Design) -> Self {
+    /// commands, and per fit row and channel the variance of where the truth lies within that
+    /// band (`design.row_weight`, [`slow_hold_variance`]): the coefficient fitted on the column
+    /// places the band on average, while a step of the commands between two rows (a doublet, a
+    /// saturation) happened at a time the recording does not hold, uniformly anywhere in the
+    /// interval. `window_s` is the noise floor's window.
+    pub fn new(
+        samples: &'a Samples,
+        nominal: &'a VehicleModel,
+        measured: [Vec<f64>; CH],
+        design: Design,
+        window_s: f64,
+    ) -> Self {
         let mut eng = Engine { samples, nominal, measured, design, predictions: AtomicUsize::new(0), hold: Vec::new() };
         if let (Some(zero), Some(ramp)) = (eng.predict_fit_with(&[], Hold::Zero), eng.predict_fit_with(&[], Hold::Ramp))
         {
             eng.hold = ramp.iter().zip(&zero).map(|(a, b)| a - b).collect();
+            let v = slow_hold_variance(&eng, window_s);
+            let d = &mut eng.design;
+            d.row_weight = v.iter().enumerate().map(|(i, v)| 1.0 / (d.weight[i % CH].powi(-2) + v).sqrt()).collect();
         }
         eng
     }
@@ -117,7 +130,7 @@ impl<'a> Engine<'a> {
     pub fn wsse(&self, r: &[f64]) -> f64 {
         let (mut rr, mut hr, mut hh) = (0.0, 0.0, 0.0);
         for (i, v) in r.iter().enumerate().filter(|(_, v)| v.is_finite()) {
-            let w2 = self.design.weight[i % CH].powi(2);
+            let w2 = self.design.w(i).powi(2);
             let h = self.hold.get(i).copied().unwrap_or(0.0);
             rr += w2 * v * v;
             hr += w2 * h * v;
@@ -241,6 +254,24 @@ impl<'a> Engine<'a> {
         }
         Some(Refined { sel, r, cols })
     }
+}
+
+/// The variance, per fit row and channel, of the part of the command-hold error slower than
+/// the noise floor's window `window_s` (the faster part is in the noise floor already, which is
+/// measured on the residual minus its `window_s` moving average): (h averaged over `window_s`)²/12.
+fn slow_hold_variance(eng: &Engine<'_>, window_s: f64) -> Vec<f64> {
+    let d = &eng.design;
+    let times: Vec<f64> = d.rows.iter().map(|&k| eng.samples.t[k]).collect();
+    let segs = super::signal::segments(&times, 3.0);
+    let mut out = vec![0.0; eng.hold.len()];
+    for c in 0..CH {
+        let h: Vec<f64> = (0..d.len()).map(|row| eng.hold[row * CH + c]).collect();
+        let avg = super::signal::moving_average(&times, &h, &segs, window_s);
+        for (row, v) in avg.iter().enumerate() {
+            out[row * CH + c] = if v.is_finite() { v * v / 12.0 } else { 0.0 };
+        }
+    }
+    out
 }
 
 /// `f` over `items` on up to two threads (this machine's cores; the items are independent

@@ -19,8 +19,13 @@ pub struct Design {
     pub fold: Vec<usize>,
     /// Number of folds.
     pub folds: usize,
-    /// 1/σ_c per channel.
+    /// 1/σ_c per channel (the noise floor).
     pub weight: [f64; CH],
+    /// Per fit row and channel (flattened `[row * 6 + c]`), 1/√(σ_c² + v): the noise floor and
+    /// the variance v of the prediction error the recording itself makes on that row (see
+    /// [`super::engine::Engine::new`]); empty: the noise floor alone. Every sum of squares of a
+    /// fit is weighted by its square.
+    pub row_weight: Vec<f64>,
     /// Correlation time of each channel's noise, in fit rows (≥ 1).
     pub tau: [f64; CH],
 }
@@ -34,6 +39,11 @@ impl Design {
     /// `true` without fit rows.
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
+    }
+
+    /// The weight of flattened entry `idx` (`row * 6 + c`).
+    pub fn w(&self, idx: usize) -> f64 {
+        self.row_weight.get(idx).copied().unwrap_or(self.weight[idx % CH])
     }
 
     /// Effective number of independent whitened observations, Σ_c n / τ_c.
@@ -101,7 +111,7 @@ impl FoldStats {
         for (row, &f) in d.fold.iter().enumerate() {
             for c in 0..CH {
                 let idx = row * CH + c;
-                let w2 = d.weight[c] * d.weight[c];
+                let w2 = d.w(idx) * d.w(idx);
                 let y = r[idx];
                 if !y.is_finite() {
                     continue;
