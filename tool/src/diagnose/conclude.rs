@@ -240,9 +240,8 @@ fn param_range(st: &LinState, i: usize) -> (usize, usize) {
 fn uncertainty(eng: &Engine<'_>, st: &LinState, i: usize, cv: &select::Cv) -> BTreeMap<&'static str, ParamValue> {
     let (a, b) = param_range(st, i);
     let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
-    let all = eng.with_floor(&refs);
-    let stats = FoldStats::new(&eng.design, &all, &st.r);
-    let cov_ls = stats.covariance(&eng.design, &vec![0.0; all.len()]);
+    let stats = FoldStats::new(&eng.design, &refs, &st.r);
+    let cov_ls = stats.covariance(&eng.design, &vec![0.0; refs.len()]);
     let p = b - a;
     let k = cv.delta.len() as f64;
     let mean: Vec<f64> = (a..b).map(|j| cv.delta.iter().map(|d| d[j]).sum::<f64>() / k).collect();

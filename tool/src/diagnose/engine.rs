@@ -22,11 +22,10 @@ pub struct Engine<'a> {
     pub design: Design,
     /// Number of full predictions run (for timing and progress).
     pub predictions: AtomicUsize,
-    /// The recording's command-hold column at the fit rows (flattened like a residual): how the
+    /// The recording's command-hold band at the fit rows (flattened like a residual): how the
     /// nominal prediction changes when the commands between rows ramp to the next row's command
     /// instead of being held ([`Hold`]). The plant saw something between the two whenever its
-    /// controller ran faster than the recording; every fit carries this column with a coefficient
-    /// in [0, 1] (the recording's own error, never a finding). Empty: none.
+    /// controller ran faster than the recording. Empty: none.
     pub hold: Vec<f64>,
 }
 
@@ -53,12 +52,11 @@ pub fn effects_of(sel: &[Selected]) -> Vec<Effect> {
 
 impl<'a> Engine<'a> {
     /// The engine for a recording, with the error floor the recording itself has: the command-hold
-    /// column ([`Engine::hold`]), from the nominal model's predictions with held and with ramped
+    /// band ([`Engine::hold`]), from the nominal model's predictions with held and with ramped
     /// commands, and per fit row and channel the variance of where the truth lies within that
-    /// band (`design.row_weight`, [`slow_hold_variance`]): the coefficient fitted on the column
-    /// places the band on average, while a step of the commands between two rows (a doublet, a
-    /// saturation) happened at a time the recording does not hold, uniformly anywhere in the
-    /// interval. `window_s` is the noise floor's window.
+    /// band (`design.row_weight`, [`slow_hold_variance`]): a step of the commands between two
+    /// rows (a doublet, a saturation) happened at a time the recording does not hold, uniformly
+    /// anywhere in the interval. `window_s` is the noise floor's window.
     pub fn new(
         samples: &'a Samples,
         nominal: &'a VehicleModel,
@@ -125,36 +123,9 @@ impl<'a> Engine<'a> {
         out
     }
 
-    /// Whitened sum of squares of a fit-row residual, after the best command-hold coefficient in
-    /// [0, 1] ([`Engine::hold`]).
+    /// Whitened sum of squares of a fit-row residual (weighted per row, [`Design::w`]).
     pub fn wsse(&self, r: &[f64]) -> f64 {
-        let (mut rr, mut hr, mut hh) = (0.0, 0.0, 0.0);
-        for (i, v) in r.iter().enumerate().filter(|(_, v)| v.is_finite()) {
-            let w2 = self.design.w(i).powi(2);
-            let h = self.hold.get(i).copied().unwrap_or(0.0);
-            rr += w2 * v * v;
-            hr += w2 * h * v;
-            hh += w2 * h * h;
-        }
-        let beta = if hh > 0.0 { (hr / hh).clamp(0.0, 1.0) } else { 0.0 };
-        (rr - 2.0 * beta * hr + beta * beta * hh).max(0.0)
-    }
-
-    /// `cols` followed by the recording's own columns (the command hold), for every fit.
-    pub fn with_floor<'b>(&'b self, cols: &[&'b [f64]]) -> Vec<&'b [f64]> {
-        let mut out = cols.to_vec();
-        if !self.hold.is_empty() {
-            out.push(&self.hold);
-        }
-        out
-    }
-
-    /// `bounds` followed by the bounds of the recording's own columns ([0, 1]: held to ramped).
-    pub fn floor_bounds(&self, bounds: Bounds) -> Bounds {
-        if self.hold.is_empty() {
-            return bounds;
-        }
-        bounds.join(&Bounds { lo: vec![0.0], hi: vec![1.0] })
+        r.iter().enumerate().map(|(i, v)| (v * self.design.w(i)).powi(2)).filter(|v| v.is_finite()).sum()
     }
 
     /// Jacobian columns (∂ prediction / ∂ θ_j at the fit rows) of the hypotheses in `sel`
@@ -217,9 +188,9 @@ impl<'a> Engine<'a> {
                 fresh = true;
             }
             let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
-            let stats = FoldStats::new(&self.design, &self.with_floor(&refs), &r);
+            let stats = FoldStats::new(&self.design, &refs, &r);
             let (g, b) = stats.summed(&|_| true, &[1.0; CH]);
-            let bounds = self.floor_bounds(delta_bounds(&sel));
+            let bounds = delta_bounds(&sel);
             let mut improved = false;
             for _ in 0..5 {
                 let mut damped = g.clone();

@@ -92,13 +92,10 @@ pub struct Selection {
 }
 
 impl Engine<'_> {
-    /// Held-out SSE of `cols` (and the recording's own columns, fitted alongside in every fold)
-    /// on `target`.
     fn cv(&self, cols: &[&[f64]], target: &[f64], bounds: &Bounds) -> Cv {
-        let stats = FoldStats::new(&self.design, &self.with_floor(cols), target);
-        let bounds = self.floor_bounds(bounds.clone());
-        let (sse, sols) = stats.cross_validate(&bounds);
-        let full = stats.fit(&|_| true, &bounds).delta;
+        let stats = FoldStats::new(&self.design, cols, target);
+        let (sse, sols) = stats.cross_validate(bounds);
+        let full = stats.fit(&|_| true, bounds).delta;
         Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect(), full }
     }
 

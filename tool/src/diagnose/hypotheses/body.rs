@@ -24,7 +24,10 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
         .build(|t| Effect::Inertia { inertia: [t[0], t[1], t[2]] })
         .check(move |t| {
             let dev = (0..3).map(|i| (t[i] / j[i] - 1.0).abs()).fold(0.0, f64::max);
-            within("largest relative inertia change", dev, 0.03, 1.0)?;
+            // Below 6 % an inertia change is within what the command sampling of the recording
+            // (intermediate commands the plant saw but the log lacks, which shift and smear the
+            // torque timing) explains; a change worth reporting is larger.
+            within("largest relative inertia change", dev, 0.06, 1.0)?;
             (0..3).try_for_each(|i| within("inertia ratio", t[i] / j[i], 0.35, 2.0))
         })
         .relinearised(),
