@@ -36,7 +36,13 @@ pub fn diagnose_samples(
     let regs = regressors(s, &before.collective, rotor_radius(model, &nominal_plant));
     let located = locate(s, &before.residual, noise_model(&before), &regs, opts, 0.0);
     progress.update(Stage::Locate, 1.0);
-    let eng = Engine::new(s, model, meas, design(s, &before, opts), opts.noise_window_s);
+    let eng = Engine {
+        samples: s,
+        nominal: model,
+        measured: meas,
+        design: design(s, &before, opts),
+        predictions: std::sync::atomic::AtomicUsize::new(0),
+    };
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
     let (mut hyps, mut notes) = catalogue(&ctx);
@@ -158,12 +164,12 @@ fn conclude(
     })
 }
 
-/// Whitened SSE per channel of a fit-row residual (weighted like the held-out errors, by the
-/// noise floor and the recording's own error per row).
+/// Whitened SSE per channel of a fit-row residual.
 fn channel_sse(eng: &Engine<'_>, r: &[f64]) -> [f64; CH] {
     let mut out = [0.0; CH];
     for (i, v) in r.iter().enumerate() {
-        out[i % CH] += (v * eng.design.w(i)).powi(2);
+        let c = i % CH;
+        out[c] += (v * eng.design.weight[c]).powi(2);
     }
     out
 }

@@ -4,7 +4,7 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::{predict_with, Hold};
+use super::predict::predict_with;
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
@@ -22,11 +22,6 @@ pub struct Engine<'a> {
     pub design: Design,
     /// Number of full predictions run (for timing and progress).
     pub predictions: AtomicUsize,
-    /// The recording's command-hold band at the fit rows (flattened like a residual): how the
-    /// nominal prediction changes when the commands between rows ramp to the next row's command
-    /// instead of being held ([`Hold`]). The plant saw something between the two whenever its
-    /// controller ran faster than the recording. Empty: none.
-    pub hold: Vec<f64>,
 }
 
 /// One selected hypothesis with its parameters.
@@ -50,31 +45,7 @@ pub fn effects_of(sel: &[Selected]) -> Vec<Effect> {
     sel.iter().map(Selected::effect).collect()
 }
 
-impl<'a> Engine<'a> {
-    /// The engine for a recording, with the error floor the recording itself has: the command-hold
-    /// band ([`Engine::hold`]), from the nominal model's predictions with held and with ramped
-    /// commands, and per fit row and channel the variance of where the truth lies within that
-    /// band (`design.row_weight`, [`slow_hold_variance`]): a step of the commands between two
-    /// rows (a doublet, a saturation) happened at a time the recording does not hold, uniformly
-    /// anywhere in the interval. `window_s` is the noise floor's window.
-    pub fn new(
-        samples: &'a Samples,
-        nominal: &'a VehicleModel,
-        measured: [Vec<f64>; CH],
-        design: Design,
-        window_s: f64,
-    ) -> Self {
-        let mut eng = Engine { samples, nominal, measured, design, predictions: AtomicUsize::new(0), hold: Vec::new() };
-        if let (Some(zero), Some(ramp)) = (eng.predict_fit_with(&[], Hold::Zero), eng.predict_fit_with(&[], Hold::Ramp))
-        {
-            eng.hold = ramp.iter().zip(&zero).map(|(a, b)| a - b).collect();
-            let v = slow_hold_variance(&eng, window_s);
-            let d = &mut eng.design;
-            d.row_weight = v.iter().enumerate().map(|(i, v)| 1.0 / (d.weight[i % CH].powi(-2) + v).sqrt()).collect();
-        }
-        eng
-    }
-
+impl Engine<'_> {
     /// The nominal model plus `effects`.
     pub fn model_with(&self, effects: &[Effect]) -> VehicleModel {
         let mut m = self.nominal.clone();
@@ -85,14 +56,9 @@ impl<'a> Engine<'a> {
     /// Predicted channels at the fit rows (flattened `[fit_row * 6 + c]`), or `None` when the
     /// effects make an invalid model.
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
-        self.predict_fit_with(effects, Hold::Zero)
-    }
-
-    /// [`Engine::predict_fit`] with the commands between rows evolving as `hold` says.
-    pub fn predict_fit_with(&self, effects: &[Effect], hold: Hold) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
         self.predictions.fetch_add(1, Ordering::Relaxed);
-        let p = predict_with(&plant, self.samples, false, hold);
+        let p = predict_with(&plant, self.samples, false);
         let d = &self.samples.derivative;
         let mut out = Vec::with_capacity(self.design.len() * CH);
         for &k in &self.design.rows {
@@ -123,9 +89,9 @@ impl<'a> Engine<'a> {
         out
     }
 
-    /// Whitened sum of squares of a fit-row residual (weighted per row, [`Design::w`]).
+    /// Whitened sum of squares of a fit-row residual.
     pub fn wsse(&self, r: &[f64]) -> f64 {
-        r.iter().enumerate().map(|(i, v)| (v * self.design.w(i)).powi(2)).filter(|v| v.is_finite()).sum()
+        r.iter().enumerate().map(|(i, v)| (v * self.design.weight[i % CH]).powi(2)).filter(|v| v.is_finite()).sum()
     }
 
     /// Jacobian columns (∂ prediction / ∂ θ_j at the fit rows) of the hypotheses in `sel`
@@ -225,24 +191,6 @@ impl<'a> Engine<'a> {
         }
         Some(Refined { sel, r, cols })
     }
-}
-
-/// The variance, per fit row and channel, of the part of the command-hold error slower than
-/// the noise floor's window `window_s` (the faster part is in the noise floor already, which is
-/// measured on the residual minus its `window_s` moving average): (h averaged over `window_s`)²/12.
-fn slow_hold_variance(eng: &Engine<'_>, window_s: f64) -> Vec<f64> {
-    let d = &eng.design;
-    let times: Vec<f64> = d.rows.iter().map(|&k| eng.samples.t[k]).collect();
-    let segs = super::signal::segments(&times, 3.0);
-    let mut out = vec![0.0; eng.hold.len()];
-    for c in 0..CH {
-        let h: Vec<f64> = (0..d.len()).map(|row| eng.hold[row * CH + c]).collect();
-        let avg = super::signal::moving_average(&times, &h, &segs, window_s);
-        for (row, v) in avg.iter().enumerate() {
-            out[row * CH + c] = if v.is_finite() { v * v / 12.0 } else { 0.0 };
-        }
-    }
-    out
 }
 
 /// `f` over `items` on up to two threads (this machine's cores; the items are independent

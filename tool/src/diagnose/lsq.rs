@@ -19,13 +19,8 @@ pub struct Design {
     pub fold: Vec<usize>,
     /// Number of folds.
     pub folds: usize,
-    /// 1/σ_c per channel (the noise floor).
+    /// 1/σ_c per channel.
     pub weight: [f64; CH],
-    /// Per fit row and channel (flattened `[row * 6 + c]`), 1/√(σ_c² + v): the noise floor and
-    /// the variance v of the prediction error the recording itself makes on that row (see
-    /// [`super::engine::Engine::new`]); empty: the noise floor alone. Every sum of squares of a
-    /// fit is weighted by its square.
-    pub row_weight: Vec<f64>,
     /// Correlation time of each channel's noise, in fit rows (≥ 1).
     pub tau: [f64; CH],
 }
@@ -39,11 +34,6 @@ impl Design {
     /// `true` without fit rows.
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
-    }
-
-    /// The weight of flattened entry `idx` (`row * 6 + c`).
-    pub fn w(&self, idx: usize) -> f64 {
-        self.row_weight.get(idx).copied().unwrap_or(self.weight[idx % CH])
     }
 
     /// Effective number of independent whitened observations, Σ_c n / τ_c.
@@ -111,7 +101,7 @@ impl FoldStats {
         for (row, &f) in d.fold.iter().enumerate() {
             for c in 0..CH {
                 let idx = row * CH + c;
-                let w2 = d.w(idx) * d.w(idx);
+                let w2 = d.weight[c] * d.weight[c];
                 let y = r[idx];
                 if !y.is_finite() {
                     continue;

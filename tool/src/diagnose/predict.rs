@@ -13,21 +13,6 @@ use super::samples::Samples;
 use crate::physics::plant::{Disturbance, Plant, PlantState};
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// How the plant's command evolves between two recorded rows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Hold {
-    /// The row's command is held until the next row (zero-order hold): exact when the controller
-    /// ran at the recording rate.
-    Zero,
-    /// The command moves linearly to the next row's command over the interval (in
-    /// [`RAMP_PIECES`] held pieces): the limit of a controller much faster than the recording,
-    /// whose intermediate commands the recording does not hold.
-    Ramp,
-}
-
-/// Held pieces per row interval of [`Hold::Ramp`].
-pub const RAMP_PIECES: usize = 8;
-
 /// Rotor lag states (N) of every rotor at every row and at the midpoint after every row:
 /// `(at_rows[row * N + i], at_mid[row * N + i])` (N = rotors; the last midpoint repeats the last row).
 ///
@@ -36,61 +21,35 @@ pub const RAMP_PIECES: usize = 8;
 /// query times every rotor takes the exact step of eq. (7) ([`rotormix::rate_control::LagDecay`]),
 /// its decay factors computed once per interval for all rotors.
 pub fn lag_run(plant: &Plant, s: &Samples) -> (Vec<f64>, Vec<f64>) {
-    lag_run_with(plant, s, Hold::Zero)
-}
-
-/// [`lag_run`] with the commands between rows evolving as `hold` says.
-pub fn lag_run_with(plant: &Plant, s: &Samples, hold: Hold) -> (Vec<f64>, Vec<f64>) {
     let (n, nr) = (s.len(), plant.rotors());
     let (motor, delay) = (plant.vehicle().motor(), plant.delay());
-    let pieces = if hold == Hold::Ramp { RAMP_PIECES } else { 1 };
     let mut rows = vec![0.0; n * nr];
     let mut mid = vec![0.0; n * nr];
     let f_des: Vec<f64> = (0..n * nr).map(|k| plant.vehicle().steady_thrust(k % nr, s.u[k % nr][k / nr])).collect();
     let mut f: Vec<f64> = f_des[..nr].to_vec();
-    let mut target: Vec<f64> = f.clone();
-    // Piece `p` of row interval j = p / pieces starts at t_j + delay + (p % pieces) / pieces Δt_j.
-    let start = |p: usize| {
-        let (j, m) = (p / pieces, p % pieces);
-        if j + 1 >= n {
-            return if m == 0 && j < n { s.t[j] + delay } else { f64::INFINITY };
-        }
-        s.t[j] + delay + (s.t[j + 1] - s.t[j]) * m as f64 / pieces as f64
-    };
-    let set_target = |p: usize, target: &mut [f64]| {
-        let (j, m) = (p / pieces, p % pieces);
-        let w = if j + 1 < n && pieces > 1 { (m as f64 + 0.5) / pieces as f64 } else { 0.0 };
-        for (i, x) in target.iter_mut().enumerate() {
-            let a = f_des[j * nr + i];
-            let b = if w > 0.0 { f_des[(j + 1) * nr + i] } else { a };
-            *x = a + w * (b - a);
-        }
-    };
-    set_target(0, &mut target);
     let (mut cur, mut time) = (0usize, s.t[0] + delay);
-    let advance = |tq: f64, f: &mut [f64], target: &mut [f64], cur: &mut usize, time: &mut f64| loop {
-        let next_event = start(*cur + 1);
+    let advance = |tq: f64, f: &mut [f64], cur: &mut usize, time: &mut f64| loop {
+        let next_event = if *cur + 1 < n { s.t[*cur + 1] + delay } else { f64::INFINITY };
         let until = next_event.min(tq);
         let dt = until - *time;
         if dt > 0.0 {
             let decay = motor.decay(dt);
-            for (f, &f_des) in f.iter_mut().zip(target.iter()) {
+            for (f, &f_des) in f.iter_mut().zip(&f_des[*cur * nr..(*cur + 1) * nr]) {
                 *f = decay.relax(*f, f_des);
             }
             *time = until;
         }
         if next_event <= tq {
             *cur += 1;
-            set_target(*cur, target);
         } else {
             break;
         }
     };
     for k in 0..n {
-        advance(s.t[k], &mut f, &mut target, &mut cur, &mut time);
+        advance(s.t[k], &mut f, &mut cur, &mut time);
         rows[k * nr..(k + 1) * nr].copy_from_slice(&f);
         let tm = if k + 1 < n { 0.5 * (s.t[k] + s.t[k + 1]) } else { s.t[k] };
-        advance(tm, &mut f, &mut target, &mut cur, &mut time);
+        advance(tm, &mut f, &mut cur, &mut time);
         mid[k * nr..(k + 1) * nr].copy_from_slice(&f);
     }
     (rows, mid)
@@ -151,15 +110,14 @@ pub fn nlerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> UnitQuaternion
 
 /// Runs the plant along the recording: the equation-error prediction of every channel.
 pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
-    predict_with(plant, s, true, Hold::Zero)
+    predict_with(plant, s, true)
 }
 
-/// As [`predict`] with the commands between rows evolving as `hold` says; without `with_dw` the
-/// filtered angular acceleration `dw` is left empty (apply the sample's derivative to `integral`
-/// at the rows needed).
-pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool, hold: Hold) -> Prediction {
+/// As [`predict`]; without `with_dw` the filtered angular acceleration `dw` is left empty (apply
+/// the sample's derivative to `integral` at the rows needed).
+pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     let (n, nr) = (s.len(), plant.rotors());
-    let (rows, mid) = lag_run_with(plant, s, hold);
+    let (rows, mid) = lag_run(plant, s);
     let mut acc: [Vec<f64>; 3] = Default::default();
     let mut raw: [Vec<f64>; 3] = Default::default();
     let mut integral: [Vec<f64>; 3] = Default::default();

@@ -183,6 +183,5 @@ pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
         .iter()
         .map(|&k| ((((s.t[k] - t0) / (t1 - t0).max(1e-9)) * folds as f64) as usize).min(folds - 1))
         .collect();
-    let tau = res.tau.map(|t| (t / stride as f64).max(1.0));
-    Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), row_weight: Vec::new(), tau }
+    Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), tau: res.tau.map(|t| (t / stride as f64).max(1.0)) }
 }

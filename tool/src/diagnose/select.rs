@@ -429,7 +429,7 @@ fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Can
         let sums = |row: usize| {
             let (mut xr, mut xx) = (0.0, 0.0);
             for c in 0..CH {
-                let w2 = d.w(row * CH + c).powi(2) / d.tau[c];
+                let w2 = d.weight[c] * d.weight[c] / d.tau[c];
                 let (x, r) = (col[row * CH + c], st.r[row * CH + c]);
                 if r.is_finite() {
                     xr += w2 * x * r;
@@ -533,8 +533,8 @@ fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Vec<f64>], r: &[f64],
     for row in 0..n {
         let (mut g, mut b) = (pg[row], pb[row]);
         for c in 0..CH {
+            let w2 = d.weight[c] * d.weight[c];
             let i = row * CH + c;
-            let w2 = d.w(i).powi(2);
             for a in 0..3 {
                 b[a] += w2 * cols[a][i] * r[i];
                 for e in 0..3 {
