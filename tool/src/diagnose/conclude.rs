@@ -13,7 +13,6 @@ use super::*;
 use crate::physics::effects::{EffectKind, ParamValue};
 use crate::physics::plant::Plant;
 use nalgebra::DMatrix;
-use std::cell::Cell;
 
 /// [`diagnose`] on an already prepared recording, without the re-simulation (which needs the
 /// recording itself).
@@ -42,7 +41,7 @@ pub fn diagnose_samples(
         nominal: model,
         measured: meas,
         design: design(s, &before, opts),
-        predictions: Cell::new(0),
+        predictions: std::sync::atomic::AtomicUsize::new(0),
     };
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
@@ -71,7 +70,11 @@ pub fn diagnose_samples(
         .ok_or_else(|| DiagnoseError::InvalidRecording("the nominal model cannot be evaluated on it".into()))?;
     let mut out = conclude(&eng, &ctx, &before, &sel, located, opts)?;
     out.notes.extend(notes);
-    out.notes.push(format!("{} model evaluations over {} fit rows", eng.predictions.get(), eng.design.len()));
+    out.notes.push(format!(
+        "{} model evaluations over {} fit rows",
+        eng.predictions.load(std::sync::atomic::Ordering::Relaxed),
+        eng.design.len()
+    ));
     progress.update(Stage::Conclude, 1.0);
     Ok(out)
 }

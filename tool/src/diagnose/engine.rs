@@ -8,7 +8,7 @@ use super::predict::predict_with;
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
-use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Everything a fit needs: the prepared recording, the measured channels, the fit design.
 pub struct Engine<'a> {
@@ -21,7 +21,7 @@ pub struct Engine<'a> {
     /// Fit rows, folds, weights.
     pub design: Design,
     /// Number of full predictions run (for timing and progress).
-    pub predictions: Cell<usize>,
+    pub predictions: AtomicUsize,
 }
 
 /// One selected hypothesis with its parameters.
@@ -57,7 +57,7 @@ impl Engine<'_> {
     /// effects make an invalid model.
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
-        self.predictions.set(self.predictions.get() + 1);
+        self.predictions.fetch_add(1, Ordering::Relaxed);
         let p = predict_with(&plant, self.samples, false);
         let d = &self.samples.derivative;
         let mut out = Vec::with_capacity(self.design.len() * CH);
@@ -123,17 +123,16 @@ impl Engine<'_> {
     /// Jacobian columns of hypothesis `h` of the selection.
     fn jacobian_of(&self, sel: &[Selected], h: usize, base: &[f64]) -> Vec<Vec<f64>> {
         let s = &sel[h];
-        (0..s.theta.len())
-            .map(|j| {
-                let mut trial: Vec<Selected> = sel.to_vec();
-                let step = signed_step(&s.hyp, &s.theta, j);
-                trial[h].theta[j] += step;
-                match self.predict_fit(&effects_of(&trial)) {
-                    Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
-                    None => vec![0.0; base.len()],
-                }
-            })
-            .collect()
+        let params: Vec<usize> = (0..s.theta.len()).collect();
+        par_map(&params, |&j| {
+            let mut trial: Vec<Selected> = sel.to_vec();
+            let step = signed_step(&s.hyp, &s.theta, j);
+            trial[h].theta[j] += step;
+            match self.predict_fit(&effects_of(&trial)) {
+                Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
+                None => vec![0.0; base.len()],
+            }
+        })
     }
 
     /// Bounded Levenberg–Marquardt on the concatenated parameters of `sel` (at most `iters`
@@ -192,6 +191,33 @@ impl Engine<'_> {
         }
         Some(Refined { sel, r, cols })
     }
+}
+
+/// `f` over `items` on up to two threads (this machine's cores; the items are independent
+/// predictions), results in the order of `items`.
+pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(2);
+    if threads < 2 || items.len() < 2 {
+        return items.iter().map(f).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let mut out = Vec::new();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(x) = items.get(i) else { break };
+            out.push((i, f(x)));
+        }
+        out
+    };
+    let mut all = std::thread::scope(|scope| {
+        let other = scope.spawn(work);
+        let mut all = work();
+        all.extend(other.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        all
+    });
+    all.sort_by_key(|(i, _)| *i);
+    all.into_iter().map(|(_, r)| r).collect()
 }
 
 /// The result of a refinement.

@@ -3,7 +3,7 @@
 //! keep an addition only if it is significant on held-out data, physically plausible and not
 //! pinned at a bound. Near-equal alternatives are recorded as confounded.
 
-use super::engine::{apply_step, delta_bounds, effects_of, Engine, Selected};
+use super::engine::{apply_step, delta_bounds, effects_of, par_map, Engine, Selected};
 use super::hypotheses::{aero, rotors, Context, Hypothesis};
 use super::lsq::{Bounds, FoldStats, CH};
 use super::Options;
@@ -187,13 +187,8 @@ pub fn explain(
     let meas = eng.measured_fit();
     let r0: Vec<f64> = meas.iter().zip(&base_pred).map(|(m, p)| m - p).collect();
     let r0_sse = eng.wsse(&r0);
-    let mut cands = Vec::new();
-    for (i, h) in hyps.iter().enumerate() {
-        if let Some(c) = eng.screen(h, &base_pred, r0_sse) {
-            cands.push(c);
-        }
-        progress(0.6 * (i + 1) as f64 / hyps.len() as f64);
-    }
+    let cands = screen_all(eng, hyps, &base_pred, r0_sse);
+    progress(0.6);
     let mut state = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
     let mut screening = Vec::new();
     let mut confounded = Vec::new();
@@ -239,6 +234,12 @@ pub fn explain(
         progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
     }
     Some(Selection { state, screening, confounded })
+}
+
+/// Screens every hypothesis against the nominal model (in parallel: the screens are
+/// independent, each runs its own predictions); candidates in the order of `hyps`.
+fn screen_all(eng: &Engine<'_>, hyps: &[Hypothesis], base_pred: &[f64], r0_sse: f64) -> Vec<Candidate> {
+    par_map(hyps, |h| eng.screen(h, base_pred, r0_sse)).into_iter().flatten().collect()
 }
 
 /// Plausibility of a candidate at its surrogate (linearised, all-fold) solution, checked before
@@ -318,9 +319,14 @@ fn refine_onset(eng: &Engine<'_>, mut sel: Vec<Selected>) -> Vec<Selected> {
     let Some(last) = sel.last() else { return sel };
     let Effect::RotorFault { rotor, onset, .. } = last.effect() else { return sel };
     let t = &eng.samples.t;
-    let k = t.partition_point(|&x| x < onset);
-    let stride = eng.design.rows.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(1);
-    let (a, b) = (k.saturating_sub(stride + 1).max(1), (k + stride + 1).min(t.len() - 1));
+    // The scan's resolution is the spacing of the fit rows around the onset: the candidates lie
+    // between the fit rows before and after it (never across a stretch of untrusted rows, which
+    // would make the number of candidates grow with the length of that stretch).
+    let rows = &eng.design.rows;
+    let i = rows.partition_point(|&r| t[r] < onset);
+    let before = rows[i.saturating_sub(1).min(rows.len() - 1)];
+    let after = rows[(i + 1).min(rows.len() - 1)];
+    let (a, b) = (before.max(1), (after + 1).min(t.len() - 1).max(before.max(1)));
     let mut candidates = Vec::new();
     for j in a..=b {
         candidates.push(t[j - 1] + 1e-9);
