@@ -16,31 +16,7 @@ fn err(e: String) -> PyErr {
 #[pyfunction]
 #[pyo3(signature = (path, model=None))]
 fn diagnose_json(py: Python<'_>, path: PathBuf, model: Option<PathBuf>) -> PyResult<String> {
-    py.detach(|| {
-        let args = diagnose::DiagnoseArgs {
-            recording: path.clone(),
-            model,
-            json: None,
-            write_model: None,
-            out: None,
-            mass: None,
-            rate: None,
-            motor_channels: None,
-            params_out: None,
-        };
-        let inputs = diagnose::read_inputs(&args)?;
-        let d = rotormix_tool::diagnose::diagnose(
-            &inputs.recording,
-            &inputs.model,
-            &rotormix_tool::diagnose::Options::default(),
-            &mut |_, _| {},
-        )
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-        let name = path.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
-        rotormix_tool::diagnose::report::to_report(&d, &name, &inputs.model_name, &inputs.recording.ignored_columns)
-            .to_json_string()
-    })
-    .map_err(err)
+    py.detach(|| diagnose::report_of(&diagnose::DiagnoseArgs::new(path, model))?.to_json_string()).map_err(err)
 }
 
 /// A PX4 ULog converted to a recording (spec section 1: FLU body frame, z-up world, SI units), as
@@ -48,19 +24,7 @@ fn diagnose_json(py: Python<'_>, path: PathBuf, model: Option<PathBuf>) -> PyRes
 #[pyfunction]
 fn convert_csv(py: Python<'_>, ulg: PathBuf) -> PyResult<String> {
     py.detach(|| {
-        let args = convert::ConvertArgs {
-            input: ulg,
-            output: PathBuf::new(),
-            model_out: None,
-            rate: None,
-            rotors: None,
-            motor_channels: None,
-            outputs_instance: 0,
-            imu: "auto".into(),
-            height: "takeoff".into(),
-            mass: None,
-            airborne: true,
-        };
+        let args = convert::ConvertArgs::airborne(ulg);
         let (converted, _, _) = convert::convert_file(&args)?;
         Ok(rotormix_tool::recording::csv::to_csv_string(&converted.recording, &[]))
     })

@@ -5,7 +5,7 @@
 use super::{Autopilot, AutopilotSettings};
 use crate::io;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Every autopilot a file is written for.
 pub const ALL: [Autopilot; 3] = [Autopilot::Px4, Autopilot::ArduPilot, Autopilot::Betaflight];
@@ -49,17 +49,19 @@ pub fn text(a: &AutopilotSettings, source: &str) -> String {
     s
 }
 
-/// Writes every autopilot's file into `dir` (created if needed), each checked not to be one of
-/// `inputs` and written atomically; returns the `wrote PATH` lines.
-pub fn write_all(all: &[AutopilotSettings], source: &str, dir: &Path, inputs: &[&Path]) -> Result<String, String> {
+/// Every file [`write_all`] writes into `dir`, for the check of a command's outputs before it starts.
+pub fn paths(dir: &Path) -> Vec<PathBuf> {
+    ALL.iter().map(|&a| dir.join(file_name(a))).collect()
+}
+
+/// Writes every autopilot's file into `dir` (created if needed), each atomically; returns the
+/// `wrote PATH` lines. The command checked the paths ([`paths`]) against its inputs before it started.
+pub fn write_all(all: &[AutopilotSettings], source: &str, dir: &Path) -> Result<String, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the folder: {e}", dir.display()))?;
-    let paths: Vec<_> = all.iter().map(|a| dir.join(file_name(a.autopilot))).collect();
-    for p in &paths {
-        io::check_not_input(p, inputs).map_err(|e| e.to_string())?;
-    }
     let mut wrote = String::new();
-    for (a, p) in all.iter().zip(&paths) {
-        io::write_atomic(p, text(a, source).as_bytes()).map_err(|e| e.to_string())?;
+    for a in all {
+        let p = dir.join(file_name(a.autopilot));
+        io::write_atomic(&p, text(a, source).as_bytes()).map_err(|e| e.to_string())?;
         let _ = writeln!(wrote, "wrote {}", p.display());
     }
     Ok(wrote)

@@ -34,6 +34,26 @@ pub struct ConvertArgs {
     pub airborne: bool,
 }
 
+impl ConvertArgs {
+    /// The conversion `rotormix diagnose` makes of `input`: airborne rows only, the motor-command
+    /// clock, the automatic IMU source, heights above the take-off point, nothing written.
+    pub fn airborne(input: PathBuf) -> Self {
+        Self {
+            input,
+            output: PathBuf::new(),
+            model_out: None,
+            rate: None,
+            rotors: None,
+            motor_channels: None,
+            outputs_instance: 0,
+            imu: "auto".into(),
+            height: "takeoff".into(),
+            mass: None,
+            airborne: true,
+        }
+    }
+}
+
 /// The conversion options these arguments ask for.
 pub fn options(args: &ConvertArgs) -> Result<ConvertOptions, String> {
     let imu = match args.imu.as_str() {

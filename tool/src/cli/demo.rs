@@ -25,15 +25,8 @@ pub fn run(dir: &Path) -> Result<(), String> {
         case_dir.join("answer.json").display()
     );
     let args = DiagnoseArgs {
-        recording: case_dir.join("recording.csv"),
-        model: Some(case_dir.join("nominal.toml")),
-        json: None,
-        write_model: None,
         out: Some(dir.join("report")),
-        mass: None,
-        rate: None,
-        motor_channels: None,
-        params_out: None,
+        ..DiagnoseArgs::new(case_dir.join("recording.csv"), Some(case_dir.join("nominal.toml")))
     };
     let start = Instant::now();
     let diagnosis = run_and_keep(&args)?;

@@ -51,6 +51,24 @@ pub struct DiagnoseArgs {
     pub params_out: Option<PathBuf>,
 }
 
+impl DiagnoseArgs {
+    /// Diagnose `recording` against `model` (or a ULog's own nominal model), writing nothing, with
+    /// every option at its default.
+    pub fn new(recording: PathBuf, model: Option<PathBuf>) -> Self {
+        Self {
+            recording,
+            model,
+            json: None,
+            write_model: None,
+            out: None,
+            mass: None,
+            rate: None,
+            motor_channels: None,
+            params_out: None,
+        }
+    }
+}
+
 /// The uniform clock a ULog is resampled on when its motor commands are logged slower than
 /// [`SLOW_MOTOR_CLOCK_HZ`] and no `--rate` is given, Hz.
 pub const SLOW_LOG_RATE_HZ: f64 = 250.0;
@@ -99,17 +117,11 @@ pub fn read_inputs(args: &DiagnoseArgs) -> Result<Inputs, String> {
     };
     if is_ulog(&args.recording) {
         let mut convert = super::convert::ConvertArgs {
-            input: args.recording.clone(),
-            output: PathBuf::new(),
-            model_out: None,
             rate: args.rate,
             rotors: model.as_ref().map(VehicleModel::rotor_count),
             motor_channels: args.motor_channels.clone(),
-            outputs_instance: 0,
-            imu: "auto".into(),
-            height: "takeoff".into(),
             mass: args.mass,
-            airborne: true,
+            ..super::convert::ConvertArgs::airborne(args.recording.clone())
         };
         let (mut converted, mut nominal, mut assumed) = super::convert::convert_file(&convert)?;
         let motor_rate = median_rate(&converted.recording);
@@ -153,7 +165,7 @@ fn outputs(args: &DiagnoseArgs) -> Vec<PathBuf> {
         }
     }
     if let Some(dir) = &args.params_out {
-        out.extend(crate::autopilot::files::ALL.map(|a| dir.join(crate::autopilot::files::file_name(a))));
+        out.extend(crate::autopilot::files::paths(dir));
     }
     out
 }
@@ -322,6 +334,15 @@ fn hypotheses_text(s: &mut String, d: &Diagnosis) {
     }
 }
 
+/// The report of one recording, diagnosed quietly (no progress, nothing printed or written): what
+/// `rotormix fleet` and the Python bindings return.
+pub fn report_of(args: &DiagnoseArgs) -> Result<Report, String> {
+    let inputs = read_inputs(args)?;
+    let d = diagnose::diagnose(&inputs.recording, &inputs.model, &Options::default(), &mut |_, _| {})
+        .map_err(|e| format!("{}: {e}", args.recording.display()))?;
+    Ok(to_report(&d, &file_name(&args.recording), &inputs.model_name, &inputs.recording.ignored_columns))
+}
+
 /// `rotormix diagnose`.
 pub fn run(args: &DiagnoseArgs) -> Result<(), String> {
     run_and_keep(args).map(drop)
@@ -334,7 +355,7 @@ const AUTOPILOT_EFFECTS: [EffectKind; 3] =
 /// Autopilot settings of the corrected model ([`crate::autopilot`]) when one of its findings is a
 /// thrust map, drag torque or fitness, in the model's rotor order (PX4's `CA_ROTORn` order for a
 /// model from `rotormix convert`), and the parameter files written into `dir`.
-fn autopilot_settings(d: &Diagnosis, dir: Option<&Path>, inputs: &[&Path]) -> Result<Option<String>, String> {
+fn autopilot_settings(d: &Diagnosis, dir: Option<&Path>) -> Result<Option<String>, String> {
     if !AUTOPILOT_EFFECTS.iter().any(|k| d.corrected.effect(*k).is_some()) {
         return Ok(None);
     }
@@ -342,7 +363,7 @@ fn autopilot_settings(d: &Diagnosis, dir: Option<&Path>, inputs: &[&Path]) -> Re
     let Some(all) = crate::autopilot::settings(&curve, Some(&rotors)) else { return Ok(None) };
     let mut text = crate::autopilot::report(&all);
     if let Some(dir) = dir {
-        text += &crate::autopilot::files::write_all(&all, "the corrected model of a flight", dir, inputs)?;
+        text += &crate::autopilot::files::write_all(&all, "the corrected model of a flight", dir)?;
     }
     Ok(Some(text))
 }
@@ -393,7 +414,7 @@ pub fn run_and_keep(args: &DiagnoseArgs) -> Result<Diagnosis, String> {
     report.validate().map_err(|e| format!("internal error: the diagnosis report is invalid ({e})"))?;
     let summary = format!("{} rows over {:.1} s, {} rotors", rec.len(), rec.duration(), rec.u.len());
     print!("{}", terminal_report(&report, &d, &summary));
-    if let Some(text) = autopilot_settings(&d, args.params_out.as_deref(), &inputs_paths)? {
+    if let Some(text) = autopilot_settings(&d, args.params_out.as_deref())? {
         print!("\n{text}");
     }
     let mut comments =

@@ -41,20 +41,20 @@ pub fn spins(spec: &str) -> Result<Vec<RotorSetup>, String> {
         .collect()
 }
 
-/// The autopilot settings of a stand fit, as text, and the parameter files written into `dir`.
+/// The autopilot settings of a stand fit, as text, and the parameter files written into `dir`
+/// (already checked against the inputs by [`run`]).
 pub fn autopilot_settings(
     fit: &StandFit,
     source: &str,
     spin: Option<&str>,
     dir: Option<&Path>,
-    inputs: &[&Path],
 ) -> Result<String, String> {
     let spins = spin.map(spins).transpose()?;
     let all = autopilot::settings(&ThrustCurve::from_stand(fit), spins.as_deref())
         .ok_or("autopilot settings: fewer than three stand rows in the commands an autopilot's form spans")?;
     let mut text = autopilot::report(&all);
     if let Some(dir) = dir {
-        text += &autopilot::files::write_all(&all, source, dir, inputs)?;
+        text += &autopilot::files::write_all(&all, source, dir)?;
     }
     Ok(text)
 }
@@ -204,23 +204,18 @@ pub fn fit_json(fit: &StandFit) -> String {
     .to_string()
 }
 
-/// The files `--params-out DIR` writes, one per autopilot.
-fn autopilot_files(dir: &Path) -> Vec<PathBuf> {
-    autopilot::files::ALL.map(|a| dir.join(autopilot::files::file_name(a))).into()
-}
-
 /// `rotormix fit-rotor`.
 pub fn run(args: &FitRotorArgs) -> Result<(), String> {
     let stem = args.stand.file_stem().map_or("stand".to_string(), |s| s.to_string_lossy().into_owned());
     let plots: Vec<PathBuf> = args.plot.iter().flat_map(|d| stand::plot_files(d, &stem)).collect();
-    let params: Vec<PathBuf> = args.params_out.iter().flat_map(|d| autopilot_files(d)).collect();
+    let params: Vec<PathBuf> = args.params_out.iter().flat_map(|d| autopilot::files::paths(d)).collect();
     let files: Vec<&Path> = args.model_out.iter().chain(&plots).chain(&params).map(PathBuf::as_path).collect();
     let dirs: Vec<&Path> = args.plot.iter().chain(&args.params_out).map(PathBuf::as_path).collect();
     crate::io::check_outputs(&[&args.stand], &files, &dirs).map_err(|e| e.to_string())?;
     let (table, fit) = fit_file(args)?;
     print!("{}", report(&table, &fit));
     let source = args.stand.display().to_string();
-    print!("{}", autopilot_settings(&fit, &source, args.spin.as_deref(), args.params_out.as_deref(), &[&args.stand])?);
+    print!("{}", autopilot_settings(&fit, &source, args.spin.as_deref(), args.params_out.as_deref())?);
     if let Some(dir) = &args.plot {
         for p in stand::plot(&fit, &stem, dir, &stem)? {
             println!("wrote {}", p.display());

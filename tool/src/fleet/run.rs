@@ -3,8 +3,7 @@
 //! modification time, by which a rerun knows the flight is done.
 
 use super::discover::FlightSource;
-use crate::cli::diagnose::{read_inputs, DiagnoseArgs};
-use crate::diagnose::{self, report::to_report, Options};
+use crate::cli::diagnose::{report_of, DiagnoseArgs};
 use crate::io;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -62,25 +61,8 @@ fn done(dir: &Path, recording: &Path) -> bool {
 /// Diagnoses one flight: the report, or the error as text. A panic inside the diagnosis is caught
 /// and becomes an error, so that one flight never stops the batch.
 fn diagnose_one(f: &FlightSource) -> Result<crate::report::Report, String> {
-    let args = DiagnoseArgs {
-        recording: f.recording.clone(),
-        model: f.model.clone(),
-        json: None,
-        write_model: None,
-        out: None,
-        mass: None,
-        rate: None,
-        motor_channels: None,
-        params_out: None,
-    };
-    let run = || -> Result<crate::report::Report, String> {
-        let inputs = read_inputs(&args)?;
-        let d = diagnose::diagnose(&inputs.recording, &inputs.model, &Options::default(), &mut |_, _| {})
-            .map_err(|e| format!("{}: {e}", f.recording.display()))?;
-        let name = f.recording.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
-        Ok(to_report(&d, &name, &inputs.model_name, &inputs.recording.ignored_columns))
-    };
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|_| {
+    let args = DiagnoseArgs::new(f.recording.clone(), f.model.clone());
+    std::panic::catch_unwind(|| report_of(&args)).unwrap_or_else(|_| {
         Err(format!("{}: internal error while diagnosing (please report it)", f.recording.display()))
     })
 }

@@ -92,17 +92,7 @@ fn px4_log_is_cut_to_its_airborne_rows() {
 
 #[test]
 fn px4_diagnosis_states_the_cut_and_the_thrust_scale() {
-    let args = DiagnoseArgs {
-        recording: fixture("sample_px4_events.ulg"),
-        model: None,
-        json: None,
-        write_model: None,
-        out: None,
-        mass: None,
-        rate: None,
-        motor_channels: None,
-        params_out: None,
-    };
+    let args = DiagnoseArgs::new(fixture("sample_px4_events.ulg"), None);
     let inputs = read_inputs(&args).unwrap();
     assert!(inputs.conversion_notes.iter().any(|n| n.contains("cut")), "{:?}", inputs.conversion_notes);
     assert!(

@@ -62,17 +62,7 @@ fn report_html_loads_in_headless_chromium_and_shows_the_findings() {
     let (rec, model, out) = (dir.join("flight.csv"), dir.join("nominal.toml"), dir.join("out"));
     rotormix_tool::recording::csv::write(&rec, &flight.recording).unwrap();
     rotormix_tool::model::file::write(&model, &truth.nominal()).unwrap();
-    let args = DiagnoseArgs {
-        recording: rec,
-        model: Some(model),
-        json: None,
-        write_model: None,
-        out: Some(out.clone()),
-        mass: None,
-        rate: None,
-        motor_channels: None,
-        params_out: None,
-    };
+    let args = DiagnoseArgs { out: Some(out.clone()), ..DiagnoseArgs::new(rec, Some(model)) };
     run(&args).unwrap();
     let html = out.join("report.html");
     let url = format!("file://{}", html.canonicalize().unwrap().display());

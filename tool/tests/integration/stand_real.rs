@@ -82,7 +82,7 @@ pub const CASES: &[(&str, &str, &str, &str, f64, bool)] = &[
 /// say where it cannot follow, and the largest deviation they state is the one found here.
 fn px4_file_reproduces_the_stand(name: &str, fit: &rotormix_tool::stand::StandFit) {
     let dir = std::env::temp_dir().join(format!("rotormix-params-{}-{name}", std::process::id()));
-    let text = autopilot_settings(fit, name, Some("ccw,ccw,cw,cw"), Some(&dir), &[]).unwrap();
+    let text = autopilot_settings(fit, name, Some("ccw,ccw,cw,cw"), Some(&dir)).unwrap();
     eprintln!("{text}");
     let params = std::fs::read_to_string(dir.join("px4.params")).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
