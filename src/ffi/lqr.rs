@@ -3,7 +3,7 @@
 use super::*;
 use crate::lqr as lq;
 use crate::rate_control as rc;
-use nalgebra::SMatrix;
+use nalgebra::{SMatrix, Vector3};
 
 /// The weights of the LQR cost (10), diagonal: Q = diag(q_rate, q_torque), R = diag(r).
 #[repr(C)]
@@ -39,6 +39,30 @@ pub(super) fn to_core_gain(g: &LqrGain) -> SMatrix<f32, 3, 6> {
     SMatrix::<f32, 3, 6>::from_fn(|r, c| g.k[r][c])
 }
 
+/// Checks and converts the inputs of a gain synthesis (the inertia, the weights, the other scalars
+/// `finite`), runs `synth` on them and writes its K_lqr into `gain`.
+///
+/// # Safety
+/// As the callers: `inertia` points at 3 values, `weights` and `gain` are valid or NULL.
+unsafe fn synthesize(
+    inertia: *const f32,
+    weights: *const LqrWeights,
+    gain: *mut LqrGain,
+    finite: &[f32],
+    synth: impl FnOnce(&Vector3<f32>, &lq::LqrWeights<f32>) -> Result<SMatrix<f32, 3, 6>, crate::Error>,
+) -> Status {
+    run(|| {
+        let j = vec3(read_array(inertia)?);
+        let w = read(weights)?;
+        let o = out(gain)?;
+        rc::validate_inertia(&j).map_err(core_err)?;
+        check_finite(finite).map_err(core_err)?;
+        let k = synth(&j, &to_core_weights(w)?).map_err(core_err)?;
+        o.write(from_core_gain(&k));
+        Ok(())
+    })
+}
+
 /// K_lqr of eq. (11) from the continuous-time Riccati equation for the body-rate system (9) with
 /// diagonal inertia J (3 values, kg m^2), motor time constant alpha (s, eq. 8) and weights (10).
 ///
@@ -51,16 +75,7 @@ pub unsafe extern "C" fn rotormix_lqr_gain_continuous(
     weights: *const LqrWeights,
     gain: *mut LqrGain,
 ) -> Status {
-    run(|| {
-        let j = vec3(read_array(inertia)?);
-        let w = read(weights)?;
-        let o = out(gain)?;
-        rc::validate_inertia(&j).map_err(core_err)?;
-        check_finite(&[alpha]).map_err(core_err)?;
-        let k = lq::body_rate_gain_continuous(&j, alpha, &to_core_weights(w)?).map_err(core_err)?;
-        o.write(from_core_gain(&k));
-        Ok(())
-    })
+    synthesize(inertia, weights, gain, &[alpha], |j, w| lq::body_rate_gain_continuous(j, alpha, w))
 }
 
 /// As `rotormix_lqr_gain_continuous`, from the discrete-time Riccati equation of system (9)
@@ -75,15 +90,8 @@ pub unsafe extern "C" fn rotormix_lqr_gain_discrete(
     sample_time: f32,
     gain: *mut LqrGain,
 ) -> Status {
-    run(|| {
-        let j = vec3(read_array(inertia)?);
-        let w = read(weights)?;
-        let o = out(gain)?;
-        rc::validate_inertia(&j).map_err(core_err)?;
-        check_finite(&[alpha, sample_time]).map_err(core_err)?;
-        let k = lq::body_rate_gain_discrete(&j, alpha, &to_core_weights(w)?, sample_time).map_err(core_err)?;
-        o.write(from_core_gain(&k));
-        Ok(())
+    synthesize(inertia, weights, gain, &[alpha, sample_time], |j, w| {
+        lq::body_rate_gain_discrete(j, alpha, w, sample_time)
     })
 }
 
