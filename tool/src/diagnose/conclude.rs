@@ -217,7 +217,8 @@ fn finding(
     let gained: f64 = chans.iter().map(|&c| diff[c]).sum();
     let total: f64 = chans.iter().map(|&c| nominal_sse[c]).sum();
     let effect = s.effect();
-    let mut uncertainty = uncertainty(eng, st, i, cv_final);
+    // A finding whose parameters the data cannot bound is not a finding.
+    let mut uncertainty = uncertainty(eng, st, i, cv_final)?;
     if let Effect::RotorFault { .. } = effect {
         // The onset is located to the half-interval of the recording.
         let dt = super::signal::median_interval(&ctx.samples.t);
@@ -242,12 +243,18 @@ fn param_range(st: &LinState, i: usize) -> (usize, usize) {
 }
 
 /// One-sigma uncertainties by spec name: the LS covariance (scaled by the residual variance and
-/// the noise correlation time) plus the spread of the fold solutions, propagated through θ → spec.
-fn uncertainty(eng: &Engine<'_>, st: &LinState, i: usize, cv: &select::Cv) -> BTreeMap<&'static str, ParamValue> {
+/// the noise correlation time) plus the spread of the fold solutions, propagated through θ → spec;
+/// `None` when the information matrix has no usable inverse.
+fn uncertainty(
+    eng: &Engine<'_>,
+    st: &LinState,
+    i: usize,
+    cv: &select::Cv,
+) -> Option<BTreeMap<&'static str, ParamValue>> {
     let (a, b) = param_range(st, i);
     let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
     let stats = FoldStats::new(&eng.design, &refs, &st.r);
-    let cov_ls = stats.covariance(&eng.design, &vec![0.0; refs.len()]);
+    let cov_ls = stats.covariance(&eng.design, &vec![0.0; refs.len()])?;
     let p = b - a;
     let k = cv.delta.len() as f64;
     let mean: Vec<f64> = (a..b).map(|j| cv.delta.iter().map(|d| d[j]).sum::<f64>() / k).collect();
@@ -274,7 +281,7 @@ fn uncertainty(eng: &Engine<'_>, st: &LinState, i: usize, cv: &select::Cv) -> BT
             v.max(0.0).sqrt()
         })
         .collect();
-    regroup(&base, &sd)
+    Some(regroup(&base, &sd))
 }
 
 /// Reassembles flattened values into the parameter map shape.
@@ -302,7 +309,7 @@ fn signature_windows(eng: &Engine<'_>, ctx: &Context<'_>, contribution: &[f64]) 
     let mag: Vec<f64> = (0..d.len())
         .map(|row| (0..CH).map(|c| (contribution[row * CH + c] * d.weight[c]).powi(2)).fold(0.0, f64::max).sqrt())
         .collect();
-    let segs = super::signal::segments(&times, 1e9);
+    let segs = ctx.samples.segments_of(&d.rows);
     let smooth = super::signal::moving_average(&times, &mag, &segs, 0.3);
     let flags: Vec<bool> = smooth.iter().map(|&m| m > 0.5).collect();
     let w = locate::runs(&times, &flags, 1.0, 0.2);

@@ -200,13 +200,16 @@ impl FoldStats {
     }
 
     /// Parameter covariance of the all-fold solution: (Σ_c G_c / τ_c)⁻¹ scaled by the residual
-    /// variance ratio max(1, SSE / dof) (the noise floors may be optimistic).
-    pub fn covariance(&self, d: &Design, delta: &[f64]) -> DMatrix<f64> {
+    /// variance ratio max(1, SSE / dof) (the noise floors may be optimistic). `None` when the
+    /// information matrix has no usable inverse (see [`pseudo_inverse`]): the parameters are then
+    /// unknown, not certain.
+    pub fn covariance(&self, d: &Design, delta: &[f64]) -> Option<DMatrix<f64>> {
         let (info, _) = self.summed(&|_| true, &d.tau);
         let sse: f64 = self.sse_all(delta).iter().sum();
         let n: usize = (0..self.g.len()).map(|f| self.n[f].iter().sum::<usize>()).sum();
         let ratio = (sse / (n.saturating_sub(self.p).max(1)) as f64).max(1.0);
-        pseudo_inverse(&info) * ratio
+        let cov = pseudo_inverse(&info)? * ratio;
+        cov.iter().all(|x| x.is_finite()).then_some(cov)
     }
 }
 
@@ -226,7 +229,8 @@ pub fn solve_bounded(g: &DMatrix<f64>, b: &DVector<f64>, bounds: &Bounds) -> Sol
             }
         }
         let sub = DMatrix::from_fn(free.len(), free.len(), |a, c| g[(free[a], free[c])]);
-        let x = pseudo_inverse(&sub) * rhs;
+        // No usable inverse: the data says nothing about the free parameters, none moves.
+        let x = pseudo_inverse(&sub).map_or_else(|| DVector::zeros(free.len()), |inv| inv * rhs);
         let mut delta: Vec<f64> = fixed.iter().map(|v| v.unwrap_or(0.0)).collect();
         for (a, &j) in free.iter().enumerate() {
             delta[j] = x[a];
@@ -256,29 +260,23 @@ pub const MAX_SVD_ITERATIONS: usize = 10_000;
 /// directions below 1e-10 of the largest singular value.
 ///
 /// Bounded: the SVD stops after [`MAX_SVD_ITERATIONS`]. A matrix holding a non-finite entry (which
-/// the readers' range checks keep out) or one whose SVD does not converge carries no usable
-/// information: the result is the zero matrix (no parameter moves), never NaN.
-pub fn pseudo_inverse(g: &DMatrix<f64>) -> DMatrix<f64> {
+/// the readers' range checks keep out), one whose SVD does not converge, or one whose inverse
+/// overflows has no usable inverse: `None`, never NaN (a caller must not read that as "certain").
+pub fn pseudo_inverse(g: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let p = g.nrows();
     if p == 0 {
-        return DMatrix::zeros(0, 0);
+        return Some(DMatrix::zeros(0, 0));
     }
     let s: Vec<f64> = (0..p).map(|j| if g[(j, j)] > 0.0 { 1.0 / g[(j, j)].sqrt() } else { 0.0 }).collect();
     let scaled = DMatrix::from_fn(p, p, |i, j| g[(i, j)] * s[i] * s[j]);
     if scaled.iter().any(|x| !x.is_finite()) {
-        return DMatrix::zeros(p, p);
+        return None;
     }
-    let Some(svd) = scaled.try_svd(true, true, f64::EPSILON, MAX_SVD_ITERATIONS) else {
-        return DMatrix::zeros(p, p);
-    };
+    let svd = scaled.try_svd(true, true, f64::EPSILON, MAX_SVD_ITERATIONS)?;
     let tol = svd.singular_values.max() * 1e-10;
-    let inv = svd.pseudo_inverse(tol.max(1e-300)).unwrap_or_else(|_| DMatrix::zeros(p, p));
+    let inv = svd.pseudo_inverse(tol.max(1e-300)).ok()?;
     let out = DMatrix::from_fn(p, p, |i, j| inv[(i, j)] * s[i] * s[j]);
-    if out.iter().all(|x| x.is_finite()) {
-        out
-    } else {
-        DMatrix::zeros(p, p)
-    }
+    out.iter().all(|x| x.is_finite()).then_some(out)
 }
 
 /// The Bayesian information criterion in effective samples: n_eff ln(SSE_eff / n_eff) + k ln n_eff.
@@ -305,11 +303,20 @@ mod tests {
     }
 
     #[test]
-    fn pseudo_inverse_of_non_finite_matrices_returns_at_once() {
+    fn pseudo_inverse_of_non_finite_matrices_is_none_at_once() {
         for bad in [f64::INFINITY, f64::NAN, 1e300] {
             let g = DMatrix::from_row_slice(2, 2, &[bad, 1.0, 1.0, bad * bad]);
-            let inv = pseudo_inverse(&g);
-            assert!(inv.iter().all(|x| x.is_finite()), "{bad}: {inv}");
+            assert!(pseudo_inverse(&g).is_none(), "{bad}");
         }
+        // A well-posed matrix still inverts: diag(4, 0.25) -> diag(0.25, 4).
+        let inv = pseudo_inverse(&DMatrix::from_row_slice(2, 2, &[4.0, 0.0, 0.0, 0.25])).unwrap();
+        assert!((inv[(0, 0)] - 0.25).abs() < 1e-12 && (inv[(1, 1)] - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bounded_solve_of_unusable_matrix_moves_nothing() {
+        let g = DMatrix::from_row_slice(2, 2, &[f64::NAN, 0.0, 0.0, 1.0]);
+        let s = solve_bounded(&g, &DVector::from_column_slice(&[1.0, 1.0]), &Bounds::free(2));
+        assert_eq!(s.delta, vec![0.0, 0.0]);
     }
 }

@@ -58,6 +58,13 @@ impl Samples {
         self.segments.iter().map(|g| self.t[g.end - 1] - self.t[g.start]).sum()
     }
 
+    /// The segments of a subset of rows (`rows` increasing, e.g. a design's): runs of `rows` that
+    /// lie in one segment of the recording, as index ranges into `rows`. A window over the subset
+    /// then never spans a logging gap.
+    pub fn segments_of(&self, rows: &[usize]) -> Vec<Segment> {
+        super::signal::subset_segments(&self.segments, rows)
+    }
+
     /// Covered time of each row, s: the time since the first row with the logging gaps cut out
     /// (what folds are laid out on).
     pub fn covered_time(&self) -> Vec<f64> {

@@ -507,13 +507,15 @@ fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Ca
 
 /// Windows where the world-frame residual acceleration, averaged over 0.5 s, stands out.
 fn force_windows(times: &[f64], world: &[[f64; 3]], eng: &Engine<'_>, ctx: &Context<'_>) -> Option<Vec<Window>> {
-    let segs = super::signal::segments(times, 1e9);
+    let segs = ctx.samples.segments_of(&eng.design.rows);
     let avg: Vec<Vec<f64>> = (0..3)
         .map(|c| super::signal::moving_average(times, &world.iter().map(|w| w[c]).collect::<Vec<_>>(), &segs, 0.5))
         .collect();
     let mag: Vec<f64> =
         (0..times.len()).map(|k| (avg[0][k].powi(2) + avg[1][k].powi(2) + avg[2][k].powi(2)).sqrt()).collect();
-    let per = times.len() as f64 / (times[times.len() - 1] - times[0]).max(1e-9) * 0.5;
+    // Rows per 0.5 s of covered time (logging gaps left out).
+    let covered_span: f64 = segs.iter().map(|g| times[g.end - 1] - times[g.start]).sum();
+    let per = times.len() as f64 / covered_span.max(1e-9) * 0.5;
     let sigma = (0..3).map(|c| 1.0 / eng.design.weight[c]).fold(0.0, f64::max) * (eng.design.tau[0] / per).sqrt();
     let peak = mag.iter().copied().fold(0.0, f64::max);
     let thr = (6.0 * sigma).max(0.3 * peak);

@@ -49,6 +49,24 @@ pub fn segments(t: &[f64], gap_factor: f64) -> Vec<Segment> {
     out
 }
 
+/// The segments of a subset of rows: runs of `rows` (increasing row numbers) that lie in one of
+/// `segments`, as index ranges into `rows`.
+pub fn subset_segments(segments: &[Segment], rows: &[usize]) -> Vec<Segment> {
+    let seg_of = |k: usize| segments.partition_point(|g| g.end <= k);
+    let mut out = Vec::new();
+    let mut start = 0;
+    for i in 1..rows.len() {
+        if seg_of(rows[i]) != seg_of(rows[i - 1]) {
+            out.push(Segment { start, end: i });
+            start = i;
+        }
+    }
+    if !rows.is_empty() {
+        out.push(Segment { start, end: rows.len() });
+    }
+    out
+}
+
 /// A linear operator on a signal given by per-row weights over a contiguous window of rows:
 /// `y[k] = Σ_j w[k][j] x[first[k] + j]`. Rows whose window could not be formed give NaN.
 #[derive(Clone, Debug)]
@@ -276,6 +294,16 @@ pub fn correlation(x: &[f64], y: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn subset_segments_split_where_the_rows_cross_a_gap() {
+        // Recording rows 0..10 and 10..20 (a gap between 9 and 10); a design keeps every 3rd row.
+        let segs = [Segment { start: 0, end: 10 }, Segment { start: 10, end: 20 }];
+        let rows = [0, 3, 6, 9, 12, 15, 18];
+        assert_eq!(subset_segments(&segs, &rows), vec![Segment { start: 0, end: 4 }, Segment { start: 4, end: 7 }]);
+        assert_eq!(subset_segments(&segs, &[11, 12]), vec![Segment { start: 0, end: 2 }]);
+        assert!(subset_segments(&segs, &[]).is_empty());
+    }
 
     #[test]
     fn derivative_is_exact_for_quadratics_on_irregular_samples_and_stops_at_gaps() {

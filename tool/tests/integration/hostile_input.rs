@@ -113,7 +113,8 @@ fn the_least_squares_solve_returns_on_non_finite_normal_equations() {
     let start = Instant::now();
     for bad in [f64::INFINITY, f64::NAN, 1e200] {
         let g = nalgebra::DMatrix::from_row_slice(3, 3, &[bad, 1.0, 0.0, 1.0, bad * bad, 0.0, 0.0, 0.0, 1.0]);
-        assert!(pseudo_inverse(&g).iter().all(|x| x.is_finite()));
+        // No usable inverse: `None` (the caller treats the parameters as unknown), at once.
+        assert!(pseudo_inverse(&g).is_none(), "{bad}");
     }
     assert!(start.elapsed() < Duration::from_secs(5));
 }
