@@ -22,7 +22,7 @@ fi
 
 FILTER="${1:-}"
 TYPES="${TYPES:-f32 f64}"
-cargo build --release --example icount --features ffi --quiet
+cargo build --profile bench --example icount --features ffi --quiet
 BIN=target/release/examples/icount
 
 collected() { # kernel type calls -> instructions executed by the whole program
