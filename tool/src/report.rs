@@ -9,6 +9,7 @@
 
 use crate::io::{self, FormatError};
 use crate::physics::effects::{Effect, EffectError, EffectKind, ParamValue, Window};
+use crate::physics::features::Feature;
 use rotormix::rotor::ROTORS;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -108,6 +109,39 @@ pub struct Confounded {
     pub summary: String,
 }
 
+/// One term of a discovered structure: `coefficient × feature` (spec section 5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiscoveredTerm {
+    /// A feature of the vocabulary (spec section 5).
+    pub feature: String,
+    /// Channel unit per feature unit.
+    pub coefficient: f64,
+    /// One-sigma uncertainty of the coefficient.
+    pub uncertainty: f64,
+}
+
+/// Structure in one residual channel that the catalogue does not name, fitted as a sparse sum of
+/// vocabulary features (spec section 3, `discovered`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Discovered {
+    /// The residual channel.
+    pub channel: String,
+    /// The terms.
+    pub terms: Vec<DiscoveredTerm>,
+    /// Where it acts, s; `None` when throughout.
+    pub windows: Option<Vec<Window>>,
+    /// Fraction of the channel's residual variance the terms remove, held-out data.
+    pub explains: f64,
+    /// The channel's residual RMS before the terms (after the findings), held-out data.
+    pub rms_before: f64,
+    /// The channel's residual RMS with the terms, held-out data.
+    pub rms_after: f64,
+    /// The physics it most resembles, or that it resembles nothing in the catalogue.
+    pub interpretation: String,
+    /// One sentence a flight engineer understands.
+    pub summary: String,
+}
+
 /// A diagnosis report (spec section 3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Report {
@@ -127,6 +161,9 @@ pub struct Report {
     pub unexplained: Vec<Unexplained>,
     /// Confounded hypotheses.
     pub confounded: Vec<Confounded>,
+    /// Structure outside the catalogue (optional, additive in version 1). Omitted when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub discovered: Vec<Discovered>,
     /// Extension: the recording's columns the spec does not know (ignored). Omitted when empty.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub ignored_columns: Vec<String>,
@@ -171,6 +208,8 @@ impl Finding {
                     windows = Some(w);
                     continue;
                 }
+                // Discovered terms are never a finding: they have their own report section.
+                ParamValue::Terms(_) => continue,
             };
             params.insert(k.to_string(), p);
         }
@@ -237,6 +276,9 @@ impl Report {
             check_channels(&key, &u.channels)?;
             check_windows(&key, &u.windows)?;
         }
+        for (i, d) in self.discovered.iter().enumerate() {
+            validate_discovered(&format!("discovered[{i}]"), d)?;
+        }
         for (i, c) in self.confounded.iter().enumerate() {
             let key = format!("confounded[{i}].effects");
             if c.effects.len() < 2 {
@@ -250,7 +292,10 @@ impl Report {
     }
 
     fn validate_verdict(&self) -> Result<(), String> {
-        let anything = !(self.findings.is_empty() && self.unexplained.is_empty() && self.confounded.is_empty());
+        let anything = !(self.findings.is_empty()
+            && self.unexplained.is_empty()
+            && self.confounded.is_empty()
+            && self.discovered.is_empty());
         match self.verdict {
             Verdict::Consistent if !self.findings.is_empty() => {
                 Err("verdict: `consistent`, but there are findings (must be `mismatch`)".into())
@@ -324,7 +369,40 @@ fn check_windows(key: &str, windows: &Option<Vec<Window>>) -> Result<(), String>
     }
 }
 
+fn validate_discovered(key: &str, d: &Discovered) -> Result<(), String> {
+    check_channel(&format!("{key}.channel"), &d.channel)?;
+    if d.terms.is_empty() {
+        return Err(format!("{key}.terms: needs at least one term"));
+    }
+    for (j, t) in d.terms.iter().enumerate() {
+        let tk = format!("{key}.terms[{j}]");
+        if Feature::from_name(&t.feature).is_none() {
+            return Err(format!(
+                "{tk}.feature: unknown feature `{}` (expected one of {})",
+                t.feature,
+                Feature::name_list()
+            ));
+        }
+        if !t.coefficient.is_finite() || !(t.uncertainty.is_finite() && t.uncertainty >= 0.0) {
+            return Err(format!("{tk}: coefficient must be finite and uncertainty finite and >= 0"));
+        }
+    }
+    check_windows(key, &d.windows)?;
+    if !(0.0..=1.0).contains(&d.explains) {
+        return Err(format!("{key}.explains: must lie in [0, 1], got {}", d.explains));
+    }
+    if ![d.rms_before, d.rms_after].iter().all(|x| x.is_finite() && *x >= 0.0) {
+        return Err(format!("{key}: rms_before and rms_after must be finite and >= 0"));
+    }
+    Ok(())
+}
+
 fn validate_finding(key: &str, f: &Finding) -> Result<(), String> {
+    if f.effect == EffectKind::Discovered.id() {
+        return Err(format!(
+            "{key}.effect: `discovered` is not a catalogue finding; it belongs in the report's `discovered` list"
+        ));
+    }
     check_effect_id(&format!("{key}.effect"), &f.effect)?;
     let effect = f.to_effect(f.rotors()).map_err(|e| match e {
         EffectError::UnknownEffect(_) => format!("{key}.effect: {e}"),

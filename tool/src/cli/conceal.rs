@@ -27,13 +27,13 @@ pub struct ConcealArgs {
 
 /// The spec these arguments ask for (a missing seed is drawn from the clock).
 pub fn spec(args: &ConcealArgs) -> Result<ConcealSpec, String> {
-    let effects = Selection::parse(&args.effects).map_err(|e| e.to_string())?;
+    let (effects, unmodelled) = Selection::parse_with_unmodelled(&args.effects).map_err(|e| e.to_string())?;
     let noise: Noise = args.noise.parse().map_err(|e| format!("--noise: {e}"))?;
     let seed = args.seed.unwrap_or_else(|| {
         let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
         (now.as_nanos() as u64) % 1_000_000_000
     });
-    Ok(ConcealSpec { effects, seed, noise })
+    Ok(ConcealSpec { effects, seed, noise, unmodelled })
 }
 
 /// `rotormix conceal`.
@@ -63,6 +63,10 @@ pub fn run(args: &ConcealArgs) -> Result<(), String> {
         Selection::Random => "one effect drawn at random".to_string(),
         Selection::Null => "no effect (a null case)".to_string(),
         Selection::Effects(v) => format!("{} effect(s)", v.len()),
+    };
+    let concealed = match spec.unmodelled.len() {
+        0 => concealed,
+        n => format!("{concealed} and {n} outside the catalogue"),
     };
     println!("  concealed: {concealed}; the answer is sealed in {}", answer_path.display());
     for file in CASE_FILES {

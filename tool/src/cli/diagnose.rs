@@ -11,7 +11,7 @@
 //! diagnosis ran, whatever its verdict.
 
 use crate::autopilot::ThrustCurve;
-use crate::diagnose::report::{param_text, to_report, windows_text};
+use crate::diagnose::report::{number_text, param_text, to_report, windows_text};
 use crate::diagnose::{self, html, plots, Diagnosis, Options, Stage};
 use crate::io;
 use crate::model::VehicleModel;
@@ -218,9 +218,10 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
     };
     let _ = writeln!(
         s,
-        "\nverdict: {verdict} ({} finding{}, {} unexplained, {} confounded)",
+        "\nverdict: {verdict} ({} finding{}, {} discovered, {} unexplained, {} confounded)",
         report.findings.len(),
         if report.findings.len() == 1 { "" } else { "s" },
+        report.discovered.len(),
         report.unexplained.len(),
         report.confounded.len()
     );
@@ -267,6 +268,24 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
         }
         let _ = writeln!(s, "     windows: {}", windows_text(&f.windows, 4));
         let _ = writeln!(s, "     {}", f.summary);
+    }
+    let _ = writeln!(s, "\ndiscovered (outside the catalogue):");
+    if report.discovered.is_empty() {
+        let _ = writeln!(s, "  none");
+    }
+    for x in &report.discovered {
+        let _ = writeln!(
+            s,
+            "  - {}: explains {:.0}% of its held-out residual variance (rms {:.4} → {:.4})",
+            x.channel,
+            100.0 * x.explains,
+            x.rms_before,
+            x.rms_after
+        );
+        for t in &x.terms {
+            let _ = writeln!(s, "     {} × {}", number_text(t.coefficient, Some(t.uncertainty)), t.feature);
+        }
+        let _ = writeln!(s, "     {}", x.interpretation);
     }
     let _ = writeln!(s, "\nunexplained:");
     if report.unexplained.is_empty() {

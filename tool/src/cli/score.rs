@@ -4,6 +4,7 @@
 use crate::conceal::{generate, producible, write_case, ConcealSpec, Noise, Selection};
 use crate::physics::effects::EffectKind;
 use crate::score::{case_line, score_case, scoreboard, CaseScore};
+use crate::sim::unmodelled::UnmodelledKind;
 use std::path::{Path, PathBuf};
 
 /// The arguments of `rotormix score` as plain data (the binary parses them from the command line).
@@ -54,9 +55,9 @@ fn effects(list: &[EffectKind]) -> Selection {
 pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
     use EffectKind::{BatterySag, ComOffset, Mass, MotorDelay, RotorDrag, RotorFitness};
     let pairs = [[RotorDrag, MotorDelay], [Mass, ComOffset], [BatterySag, RotorFitness]];
-    let mut out = Vec::new();
+    let mut cases = Vec::new();
     let mut push = |name: String, effects: Selection, seed: u64, noise: Noise| {
-        out.push(SuiteCase { name, spec: ConcealSpec { effects, seed, noise } });
+        cases.push(SuiteCase { name, spec: ConcealSpec { effects, seed, noise, unmodelled: Vec::new() } });
     };
     if !full {
         push("rotor_drag-clean".into(), effects(&[RotorDrag]), SUITE_SEEDS[0], Noise::Clean);
@@ -64,7 +65,7 @@ pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
         push("mass-clean".into(), effects(&[Mass]), SUITE_SEEDS[2], Noise::Clean);
         push("null-vibrating".into(), Selection::Null, SUITE_SEEDS[3], Noise::Vibrating);
         push("pair-rotor_drag+motor_delay-clean".into(), effects(&pairs[0]), SUITE_SEEDS[4], Noise::Clean);
-        return out;
+        return cases;
     }
     for (k, &kind) in producible().iter().enumerate() {
         for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
@@ -79,7 +80,15 @@ pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
             push(format!("pair-{}+{}-{}", p[0], p[1], noise.name()), effects(&p), SUITE_SEEDS[7 - i - n] ^ 0xCD, noise);
         }
     }
-    out
+    // Physics outside the catalogue, scored separately: the diagnosis has no hypothesis for it.
+    for (k, kind) in UnmodelledKind::ALL.into_iter().enumerate() {
+        for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
+            let seed = SUITE_SEEDS[(k + n + 5) % SUITE_SEEDS.len()] ^ ((k as u64 + 1) * 0xEF00_0EF1);
+            let spec = ConcealSpec { effects: Selection::Null, seed, noise, unmodelled: vec![kind] };
+            cases.push(SuiteCase { name: format!("outside-{kind}-{}", noise.name()), spec });
+        }
+    }
+    cases
 }
 
 /// Scores the cases and prints one line each and the scoreboard.

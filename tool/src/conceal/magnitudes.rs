@@ -5,6 +5,7 @@ use super::vehicle::{quadratic_through, shape_points, sign, uniform, VehicleDraw
 use crate::model::{DragSpec, VehicleModel};
 use crate::physics::effects::{Effect, EffectKind, Window};
 use crate::sim::noise::Rng;
+use crate::sim::unmodelled::{Unmodelled, UnmodelledKind};
 use rotormix::rotor::Quadratic;
 use rotormix::GRAVITY;
 use std::f64::consts::TAU;
@@ -65,7 +66,27 @@ pub fn draw(kind: EffectKind, v: &VehicleDraw, duration: f64, rng: &mut Rng) -> 
             let per_kg = [0; 2].map(|_| uniform(rng, ROTOR_MOMENT_PER_KG[0], ROTOR_MOMENT_PER_KG[1]));
             Effect::RotorMoment { kx: per_kg[0] * v.mass, ky: per_kg[1] * v.mass }
         }
+        // Not physics: what the diagnosis writes for structure outside the catalogue. The
+        // generator's un-catalogued physics is drawn by `draw_unmodelled`.
+        K::Discovered => Effect::Discovered { terms: Vec::new() },
     }
+}
+
+/// The un-catalogued physics `kinds` drawn at realistic magnitudes (`docs/conceal.md`): axial
+/// inflow k in 0.04–0.08 s/m (4–8 % of thrust per m/s of climb along the thrust axis), rate
+/// damping 1–2.5 1/s about x and y and 0.3–1 1/s about z. Draws nothing when `kinds` is empty
+/// (so the cases without them are unchanged).
+pub fn draw_unmodelled(kinds: &[UnmodelledKind], rng: &mut Rng) -> Unmodelled {
+    let mut u = Unmodelled::default();
+    for k in kinds {
+        match k {
+            UnmodelledKind::AxialInflow => u.axial_inflow = uniform(rng, 0.04, 0.08),
+            UnmodelledKind::RateDamping => {
+                u.rate_damping = [uniform(rng, 1.0, 2.5), uniform(rng, 1.0, 2.5), uniform(rng, 0.3, 1.0)]
+            }
+        }
+    }
+    u
 }
 
 /// The drawn `rotor_moment` coefficients per kg of vehicle mass, N m s/m/kg.

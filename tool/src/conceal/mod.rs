@@ -24,6 +24,7 @@ use crate::report::{effect_from, Finding, Param};
 use crate::sim::experiments::lqr_weights_for;
 use crate::sim::noise::Rng;
 use crate::sim::sensors::SensorNoise;
+use crate::sim::unmodelled::UnmodelledKind;
 use crate::sim::{fly, ControllerConfig, FlightConfig, LogRow, PlantOptions, RateControl, SimError, Trajectory};
 use excitation::{PlanOptions, Segment, CRUISE_HEIGHT};
 use nalgebra::Vector3;
@@ -129,12 +130,29 @@ impl Selection {
         }
         Ok(Selection::Effects(out))
     }
+
+    /// The command line's `--effect ID...` with un-catalogued ids too ([`UnmodelledKind`]): those
+    /// are split off; when only they are given, no catalogue effect is concealed besides them.
+    pub fn parse_with_unmodelled(ids: &[String]) -> Result<(Selection, Vec<UnmodelledKind>), ConcealError> {
+        let mut unmodelled = Vec::new();
+        let mut rest = Vec::new();
+        for id in ids {
+            match UnmodelledKind::from_id(id) {
+                Some(k) if unmodelled.contains(&k) => return Err(ConcealError::DuplicateUnmodelled(k)),
+                Some(k) => unmodelled.push(k),
+                None => rest.push(id.clone()),
+            }
+        }
+        let selection =
+            if rest.is_empty() && !unmodelled.is_empty() { Selection::Null } else { Selection::parse(&rest)? };
+        Ok((selection, unmodelled))
+    }
 }
 
 /// The effects the simulator can produce and so the generator can conceal: all 18 of the
 /// catalogue, in the spec's order.
 pub fn producible() -> &'static [EffectKind] {
-    &EffectKind::ALL
+    &EffectKind::CATALOGUE
 }
 
 /// What case to generate.
@@ -146,6 +164,9 @@ pub struct ConcealSpec {
     pub seed: u64,
     /// Sensor noise level.
     pub noise: Noise,
+    /// Physics outside the catalogue flown besides the effects (the diagnosis has no hypothesis
+    /// for them; see [`crate::sim::unmodelled`]).
+    pub unmodelled: Vec<UnmodelledKind>,
 }
 
 /// Why a case could not be generated or written.
@@ -155,6 +176,8 @@ pub enum ConcealError {
     UnknownEffect(String),
     /// The same effect asked for twice.
     DuplicateEffect(EffectKind),
+    /// The same un-catalogued physics asked for twice.
+    DuplicateUnmodelled(UnmodelledKind),
     /// `none` together with effect ids.
     NoneWithEffects,
     /// The simulator refused the vehicle or controller.
@@ -172,9 +195,16 @@ impl fmt::Display for ConcealError {
         match self {
             ConcealError::UnknownEffect(id) => {
                 let known: Vec<&str> = producible().iter().map(|k| k.id()).collect();
-                write!(f, "unknown effect `{id}` (known: {}, or `none` for a null case)", known.join(", "))
+                let outside: Vec<&str> = UnmodelledKind::ALL.iter().map(|k| k.id()).collect();
+                write!(
+                    f,
+                    "unknown effect `{id}` (known: {}, or `none` for a null case; outside the catalogue: {})",
+                    known.join(", "),
+                    outside.join(", ")
+                )
             }
             ConcealError::DuplicateEffect(id) => write!(f, "effect `{id}` given more than once"),
+            ConcealError::DuplicateUnmodelled(id) => write!(f, "`{id}` given more than once"),
             ConcealError::NoneWithEffects => write!(f, "`--effect none` (a null case) cannot be combined with effects"),
             ConcealError::Sim(e) => write!(f, "simulator: {e}"),
             ConcealError::Unflyable(why) => write!(f, "no drawn vehicle flew the excitation flight: {why}"),
@@ -268,6 +298,15 @@ pub struct FlightSummary {
     pub rejected: Vec<String>,
 }
 
+/// One concealed piece of un-catalogued physics in an answer: its id and true parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AnswerUnmodelled {
+    /// The physics (its id in the JSON).
+    pub effect: UnmodelledKind,
+    /// Its parameters by name.
+    pub parameters: BTreeMap<String, Vec<f64>>,
+}
+
 /// The sealed answer of a case (`answer.json`, format in `docs/conceal.md`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Answer {
@@ -281,6 +320,9 @@ pub struct Answer {
     pub noise: Noise,
     /// The concealed effects (empty for a null case), in the spec's order.
     pub effects: Vec<AnswerEffect>,
+    /// Concealed physics outside the catalogue (absent: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unmodelled: Vec<AnswerUnmodelled>,
     /// The drawn vehicle (the nominal model plus rotor size, k_F and battery).
     pub vehicle: VehicleDraw,
     /// What the flight did.
@@ -293,9 +335,14 @@ impl Answer {
         self.effects.iter().map(|e| e.effect).collect()
     }
 
-    /// `true` for a null case.
+    /// `true` for a null case (nothing concealed, catalogued or not).
     pub fn is_null(&self) -> bool {
-        self.effects.is_empty()
+        self.effects.is_empty() && self.unmodelled.is_empty()
+    }
+
+    /// The concealed un-catalogued physics.
+    pub fn unmodelled_kinds(&self) -> Vec<UnmodelledKind> {
+        self.unmodelled.iter().map(|u| u.effect).collect()
     }
 
     /// The concealed effects as the catalogue's [`Effect`]s.
@@ -408,7 +455,8 @@ fn attempt_case(
     let effects: Vec<Effect> = kinds.iter().map(|&k| magnitudes::draw(k, &v, duration, rng)).collect();
     let truth = VehicleModel { effects, ..nominal.clone() };
     truth.effective().vehicle().map_err(SimError::from)?;
-    let plant = PlantOptions { k_f: v.k_f, battery: v.battery(), ..PlantOptions::default() };
+    let unmodelled = magnitudes::draw_unmodelled(&spec.unmodelled, rng);
+    let plant = PlantOptions { k_f: v.k_f, battery: v.battery(), unmodelled, ..PlantOptions::default() };
     let mut cfg = FlightConfig::new(truth.clone());
     cfg.controller = ControllerConfig {
         rate_control: RateControl::Lqr(lqr_weights_for(&nominal, RATE_GAINS)),
@@ -448,6 +496,11 @@ fn attempt_case(
         seed: spec.seed,
         noise: spec.noise,
         effects: truth.effects.iter().map(|e| AnswerEffect::of(e, summary.duration)).collect(),
+        unmodelled: unmodelled
+            .kinds()
+            .into_iter()
+            .map(|k| AnswerUnmodelled { effect: k, parameters: unmodelled.parameters(k) })
+            .collect(),
         vehicle: v,
         flight: summary,
     };

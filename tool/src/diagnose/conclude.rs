@@ -2,6 +2,7 @@
 //! windows, held-out share explained, a sentence), the remaining departures become `unexplained`,
 //! near-equal alternatives `confounded`; per-channel RMS before and after on held-out folds.
 
+use super::discover::Discovery;
 use super::engine::{effects_of, Engine, Selected};
 use super::hypotheses::{catalogue, flatten, gyro_bias, Context};
 use super::locate::{locate, regressors, Located};
@@ -127,29 +128,65 @@ fn conclude(
     let r0 = eng.residual_fit(&[]).unwrap_or_default();
     let cv_final = eng.cv_state(st);
     let nominal_sse = channel_sse(eng, &r0);
-    let mut findings: Vec<Finding> =
-        (0..st.sel.len()).filter_map(|i| finding(eng, ctx, st, i, &cv_final, &nominal_sse)).collect();
+    let is_term = |i: &usize| st.sel[*i].hyp.kind == EffectKind::Discovered;
+    let mut findings: Vec<Finding> = (0..st.sel.len())
+        .filter(|i| !is_term(i))
+        .filter_map(|i| finding(eng, ctx, st, i, &cv_final, &nominal_sse))
+        .collect();
+    let selected_terms: Vec<Discovery> =
+        (0..st.sel.len()).filter(is_term).filter_map(|i| selected_discovery(eng, st, i, &cv_final)).collect();
     let mut corrected = eng.model_with(&effects_of(&st.sel));
+    merge_discovered_effects(&mut corrected);
     if let Some(f) = gyro_finding(ctx, opts) {
         corrected.effects.push(f.effect.clone());
         findings.push(f);
     }
     findings.sort_by(|a, b| b.explains.total_cmp(&a.explains));
-    let plant = corrected.plant().map_err(DiagnoseError::InvalidModel)?;
-    let after = residuals(ctx.samples, &plant, &eng.measured, &before.valid, opts);
-    let regs = regressors(ctx.samples, &before.collective, rotor_radius(eng.nominal, &plant));
     let mut strict = opts.clone();
     strict.locate_floor = opts.unexplained_floor;
-    let left = locate(ctx.samples, &after.residual, noise_model(before), &regs, &strict, opts.unexplained_excess);
+    // The corrected model's residual, what still departs in it, and the regressors.
+    type Remaining = (Residuals, Located, Vec<(&'static str, Vec<f64>)>);
+    let remaining = |model: &VehicleModel| -> Result<Remaining, DiagnoseError> {
+        let plant = model.plant().map_err(DiagnoseError::InvalidModel)?;
+        let after = residuals(ctx.samples, &plant, &eng.measured, &before.valid, opts);
+        let regs = regressors(ctx.samples, &before.collective, rotor_radius(eng.nominal, &plant));
+        let left = locate(ctx.samples, &after.residual, noise_model(before), &regs, &strict, opts.unexplained_excess);
+        Ok((after, left, regs))
+    };
+    let (mut after, mut left, mut regs) = remaining(&corrected)?;
+    // Channels that still depart and have no selected term yet get the sparse fit of `discover`.
+    let departing: Vec<Channel> = Channel::ALL
+        .into_iter()
+        .filter(|c| left.groups.iter().any(|g| g.channels.contains(c)))
+        .filter(|c| !selected_terms.iter().any(|d| d.channel == *c))
+        .collect();
+    let plant = corrected.plant().map_err(DiagnoseError::InvalidModel)?;
+    let more = super::discover::discover(eng, &plant, &after, &departing, opts);
+    let mut discovered = merge_by_channel(selected_terms);
+    if !more.is_empty() {
+        let terms: Vec<_> = more.iter().flat_map(|d| d.terms.iter().copied()).collect();
+        add_discovered(&mut corrected, &terms);
+        (after, left, regs) = remaining(&corrected)?;
+        discovered.extend(more);
+    }
+    let mut channels = channel_reports(eng, &before.noise, &r0, &cv_final);
+    for d in &discovered {
+        channels[d.channel as usize].rms_after = d.rms_after;
+    }
     let unexplained = unexplained(&left);
     let confounded = sel.confounded.iter().map(|&(a, b)| confound(a, b)).collect();
-    let verdict = if findings.is_empty() && unexplained.is_empty() { Verdict::Consistent } else { Verdict::Mismatch };
+    let verdict = if findings.is_empty() && unexplained.is_empty() && discovered.is_empty() {
+        Verdict::Consistent
+    } else {
+        Verdict::Mismatch
+    };
     Ok(Diagnosis {
         verdict,
-        channels: channel_reports(eng, &before.noise, &r0, &cv_final),
+        channels,
         findings,
         unexplained,
         confounded,
+        discovered,
         corrected,
         located,
         hypotheses: sel.screening.clone(),
@@ -162,6 +199,67 @@ fn conclude(
         },
         notes: Vec::new(),
     })
+}
+
+/// The discovery of selection entry `i` (a single discovered term): its coefficient's LS
+/// uncertainty, and its channel's held-out SSE without it (the others refitted) and with it.
+fn selected_discovery(eng: &Engine<'_>, st: &LinState, i: usize, cv_final: &select::Cv) -> Option<Discovery> {
+    let Effect::Discovered { terms } = st.sel[i].effect() else { return None };
+    let c = terms.first()?.channel as usize;
+    let (a, _) = param_range(st, i);
+    let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
+    let cov = FoldStats::new(&eng.design, &refs, &st.r).covariance(&eng.design, &vec![0.0; refs.len()])?;
+    let (without, _) = without_entry(eng, st, i)?;
+    let sse = |cv: &select::Cv| cv.sse.iter().map(|s| s[c]).sum::<f64>();
+    Some(Discovery::new(eng, terms, vec![cov[(a, a)].max(0.0).sqrt()], sse(&without), sse(cv_final)))
+}
+
+/// Discoveries on the same channel joined into one (terms in order; the held-out numbers those
+/// of the first, which was selected first and explains most).
+fn merge_by_channel(list: Vec<Discovery>) -> Vec<Discovery> {
+    let mut out: Vec<Discovery> = Vec::new();
+    for d in list {
+        match out.iter_mut().find(|o| o.channel == d.channel) {
+            Some(o) => {
+                o.terms.extend(d.terms);
+                o.uncertainty.extend(d.uncertainty);
+                o.rms_after = o.rms_after.min(d.rms_after);
+            }
+            None => out.push(d),
+        }
+    }
+    out
+}
+
+/// One `discovered` effect in `model` with the terms of all of them (the selection adds one per
+/// term; a model file has at most one `[effects.discovered]`).
+fn merge_discovered_effects(model: &mut VehicleModel) {
+    let terms: Vec<crate::physics::features::Term> = model
+        .effects
+        .iter()
+        .flat_map(|e| match e {
+            Effect::Discovered { terms } => terms.clone(),
+            _ => Vec::new(),
+        })
+        .collect();
+    if terms.is_empty() {
+        return;
+    }
+    model.effects.retain(|e| !matches!(e, Effect::Discovered { .. }));
+    add_discovered(model, &terms);
+}
+
+/// `model` with discovered `terms` added: to its `discovered` effect when it carries one (a term
+/// on the same channel and feature adds to the coefficient there), else as a new one.
+fn add_discovered(model: &mut VehicleModel, terms: &[crate::physics::features::Term]) {
+    use crate::physics::features::merge_terms;
+    match model.effects.iter_mut().find_map(|e| match e {
+        Effect::Discovered { terms } => Some(terms),
+        _ => None,
+    }) {
+        Some(existing) => *existing = merge_terms(existing, terms),
+        None => model.effects.push(Effect::Discovered { terms: merge_terms(&[], terms) }),
+    }
 }
 
 /// Whitened SSE per channel of a fit-row residual.
@@ -190,6 +288,17 @@ fn channel_reports(eng: &Engine<'_>, noise: &[f64; CH], r0: &[f64], cv: &select:
         .collect()
 }
 
+/// The held-out scores of the selection without entry `i` (the others' columns kept), and its
+/// fit-row residual.
+fn without_entry(eng: &Engine<'_>, st: &LinState, i: usize) -> Option<(select::Cv, Vec<f64>)> {
+    let others: Vec<Selected> = st.sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.clone()).collect();
+    let r_without = eng.residual_fit(&effects_of(&others))?;
+    let (a, b) = param_range(st, i);
+    let cols: Vec<Vec<f64>> =
+        st.cols.iter().enumerate().filter(|&(j, _)| j < a || j >= b).map(|(_, c)| c.clone()).collect();
+    Some((eng.cv_state(&LinState { sel: others, r: r_without.clone(), cols }), r_without))
+}
+
 /// The finding of selection entry `i`: leave-one-out held-out share, channels, uncertainty.
 fn finding(
     eng: &Engine<'_>,
@@ -200,12 +309,7 @@ fn finding(
     nominal_sse: &[f64; CH],
 ) -> Option<Finding> {
     let s = &st.sel[i];
-    let others: Vec<Selected> = st.sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.clone()).collect();
-    let r_without = eng.residual_fit(&effects_of(&others))?;
-    let (a, b) = param_range(st, i);
-    let cols: Vec<Vec<f64>> =
-        st.cols.iter().enumerate().filter(|&(j, _)| j < a || j >= b).map(|(_, c)| c.clone()).collect();
-    let without = eng.cv_state(&LinState { sel: others, r: r_without.clone(), cols });
+    let (without, r_without) = without_entry(eng, st, i)?;
     let diff: [f64; CH] = core::array::from_fn(|c| {
         without.sse.iter().map(|x| x[c]).sum::<f64>() - cv_final.sse.iter().map(|x| x[c]).sum::<f64>()
     });

@@ -122,6 +122,10 @@ pub fn summary(e: &Effect, ctx: &Context<'_>) -> String {
         Effect::RotorInertia { j_rotor } => {
             format!("rotor inertia J_r = {j_rotor:.2e} kg m²: yaw reaction torque of rotor acceleration and gyroscopic torque")
         }
+        Effect::Discovered { terms } => format!(
+            "terms outside the catalogue: {}",
+            terms.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ")
+        ),
         Effect::RotorMoment { kx, ky } => format!(
             "rotor moment: a roll/pitch moment proportional to the body-frame velocity (kx {kx:.2e}, ky {ky:.2e} N m s/m; \
              {:.1} rad/s² of angular acceleration at the top speed of {:.1} m/s); the model has none",

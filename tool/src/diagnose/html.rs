@@ -150,12 +150,17 @@ pub fn render(p: &Page<'_>) -> String {
 
 fn lead(r: &Report) -> String {
     let n = |k: usize, one: &str, many: &str| format!("{k} {}", if k == 1 { one } else { many });
-    if r.verdict == Verdict::Consistent && r.unexplained.is_empty() && r.confounded.is_empty() {
+    if r.verdict == Verdict::Consistent
+        && r.unexplained.is_empty()
+        && r.confounded.is_empty()
+        && r.discovered.is_empty()
+    {
         return "The recording matches the model: no effect explains a significant part of the residual, and nothing \
                 departs from the noise floor unexplained."
             .into();
     }
     let mut parts = vec![n(r.findings.len(), "finding", "findings")];
+    parts.push(format!("{} outside the catalogue", n(r.discovered.len(), "discovered channel", "discovered channels")));
     parts.push(format!("{} unexplained", n(r.unexplained.len(), "departure", "departures")));
     parts.push(format!("{} confounded", n(r.confounded.len(), "pair", "pairs")));
     let names: Vec<&str> = r.findings.iter().map(|f| f.effect.as_str()).collect();
@@ -260,6 +265,19 @@ fn findings(h: &mut String, r: &Report, d: &Diagnosis, plots: &[Plot]) {
 }
 
 fn unexplained_and_confounded(h: &mut String, r: &Report) {
+    if !r.discovered.is_empty() {
+        h.push_str("<section id=\"discovered\"><h2>Discovered outside the catalogue</h2>\n");
+        for x in &r.discovered {
+            let _ = writeln!(
+                h,
+                "<div class=\"card unexplained\"><h3><code>{}</code></h3><p>{}</p><p class=\"meta\">{}</p></div>",
+                escape(&x.channel),
+                escape(&x.summary),
+                escape(&x.interpretation)
+            );
+        }
+        h.push_str("</section>\n");
+    }
     h.push_str("<section id=\"unexplained\"><h2>Unexplained</h2>\n");
     if r.unexplained.is_empty() {
         h.push_str("<p class=\"none\">Nothing: after the correction no channel departs from its noise floor.</p>");

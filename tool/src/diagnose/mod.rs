@@ -10,6 +10,7 @@
 //! | locate | [`locate`] | windows where a channel departs, the regressor it follows |
 //! | explain | [`hypotheses`], [`engine`], [`lsq`], [`select`] | one fit per hypothesis, forward selection |
 //! | conclude | [`conclude`] | findings, unexplained, confounded, held-out improvement |
+//! | discover | [`discover`] | structure the catalogue does not name, as sparse feature terms |
 //! | re-simulate | [`resim`] | short open-loop windows with nominal and corrected model |
 //!
 //! Frames and units as in the crate docs and the spec: body x forward, y left, z up; world z up;
@@ -17,6 +18,7 @@
 
 pub mod conclude;
 pub mod conclude_text;
+pub mod discover;
 pub mod engine;
 pub mod html;
 pub mod hypotheses;
@@ -42,48 +44,7 @@ pub use locate::Located;
 pub use resim::Resimulation;
 pub use select::Score;
 
-/// The six residual channels of the spec.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Channel {
-    /// Specific-force residual along body x, m/s².
-    AccX,
-    /// Specific-force residual along body y, m/s².
-    AccY,
-    /// Specific-force residual along body z, m/s².
-    AccZ,
-    /// Angular-acceleration residual about body x, rad/s².
-    DwX,
-    /// Angular-acceleration residual about body y, rad/s².
-    DwY,
-    /// Angular-acceleration residual about body z, rad/s².
-    DwZ,
-}
-
-impl Channel {
-    /// All channels in spec order.
-    pub const ALL: [Channel; 6] =
-        [Channel::AccX, Channel::AccY, Channel::AccZ, Channel::DwX, Channel::DwY, Channel::DwZ];
-
-    /// The spec name (`acc_x`, …, `dw_z`).
-    pub fn name(self) -> &'static str {
-        ["acc_x", "acc_y", "acc_z", "dw_x", "dw_y", "dw_z"][self as usize]
-    }
-
-    /// The channel's unit.
-    pub fn unit(self) -> &'static str {
-        if (self as usize) < 3 {
-            "m/s²"
-        } else {
-            "rad/s²"
-        }
-    }
-}
-
-impl fmt::Display for Channel {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+pub use crate::physics::features::Channel;
 
 /// Tuning of the diagnosis. The defaults are the documented method (`docs/diagnosis.md`).
 #[derive(Clone, Debug, PartialEq)]
@@ -333,7 +294,9 @@ pub struct Diagnosis {
     pub unexplained: Vec<Unexplained>,
     /// Hypotheses the data cannot separate.
     pub confounded: Vec<Confounded>,
-    /// The nominal model plus the findings' effects.
+    /// Structure outside the catalogue, fitted as feature terms (spec section 3 `discovered`).
+    pub discovered: Vec<discover::Discovery>,
+    /// The nominal model plus the findings' effects and the discovered terms.
     pub corrected: VehicleModel,
     /// Where the nominal residual departs and what it follows.
     pub located: Located,

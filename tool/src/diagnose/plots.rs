@@ -171,6 +171,8 @@ pub fn signature(kind: EffectKind) -> &'static [(Channel, &'static str)] {
         // Its residual follows the commanded torque, which is not a regressor of the series: the
         // panels use what the locate stage found.
         K::Inertia => &[],
+        // Never a finding (the report's `discovered` list has its own terms).
+        K::Discovered => &[],
     }
 }
 

@@ -71,8 +71,19 @@ pub struct Prediction {
     pub integral: [Vec<f64>; 3],
 }
 
+/// Rotor speeds, accelerations and lag-state rates at one evaluation point.
+#[derive(Clone, Copy, Debug)]
+pub struct RotorState<'a> {
+    /// Rotor speeds Ω_i, rad/s (empty when not recorded).
+    pub speeds: &'a [f64],
+    /// Rotor accelerations Ω̇_i, rad/s² (empty when not recorded).
+    pub accelerations: &'a [f64],
+    /// Lag-state rates df_i/dt, N/s.
+    pub thrust_rates: &'a [f64],
+}
+
 /// The plant state at row `k` of the recording (the true rate removes the plant's gyro offset).
-pub fn state_at<'a>(plant: &Plant, s: &Samples, k: usize, speeds: &'a [f64], accels: &'a [f64]) -> PlantState<'a> {
+pub fn state_at<'a>(plant: &Plant, s: &Samples, k: usize, rotors: RotorState<'a>) -> PlantState<'a> {
     PlantState {
         t: s.t[k],
         attitude: s.q[k],
@@ -80,13 +91,14 @@ pub fn state_at<'a>(plant: &Plant, s: &Samples, k: usize, speeds: &'a [f64], acc
         rate: s.gyro[k] - plant.gyro_offset(),
         height: s.height.as_ref().map_or(f64::INFINITY, |h| h[k]),
         vbat: s.vbat.as_ref().map(|v| v[k]),
-        rotor_speeds: speeds,
-        rotor_accelerations: accels,
+        rotor_speeds: rotors.speeds,
+        rotor_accelerations: rotors.accelerations,
+        thrust_rates: rotors.thrust_rates,
     }
 }
 
 /// The state halfway between rows `k` and `k + 1`.
-fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, speeds: &'a [f64], accels: &'a [f64]) -> PlantState<'a> {
+fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, rotors: RotorState<'a>) -> PlantState<'a> {
     let (a, b) = (k, k + 1);
     let avg = |x: f64, y: f64| 0.5 * (x + y);
     PlantState {
@@ -96,8 +108,29 @@ fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, speeds: &'a [f64], accels
         rate: 0.5 * (s.gyro[a] + s.gyro[b]) - plant.gyro_offset(),
         height: s.height.as_ref().map_or(f64::INFINITY, |h| avg(h[a], h[b])),
         vbat: s.vbat.as_ref().map(|v| avg(v[a], v[b])),
-        rotor_speeds: speeds,
-        rotor_accelerations: accels,
+        rotor_speeds: rotors.speeds,
+        rotor_accelerations: rotors.accelerations,
+        thrust_rates: rotors.thrust_rates,
+    }
+}
+
+/// Lag-state rates df_i/dt (N/s) at row `k` (`mid` false: the central difference of the
+/// midpoint states around it) or halfway to row `k + 1` (`mid` true: the difference of the row
+/// states), written to `out`; zero at a segment's first row.
+fn thrust_rates_at(s: &Samples, rows: &[f64], mid: &[f64], k: usize, at_mid: bool, first: bool, out: &mut [f64]) {
+    let nr = out.len();
+    let (a, b, dt) = if at_mid {
+        (&rows[k * nr..(k + 1) * nr], &rows[(k + 1) * nr..(k + 2) * nr], s.t[k + 1] - s.t[k])
+    } else if first {
+        out.fill(0.0);
+        return;
+    } else {
+        // The midpoint state after row j is at (t_j + t_{j+1}) / 2 (the last row's at t_j).
+        let t_mid = |j: usize| if j + 1 < s.len() { 0.5 * (s.t[j] + s.t[j + 1]) } else { s.t[j] };
+        (&mid[(k - 1) * nr..k * nr], &mid[k * nr..(k + 1) * nr], t_mid(k) - t_mid(k - 1))
+    };
+    for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
+        *o = if dt > 0.0 { (b - a) / dt } else { 0.0 };
     }
 }
 
@@ -129,14 +162,15 @@ pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     let mut collective = vec![0.0; n];
     let mut thrusts = vec![0.0; nr];
     let none = Disturbance::default();
-    let (mut speeds, mut accels) = (vec![0.0; nr], vec![0.0; nr]);
+    let (mut speeds, mut accels, mut rates) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
     let has_w = s.w.is_some();
     let mut prev_mid = Vector3::zeros();
     for seg in &s.segments {
         for k in seg.start..seg.end {
             rotor_speeds_at(s, k, None, &mut speeds, &mut accels);
+            thrust_rates_at(s, &rows, &mid, k, false, k == seg.start, &mut rates);
             let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
-            let st = state_at(plant, s, k, sp, ac);
+            let st = state_at(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
             let out = plant.evaluate(&st, &rows[k * nr..(k + 1) * nr], &none, &mut thrusts);
             let a = out.specific_force + plant.acc_offset();
             for c in 0..3 {
@@ -152,8 +186,9 @@ pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
             }
             if k + 1 < seg.end {
                 rotor_speeds_at(s, k, Some(k + 1), &mut speeds, &mut accels);
+                thrust_rates_at(s, &rows, &mid, k, true, false, &mut rates);
                 let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
-                let st = state_mid(plant, s, k, sp, ac);
+                let st = state_mid(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
                 prev_mid = plant.evaluate(&st, &mid[k * nr..(k + 1) * nr], &none, &mut thrusts).angular_acceleration;
             }
         }

@@ -56,6 +56,29 @@ pub fn to_report(d: &Diagnosis, recording: &str, model: &str, ignored_columns: &
             summary: c.summary.clone(),
         })
         .collect();
+    let discovered = d
+        .discovered
+        .iter()
+        .map(|x| report::Discovered {
+            channel: x.channel.name().to_string(),
+            terms: x
+                .terms
+                .iter()
+                .zip(&x.uncertainty)
+                .map(|(t, u)| report::DiscoveredTerm {
+                    feature: t.feature.name().to_string(),
+                    coefficient: t.coefficient,
+                    uncertainty: *u,
+                })
+                .collect(),
+            windows: None,
+            explains: x.explains,
+            rms_before: x.rms_before,
+            rms_after: x.rms_after,
+            interpretation: x.interpretation.clone(),
+            summary: x.summary.clone(),
+        })
+        .collect();
     let mut r = Report {
         format: FORMAT.to_string(),
         recording: recording.to_string(),
@@ -68,6 +91,7 @@ pub fn to_report(d: &Diagnosis, recording: &str, model: &str, ignored_columns: &
         findings,
         unexplained,
         confounded,
+        discovered,
         ignored_columns: ignored_columns.to_vec(),
     };
     r.sort_findings();
@@ -81,7 +105,7 @@ fn uncertainty(u: &BTreeMap<&'static str, ParamValue>) -> BTreeMap<String, Param
             let p = match v {
                 ParamValue::Number(x) => Param::Number(*x),
                 ParamValue::Array(a) => Param::Array(a.clone()),
-                ParamValue::Windows(_) => return None,
+                ParamValue::Windows(_) | ParamValue::Terms(_) => return None,
             };
             Some((k.to_string(), p))
         })

@@ -3,11 +3,14 @@
 //! keep an addition only if it is significant on held-out data, physically plausible and not
 //! pinned at a bound. Near-equal alternatives are recorded as confounded.
 
+use super::discover::FeatureTable;
 use super::engine::{apply_step, delta_bounds, effects_of, par_map, Engine, Selected};
 use super::hypotheses::{aero, rotors, Context, Hypothesis};
 use super::lsq::{Bounds, FoldStats, CH};
+use super::predict::predict_with;
 use super::Options;
 use crate::physics::effects::{Effect, EffectKind, Window};
+use crate::physics::features::{Channel, Feature};
 
 /// A hypothesis linearised at its own best fit on the current residual: r_new ≈ r − offset − X δ.
 #[derive(Clone)]
@@ -188,6 +191,8 @@ pub fn explain(
     let r0: Vec<f64> = meas.iter().zip(&base_pred).map(|(m, p)| m - p).collect();
     let r0_sse = eng.wsse(&r0);
     let cands = screen_all(eng, hyps, &base_pred, r0_sse);
+    let nominal = eng.nominal.plant().ok()?;
+    let features = FeatureTable::new(eng, &nominal, &predict_with(&nominal, eng.samples, false).collective);
     progress(0.6);
     let mut state = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
     let mut screening = Vec::new();
@@ -228,12 +233,58 @@ pub fn explain(
                 mark(&mut screening, &score);
             }
         }
+        let best_named = accepted.as_ref().map_or(0.0, |(_, s, _)| s.gain);
+        if let Some(next) = discovered_instead(eng, &features, &state, &base_cv, best_named, opts) {
+            state = next;
+            progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
+            continue;
+        }
         let Some((next, s, c)) = accepted else { break };
         confounded.extend(confounds(eng, &next, &s, &c, &scored, opts));
         state = next;
         progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
     }
     Some(Selection { state, screening, confounded })
+}
+
+/// How much more held-out gain a discovered term (structure outside the catalogue) must have than
+/// the best catalogue effect of the round to enter the selection instead: a named effect wins
+/// unless the data clearly follow something else. A catalogue effect with a feature's signature
+/// (rotor drag, ground effect, mass) ties with that feature at best, and one acting in several
+/// channels gains more than a one-channel term.
+pub const DISCOVERY_MARGIN: f64 = 1.5;
+
+/// The selection with the best single discovered term added, when that term's held-out gain is
+/// significant and above [`DISCOVERY_MARGIN`] × `best_named` (the gain of the catalogue effect
+/// this round would otherwise accept, 0 if none); `None` otherwise. Without this, structure the
+/// catalogue lacks is taken by whatever catalogue effect correlates with it best, and further
+/// effects pile on to repair the damage.
+fn discovered_instead(
+    eng: &Engine<'_>,
+    table: &FeatureTable,
+    state: &LinState,
+    base_cv: &Cv,
+    best_named: f64,
+    opts: &Options,
+) -> Option<LinState> {
+    let taken: Vec<(Channel, Feature)> = state
+        .sel
+        .iter()
+        .filter_map(|s| match s.effect() {
+            Effect::Discovered { terms } => terms.first().map(|t| (t.channel, t.feature)),
+            _ => None,
+        })
+        .collect();
+    let (channel, feature, col, rms) = super::discover::best_term(eng, table, &state.r, &taken)?;
+    let hyp = super::discover::term_hypothesis(channel, feature, rms);
+    let cand = Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols: vec![col] };
+    let cv = eng.cv_with(state, &cand);
+    let score = eng.score(&cand.sel.hyp.label, 1, base_cv, &cv, opts);
+    if score.gain <= score.threshold || score.gain <= DISCOVERY_MARGIN * best_named {
+        return None;
+    }
+    let (next, score) = try_add(eng, state, &cand, &cv, base_cv, opts)?;
+    score.rejected.is_none().then_some(next)
 }
 
 /// Screens every hypothesis against the nominal model (in parallel: the screens are

@@ -9,6 +9,7 @@
 use super::{DragSpec, Geometry, MotorSpec, RotorSpec, VehicleModel};
 use crate::io::{self, FormatError};
 use crate::physics::effects::{Effect, EffectError, EffectKind, ParamValue};
+use crate::physics::features::{Channel, Feature, Term};
 use rotormix::rotor::ROTORS;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -234,9 +235,13 @@ fn read_rotors(root: &Table<'_, '_, '_>, v: &Spanned<DeValue<'_>>) -> Result<Vec
     Ok(rotors)
 }
 
-/// One effect parameter as a [`ParamValue`]: a number, an array of numbers, or (`windows`) a list
-/// of [start, end] pairs.
-fn param_value(t: &Table<'_, '_, '_>, k: &str, v: &DeValue<'_>) -> Result<ParamValue, FormatError> {
+/// One effect parameter as a [`ParamValue`]: a number, an array of numbers, (`windows`) a list
+/// of [start, end] pairs, or (`terms`) a list of `{ channel, feature, coefficient }` tables.
+fn param_value(t: &Table<'_, '_, '_>, k: &str, v: &Spanned<DeValue<'_>>) -> Result<ParamValue, FormatError> {
+    if k == "terms" {
+        return terms(t, v).map(ParamValue::Terms);
+    }
+    let v = v.get_ref();
     let windows = |a: &toml::de::DeArray<'_>| -> Option<Vec<[f64; 2]>> {
         a.iter().map(|w| numbers_of(w.get_ref()).and_then(|p| <[f64; 2]>::try_from(p).ok())).collect()
     };
@@ -248,6 +253,38 @@ fn param_value(t: &Table<'_, '_, '_>, k: &str, v: &DeValue<'_>) -> Result<ParamV
     value.ok_or_else(|| t.error(k, "must be a number or an array of numbers (`windows`: a list of [start, end])"))
 }
 
+const TERM_KEYS: [&str; 3] = ["channel", "feature", "coefficient"];
+
+/// The `terms` of `[effects.discovered]` (spec section 5): each a table naming a residual channel,
+/// a feature of the vocabulary and a finite coefficient; an error names the term (`terms[2]`).
+fn terms<'t, 'i>(t: &Table<'_, 't, 'i>, v: &'t Spanned<DeValue<'i>>) -> Result<Vec<Term>, FormatError> {
+    let DeValue::Array(items) = v.get_ref() else {
+        return Err(t.error("terms", "must be an array of { channel, feature, coefficient } tables"));
+    };
+    let mut out = Vec::new();
+    for (i, item) in items.iter().enumerate() {
+        let term = t.sub(&format!("terms[{}]", i + 1), item)?;
+        term.check_keys(&TERM_KEYS)?;
+        let name = |k: &str| match term.get(k).map(Spanned::get_ref) {
+            Some(DeValue::String(s)) => Ok(s.to_string()),
+            Some(other) => Err(term.error(k, format!("must be a string, got {}", other.type_str()))),
+            None => Err(term.error(k, "missing")),
+        };
+        let (channel, feature) = (name("channel")?, name("feature")?);
+        let channel = Channel::from_name(&channel).ok_or_else(|| {
+            term.error(
+                "channel",
+                format!("unknown channel `{channel}` (expected one of: acc_x, acc_y, acc_z, dw_x, dw_y, dw_z)"),
+            )
+        })?;
+        let feature = Feature::from_name(&feature).ok_or_else(|| {
+            term.error("feature", format!("unknown feature `{feature}` (expected one of: {})", Feature::name_list()))
+        })?;
+        out.push(Term { channel, feature, coefficient: term.number("coefficient")? });
+    }
+    Ok(out)
+}
+
 fn read_effects(effects: &Table<'_, '_, '_>, rotors: usize) -> Result<Vec<Effect>, FormatError> {
     let mut found: Vec<(usize, Effect)> = Vec::new();
     for (id, v) in effects.table.iter() {
@@ -255,7 +292,7 @@ fn read_effects(effects: &Table<'_, '_, '_>, rotors: usize) -> Result<Vec<Effect
         let params = t
             .table
             .iter()
-            .map(|(k, v)| Ok((k.get_ref().to_string(), param_value(&t, k.get_ref(), v.get_ref())?)))
+            .map(|(k, v)| Ok((k.get_ref().to_string(), param_value(&t, k.get_ref(), v)?)))
             .collect::<Result<BTreeMap<_, _>, FormatError>>()?;
         let effect =
             Effect::from_parameters(id.get_ref(), &params, rotors).map_err(|e| effect_error(effects, &t, e))?;
@@ -337,6 +374,16 @@ fn check_physics(root: &Table<'_, '_, '_>, model: &VehicleModel) -> Result<(), F
     if let Err(e) = physically_valid(model) {
         return Err(at(key_of(e, model), format!("physically impossible: {}", e.describe())));
     }
+    let dvbat = model.effects.iter().any(|e| match e {
+        Effect::Discovered { terms } => terms.iter().any(|t| t.feature == Feature::Dvbat),
+        _ => false,
+    });
+    if dvbat && model.reference_voltage().is_none() {
+        return Err(at(
+            "effects.discovered",
+            "a `dvbat` term needs the voltage it is measured from: give `[motor]` `v_ref` (V)".into(),
+        ));
+    }
     if let Err(e) = super::check_ranges(model) {
         return Err(at(e.key, e.message));
     }
@@ -367,6 +414,22 @@ fn param_text(v: &ParamValue) -> String {
         ParamValue::Number(x) => num(*x),
         ParamValue::Array(a) => arr(a),
         ParamValue::Windows(w) => format!("[{}]", w.iter().map(|w| arr(w)).collect::<Vec<_>>().join(", ")),
+        ParamValue::Terms(terms) => {
+            let lines: Vec<String> = terms
+                .iter()
+                .map(|t| {
+                    format!(
+                        "  {{ channel = \"{}\", feature = \"{}\", coefficient = {} }},   # {} per {}\n",
+                        t.channel,
+                        t.feature,
+                        num(t.coefficient),
+                        t.channel.unit(),
+                        if t.feature.unit().is_empty() { "1" } else { t.feature.unit() }
+                    )
+                })
+                .collect();
+            format!("[\n{}]", lines.concat())
+        }
     }
 }
 

@@ -131,7 +131,8 @@ impl VehicleModel {
             | Effect::GyroBias { .. }
             | Effect::AccBias { .. }
             | Effect::RotorInertia { .. }
-            | Effect::RotorMoment { .. } => {}
+            | Effect::RotorMoment { .. }
+            | Effect::Discovered { .. } => {}
         }
     }
 
@@ -220,7 +221,18 @@ impl VehicleModel {
     /// effects acting through their hooks.
     pub fn plant(&self) -> Result<Plant, rotormix::Error> {
         let m = self.effective();
-        Ok(Plant::new(m.validated()?, m.effects))
+        let v_ref = m.reference_voltage();
+        Ok(Plant::new(m.validated()?, m.effects).with_reference_voltage(v_ref))
+    }
+
+    /// The battery voltage at which the thrust map holds, V: `battery_sag`'s `v_ref` when the model
+    /// carries it, else `[motor]` `v_ref`, else unknown.
+    pub fn reference_voltage(&self) -> Option<f64> {
+        let sag = self.effects.iter().find_map(|e| match e {
+            Effect::BatterySag { v_ref, .. } => Some(*v_ref),
+            _ => None,
+        });
+        sag.or(self.motor.v_ref)
     }
 
     /// The paper's reference vehicle ([`rotormix::reference`]) as a model file.

@@ -18,6 +18,7 @@
 //! | `com_offset` | torque | [`Effect::torque_body`]: −r_c × (Σ f_i) e_z |
 //! | `rotor_inertia` | torque | [`Effect::torque_body`]: −J_r Σ σ_i Ω_i (ω × e_z) − J_r Σ σ_i Ω̇_i e_z, spin direction σ_i = −s_i |
 //! | `rotor_moment` | torque | [`Effect::torque_body`]: −diag(kx, ky, 0)(e_z × v_b), v_b = Rᵀ v |
+//! | `discovered` | force, torque | [`Effect::force_world`]: R m (a_x, a_y, a_z) and [`Effect::torque_body`]: J (ω̇_x, ω̇_y, ω̇_z), each the sum of its channel's terms coefficient × feature ([`super::features`]) |
 //! | `battery_sag` | rotor scale | [`Effect::rotor_scale`]: thrust and torque × (vbat / v_ref)^n |
 //! | `ground_effect` | rotor scale | [`Effect::rotor_scale`]: thrust × 1 / (1 − (R / 4z)²) |
 //! | `rotor_fault` | rotor scale | [`Effect::rotor_scale`]: thrust and torque of one rotor × γ from `onset` |
@@ -25,6 +26,7 @@
 //! | `motor_delay` | motor delay | [`Effect::motor_delay`]: commands act `delay` s late |
 //! | `gyro_bias`, `acc_bias` | sensor | [`Effect::gyro_offset`], [`Effect::acc_offset`] |
 
+use super::features::{FeatureInputs, Term};
 use super::plant::PlantState;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -149,6 +151,13 @@ pub enum Effect {
         /// N m s/m
         ky: f64,
     },
+    /// Terms outside the catalogue (spec section 5): each adds coefficient × feature to its
+    /// residual channel, flown as the body force m·coefficient·feature (`acc_*`) or the body torque
+    /// J·(coefficient·feature) (`dw_*`).
+    Discovered {
+        /// The terms.
+        terms: Vec<Term>,
+    },
 }
 
 /// What an effect's force, torque and rotor-scale hooks may depend on: the plant's state and the
@@ -164,6 +173,32 @@ pub struct EffectState<'a> {
     pub thrusts: &'a [f64],
     /// Drag-torque directions s_i of eq. (1).
     pub directions: &'a [f64],
+    /// Diagonal inertia, kg m² (for discovered torque terms).
+    pub inertia: Vector3<f64>,
+    /// The model's reference battery voltage, V (for the `dvbat` feature).
+    pub v_ref: Option<f64>,
+}
+
+impl EffectState<'_> {
+    /// The feature vocabulary's inputs at this state (spec section 5): body velocity, rates,
+    /// c = Σ f_i / m and its rate, height and vbat − v_ref.
+    pub fn features(&self) -> FeatureInputs {
+        let s = self.state;
+        let c: f64 = self.thrusts.iter().sum::<f64>() / self.mass;
+        let c_dot: f64 = s.thrust_rates.iter().sum::<f64>() / self.mass;
+        let dvbat = match (s.vbat, self.v_ref) {
+            (Some(v), Some(r)) => v - r,
+            _ => 0.0,
+        };
+        FeatureInputs {
+            v_body: s.attitude.inverse_transform_vector(&s.velocity),
+            rate: s.rate,
+            c,
+            c_dot,
+            height: s.height,
+            dvbat,
+        }
+    }
 }
 
 /// Per-rotor multipliers an effect applies at a fixed command.
@@ -214,6 +249,7 @@ impl Effect {
             Effect::AccBias { .. } => EffectKind::AccBias,
             Effect::RotorInertia { .. } => EffectKind::RotorInertia,
             Effect::RotorMoment { .. } => EffectKind::RotorMoment,
+            Effect::Discovered { .. } => EffectKind::Discovered,
         }
     }
 
@@ -291,6 +327,9 @@ impl Effect {
                 p.insert("kx", Number(*kx));
                 p.insert("ky", Number(*ky));
             }
+            Effect::Discovered { terms } => {
+                p.insert("terms", ParamValue::Terms(terms.clone()));
+            }
         }
         p
     }
@@ -333,6 +372,7 @@ impl Effect {
             EffectKind::AccBias => Effect::AccBias { bias: r.three("bias")? },
             EffectKind::RotorInertia => Effect::RotorInertia { j_rotor: r.number("j_rotor")? },
             EffectKind::RotorMoment => Effect::RotorMoment { kx: r.number("kx")?, ky: r.number("ky")? },
+            EffectKind::Discovered => Effect::Discovered { terms: r.terms("terms")? },
         };
         r.refuse_unknown()?;
         Ok(e)
@@ -349,6 +389,11 @@ impl Effect {
             }
             Effect::BodyDrag { cd } => -s.state.velocity * (cd * s.state.velocity.norm()),
             Effect::ExternalForce { force, windows } if in_windows(s.state.t, windows) => Vector3::from(*force),
+            Effect::Discovered { terms } => {
+                let x = s.features();
+                let a_body: Vector3<f64> = terms.iter().map(|t| t.contribution(&x).0).sum();
+                s.state.attitude.transform_vector(&a_body) * s.mass
+            }
             _ => Vector3::zeros(),
         }
     }
@@ -378,6 +423,11 @@ impl Effect {
             Effect::RotorMoment { kx, ky } => {
                 let v_body = s.state.attitude.inverse_transform_vector(&s.state.velocity);
                 Vector3::new(kx * v_body.y, -ky * v_body.x, 0.0)
+            }
+            Effect::Discovered { terms } => {
+                let x = s.features();
+                let dw: Vector3<f64> = terms.iter().map(|t| t.contribution(&x).1).sum();
+                dw.component_mul(&s.inertia)
             }
             _ => Vector3::zeros(),
         }
@@ -428,10 +478,13 @@ impl Effect {
     }
 }
 
+#[cfg(test)]
+use super::features::{Channel, Feature};
+
 /// One effect of every kind, in the spec's order, each with values that make its hook act in
 /// the tests' states (t = 5 s, 1 m high, 14 V, moving, rotors spinning).
 #[cfg(test)]
-pub(crate) fn samples() -> [Effect; 18] {
+pub(crate) fn samples() -> [Effect; 19] {
     [
         Effect::RotorDrag { dx: 0.4, dy: 0.35, dz: 0.0 },
         Effect::BodyDrag { cd: 0.007 },
@@ -451,6 +504,12 @@ pub(crate) fn samples() -> [Effect; 18] {
         Effect::AccBias { bias: [0.1, 0.0, 0.0] },
         Effect::RotorInertia { j_rotor: 2e-5 },
         Effect::RotorMoment { kx: 2e-4, ky: 3e-4 },
+        Effect::Discovered {
+            terms: vec![
+                Term { channel: Channel::DwY, feature: Feature::VX, coefficient: -12.3 },
+                Term { channel: Channel::AccZ, feature: Feature::CVZ, coefficient: -0.05 },
+            ],
+        },
     ]
 }
 
@@ -470,11 +529,19 @@ mod tests {
             vbat: Some(14.0),
             rotor_speeds: speeds,
             rotor_accelerations: &[],
+            thrust_rates: &[],
         }
     }
 
     fn state<'a>(p: &'a PlantState<'a>, thrusts: &'a [f64], dirs: &'a [f64]) -> EffectState<'a> {
-        EffectState { state: p, mass: 1.0, thrusts, directions: dirs }
+        EffectState {
+            state: p,
+            mass: 1.0,
+            thrusts,
+            directions: dirs,
+            inertia: Vector3::new(2e-3, 3e-3, 4e-3),
+            v_ref: Some(16.8),
+        }
     }
 
     #[test]
@@ -581,5 +648,16 @@ mod tests {
         // Yawed 90° with world x velocity 2 m/s: body velocity (0, −2, 0), so τx = kx v_by = −2 kx.
         let t = Effect::RotorMoment { kx: 1e-3, ky: 5e-4 }.torque_body(&s);
         assert_relative_eq!(t, Vector3::new(-2e-3, 0.0, 0.0), epsilon = 1e-12);
+        // Discovered terms: dw_x = 3 v_by (−6 rad/s²) is the torque Jxx × (−6); acc_z = 0.1 c
+        // (c = 8 N / 1 kg) is the body force m × 0.8 N along body z, world z after a yaw.
+        let terms =
+            |channel, feature, coefficient| Effect::Discovered { terms: vec![Term { channel, feature, coefficient }] };
+        let t = terms(Channel::DwX, Feature::VY, 3.0).torque_body(&s);
+        assert_relative_eq!(t, Vector3::new(-6.0 * 2e-3, 0.0, 0.0), epsilon = 1e-12);
+        let f = terms(Channel::AccZ, Feature::C, 0.1).force_world(&s);
+        assert_relative_eq!(f, Vector3::new(0.0, 0.0, 0.8), epsilon = 1e-12);
+        let f = terms(Channel::AccX, Feature::Dvbat, 1.0).force_world(&s);
+        // Body x is world y after the 90° yaw; vbat − v_ref = 14 − 16.8.
+        assert_relative_eq!(f, Vector3::new(0.0, 14.0 - 16.8, 0.0), epsilon = 1e-12);
     }
 }

@@ -8,9 +8,9 @@
 //! 1. thrust T_i = f_i Π_e s_e,i and drag torque Q_i = γ_i τ(u(f_i/γ_i)) Π_e q_e,i with the
 //!    [`Effect::rotor_scale`] multipliers (`battery_sag`, `ground_effect`, `rotor_fault`; eqs. 3–5);
 //! 2. torque (body, eq. 1) η = Σ (y_i T_i, −x_i T_i, s_i Q_i) + Σ_e [`Effect::torque_body`]
-//!    (`com_offset`, `rotor_inertia`) + disturbance, and Euler's equation ω̇ = J⁻¹(η − ω × Jω);
+//!    (`com_offset`, `rotor_inertia`, `rotor_moment`, `discovered`) + disturbance, and Euler's equation ω̇ = J⁻¹(η − ω × Jω);
 //! 3. force (world) F = R (0, 0, Σ T_i) + Σ_e [`Effect::force_world`] (`rotor_drag`, `body_drag`,
-//!    `external_force`) + disturbance, and the specific force (Σ T_i / m) e_z + Rᵀ (F − R Σ T_i e_z)/m
+//!    `external_force`, `discovered`) + disturbance, and the specific force (Σ T_i / m) e_z + Rᵀ (F − R Σ T_i e_z)/m
 //!    (body, without gravity: what an ideal accelerometer at the centre of mass reads).
 //!
 //! Parameter-replacing effects (thrust and drag-torque curves, motor asymmetry, fitness, mass,
@@ -45,6 +45,9 @@ pub struct PlantState<'a> {
     pub rotor_speeds: &'a [f64],
     /// Rotor accelerations Ω̇_i, rad/s² (for `rotor_inertia`; empty when unknown).
     pub rotor_accelerations: &'a [f64],
+    /// Rates of the rotor lag states df_i/dt of eq. (7), N/s (for the `c_dot` feature of
+    /// discovered terms; empty when unknown, which makes c_dot 0).
+    pub thrust_rates: &'a [f64],
 }
 
 /// A force and torque acting on the vehicle besides the catalogue's effects (hits, turbulence).
@@ -67,6 +70,9 @@ pub struct PlantOutput {
     pub angular_acceleration: Vector3<f64>,
     /// Collective thrust Σ T_i, N.
     pub collective_thrust: f64,
+    /// The feature vocabulary's inputs at this state (body velocity, rates, c, ċ, height,
+    /// vbat − v_ref), what discovered terms are evaluated on.
+    pub features: crate::physics::features::FeatureInputs,
 }
 
 /// A vehicle model with its effects, ready to evaluate.
@@ -75,6 +81,7 @@ pub struct Plant {
     vehicle: Vehicle,
     effects: Vec<Effect>,
     delay: f64,
+    v_ref: Option<f64>,
     gyro_offset: Vector3<f64>,
     acc_offset: Vector3<f64>,
 }
@@ -87,10 +94,18 @@ impl Plant {
         Plant {
             vehicle,
             delay: effects.iter().map(Effect::motor_delay).sum(),
+            v_ref: None,
             gyro_offset: sum(Effect::gyro_offset),
             acc_offset: sum(Effect::acc_offset),
             effects,
         }
+    }
+
+    /// The same plant with the battery voltage at which its thrust map holds, V (what the
+    /// `dvbat` feature of discovered terms is measured from).
+    pub fn with_reference_voltage(mut self, v_ref: Option<f64>) -> Plant {
+        self.v_ref = v_ref;
+        self
     }
 
     /// The (effect-corrected) vehicle.
@@ -116,6 +131,12 @@ impl Plant {
     /// Gyro offset, rad/s (measured = true + offset).
     pub fn gyro_offset(&self) -> Vector3<f64> {
         self.gyro_offset
+    }
+
+    /// The battery voltage at which the thrust map holds, V, if known (see
+    /// [`Plant::with_reference_voltage`]).
+    pub fn reference_voltage(&self) -> Option<f64> {
+        self.v_ref
     }
 
     /// Accelerometer offset, m/s².
@@ -171,11 +192,24 @@ impl Plant {
         let force = s.attitude.transform_vector(&(Vector3::z() * collective)) + external;
         let specific_force =
             Vector3::new(0.0, 0.0, collective / m) + s.attitude.inverse_transform_vector(&external) / m;
-        PlantOutput { force, specific_force, angular_acceleration, collective_thrust: collective }
+        PlantOutput {
+            force,
+            specific_force,
+            angular_acceleration,
+            collective_thrust: collective,
+            features: post.features(),
+        }
     }
 
     fn effect_state<'a>(&'a self, s: &'a PlantState<'a>, thrusts: &'a [f64]) -> EffectState<'a> {
-        EffectState { state: s, mass: self.vehicle.mass(), thrusts, directions: self.vehicle.directions() }
+        EffectState {
+            state: s,
+            mass: self.vehicle.mass(),
+            thrusts,
+            directions: self.vehicle.directions(),
+            inertia: self.vehicle.inertia(),
+            v_ref: self.v_ref,
+        }
     }
 }
 
@@ -209,6 +243,7 @@ mod tests {
             vbat: None,
             rotor_speeds: &[],
             rotor_accelerations: &[],
+            thrust_rates: &[],
         }
     }
 

@@ -13,6 +13,7 @@
 //! Layering: `physics` depends on no other module of the tool; `model`, `sim`, `diagnose`,
 //! `conceal`, `score` and `report` build on it, never the other way round.
 
+use super::features::Term;
 use serde::{de, Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -57,6 +58,8 @@ pub enum EffectKind {
     RotorInertia,
     /// `rotor_moment`
     RotorMoment,
+    /// `discovered`: terms outside the catalogue (spec section 5), never a catalogue finding
+    Discovered,
 }
 
 /// A time interval [start, end] in s.
@@ -71,6 +74,8 @@ pub enum ParamValue {
     Array(Vec<f64>),
     /// A list of [start, end] windows.
     Windows(Vec<Window>),
+    /// A list of discovered terms (`discovered.terms`).
+    Terms(Vec<Term>),
 }
 
 /// The shape of a parameter's value.
@@ -86,6 +91,9 @@ pub enum Shape {
     PerRotor,
     /// An optional list of [start, end] windows, s, start ≤ end (absent: throughout).
     Windows,
+    /// A list of discovered terms, each a channel, a feature of the vocabulary and a finite
+    /// coefficient.
+    Terms,
 }
 
 /// The physically possible values of a parameter (of every entry, for arrays).
@@ -226,7 +234,31 @@ const fn coefficients(name: &'static str, unit: &'static str) -> ParamSpec {
 
 impl EffectKind {
     /// Every effect, in the spec's order.
-    pub const ALL: [EffectKind; 18] = [
+    pub const ALL: [EffectKind; 19] = [
+        EffectKind::RotorDrag,
+        EffectKind::BodyDrag,
+        EffectKind::DragTorqueCurve,
+        EffectKind::ThrustCurve,
+        EffectKind::MotorAsymmetry,
+        EffectKind::MotorDelay,
+        EffectKind::RotorFitness,
+        EffectKind::RotorFault,
+        EffectKind::BatterySag,
+        EffectKind::GroundEffect,
+        EffectKind::ComOffset,
+        EffectKind::ExternalForce,
+        EffectKind::Mass,
+        EffectKind::Inertia,
+        EffectKind::GyroBias,
+        EffectKind::AccBias,
+        EffectKind::RotorInertia,
+        EffectKind::RotorMoment,
+        EffectKind::Discovered,
+    ];
+
+    /// The named physics of the catalogue: every effect but `discovered` (what the simulator can
+    /// conceal and the diagnosis can name).
+    pub const CATALOGUE: [EffectKind; 18] = [
         EffectKind::RotorDrag,
         EffectKind::BodyDrag,
         EffectKind::DragTorqueCurve,
@@ -268,6 +300,7 @@ impl EffectKind {
             EffectKind::AccBias => &ACC_BIAS,
             EffectKind::RotorInertia => &ROTOR_INERTIA,
             EffectKind::RotorMoment => &ROTOR_MOMENT,
+            EffectKind::Discovered => &DISCOVERED,
         }
     }
 
@@ -404,6 +437,12 @@ const ROTOR_MOMENT: EffectSpec = EffectSpec {
     id: "rotor_moment",
     params: &[param("kx", "N m s/m", Number, Finite, 0.25, 0.0), param("ky", "N m s/m", Number, Finite, 0.25, 0.0)],
     acts: &[Acts::Torque],
+};
+
+const DISCOVERED: EffectSpec = EffectSpec {
+    id: "discovered",
+    params: &[ParamSpec { name: "terms", unit: "", shape: Shape::Terms, bound: Finite, score: None }],
+    acts: &[Acts::Force, Acts::Torque],
 };
 
 impl fmt::Display for EffectKind {
@@ -560,6 +599,19 @@ impl<'a> Reader<'a> {
                 Ok(Some(w.clone()))
             }
             Some(_) => Err(self.invalid(name, "must be a list of [start, end] pairs with start <= end".into())),
+        }
+    }
+
+    /// A list of discovered terms, each coefficient finite (an empty list is refused: it would
+    /// say nothing).
+    pub fn terms(&self, name: &str) -> Result<Vec<Term>, EffectError> {
+        let p = self.spec(name, Shape::Terms)?;
+        match self.get(p)? {
+            ParamValue::Terms(t) if !t.is_empty() && t.iter().all(|t| t.coefficient.is_finite()) => Ok(t.clone()),
+            _ => Err(self.invalid(
+                name,
+                "must be a non-empty list of { channel, feature, coefficient } with finite coefficients".into(),
+            )),
         }
     }
 

@@ -8,6 +8,12 @@
 //!   issue 7's list completed for every effect, below), time-limited effects have overlapping
 //!   windows, and no finding names an effect that was not concealed (a *false alarm*).
 //!
+//! Physics outside the catalogue (`axial_inflow`, `rate_damping`: [`crate::sim::unmodelled`]) is
+//! scored separately: such a case passes when no finding names a catalogue effect that was not
+//! concealed and a `discovered` entry names, for every concealed piece, one of the channel and
+//! feature pairs that express it ([`UnmodelledKind::signature`]). The scorer knows them; the
+//! diagnosis does not.
+//!
 //! A concealed effect that comes out under `confounded` counts as not detected (the tool did not
 //! commit to it), but is listed, since saying "these two cannot be told apart here" is honest.
 //!
@@ -37,6 +43,7 @@ use crate::model::file as model_file;
 use crate::physics::effects::{EffectKind, ParamValue, Window};
 use crate::recording::csv as recording_csv;
 use crate::report::Param;
+use crate::sim::unmodelled::UnmodelledKind;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -77,6 +84,10 @@ pub struct CaseScore {
     pub params: Vec<ParamCheck>,
     /// Time-limited effects whose windows do not overlap the truth's.
     pub window_misses: Vec<EffectKind>,
+    /// Concealed physics outside the catalogue.
+    pub outside: Vec<UnmodelledKind>,
+    /// Those of `outside` a discovered term names with the right channel and feature.
+    pub outside_discovered: Vec<UnmodelledKind>,
     /// Wall time of the diagnosis, s.
     pub seconds: f64,
     /// The whole verdict.
@@ -116,13 +127,17 @@ pub fn compare(dir: &Path, answer: &Answer, diagnosis: Diagnosis, seconds: f64) 
             }
         }
     }
-    let pass = if concealed.is_empty() {
+    let outside = answer.unmodelled_kinds();
+    let outside_discovered: Vec<UnmodelledKind> =
+        outside.iter().filter(|k| discovered_as(&diagnosis, **k)).copied().collect();
+    let pass = if concealed.is_empty() && outside.is_empty() {
         found.is_empty()
     } else {
         detected.len() == concealed.len()
             && false_alarms.is_empty()
             && params.iter().all(|p| p.ok)
             && window_misses.is_empty()
+            && outside_discovered.len() == outside.len()
     };
     CaseScore {
         dir: dir.to_path_buf(),
@@ -133,10 +148,18 @@ pub fn compare(dir: &Path, answer: &Answer, diagnosis: Diagnosis, seconds: f64) 
         false_alarms,
         params,
         window_misses,
+        outside,
+        outside_discovered,
         seconds,
         pass,
         diagnosis,
     }
+}
+
+/// `true` when a discovered term of the diagnosis is on a channel with a feature that expresses
+/// `kind`.
+fn discovered_as(d: &Diagnosis, kind: UnmodelledKind) -> bool {
+    d.discovered.iter().flat_map(|x| &x.terms).any(|t| kind.signature().contains(&(t.channel, t.feature)))
 }
 
 fn values(p: &Param) -> Vec<f64> {
@@ -150,7 +173,7 @@ fn fitted_values(p: &ParamValue) -> Vec<f64> {
     match p {
         ParamValue::Number(x) => vec![*x],
         ParamValue::Array(a) => a.clone(),
-        ParamValue::Windows(_) => Vec::new(),
+        ParamValue::Windows(_) | ParamValue::Terms(_) => Vec::new(),
     }
 }
 
@@ -214,6 +237,10 @@ pub fn scoreboard(scores: &[CaseScore]) -> String {
     let mut total = Tally::default();
     for s in scores {
         // Rows are keyed by id (`None`: the null cases) and so listed alphabetically.
+        if !s.outside.is_empty() {
+            // Scored separately (below the table).
+            continue;
+        }
         let keys: Vec<Option<EffectKind>> =
             if s.concealed.is_empty() { vec![None] } else { s.concealed.iter().copied().map(Some).collect() };
         for k in keys {
@@ -257,6 +284,7 @@ pub fn scoreboard(scores: &[CaseScore]) -> String {
         total.seconds / total.cases.max(1) as f64,
         total.max_seconds
     );
+    out += &outside_board(scores);
     let mut times: Vec<f64> = scores.iter().map(|s| s.seconds).collect();
     times.sort_by(f64::total_cmp);
     if let Some(&median) = times.get(times.len() / 2) {
@@ -269,10 +297,51 @@ pub fn scoreboard(scores: &[CaseScore]) -> String {
     out
 }
 
+/// The cases with physics outside the catalogue: per kind, the cases, those without a wrong
+/// finding, those discovered with the right channel and feature, those passed. Empty without
+/// such cases.
+fn outside_board(scores: &[CaseScore]) -> String {
+    let inside: Vec<&CaseScore> = scores.iter().filter(|s| s.outside.is_empty()).collect();
+    let spurious: usize = inside.iter().map(|s| s.diagnosis.discovered.len()).sum();
+    let with: usize = inside.iter().filter(|s| !s.diagnosis.discovered.is_empty()).count();
+    let mut out = format!(
+        "\nDiscovered entries on the {} cases with nothing outside the catalogue concealed: {spurious} (in {with} cases).\n",
+        inside.len()
+    );
+    let outside: Vec<&CaseScore> = scores.iter().filter(|s| !s.outside.is_empty()).collect();
+    if outside.is_empty() {
+        return out;
+    }
+    out += &String::from(
+        "\nOutside the catalogue (scored separately):\n\n| concealed | cases | no wrong finding | discovered (channel and feature) | passed |\n|---|---:|---:|---:|---:|\n",
+    );
+    for kind in UnmodelledKind::ALL {
+        let of: Vec<&&CaseScore> = outside.iter().filter(|s| s.outside.contains(&kind)).collect();
+        if of.is_empty() {
+            continue;
+        }
+        out += &format!(
+            "| {kind} | {} | {} | {} | {} |\n",
+            of.len(),
+            of.iter().filter(|s| s.false_alarms.is_empty()).count(),
+            of.iter().filter(|s| s.outside_discovered.contains(&kind)).count(),
+            of.iter().filter(|s| s.pass).count()
+        );
+    }
+    out
+}
+
 /// One line per case: what was concealed, what was found, parameter errors.
 pub fn case_line(s: &CaseScore) -> String {
-    let concealed = if s.concealed.is_empty() { "none".to_string() } else { ids(&s.concealed, "+") };
-    let found = if s.found.is_empty() { "consistent".to_string() } else { ids(&s.found, "+") };
+    let mut concealed: Vec<String> = s.concealed.iter().map(|k| k.id().to_string()).collect();
+    concealed.extend(s.outside.iter().map(|k| format!("{k} (outside the catalogue)")));
+    let concealed = if concealed.is_empty() { "none".to_string() } else { concealed.join("+") };
+    let mut found: Vec<String> = s.found.iter().map(|k| k.id().to_string()).collect();
+    found.extend(s.diagnosis.discovered.iter().map(|d| {
+        let features: Vec<&str> = d.terms.iter().map(|t| t.feature.name()).collect();
+        format!("discovered {} ~ {}", d.channel, features.join(" + "))
+    }));
+    let found = if found.is_empty() { "consistent".to_string() } else { found.join("+") };
     let errs: Vec<String> = s
         .params
         .iter()

@@ -26,6 +26,7 @@ pub mod plant;
 pub mod resim;
 pub mod sensors;
 pub mod trajectory;
+pub mod unmodelled;
 
 pub use flight::{
     fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, SaturationMode, Turbulence,

@@ -19,7 +19,6 @@
 
 use super::battery::BatteryParams;
 use crate::model::VehicleModel;
-use crate::physics::effects::Effect;
 use crate::physics::motors::MotorLag;
 use crate::physics::plant::{Disturbance, Plant, PlantState};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -40,6 +39,9 @@ pub struct PlantOptions {
     /// `true` (default): the plane z = 0 is solid ground; `false`: the vehicle flies through it
     /// (the plant's equations alone, e.g. as the truth for testing the diagnosis).
     pub solid_ground: bool,
+    /// Physics outside the catalogue flown on top of the plant (default none; the blind suite's
+    /// un-catalogued cases, [`super::unmodelled`]).
+    pub unmodelled: super::unmodelled::Unmodelled,
 }
 
 impl Default for PlantOptions {
@@ -50,6 +52,7 @@ impl Default for PlantOptions {
             crash_speed: 1.5,
             crash_tilt: 60f64.to_radians(),
             solid_ground: true,
+            unmodelled: Default::default(),
         }
     }
 }
@@ -160,12 +163,8 @@ impl Simulator {
         }
         let idle = plant.vehicle().rotor().command_range().0;
         let motors = plant.motor_lag(plant.steady_thrusts(&vec![idle; plant.rotors()]));
-        let v_ref = plant.effects().iter().find_map(|e| match e {
-            Effect::BatterySag { v_ref, .. } => Some(*v_ref),
-            _ => None,
-        });
         let mut options = options;
-        if let Some(v) = v_ref.or(model.motor.v_ref) {
+        if let Some(v) = model.reference_voltage() {
             options.battery = options.battery.with_cells_for(v);
         }
         Ok(Self {
@@ -363,9 +362,17 @@ impl Simulator {
             vbat: Some(vbat),
             rotor_speeds: speeds,
             rotor_accelerations: accel,
+            thrust_rates: &dx[NX..],
         };
         thrusts.resize(f.len(), 0.0);
-        let o = self.plant.evaluate(&state, f, &self.disturbance, thrusts);
+        let mut o = self.plant.evaluate(&state, f, &self.disturbance, thrusts);
+        if !self.options.unmodelled.is_none() {
+            let c = o.collective_thrust / self.plant.vehicle().mass();
+            let (sf, dw) = self.options.unmodelled.accelerations(&q.inverse_transform_vector(&velocity), &rate, c);
+            o.force += q.transform_vector(&sf) * self.plant.vehicle().mass();
+            o.specific_force += sf;
+            o.angular_acceleration += dw;
+        }
         let acc = o.force / self.plant.vehicle().mass() - Vector3::z() * GRAVITY;
         let qd = q.quaternion() * Quaternion::new(0.0, rate.x, rate.y, rate.z) * 0.5;
         dx[..3].copy_from_slice(velocity.as_slice());

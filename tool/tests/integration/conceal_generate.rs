@@ -12,7 +12,7 @@ use rotormix_tool::physics::effects::{Effect, EffectKind};
 use std::path::PathBuf;
 
 fn case(effects: Selection, seed: u64, noise: Noise) -> Case {
-    generate(&ConcealSpec { effects, seed, noise }).unwrap()
+    generate(&ConcealSpec { effects, seed, noise, unmodelled: Vec::new() }).unwrap()
 }
 
 fn one(kind: EffectKind, seed: u64) -> Case {
@@ -65,6 +65,8 @@ fn check_magnitude(e: &Effect, n: &VehicleModel, c: &Case) {
         Effect::AccBias { bias } => bias.iter().all(|b| within(b.abs(), 0.05, 0.3)),
         Effect::RotorInertia { j_rotor } => within(*j_rotor, 1e-6, 7.5e-5),
         Effect::RotorMoment { kx, ky } => within(kx / n.mass, 3e-3, 8e-3) && within(ky / n.mass, 3e-3, 8e-3),
+        // Never concealed: what the diagnosis writes for structure outside the catalogue.
+        Effect::Discovered { .. } => false,
         Effect::ThrustCurve { thrust } => {
             // ±5–15 % at 20 % and at 100 % of the command range.
             let f = |k: &[f64; 3], u: f64| k[0] * u * u + k[1] * u + k[2];
@@ -163,8 +165,8 @@ fn check_excitation(c: &Case) {
 
 #[test]
 fn every_effect_is_concealed_at_its_magnitude_and_excited() {
-    assert_eq!(producible(), &EffectKind::ALL[..], "the simulator produces all 17 effects");
-    for (k, kind) in EffectKind::ALL.into_iter().enumerate() {
+    assert_eq!(producible(), &EffectKind::CATALOGUE[..], "the simulator produces every effect of the catalogue");
+    for (k, kind) in EffectKind::CATALOGUE.into_iter().enumerate() {
         let c = one(kind, 1000 + k as u64);
         println!("{kind}: {} s, vehicle {:.2} kg", c.answer.flight.duration, c.nominal.mass);
         assert_eq!(c.answer.kinds(), vec![kind]);
@@ -283,7 +285,7 @@ fn selections_are_checked() {
     assert_eq!(s(&["none"]).unwrap(), Selection::Null);
     assert_eq!(s(&["mass", "inertia"]).unwrap(), Selection::Effects(vec![EffectKind::Mass, EffectKind::Inertia]));
     let unknown = s(&["wind"]).unwrap_err().to_string();
-    assert!(unknown.contains("wind") && EffectKind::ALL.iter().all(|k| unknown.contains(k.id())), "{unknown}");
+    assert!(unknown.contains("wind") && EffectKind::CATALOGUE.iter().all(|k| unknown.contains(k.id())), "{unknown}");
     assert!(s(&["mass", "mass"]).unwrap_err().to_string().contains("more than once"));
     assert!(s(&["none", "mass"]).is_err());
     assert!("loud".parse::<Noise>().unwrap_err().contains("clean, vibrating"));

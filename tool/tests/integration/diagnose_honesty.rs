@@ -120,3 +120,21 @@ fn a_constant_imbalance_is_a_fitness_not_a_fault() {
         assert_eq!(kinds, [EffectKind::RotorFitness], "{:?}", d.findings);
     }
 }
+
+#[test]
+fn a_term_outside_the_catalogue_is_discovered_refitted_and_flown() {
+    use rotormix_tool::diagnose::Channel;
+    use rotormix_tool::physics::features::{Feature, Term};
+    // Rate damping about x the catalogue has no effect for: dw_x += −2 ω_x (1/s).
+    let truth = Term { channel: Channel::DwX, feature: Feature::WX, coefficient: -2.0 };
+    let d = run(&[Effect::Discovered { terms: vec![truth] }], CLEAN, 43);
+    assert!(d.findings.is_empty(), "no catalogue effect must take it: {:?}", d.findings);
+    let x = d.discovered.iter().find(|x| x.channel == Channel::DwX).expect("dw_x discovered");
+    let t = x.terms.iter().find(|t| t.feature == Feature::WX).expect("w_x among the terms");
+    assert!((t.coefficient + 2.0).abs() < 0.3, "coefficient {} (truth -2)", t.coefficient);
+    assert!(x.explains > 0.5 && x.rms_after < 0.7 * x.rms_before, "{x:?}");
+    assert!(x.uncertainty.iter().all(|u| u.is_finite() && *u > 0.0), "{:?}", x.uncertainty);
+    // The corrected model carries the terms and leaves nothing unexplained in dw_x.
+    assert!(matches!(d.corrected.effect(EffectKind::Discovered), Some(Effect::Discovered { .. })));
+    assert!(!d.unexplained.iter().any(|u| u.channels.contains(&Channel::DwX)), "{:?}", d.unexplained);
+}

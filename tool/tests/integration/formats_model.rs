@@ -171,3 +171,33 @@ fn a_thrust_fit_that_dips_only_near_idle_is_accepted() {
     let e = parse(&text.replace("0.227247, -0.0834473", "0.227247, -0.6"), "cf.toml").unwrap_err().to_string();
     assert!(e.contains("motor.thrust: physically impossible"), "{e}");
 }
+
+#[test]
+fn discovered_terms_read_write_and_are_checked() {
+    use rotormix_tool::physics::features::{Channel, Feature, Term};
+    let table = "\n[effects.discovered]\nterms = [\n  { channel = \"dw_y\", feature = \"v_x\", coefficient = -12.3 },\n  { channel = \"acc_z\", feature = \"c_v_z\", coefficient = -0.05 },\n]\n";
+    let m = parse(&(paper_text() + table), "m.toml").unwrap();
+    let terms = vec![
+        Term { channel: Channel::DwY, feature: Feature::VX, coefficient: -12.3 },
+        Term { channel: Channel::AccZ, feature: Feature::CVZ, coefficient: -0.05 },
+    ];
+    assert_eq!(m.effects, vec![Effect::Discovered { terms }]);
+    assert_eq!(parse(&to_toml_string(&m), "back.toml").unwrap(), m, "{}", to_toml_string(&m));
+    let err = |t: &str| parse(&(paper_text() + t), "m.toml").unwrap_err().to_string();
+    let e = err("\n[effects.discovered]\nterms = [{ channel = \"dw_y\", feature = \"v_q\", coefficient = 1.0 }]\n");
+    assert!(
+        e.starts_with("m.toml:")
+            && e.contains("effects.discovered.terms[1].feature")
+            && e.contains("unknown feature `v_q`"),
+        "{e}"
+    );
+    let e = err("\n[effects.discovered]\nterms = [{ channel = \"dw_q\", feature = \"v_x\", coefficient = 1.0 }]\n");
+    assert!(e.contains("terms[1].channel") && e.contains("unknown channel"), "{e}");
+    let e = err("\n[effects.discovered]\nterms = [{ channel = \"dw_y\", feature = \"v_x\" }]\n");
+    assert!(e.contains("terms[1].coefficient") && e.contains("missing"), "{e}");
+    let e = err("\n[effects.discovered]\nterms = []\n");
+    assert!(e.contains("effects.discovered") && e.contains("non-empty"), "{e}");
+    // dvbat is measured from a reference voltage the paper model does not give.
+    let e = err("\n[effects.discovered]\nterms = [{ channel = \"acc_z\", feature = \"dvbat\", coefficient = 0.3 }]\n");
+    assert!(e.contains("effects.discovered") && e.contains("v_ref"), "{e}");
+}

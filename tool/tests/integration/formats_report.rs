@@ -2,7 +2,10 @@
 //! findings ordered by `explains`, write → read round trip.
 
 use rotormix_tool::physics::effects::Effect;
-use rotormix_tool::report::{ChannelStats, Confounded, Finding, Param, Report, Unexplained, Verdict, CHANNELS, FORMAT};
+use rotormix_tool::report::{
+    ChannelStats, Confounded, Discovered, DiscoveredTerm, Finding, Param, Report, Unexplained, Verdict, CHANNELS,
+    FORMAT,
+};
 use std::collections::BTreeMap;
 
 fn finding(effect: &Effect, explains: f64) -> Finding {
@@ -40,8 +43,55 @@ fn report() -> Report {
             summary: "u".into(),
         }],
         confounded: vec![Confounded { effects: vec!["mass".into(), "thrust_curve".into()], summary: "c".into() }],
+        discovered: Vec::new(),
         ignored_columns: Vec::new(),
     }
+}
+
+fn discovered() -> Discovered {
+    Discovered {
+        channel: "dw_y".into(),
+        terms: vec![DiscoveredTerm { feature: "v_x".into(), coefficient: -12.3, uncertainty: 0.6 }],
+        windows: None,
+        explains: 0.74,
+        rms_before: 27.1,
+        rms_after: 7.0,
+        interpretation: "resembles a pitch moment".into(),
+        summary: "s".into(),
+    }
+}
+
+#[test]
+fn discovered_entries_have_the_spec_fields_and_are_checked() {
+    let mut r = report();
+    r.discovered.push(discovered());
+    let json: serde_json::Value = serde_json::from_str(&r.to_json_string().unwrap()).unwrap();
+    let d = &json["discovered"][0];
+    let keys: Vec<_> = d.as_object().unwrap().keys().cloned().collect();
+    assert_eq!(
+        keys,
+        ["channel", "explains", "interpretation", "rms_after", "rms_before", "summary", "terms", "windows"]
+    );
+    assert_eq!(d["terms"], serde_json::json!([{"feature": "v_x", "coefficient": -12.3, "uncertainty": 0.6}]));
+    // Only discovered entries: still a mismatch, and a valid one.
+    let only = Report { findings: Vec::new(), unexplained: Vec::new(), confounded: Vec::new(), ..r.clone() };
+    assert!(only.validate().is_ok());
+    let bad = |edit: fn(&mut Discovered)| {
+        let mut r = report();
+        let mut d = discovered();
+        edit(&mut d);
+        r.discovered.push(d);
+        r.validate().unwrap_err()
+    };
+    assert!(bad(|d| d.channel = "dw_q".into()).contains("discovered[0].channel"));
+    assert!(bad(|d| d.terms[0].feature = "v_q".into()).contains("unknown feature `v_q`"));
+    assert!(bad(|d| d.terms[0].coefficient = f64::NAN).contains("discovered[0].terms[0]"));
+    assert!(bad(|d| d.terms.clear()).contains("at least one term"));
+    assert!(bad(|d| d.explains = 1.5).contains("explains"));
+    // A discovered structure is never a catalogue finding.
+    let mut r = report();
+    r.findings[0].effect = "discovered".into();
+    assert!(r.validate().unwrap_err().contains("not a catalogue finding"), "{:?}", r.validate());
 }
 
 fn invalid(edit: impl FnOnce(&mut Report)) -> String {

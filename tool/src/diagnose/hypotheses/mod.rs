@@ -89,6 +89,12 @@ impl Hypothesis {
         self
     }
 
+    /// Sets the label of reports.
+    pub fn labelled(mut self, label: String) -> Hypothesis {
+        self.label = label;
+        self
+    }
+
     /// Marks the hypothesis nonlinear with extra starting points.
     pub fn nonlinear(mut self, starts: Vec<Vec<f64>>) -> Hypothesis {
         self.nonlinear = true;
@@ -128,7 +134,7 @@ pub fn flatten(e: &Effect) -> Vec<(&'static str, Option<usize>, f64)> {
         match v {
             ParamValue::Number(x) => out.push((name, None, x)),
             ParamValue::Array(a) => out.extend(a.iter().enumerate().map(|(i, &x)| (name, Some(i), x))),
-            ParamValue::Windows(_) => {}
+            ParamValue::Windows(_) | ParamValue::Terms(_) => {}
         }
     }
     out

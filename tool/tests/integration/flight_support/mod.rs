@@ -434,6 +434,9 @@ pub fn print(d: &Diagnosis) {
     for u in &d.unexplained {
         eprintln!("  UNEXPLAINED {:?} {:?} {}", u.channels, u.windows, u.summary);
     }
+    for x in &d.discovered {
+        eprintln!("  DISCOVERED {}", x.summary);
+    }
     for c in &d.confounded {
         eprintln!("  CONFOUNDED {:?}: {}", c.effects, c.summary);
     }
