@@ -258,6 +258,9 @@ impl Feature {
             (_, One) => "a constant offset (acc_bias, external_force, com_offset)",
             (DwX, C) | (DwY, C) => "a roll/pitch torque growing with thrust (com_offset, rotor_fitness)",
             (DwZ, CDot) => "a yaw torque following thrust changes (rotor_inertia)",
+            (AccZ, CDot) => {
+                "thrust leading or lagging the model's: a timing error (motor_delay, motor_asymmetry, or commands held between recorded samples)"
+            }
             (DwX, WY) | (DwY, WX) | (DwX, WZ) | (DwY, WZ) => "a torque following body rates (rotor_inertia gyroscopic torque, inertia)",
             (DwX, WYZ) | (DwY, WZX) | (DwZ, WXY) => "a gyroscopic coupling of body rates (inertia)",
             (AccX, WXY) | (AccY, WXY) | (AccX, WZX) | (AccZ, WZX) | (AccY, WYZ) | (AccZ, WYZ) => {
