@@ -25,6 +25,7 @@
 //! | [`multirotor`] | eqs. 1–2, 13 and Alg. 1 for N rotors | 4 to 12 rotors, presets, failed rotors, prioritized allocation (docs/multirotor.md) |
 //! | [`lqr`] | eqs. 9–11 | continuous and discrete Riccati solvers, body-rate gain synthesis |
 //! | [`rate_control`] | eqs. 6–8, 12 | LQR and proportional body-rate controllers, torque estimator |
+//! | [`health`] | rotor fitness γ_i (section II) | rotor health in flight: recursive γ_i estimate from gyro, accelerometer and commands, sudden-loss detector (docs/multirotor.md) |
 //! | [`pipeline`] | sections II–V | one control tick: rates in, motor commands out, with status |
 //!
 //! [`mod@reference`] holds the paper's vehicle; `ffi` (feature `ffi`) is the C ABI over these
@@ -44,6 +45,7 @@ pub mod airframe;
 pub mod error;
 #[cfg(feature = "ffi")]
 pub mod ffi;
+pub mod health;
 pub mod lqr;
 pub mod mixer;
 pub mod multirotor;
