@@ -373,6 +373,146 @@ typedef struct rotormix_wrench {
 } rotormix_wrench;
 
 /**
+ * The first-order rotor-thrust time constants of eq. (7), s (the paper's motors: 11 ms, 27 ms).
+ */
+typedef struct rotormix_motor_time_constants {
+  /**
+   * alpha_up (thrust rising), s, > 0.
+   */
+  float alpha_up;
+  /**
+   * alpha_down (thrust falling), s, > 0.
+   */
+  float alpha_down;
+} rotormix_motor_time_constants;
+
+/**
+ * The estimator's parameters (SI units). Fill with `rotormix_health_config_default`, then change
+ * any field.
+ */
+typedef struct rotormix_health_config {
+  /**
+   * Mass m, kg.
+   */
+  float mass;
+  /**
+   * Diagonal inertia J, kg m^2.
+   */
+  float inertia[3];
+  /**
+   * Motor time constants of eq. (7).
+   */
+  struct rotormix_motor_time_constants motor;
+  /**
+   * Sample time Ts, s (one step per sample).
+   */
+  float sample_time;
+  /**
+   * Time constant of the low-pass on both sides of the model, s.
+   */
+  float filter_time;
+  /**
+   * Gyro white-noise standard deviation per sample, rad/s.
+   */
+  float gyro_noise;
+  /**
+   * Accelerometer white-noise standard deviation per sample, m/s^2.
+   */
+  float acc_noise;
+  /**
+   * Model error of the torque rows as white noise per sample, N m.
+   */
+  float torque_floor;
+  /**
+   * Model error of the thrust row as white noise per sample, N.
+   */
+  float thrust_floor;
+  /**
+   * Random-walk intensity of gamma, 1/sqrt(s).
+   */
+  float random_walk;
+  /**
+   * The smallest sudden loss of fitness tested for (> 0).
+   */
+  float smallest_loss;
+  /**
+   * CUSUM alarm threshold, nats (> 0).
+   */
+  float alarm_threshold;
+  /**
+   * Below this estimated fitness a rotor should be treated as failed.
+   */
+  float failed_below;
+} rotormix_health_config;
+
+/**
+ * The rotor-health estimator: per rotor a Kalman-filtered fitness gamma_i and a CUSUM loss
+ * detector. Opaque storage: initialize with `rotormix_health_init`.
+ */
+typedef struct rotormix_health_estimator {
+  uint64_t _tag;
+  uint64_t _data[300];
+} rotormix_health_estimator;
+
+/**
+ * A multirotor airframe of 4 to 12 rotors of one motor model: per rotor its position, drag-torque
+ * sign, thrust limits, fitness and failure flag. Opaque storage: initialize with
+ * `rotormix_multirotor_init_preset` or `rotormix_multirotor_init`.
+ */
+typedef struct rotormix_multirotor {
+  uint64_t _tag;
+  uint64_t _data[200];
+} rotormix_multirotor;
+
+/**
+ * One sample for the estimator.
+ */
+typedef struct rotormix_health_input {
+  /**
+   * Gyro body rates at this tick, rad/s.
+   */
+  float rate[3];
+  /**
+   * Accelerometer specific force along body z, m/s^2 (used when `has_specific_force`).
+   */
+  float specific_force_z;
+  /**
+   * False: no accelerometer row (a uniform loss of all rotors is then not observable).
+   */
+  bool has_specific_force;
+  /**
+   * Motor commands sent at this tick (held until the next one); entries >= N are ignored.
+   */
+  float commands[12];
+} rotormix_health_input;
+
+/**
+ * A detected sudden loss (`detected` false: none).
+ */
+typedef struct rotormix_health_detection {
+  /**
+   * True when a loss was detected.
+   */
+  bool detected;
+  /**
+   * The rotor index (0 to N-1).
+   */
+  uint32_t rotor;
+  /**
+   * The tick of the alarm, counted from the last init or reset (tick 0).
+   */
+  uint64_t tick;
+  /**
+   * The alarm time, tick * Ts, s.
+   */
+  float time;
+  /**
+   * The fitness estimated at the alarm.
+   */
+  float gamma;
+} rotormix_health_detection;
+
+/**
  * The weights of the LQR cost (10), diagonal: Q = diag(q_rate, q_torque), R = diag(r).
  */
 typedef struct rotormix_lqr_weights {
@@ -456,16 +596,6 @@ typedef struct rotormix_mixer_output {
 } rotormix_mixer_output;
 
 /**
- * A multirotor airframe of 4 to 12 rotors of one motor model: per rotor its position, drag-torque
- * sign, thrust limits, fitness and failure flag. Opaque storage: initialize with
- * `rotormix_multirotor_init_preset` or `rotormix_multirotor_init`.
- */
-typedef struct rotormix_multirotor {
-  uint64_t _tag;
-  uint64_t _data[200];
-} rotormix_multirotor;
-
-/**
  * A validated rotor model (eqs. 3-5). Opaque storage: initialize with
  * `rotormix_rotor_model_init`.
  */
@@ -534,20 +664,6 @@ typedef struct rotormix_pipeline {
   uint64_t _tag;
   uint64_t _data[207];
 } rotormix_pipeline;
-
-/**
- * The first-order rotor-thrust time constants of eq. (7), s (the paper's motors: 11 ms, 27 ms).
- */
-typedef struct rotormix_motor_time_constants {
-  /**
-   * alpha_up (thrust rising), s, > 0.
-   */
-  float alpha_up;
-  /**
-   * alpha_down (thrust falling), s, > 0.
-   */
-  float alpha_down;
-} rotormix_motor_time_constants;
 
 /**
  * A body-rate controller: LQR (eq. 12) or proportional. Opaque storage: initialize with
@@ -928,6 +1044,74 @@ rotormix_status rotormix_airframe_wrench(const struct rotormix_airframe *airfram
 rotormix_status rotormix_airframe_allocation(const struct rotormix_airframe *airframe,
                                              const float *kappa,
                                              float *matrix);
+
+/**
+ * The default parameters for a vehicle of mass `mass` kg, inertia `inertia` (3 values, kg m^2),
+ * motors `motor`, sampled every `sample_time` s with gyro and accelerometer noise `gyro_noise`
+ * rad/s and `acc_noise` m/s^2 per sample (see `rotormix::health::HealthConfig::new`). Only
+ * fills `config`; `rotormix_health_init` validates it.
+ *
+ * Errors: NULL_POINTER; NON_FINITE_PARAMETER; INVALID_TIME_CONSTANT (motor).
+ */
+rotormix_status rotormix_health_config_default(struct rotormix_health_config *config,
+                                               float mass,
+                                               const float *inertia,
+                                               const struct rotormix_motor_time_constants *motor,
+                                               float sample_time,
+                                               float gyro_noise,
+                                               float acc_noise);
+
+/**
+ * An estimator for the rotors of `frame` (positions, signs, motor model; its fitness is the
+ * starting estimate, its failed rotors start at 0).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (frame); NON_FINITE_PARAMETER; INVALID_MASS;
+ * INVALID_INERTIA; INVALID_TIME_CONSTANT; INVALID_SAMPLE_TIME; INVALID_GAIN (a negative noise, a
+ * non-positive smallest loss or threshold, failed_below outside [0, 1]).
+ */
+rotormix_status rotormix_health_init(struct rotormix_health_estimator *estimator,
+                                     const struct rotormix_multirotor *frame,
+                                     const struct rotormix_health_config *config);
+
+/**
+ * Restarts from the estimates `gamma` (N values, clamped to [0, 1.1], a non-finite one becomes 1):
+ * prior covariance, no history, no detection, tick 0.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_health_reset(struct rotormix_health_estimator *estimator,
+                                      const float *gamma);
+
+/**
+ * One sample. `detection` receives the loss detected at this tick (`detected` false: none).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; NON_FINITE_INPUT (a non-finite rate, specific force or
+ * command of rotors 0..N-1: the sample is skipped, the estimates are unchanged and nothing is
+ * written).
+ */
+rotormix_status rotormix_health_step(struct rotormix_health_estimator *estimator,
+                                     const struct rotormix_health_input *input,
+                                     struct rotormix_health_detection *detection);
+
+/**
+ * The fitness estimates gamma_i in [0, 1.1] into `gamma` (12 values; entries >= N are 0), their
+ * variances into `variance` (12 values, may be NULL), and whether each rotor is below
+ * failed_below into `failed` (12 values, may be NULL).
+ *
+ * Errors: NULL_POINTER (estimator or gamma); NOT_INITIALIZED.
+ */
+rotormix_status rotormix_health_gamma(const struct rotormix_health_estimator *estimator,
+                                      float *gamma,
+                                      float *variance,
+                                      bool *failed);
+
+/**
+ * The last detection since the init or reset (`detected` false: none).
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED.
+ */
+rotormix_status rotormix_health_last_detection(const struct rotormix_health_estimator *estimator,
+                                               struct rotormix_health_detection *detection);
 
 /**
  * K_lqr of eq. (11) from the continuous-time Riccati equation for the body-rate system (9) with

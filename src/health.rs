@@ -345,7 +345,7 @@ impl<T: Real> RotorHealthEstimator<T> {
     pub fn reset(&mut self, gamma: &PerRotor<T>) {
         for i in 0..MAX_ROTORS {
             let g = if finite(gamma[i]) { gamma[i] } else { T::one() };
-            self.gamma[i] = if i < self.count { clamp(g, T::zero(), T::lit(GAMMA_MAX)) } else { T::zero() };
+            self.gamma[i] = if i < self.n() { clamp(g, T::zero(), T::lit(GAMMA_MAX)) } else { T::zero() };
         }
         self.reset_covariance();
         self.state = Track::new();
@@ -356,6 +356,11 @@ impl<T: Real> RotorHealthEstimator<T> {
     /// The number of rotors N.
     pub fn len(&self) -> usize {
         self.count
+    }
+
+    /// N, provably at most [`MAX_ROTORS`] (so that loops up to it index the arrays without checks).
+    fn n(&self) -> usize {
+        self.count.min(MAX_ROTORS)
     }
 
     /// Always `false` (a frame has at least four rotors).
@@ -380,7 +385,7 @@ impl<T: Real> RotorHealthEstimator<T> {
 
     /// `true` when γ̂_i is below [`HealthConfig::failed_below`] (`false` for an index ≥ N).
     pub fn failed(&self, rotor: usize) -> bool {
-        rotor < self.count && self.gamma[rotor] < self.config.failed_below
+        rotor < self.n() && self.gamma.get(rotor).is_some_and(|&g| g < self.config.failed_below)
     }
 
     /// The CUSUM statistics g_i, nats.
@@ -409,7 +414,7 @@ impl<T: Real> RotorHealthEstimator<T> {
     /// thrusts follow the last finite commands (held, as the motors hold them), and the next finite
     /// sample restarts the rate difference instead of differencing across the gap.
     pub fn step(&mut self, input: &HealthInput<T>) -> Result<Option<Detection<T>>, Error> {
-        let n = self.count;
+        let n = self.n();
         let tick = self.tick;
         self.tick += 1;
         let acc_ok = input.specific_force_z.is_none_or(finite);
@@ -444,7 +449,7 @@ impl<T: Real> RotorHealthEstimator<T> {
     /// The first sample: nominal thrusts at the steady state of the commands.
     fn start(&mut self, input: &HealthInput<T>) {
         self.state.started = true;
-        for i in 0..self.count {
+        for i in 0..self.n() {
             self.state.nominal[i] = self.model.thrust(input.commands[i]);
         }
         self.hold(input);
@@ -458,7 +463,7 @@ impl<T: Real> RotorHealthEstimator<T> {
 
     /// Advances the nominal thrusts over one sample with the held commands (eq. 7, exact step).
     fn advance(&mut self) {
-        for i in 0..self.count {
+        for i in 0..self.n() {
             let target = self.model.thrust(self.state.commands[i]);
             self.state.nominal[i] = self.decay.relax(self.state.nominal[i], target);
         }
@@ -477,7 +482,7 @@ impl<T: Real> RotorHealthEstimator<T> {
         let before = self.state.nominal;
         self.advance();
         let mut h = [[T::zero(); MAX_ROTORS]; ROWS];
-        for i in 0..self.count {
+        for i in 0..self.n() {
             let after = self.state.nominal[i];
             let mid = (before[i] + after) * T::lit(0.5);
             h[0][i] = self.py[i] * mid;
@@ -495,7 +500,7 @@ impl<T: Real> RotorHealthEstimator<T> {
         self.state.filtered = true;
         for r in 0..ROWS {
             self.state.y[r] += a * (y[r] - self.state.y[r]);
-            for i in 0..self.count {
+            for i in 0..self.n() {
                 self.state.h[r][i] += a * (h[r][i] - self.state.h[r][i]);
             }
         }
@@ -505,7 +510,7 @@ impl<T: Real> RotorHealthEstimator<T> {
     /// The random walk: P_ii += q² Ts.
     fn predict(&mut self) {
         let q = self.config.random_walk * self.config.random_walk * self.config.sample_time;
-        for i in 0..self.count {
+        for i in 0..self.n() {
             self.p[i][i] += q;
         }
     }
@@ -513,7 +518,7 @@ impl<T: Real> RotorHealthEstimator<T> {
     /// The whitened innovation of row r and its column, ẽ_r and b̃_r,i.
     fn innovation(&self, r: usize) -> (T, T) {
         let mut predicted = T::zero();
-        for i in 0..self.count {
+        for i in 0..self.n() {
             predicted += self.state.h[r][i] * self.gamma[i];
         }
         let scale = T::one() / self.variance[r].sqrt();
@@ -527,14 +532,14 @@ impl<T: Real> RotorHealthEstimator<T> {
         let mut norm = [T::zero(); MAX_ROTORS];
         for r in rows.iter() {
             let (e, scale) = self.innovation(r);
-            for i in 0..self.count {
+            for i in 0..self.n() {
                 let b = self.state.h[r][i] * scale;
                 corr[i] += b * e;
                 norm[i] += b * b;
             }
         }
         let mut best: Option<usize> = None;
-        for i in 0..self.count {
+        for i in 0..self.n() {
             let llr = -d * corr[i] - d * d * norm[i] * T::lit(0.5);
             let g = self.cusum[i] + llr;
             if g <= T::zero() || !finite(g) {
@@ -545,7 +550,7 @@ impl<T: Real> RotorHealthEstimator<T> {
             self.jump_num[i] += corr[i];
             self.jump_den[i] += norm[i];
             let above = armed && g > self.config.alarm_threshold && self.gamma[i] >= self.config.failed_below;
-            if above && best.is_none_or(|b| g > self.cusum[b]) {
+            if above && best.is_none_or(|b| self.cusum.get(b).is_none_or(|&gb| g > gb)) {
                 best = Some(i);
             }
         }
@@ -554,7 +559,7 @@ impl<T: Real> RotorHealthEstimator<T> {
 
     /// The Kalman measurement update, one row at a time, then the bounds.
     fn update(&mut self, rows: Rows) {
-        let n = self.count;
+        let n = self.n();
         for r in rows.iter() {
             let (e, scale) = self.innovation(r);
             let mut h = [T::zero(); MAX_ROTORS];
@@ -585,7 +590,7 @@ impl<T: Real> RotorHealthEstimator<T> {
 
     /// γ̂ into [0, γ_max]; P symmetric, its diagonal within [P_MIN, P_MAX], reset if not finite.
     fn bound(&mut self) {
-        let n = self.count;
+        let n = self.n();
         let finite_p = (0..n).all(|i| all_finite(&self.p[i][..n]));
         if !finite_p || !all_finite(&self.gamma[..n]) {
             self.reset_covariance();
@@ -617,7 +622,7 @@ impl<T: Real> RotorHealthEstimator<T> {
 
     fn reset_covariance(&mut self) {
         self.p = [[T::zero(); MAX_ROTORS]; MAX_ROTORS];
-        for i in 0..self.count {
+        for i in 0..self.n() {
             self.p[i][i] = T::lit(P0);
         }
     }
@@ -635,7 +640,7 @@ impl<T: Real> RotorHealthEstimator<T> {
         let jump = if self.jump_den[r] > T::zero() { -self.jump_num[r] / self.jump_den[r] } else { T::zero() };
         let g = clamp(self.gamma[r] - jump, T::zero(), T::lit(GAMMA_MAX));
         self.gamma[r] = if finite(g) { g } else { self.gamma[r] };
-        for j in 0..self.count {
+        for j in 0..self.n() {
             self.p[r][j] = T::zero();
             self.p[j][r] = T::zero();
         }
@@ -655,7 +660,7 @@ struct Rows {
 
 impl Rows {
     fn iter(self) -> impl Iterator<Item = usize> {
-        [0, 1, THRUST_ROW, 3].into_iter().filter(move |&r| r != THRUST_ROW || self.thrust)
+        (0..ROWS).filter(move |&r| r != THRUST_ROW || self.thrust)
     }
 }
 

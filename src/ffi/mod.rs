@@ -2,7 +2,7 @@
 //! Cortex-M4F computes). The generated header is `include/rotormix.h`; see `docs/c-api.md`.
 //!
 //! This layer only converts and checks; every computation is the core's. One file per core module
-//! (`rotor`, `airframe`, `mixer`, `saturation`, `lqr`, `rate_control`, `pipeline`, `multirotor`) holds that
+//! (`rotor`, `airframe`, `mixer`, `saturation`, `lqr`, `rate_control`, `pipeline`, `multirotor`, `health`) holds that
 //! module's C types and functions; this file holds the contract and the shared checks.
 //!
 //! # Contract of every function
@@ -19,7 +19,7 @@
 //!   whose `_init` failed is marked uninitialized (`ROTORMIX_STATUS_NOT_INITIALIZED` on use).
 //! * Objects (`rotormix_rotor_model`, `rotormix_rotor_set`, `rotormix_airframe`, `rotormix_mixer`,
 //!   `rotormix_rate_controller`, `rotormix_torque_estimator`, `rotormix_pipeline`,
-//!   `rotormix_multirotor`) are opaque
+//!   `rotormix_multirotor`, `rotormix_health_estimator`) are opaque
 //!   caller-owned storage of published size and 8-byte alignment: allocate them anywhere (static,
 //!   stack, inside your own structs), initialize them with their `_init` function, copy them by
 //!   assignment or `memcpy`, and never write their bytes otherwise. They hold no pointers and need
@@ -33,6 +33,7 @@
 mod opaque;
 
 mod airframe;
+mod health;
 mod lqr;
 mod mixer;
 mod multirotor;
@@ -45,6 +46,7 @@ mod status;
 mod tests;
 
 pub use airframe::*;
+pub use health::*;
 pub use lqr::*;
 pub use mixer::*;
 pub use multirotor::*;

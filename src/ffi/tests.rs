@@ -322,3 +322,89 @@ fn multirotor_functions_match_the_core_for_a_hexa_with_a_failed_motor() {
         assert_eq!(rotormix_multirotor_init(&mut hexa, 3, null(), null(), null(), &model), Status::InvalidRotor);
     }
 }
+
+#[test]
+fn health_functions_match_the_core_and_detect_a_lost_hexa_motor() {
+    use crate::health as h;
+    use crate::multirotor as mr;
+    unsafe {
+        let mut model: RotorModel = uninit();
+        assert_eq!(rotormix_rotor_model_init(&mut model, &paper_params()), Status::Ok);
+        let mut hexa: Multirotor = uninit();
+        assert_eq!(
+            rotormix_multirotor_init_preset(&mut hexa, MultirotorPreset::HexaX as u32, 0.17, &model),
+            Status::Ok
+        );
+        let motor = MotorTimeConstants { alpha_up: 0.011, alpha_down: 0.027 };
+        let j = [3.75e-3_f32, 3.75e-3, 6e-3];
+        let mut config: HealthConfig = uninit();
+        assert_eq!(
+            rotormix_health_config_default(&mut config, 0.7545, j.as_ptr(), &motor, 1e-3, 0.01, 0.05),
+            Status::Ok
+        );
+        let mut e: HealthEstimator = uninit();
+        assert_eq!(rotormix_health_init(&mut e, &hexa, &config), Status::Ok);
+        let frame = mr::Multirotor::preset(mr::Preset::HexaX, 0.17_f32, *get(&model).unwrap()).unwrap();
+        let m = crate::rate_control::MotorTimeConstants::new(0.011_f32, 0.027).unwrap();
+        let core_config = h::HealthConfig::new(0.7545_f32, Vector3::new(j[0], j[1], j[2]), m, 1e-3, 0.01, 0.05);
+        assert_eq!(super::health::to_core_config(&config).unwrap(), core_config);
+        let mut core = h::RotorHealthEstimator::new(&frame, core_config).unwrap();
+        // Rotor 4's thrust is gone from tick 100 on while its command stays: the body rolls and
+        // pitches by the missing 1.85 N at its arm, and both estimators see the same samples.
+        let mut rate = Vector3::<f32>::zeros();
+        let [x, y] = frame.position(3).unwrap();
+        let mut detection: HealthDetection = uninit();
+        let mut found = None;
+        for k in 0..400u64 {
+            if k >= 100 {
+                rate += Vector3::new(-y / j[0], x / j[1], 0.0) * 1.85 * 1e-3;
+            }
+            let input = HealthInput {
+                rate: [rate.x, rate.y, rate.z],
+                specific_force_z: if k >= 100 { 7.4 * 5.0 / 6.0 / 0.7545 } else { 7.4 / 0.7545 },
+                has_specific_force: true,
+                commands: [frame.model().command(7.4 / 6.0); 12],
+            };
+            assert_eq!(rotormix_health_step(&mut e, &input, &mut detection), Status::Ok);
+            let want = core
+                .step(&h::HealthInput {
+                    rate,
+                    specific_force_z: Some(input.specific_force_z),
+                    commands: input.commands,
+                })
+                .unwrap();
+            assert_eq!(detection, super::health::from_core_detection(want), "tick {k}");
+            if detection.detected && found.is_none() {
+                found = Some(detection);
+            }
+        }
+        let d = found.expect("the lost motor is detected");
+        assert_eq!(d.rotor, 3);
+        assert!(d.tick >= 100 && d.tick < 200, "{d:?}");
+        let (mut gamma, mut variance, mut failed) = ([0.0_f32; 12], [0.0_f32; 12], [false; 12]);
+        assert_eq!(
+            rotormix_health_gamma(&e, gamma.as_mut_ptr(), variance.as_mut_ptr(), failed.as_mut_ptr()),
+            Status::Ok
+        );
+        assert_eq!((gamma, variance), (*core.gamma(), core.variance()));
+        assert_eq!(failed[3], core.failed(3));
+        let mut last: HealthDetection = uninit();
+        assert_eq!(rotormix_health_last_detection(&e, &mut last), Status::Ok);
+        assert_eq!(last, super::health::from_core_detection(core.detection()));
+        // Errors: nothing is written, the estimate is unchanged.
+        let bad = HealthInput { rate: [f32::NAN, 0.0, 0.0], ..HealthInput::default() };
+        detection.rotor = 42;
+        assert_eq!(rotormix_health_step(&mut e, &bad, &mut detection), Status::NonFiniteInput);
+        assert_eq!(detection.rotor, 42);
+        assert_eq!(rotormix_health_gamma(&e, gamma.as_mut_ptr(), null_mut(), null_mut()), Status::Ok);
+        assert_eq!(gamma, *core.gamma());
+        assert_eq!(rotormix_health_reset(&mut e, [1.0_f32; 12].as_ptr()), Status::Ok);
+        assert_eq!(rotormix_health_last_detection(&e, &mut last), Status::Ok);
+        assert!(!last.detected);
+        assert_eq!(rotormix_health_gamma(&e, null_mut(), null_mut(), null_mut()), Status::NullPointer);
+        config.mass = -1.0;
+        assert_eq!(rotormix_health_init(&mut e, &hexa, &config), Status::InvalidMass);
+        assert_eq!(rotormix_health_step(&mut e, &bad, &mut detection), Status::NotInitialized);
+        assert_eq!(rotormix_health_init(&mut e, null(), &config), Status::NullPointer);
+    }
+}

@@ -103,7 +103,11 @@ fn main() {
         Allocation,
         KappaFit,
         Multirotor,
-        MultirotorAllocation
+        MultirotorAllocation,
+        HealthConfig,
+        HealthInput,
+        HealthDetection,
+        HealthEstimator
     );
 
     // ---- Rotor model (the reference vehicle's, eqs. 3-5).

@@ -101,6 +101,10 @@ static void test_layout(void) {
     CHECK_LAYOUT(rotormix_pipeline_input, PipelineInput);
     CHECK_LAYOUT(rotormix_multirotor, Multirotor);
     CHECK_LAYOUT(rotormix_multirotor_allocation, MultirotorAllocation);
+    CHECK_LAYOUT(rotormix_health_config, HealthConfig);
+    CHECK_LAYOUT(rotormix_health_input, HealthInput);
+    CHECK_LAYOUT(rotormix_health_detection, HealthDetection);
+    CHECK_LAYOUT(rotormix_health_estimator, HealthEstimator);
     CHECK_LAYOUT(rotormix_pipeline_output, PipelineOutput);
     CHECK_LAYOUT(rotormix_allocator, Allocator);
     CHECK_LAYOUT(rotormix_allocation, Allocation);
@@ -112,6 +116,7 @@ static void test_layout(void) {
     CHECK(sizeof(rotormix_pipeline) == 1664 && sizeof(rotormix_pipeline_config) == 1704);
     CHECK(sizeof(rotormix_allocator) == 1536 && sizeof(rotormix_allocation) == 68);
     CHECK(sizeof(rotormix_pipeline_input) == 40 && sizeof(rotormix_pipeline_output) == 68);
+    CHECK(sizeof(rotormix_health_estimator) == 2408 && sizeof(rotormix_health_input) == 68);
     CHECK(sizeof(rotormix_status) == 4);
 }
 
@@ -985,6 +990,114 @@ static void test_multirotor(void) {
     CHECK_STATUS(rotormix_multirotor_allocate(&zeroed, 3, 48, &hover, &out), ROTORMIX_STATUS_NOT_INITIALIZED);
 }
 
+/* A hexa X whose rotor 4 stops at t = 0.5 s, flown by this C caller: a proportional rate loop
+ * (20 1/s) allocating with rotormix_multirotor_allocate, the plant simulated here (the reference
+ * thrust map f(u) = 0.5 u^2 + 1.1 u + 1.2 N, the motor lag of eq. (7), a constant kappa, Euler's
+ * equation). The health estimator must name rotor 4 within 0.2 s; from then on the caller hands
+ * the estimates to the allocator (failed below failed_below, else the fitness), which ends up
+ * flying on five rotors with the failed one at u_min. */
+#define HX_N 6
+#define HX_TS 0.001f
+#define HX_SUB 10
+static float hx_thrust(float u) { return 0.5f * u * u + 1.1f * u + 1.2f; }
+
+static void test_health(void) {
+    const float mass = 0.7545f, inertia[3] = {3.75e-3f, 3.75e-3f, 6.0e-3f}, kappa = 0.0163f;
+    const float h = HX_TS / HX_SUB;
+    const float up = expf(-h / 0.011f), down = expf(-h / 0.027f);
+    rotormix_motor_time_constants motor = {0.011f, 0.027f};
+    rotormix_multirotor hexa;
+    rotormix_health_config config;
+    rotormix_health_estimator est, zeroed;
+    rotormix_health_input in;
+    rotormix_health_detection det, first;
+    rotormix_multirotor_allocation out;
+    rotormix_wrench want;
+    float px[HX_N], py[HX_N], sign[HX_N], phi[HX_N], gamma_true[HX_N], w[3] = {0.0f, 0.0f, 0.0f};
+    float gamma[12], variance[12], worst_after = 0.0f;
+    bool failed[12];
+    int i, k, sub, steps_ok = 1;
+    memset(&first, 0, sizeof first);
+    memset(&zeroed, 0, sizeof zeroed);
+    for (i = 0; i < HX_N; ++i) {
+        double a = (30.0 - 60.0 * i) * 3.14159265358979323846 / 180.0;
+        px[i] = (float)(0.17 * cos(a));
+        py[i] = (float)(0.17 * sin(a));
+        sign[i] = i % 2 == 0 ? 1.0f : -1.0f;
+        gamma_true[i] = 1.0f;
+        phi[i] = mass * 9.81f / HX_N;
+    }
+    CHECK_STATUS(rotormix_multirotor_init_preset(&hexa, ROTORMIX_MULTIROTOR_PRESET_HEXA_X, 0.17f, &g_model), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_health_config_default(&config, mass, inertia, &motor, HX_TS, 0.01f, 0.05f), ROTORMIX_STATUS_OK);
+    CHECK(config.sample_time == HX_TS && config.smallest_loss > 0.0f && config.alarm_threshold > 0.0f);
+    CHECK_STATUS(rotormix_health_init(&est, &hexa, &config), ROTORMIX_STATUS_OK);
+    memset(&in, 0, sizeof in);
+    in.has_specific_force = true;
+    for (k = 0; k < 1000; ++k) {
+        float force = 0.0f, torque[3];
+        if (k == 500) gamma_true[3] = 0.0f;
+        want.torque[0] = -20.0f * inertia[0] * w[0];
+        want.torque[1] = -20.0f * inertia[1] * w[1];
+        want.torque[2] = -20.0f * inertia[2] * w[2];
+        want.collective_thrust = mass * 9.81f;
+        steps_ok &= rotormix_multirotor_allocate(&hexa, 3, 96, &want, &out) == ROTORMIX_STATUS_OK;
+        for (i = 0; i < HX_N; ++i) force += gamma_true[i] * phi[i];
+        memcpy(in.rate, w, sizeof w);
+        in.specific_force_z = force / mass;
+        memcpy(in.commands, out.commands, sizeof out.commands);
+        steps_ok &= rotormix_health_step(&est, &in, &det) == ROTORMIX_STATUS_OK;
+        if (det.detected && !first.detected) first = det;
+        /* From the detection on, every 10 ms: the estimates go to the allocator. */
+        if (first.detected && k % 10 == 0) {
+            CHECK_STATUS(rotormix_health_gamma(&est, gamma, variance, failed), ROTORMIX_STATUS_OK);
+            for (i = 0; i < HX_N; ++i) {
+                steps_ok &= (failed[i] ? rotormix_multirotor_set_failed(&hexa, (uint32_t)i, true)
+                                       : rotormix_multirotor_set_fitness(&hexa, (uint32_t)i, gamma[i])) == ROTORMIX_STATUS_OK;
+            }
+        }
+        if (first.detected && (float)k * HX_TS > first.time + 0.3f) {
+            float m = fabsf(w[0]) > fabsf(w[1]) ? fabsf(w[0]) : fabsf(w[1]);
+            worst_after = m > worst_after ? m : worst_after;
+        }
+        for (sub = 0; sub < HX_SUB; ++sub) {
+            torque[0] = torque[1] = torque[2] = 0.0f;
+            for (i = 0; i < HX_N; ++i) {
+                float f = gamma_true[i] * phi[i], target = hx_thrust(in.commands[i]);
+                torque[0] += py[i] * f;
+                torque[1] -= px[i] * f;
+                torque[2] += sign[i] * kappa * f;
+                phi[i] = target + (phi[i] - target) * (target >= phi[i] ? up : down);
+            }
+            w[0] += h * (torque[0] - (inertia[2] - inertia[1]) * w[1] * w[2]) / inertia[0];
+            w[1] += h * (torque[1] - (inertia[0] - inertia[2]) * w[2] * w[0]) / inertia[1];
+            w[2] += h * (torque[2] - (inertia[1] - inertia[0]) * w[0] * w[1]) / inertia[2];
+        }
+    }
+    CHECK(steps_ok);
+    CHECK(first.detected && first.rotor == 3);
+    CHECK(first.time >= 0.5f && first.time < 0.7f);
+    CHECK(failed[3] && !failed[0] && !failed[1] && !failed[2] && !failed[4] && !failed[5]);
+    /* Reallocated on five rotors: rotor 4 at zero thrust and u_min, roll and pitch rates held. */
+    CHECK(out.thrusts[3] == 0.0f && out.commands[3] == -1.0f);
+    CHECK(worst_after < 0.5f);
+    printf("health: rotor %u detected at %.3f s (lost at 0.500 s), gamma %.3f at the alarm, %.3f at the end; worst roll/pitch rate after 0.3 s: %.3f rad/s\n",
+           (unsigned)first.rotor + 1, (double)first.time, (double)first.gamma, (double)gamma[3],
+           (double)worst_after);
+
+    CHECK_STATUS(rotormix_health_last_detection(&est, &det), ROTORMIX_STATUS_OK);
+    CHECK(det.detected);
+    /* Errors: nothing is written. */
+    in.rate[0] = NAN;
+    det.rotor = 42;
+    CHECK_STATUS(rotormix_health_step(&est, &in, &det), ROTORMIX_STATUS_NON_FINITE_INPUT);
+    CHECK(det.rotor == 42);
+    CHECK_STATUS(rotormix_health_step(&zeroed, &in, &det), ROTORMIX_STATUS_NOT_INITIALIZED);
+    CHECK_STATUS(rotormix_health_step(&est, NULL, &det), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_health_gamma(&est, NULL, NULL, NULL), ROTORMIX_STATUS_NULL_POINTER);
+    config.mass = 0.0f;
+    CHECK_STATUS(rotormix_health_init(&zeroed, &hexa, &config), ROTORMIX_STATUS_INVALID_MASS);
+}
+
 static int run_suite(const char *language) {
     test_layout();
     test_status();
@@ -998,6 +1111,7 @@ static int run_suite(const char *language) {
     test_pipeline();
     test_allocator();
     test_multirotor();
+    test_health();
     printf("rotormix %s test\n", language);
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed == 0 ? 0 : 1;
