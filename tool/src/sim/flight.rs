@@ -21,6 +21,7 @@ use crate::model::VehicleModel;
 use crate::physics::plant::Disturbance;
 use crate::recording::Recording;
 use nalgebra::{UnitQuaternion, Vector3};
+use rotormix::health::{Detection, HealthConfig};
 use rotormix::lqr::LqrWeights;
 use rotormix::mixer::{IterativeMixer, MixerKind, OneShotMixer};
 use rotormix::pipeline::{Pipeline, PipelineConfig, PipelineInput};
@@ -77,6 +78,19 @@ pub struct ControllerConfig {
     /// The vehicle model the controller is built from; `None`: the flown model without its
     /// effects ([`VehicleModel::nominal`]), i.e. the effects are unknown to the controller.
     pub model: Option<VehicleModel>,
+    /// Rotor health estimated in flight and handed to the allocator; `None`: none. With it, every
+    /// rotor count (four included) flies the N-rotor controller ([`MultirotorController`]).
+    pub rotor_health: Option<RotorHealth>,
+}
+
+/// The sensor noise the rotor-health estimator assumes ([`rotormix::health::HealthConfig::new`]
+/// with the believed mass, inertia and motors and the low-level period).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorHealth {
+    /// Gyro white noise per sample, rad/s.
+    pub gyro_noise: f64,
+    /// Accelerometer white noise per sample, m/s².
+    pub acc_noise: f64,
 }
 
 impl Default for ControllerConfig {
@@ -90,6 +104,7 @@ impl Default for ControllerConfig {
             thrust_limits: None,
             high_level: HighLevelGains::default(),
             model: None,
+            rotor_health: None,
         }
     }
 }
@@ -122,11 +137,15 @@ impl ControllerConfig {
         if belief.rotor_count() != flown.rotor_count() {
             return Err(SimError::Model(rotormix::Error::InvalidGeometry));
         }
-        if belief.rotor_count() == ROTORS {
+        if belief.rotor_count() == ROTORS && self.rotor_health.is_none() {
             return self.pipeline(flown, sample_time).map(|p| LowLevel::Quadrotor(Box::new(p)));
         }
         belief.validate()?;
         let motor = MotorTimeConstants::new(belief.motor.alpha_up, belief.motor.alpha_down)?;
+        let inertia = Vector3::from(belief.inertia);
+        let health = self
+            .rotor_health
+            .map(|h| HealthConfig::new(belief.mass, inertia, motor, sample_time, h.gyro_noise, h.acc_noise));
         let mut rotor = belief.rotor_model()?;
         if let Some((lo, hi)) = self.thrust_limits {
             rotor = rotor.with_thrust_limits(lo, hi)?;
@@ -138,8 +157,9 @@ impl ControllerConfig {
             fitness: belief.fitness(),
             motor,
             sample_time,
-            controller: self.rate_controller(Vector3::from(belief.inertia), &motor)?,
+            controller: self.rate_controller(inertia, &motor)?,
             saturation: self.saturation,
+            health,
         };
         Ok(LowLevel::Multirotor(Box::new(MultirotorController::new(config)?)))
     }
@@ -180,22 +200,40 @@ impl ControllerConfig {
 /// The low-level controller of a flight.
 #[derive(Clone, Debug)]
 pub enum LowLevel {
-    /// The rotormix pipeline (quadrotors).
+    /// The rotormix pipeline (quadrotors without rotor-health estimation).
     Quadrotor(Box<Pipeline<f64>>),
-    /// The simulator's N-rotor controller (N ≠ 4).
+    /// The simulator's N-rotor controller (N ≠ 4, or any N with rotor-health estimation).
     Multirotor(Box<MultirotorController>),
 }
 
 impl LowLevel {
-    /// One tick: the motor commands and the saturation stages that acted ([`rotormix::saturation::Stages`]
-    /// bits), or, for a refused tick, the safe commands that were sent instead.
-    pub fn step(&mut self, input: &PipelineInput<f64>) -> Result<(Vec<f64>, u8), Vec<f64>> {
+    /// One tick with the accelerometer's specific force along body z (m/s², read by the
+    /// rotor-health estimator only): the motor commands and the saturation stages that acted
+    /// ([`rotormix::saturation::Stages`] bits), or, for a refused tick, the safe commands that were
+    /// sent instead.
+    pub fn step(&mut self, input: &PipelineInput<f64>, specific_force_z: f64) -> Result<(Vec<f64>, u8), Vec<f64>> {
         match self {
             LowLevel::Quadrotor(p) => match p.step(input) {
                 Ok(o) => Ok((o.commands.to_vec(), o.stages.0)),
                 Err(f) => Err(f.commands.to_vec()),
             },
-            LowLevel::Multirotor(c) => c.step(input).map(|o| (o.commands, o.stages.0)),
+            LowLevel::Multirotor(c) => c.step(input, Some(specific_force_z)).map(|o| (o.commands, o.stages.0)),
+        }
+    }
+
+    /// The rotor-health estimator's detections so far (empty without one).
+    pub fn detections(&self) -> &[Detection<f64>] {
+        match self {
+            LowLevel::Quadrotor(_) => &[],
+            LowLevel::Multirotor(c) => c.detections(),
+        }
+    }
+
+    /// The rotor-health estimates γ̂_i, one per rotor (empty without an estimator).
+    pub fn health_gamma(&self) -> Vec<f64> {
+        match self {
+            LowLevel::Multirotor(c) => c.health().map_or(Vec::new(), |h| h.gamma()[..h.len()].to_vec()),
+            LowLevel::Quadrotor(_) => Vec::new(),
         }
     }
 }
@@ -324,6 +362,12 @@ pub struct Flight {
     pub saturated_ticks: usize,
     /// Low-level ticks the low-level controller refused (non-finite inputs; safe commands were sent).
     pub faults: usize,
+    /// The rotor-health estimator's detections (times from the start of the flight; empty without
+    /// [`ControllerConfig::rotor_health`]).
+    pub detections: Vec<Detection<f64>>,
+    /// The rotor-health estimates γ̂_i at the end, one per rotor (empty without
+    /// [`ControllerConfig::rotor_health`]).
+    pub health_gamma: Vec<f64>,
 }
 
 struct Recorder {
@@ -453,7 +497,7 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
             collective_thrust: hl.collective_thrust,
             rate: imu_seen.gyro,
         };
-        let (u, stages) = match low_level.step(&input) {
+        let (u, stages) = match low_level.step(&input, imu_seen.acc.z) {
             Ok(o) => o,
             Err(safe) => {
                 faults += 1;
@@ -485,5 +529,6 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
             plant.step(timing.plant_step());
         }
     }
-    Ok(Flight { recording: recorder.rec, log, crash: plant.crash(), saturated_ticks, faults })
+    let (detections, health_gamma) = (low_level.detections().to_vec(), low_level.health_gamma());
+    Ok(Flight { recording: recorder.rec, log, crash: plant.crash(), saturated_ticks, faults, detections, health_gamma })
 }

@@ -19,6 +19,7 @@
 pub mod battery;
 pub mod experiments;
 pub mod flight;
+pub mod health;
 pub mod high_level;
 pub mod multirotor;
 pub mod noise;
@@ -28,7 +29,8 @@ pub mod sensors;
 pub mod trajectory;
 
 pub use flight::{
-    fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, SaturationMode, Turbulence,
+    fly, ControllerConfig, Flight, FlightConfig, Hit, LogRow, Mixing, RateControl, RotorHealth, SaturationMode,
+    Turbulence,
 };
 pub use plant::{Crash, PlantOptions, SimOutputs, SimState, Simulator};
 pub use resim::{resimulate, ResimOptions, Resimulated};

@@ -15,6 +15,13 @@
 //!    torque here);
 //! 4. the commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range).
 //!
+//! With a rotor-health estimator ([`MultirotorConfig::health`], [`rotormix::health`]), each tick
+//! also steps it with the gyro, the accelerometer's z axis and the commands just sent. From the
+//! first detection on a rotor, that rotor's estimated fitness γ̂_i goes to the allocator every tick
+//! ([`Multirotor::set_fitness`]; once γ̂_i is below the estimator's `failed_below` the rotor is
+//! marked failed for good, [`Multirotor::set_failed`]); the other rotors keep their configured
+//! fitness, so estimation noise on healthy rotors never reaches the allocation.
+//!
 //! With [`SaturationMode::Clipping`] the mix is clipped to the limits instead
 //! ([`MultirotorAllocator::clipping`]), and any axis that gave way is [`Stages::CLIPPING`]. The
 //! mixer choice ([`super::flight::Mixing`]) does not apply: the N-rotor mixer always iterates κ(f).
@@ -25,6 +32,7 @@ use super::flight::SaturationMode;
 use crate::model::multirotor::MultirotorGeometry;
 use nalgebra::Vector3;
 use rotormix::airframe::Wrench;
+use rotormix::health::{Detection, HealthConfig, HealthInput, RotorHealthEstimator};
 use rotormix::multirotor::{Axes, Multirotor, MultirotorAllocator, PerRotor, MAX_ROTORS};
 use rotormix::pipeline::PipelineInput;
 use rotormix::rate_control::{LagDecay, MotorTimeConstants, RateController};
@@ -54,6 +62,15 @@ pub struct MultirotorController {
     decay: LagDecay<f64>,
     estimate: PerRotor<f64>,
     safe: Vec<f64>,
+    health: Option<Health>,
+}
+
+/// The rotor-health estimator in the loop, the rotors it has detected and its detections.
+#[derive(Clone, Debug)]
+struct Health {
+    estimator: RotorHealthEstimator<f64>,
+    tracked: [bool; MAX_ROTORS],
+    detections: Vec<Detection<f64>>,
 }
 
 /// The parameters of a [`MultirotorController`].
@@ -75,6 +92,8 @@ pub struct MultirotorConfig {
     pub controller: RateController<f64>,
     /// Saturation.
     pub saturation: SaturationMode,
+    /// The rotor-health estimator's parameters; `None`: no estimator, the fitness stays as given.
+    pub health: Option<HealthConfig<f64>>,
 }
 
 /// The core airframe of `geometry`: rotor i's position and drag-torque sign are read off its column
@@ -116,6 +135,14 @@ impl MultirotorController {
         };
         let hover = allocator.allocate(&frame, &Wrench::new(Vector3::zeros(), c.mass * GRAVITY))?;
         let safe = vec![c.rotor.command_range().0; frame.len()];
+        let health = match c.health {
+            Some(h) => Some(Health {
+                estimator: RotorHealthEstimator::new(&frame, h)?,
+                tracked: [false; MAX_ROTORS],
+                detections: Vec::new(),
+            }),
+            None => None,
+        };
         Ok(Self {
             mass: c.mass,
             frame,
@@ -125,32 +152,78 @@ impl MultirotorController {
             decay: c.motor.decay(c.sample_time),
             estimate: hover.thrusts,
             safe,
+            health,
         })
     }
 
-    /// One control tick; `Err` carries the safe commands sent instead of a non-finite result.
-    pub fn step(&mut self, input: &PipelineInput<f64>) -> Result<MultirotorOutput, Vec<f64>> {
+    /// The rotor-health estimator's detections so far (empty without an estimator).
+    pub fn detections(&self) -> &[Detection<f64>] {
+        self.health.as_ref().map_or(&[], |h| &h.detections)
+    }
+
+    /// The rotor-health estimator, if any.
+    pub fn health(&self) -> Option<&RotorHealthEstimator<f64>> {
+        self.health.as_ref().map(|h| &h.estimator)
+    }
+
+    /// Steps the estimator with this tick's gyro `rate`, accelerometer z `specific_force_z` and the
+    /// `commands` sent, and hands the estimates of the detected rotors to the allocator (module
+    /// documentation). A skipped (non-finite) sample changes nothing.
+    fn observe(&mut self, rate: Vector3<f64>, specific_force_z: Option<f64>, commands: &PerRotor<f64>) {
+        let Some(h) = &mut self.health else { return };
+        let input = HealthInput { rate, specific_force_z, commands: *commands };
+        if let Ok(Some(d)) = h.estimator.step(&input) {
+            h.tracked[d.rotor] = true;
+            h.detections.push(d);
+        }
+        for i in 0..self.frame.len() {
+            if !h.tracked[i] || !self.frame.working(i) {
+                continue;
+            }
+            let g = h.estimator.gamma()[i];
+            // Both calls only fail for an index ≥ N or γ outside [0, 2]; neither can happen here.
+            let _ = if h.estimator.failed(i) { self.frame.set_failed(i, true) } else { self.frame.set_fitness(i, g) };
+        }
+    }
+
+    /// One control tick with the accelerometer's specific force along body z, m/s² (`None`: not
+    /// given; only the rotor-health estimator reads it); `Err` carries the safe commands sent
+    /// instead of a non-finite result.
+    pub fn step(
+        &mut self,
+        input: &PipelineInput<f64>,
+        specific_force_z: Option<f64>,
+    ) -> Result<MultirotorOutput, Vec<f64>> {
         let sp = &input.setpoint;
         let values = [sp.rate, sp.rate_derivative, input.rate];
         if !values.iter().flat_map(|v| v.iter()).chain([&input.collective_thrust]).all(|x| x.is_finite()) {
-            return Err(self.safe.clone());
+            return Err(self.refuse(input, specific_force_z));
         }
         let estimate = self.frame.wrench(&self.estimate, &self.frame.kappa(&self.estimate)).torque;
         let torque = self.controller.torque(sp, &input.rate, &estimate);
         let desired = Wrench::new(torque, self.mass * input.collective_thrust);
         let Ok(a) = self.allocator.allocate(&self.frame, &desired) else {
-            return Err(self.safe.clone());
+            return Err(self.refuse(input, specific_force_z));
         };
         let n = self.frame.len();
         for (e, &f) in self.estimate.iter_mut().zip(&a.thrusts).take(n) {
             *e = self.decay.relax(*e, f);
         }
         self.safe.clone_from(&a.commands[..n].to_vec());
+        self.observe(input.rate, specific_force_z, &a.commands);
         Ok(MultirotorOutput {
             commands: a.commands[..n].to_vec(),
             thrusts: a.thrusts[..n].to_vec(),
             stages: self.stages(a.gave_way),
         })
+    }
+
+    /// The safe commands of a refused tick; the estimator still sees them (they are sent).
+    fn refuse(&mut self, input: &PipelineInput<f64>, specific_force_z: Option<f64>) -> Vec<f64> {
+        let safe = self.safe.clone();
+        let sent: PerRotor<f64> = core::array::from_fn(|i| safe.get(i).copied().unwrap_or(0.0));
+        self.observe(input.rate, specific_force_z, &sent);
+        safe
     }
 
     /// The [`Stages`] bits of the axes that gave way (see the module documentation).
@@ -208,6 +281,7 @@ mod tests {
             sample_time: 0.002,
             controller: RateController::Lqr(lqr),
             saturation: SaturationMode::Prioritizing(0.0),
+            health: None,
         })
         .unwrap()
     }
@@ -223,7 +297,7 @@ mod tests {
     #[test]
     fn hover_needs_no_stage_and_commands_the_hover_thrust() {
         let mut c = hexa();
-        let out = c.step(&input(Vector3::zeros(), GRAVITY)).unwrap();
+        let out = c.step(&input(Vector3::zeros(), GRAVITY), None).unwrap();
         assert!(out.stages.none());
         let total: f64 = out.thrusts.iter().sum();
         assert!((total - 1.5 * GRAVITY).abs() < 1e-9, "{total}");
@@ -241,7 +315,7 @@ mod tests {
         ];
         for (rate, thrust, flag) in cases {
             let mut c = hexa();
-            let out = c.step(&input(rate, thrust)).unwrap();
+            let out = c.step(&input(rate, thrust), None).unwrap();
             assert!(out.stages.has(flag), "{rate:?} {thrust}: {:?}", out.stages);
             for (f, (lo, hi)) in out.thrusts.iter().zip(c.limits()) {
                 assert!(*f >= lo - 1e-12 && *f <= hi + 1e-12, "{f} outside [{lo}, {hi}]");
@@ -253,7 +327,7 @@ mod tests {
     #[test]
     fn yaw_saturation_keeps_roll_pitch_and_thrust() {
         let mut c = hexa();
-        let out = c.step(&input(Vector3::new(0.0, 0.0, 40.0), GRAVITY)).unwrap();
+        let out = c.step(&input(Vector3::new(0.0, 0.0, 40.0), GRAVITY), None).unwrap();
         let f: PerRotor<f64> = core::array::from_fn(|i| out.thrusts.get(i).copied().unwrap_or(0.0));
         let w = c.frame.wrench(&f, &c.frame.kappa(&f));
         assert!((w.collective_thrust - 1.5 * GRAVITY).abs() < 1e-9);
@@ -264,8 +338,8 @@ mod tests {
     #[test]
     fn non_finite_inputs_never_reach_the_motors() {
         let mut c = hexa();
-        assert_eq!(c.step(&input(Vector3::new(f64::NAN, 0.0, 0.0), GRAVITY)).unwrap_err(), vec![0.0; 6]);
-        let good = c.step(&input(Vector3::zeros(), GRAVITY)).unwrap();
-        assert_eq!(c.step(&input(Vector3::zeros(), f64::INFINITY)).unwrap_err(), good.commands);
+        assert_eq!(c.step(&input(Vector3::new(f64::NAN, 0.0, 0.0), GRAVITY), None).unwrap_err(), vec![0.0; 6]);
+        let good = c.step(&input(Vector3::zeros(), GRAVITY), None).unwrap();
+        assert_eq!(c.step(&input(Vector3::zeros(), f64::INFINITY), None).unwrap_err(), good.commands);
     }
 }
