@@ -50,7 +50,8 @@
 //! new fitness is the maximum-likelihood jump over the samples since its `g_i` was last zero,
 //! `γ̂_i − δ̂`, `δ̂ = −Σ b̃_iᵀ ẽ / Σ ‖b̃_i‖²`. On an alarm γ̂_i is set to it, rotor i's variance is
 //! reopened to [`P_MAX`] (its covariances zeroed) so that the Kalman filter refines it, and every
-//! CUSUM restarts. The detector is armed after five filter time constants.
+//! CUSUM restarts. The detector is armed after five filter time constants; until then the CUSUMs
+//! are held at zero.
 //!
 //! # What can and cannot be observed
 //! The measurement has 3 rows (torques only) or 4 (with the accelerometer z). γ is observable
@@ -525,8 +526,14 @@ impl<T: Real> RotorHealthEstimator<T> {
         ((self.state.y[r] - predicted) * scale, scale)
     }
 
-    /// The CUSUMs (module documentation); the rotor of the largest one above h, if armed.
+    /// The CUSUMs (module documentation); the rotor of the largest one above h. Before the
+    /// detector is armed the CUSUMs are held at zero, so that the start-up transient of the filters
+    /// and of the Kalman filter is not accumulated into an alarm at the arming tick.
     fn detect(&mut self, rows: Rows, armed: bool) -> Option<usize> {
+        if !armed {
+            self.restart_cusum();
+            return None;
+        }
         let d = self.config.smallest_loss;
         let mut corr = [T::zero(); MAX_ROTORS];
         let mut norm = [T::zero(); MAX_ROTORS];
@@ -549,7 +556,7 @@ impl<T: Real> RotorHealthEstimator<T> {
             self.cusum[i] = g;
             self.jump_num[i] += corr[i];
             self.jump_den[i] += norm[i];
-            let above = armed && g > self.config.alarm_threshold && self.gamma[i] >= self.config.failed_below;
+            let above = g > self.config.alarm_threshold && self.gamma[i] >= self.config.failed_below;
             if above && best.is_none_or(|b| self.cusum.get(b).is_none_or(|&gb| g > gb)) {
                 best = Some(i);
             }

@@ -393,3 +393,29 @@ fn f32_estimator_steps_and_stays_bounded() {
         }
     }
 }
+
+#[test]
+fn the_start_up_transient_is_not_accumulated_into_an_alarm_at_arming() {
+    // A hexa started 1.5 % off its hover command: the filters and the Kalman filter settle while
+    // the detector is not armed; the CUSUMs stay at zero until then and nothing is raised after.
+    for seed in 0..8 {
+        let mut v = vehicle(Preset::HexaX, seed);
+        for phi in v.nominal.iter_mut() {
+            *phi *= 0.985;
+        }
+        let e = v.estimator();
+        let armed = (5.0 * e.config().filter_time / TS) as usize;
+        let mut early = v.estimator();
+        let mut probe = vehicle(Preset::HexaX, seed);
+        probe.nominal = v.nominal;
+        for k in 0..armed {
+            let (rate, acc) = probe.sense();
+            let commands = probe.control(k as f64 * TS, &rate);
+            early.step(&HealthInput { rate, specific_force_z: Some(acc), commands }).unwrap();
+            probe.fly_sample(&commands);
+            assert!(early.cusum().iter().all(|&g| g == 0.0), "tick {k}");
+        }
+        let flown = v.fly(2.0, None, e);
+        assert!(flown.detections.is_empty(), "seed {seed}: {:?}", flown.detections);
+    }
+}
