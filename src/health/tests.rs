@@ -356,7 +356,8 @@ fn a_failed_frame_rotor_starts_at_zero_and_is_never_raised() {
 fn invalid_parameters_are_refused() {
     let v = vehicle(Preset::QuadX, 1);
     let good = v.config();
-    let cases: [(fn(&mut HealthConfig<f64>), Error); 7] = [
+    type Change = fn(&mut HealthConfig<f64>);
+    let cases: [(Change, Error); 7] = [
         (|c| c.mass = 0.0, Error::InvalidMass),
         (|c| c.inertia.z = 1.0, Error::InvalidInertia),
         (|c| c.sample_time = 0.0, Error::InvalidSampleTime),
