@@ -383,7 +383,7 @@ fn validate_discovered(key: &str, d: &Discovered) -> Result<(), String> {
                 Feature::name_list()
             ));
         }
-        if !t.coefficient.is_finite() || !(t.uncertainty.is_finite() && t.uncertainty >= 0.0) {
+        if !(t.coefficient.is_finite() && t.uncertainty.is_finite() && t.uncertainty >= 0.0) {
             return Err(format!("{tk}: coefficient must be finite and uncertainty finite and >= 0"));
         }
     }
