@@ -39,6 +39,9 @@ fn print(d: &Diagnosis) {
     for u in &d.unexplained {
         eprintln!("  UNEXPLAINED {}", u.summary);
     }
+    for x in &d.discovered {
+        eprintln!("  DISCOVERED {} (explains {:.3})", x.summary, x.explains);
+    }
     for c in &d.confounded {
         eprintln!("  CONFOUNDED {:?}: {}", c.effects, c.summary);
     }
