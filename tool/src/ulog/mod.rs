@@ -1,9 +1,9 @@
 //! PX4 ULog input (std only, feature `tool`).
 //!
-//! A ULog file is read with PX4's own parser, the [`px4_ulog`] crate (formats with nested types and
-//! padding, multi-instance topics, parameters, info messages, appended data and truncated logs);
-//! this module keeps the topics it is asked for as columns of `f64` ([`ULogData`]), converts them to
-//! a spec recording ([`to_recording`], [`convert`]) in the spec's frames ([`frames`]), and builds a
+//! A ULog file is read by this module's own bounds-checked streaming reader (`reader.rs`: formats
+//! with nested types and padding, multi-instance topics, parameters, info messages, appended data
+//! and truncated logs; a malformed file is an error or a note, never a panic). The topics asked for
+//! are kept as columns of `f64` ([`ULogData`]), converted to a spec recording ([`to_recording`], [`convert`]) in the spec's frames ([`frames`]), and builds a
 //! nominal vehicle model from the log's parameters ([`nominal_model`]).
 //!
 //! Frames: PX4 logs body vectors in FRD (x forward, y right, z down) and world vectors in NED
@@ -16,14 +16,13 @@ pub mod airborne;
 mod convert;
 pub mod frames;
 mod params;
+mod reader;
 
 pub use convert::{convert, to_recording, Clock, ConvertOptions, Converted, HeightReference, ImuSource, MotorSource};
 pub use params::{
     nominal_model, nominal_model_with, NominalOptions, ASSUMED_ALPHA, ASSUMED_ARM, ASSUMED_MASS, PX4_DEFAULT_KM,
 };
 
-use px4_ulog::stream_parser::model::{Completeness, FlattenedFieldType, ParameterMessage};
-use px4_ulog::stream_parser::{read_file_with_simple_callback, Message, SimpleCallbackResult};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::Path;
@@ -152,164 +151,13 @@ pub fn read_all(path: &Path) -> Result<ULogData, ULogError> {
 /// Reads the topics for which `keep(name)` is true, all parameters and info messages.
 pub fn read_filtered(path: &Path, keep: &dyn Fn(&str) -> bool) -> Result<ULogData, ULogError> {
     let name = path.display().to_string();
-    let path_str = path.to_str().ok_or_else(|| ULogError::new(format!("{name}: path is not valid UTF-8")))?;
     if !path.is_file() {
         return Err(ULogError::new(format!("{name}: no such file")));
     }
-    check_magic(path, &name)?;
-    let mut data = ULogData::default();
-    // (topic, multi id) -> index into data.topics[topic]
-    let mut slots: BTreeMap<(String, u8), usize> = BTreeMap::new();
-    let mut callback = |m: &Message| {
-        match m {
-            Message::Data(d) => {
-                let topic_name = d.flattened_format.message_name.as_str();
-                if keep(topic_name) {
-                    let multi = d.multi_id.value();
-                    let instances = data.topics.entry(topic_name.to_string()).or_default();
-                    let idx = *slots.entry((topic_name.to_string(), multi)).or_insert_with(|| {
-                        instances.push(Topic {
-                            name: topic_name.to_string(),
-                            multi_id: multi,
-                            fields: BTreeMap::new(),
-                        });
-                        instances.len() - 1
-                    });
-                    let topic = &mut instances[idx];
-                    for f in &d.flattened_format.fields {
-                        if let Some(v) = decode(&f.field_type, d.data, f.offset as usize) {
-                            topic.fields.entry(f.flattened_field_name.clone()).or_default().push(v);
-                        }
-                    }
-                }
-            }
-            Message::ParameterMessage(p) => {
-                let (n, v, initial) = match p {
-                    ParameterMessage::Float(n, v, stage) => (*n, *v as f64, is_definitions(stage)),
-                    ParameterMessage::Int32(n, v, stage) => (*n, *v as f64, is_definitions(stage)),
-                };
-                if initial {
-                    data.params.insert(n.to_string(), v);
-                } else {
-                    data.param_changes.push((n.to_string(), v));
-                }
-            }
-            Message::InfoMessage(i) => {
-                data.info.insert(i.key.to_string(), info_text(i.type_str, i.value));
-            }
-            Message::DropoutMessage(d) => {
-                data.dropouts.0 += 1;
-                data.dropouts.1 += d.duration_ms as f64;
-            }
-            _ => {}
-        }
-        SimpleCallbackResult::KeepReading
-    };
-    // PX4's parser can panic on a malformed record (found by fuzzing: a slice index past a short
-    // message); that is a broken file, not a crash of the tool.
-    let parsed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        read_file_with_simple_callback(path_str, &mut callback)
-    }))
-    .map_err(|_| {
-        ULogError::new(format!("{name}: not a readable ULog file: the parser failed on a malformed record"))
-    })?;
-    let completeness = parsed.map_err(|e| ULogError::new(format!("{name}: not a readable ULog file: {e}")))?;
-    data.incomplete = match completeness {
-        Completeness::Complete => None,
-        Completeness::Truncated => Some("the file ends part-way through a record (a truncated log)".into()),
-        Completeness::MalformedRecord(why) => Some(format!("a malformed record: {why}")),
-    };
-    // Multi-instance topics in multi-id order.
-    for instances in data.topics.values_mut() {
-        instances.sort_by_key(|t| t.multi_id);
-    }
-    Ok(data)
+    let file = std::fs::File::open(path).map_err(|e| ULogError::new(format!("{name}: cannot read: {e}")))?;
+    let mut input = std::io::BufReader::with_capacity(1 << 20, file);
+    reader::read_stream(&mut input, keep).map_err(|why| ULogError::new(format!("{name}: {why}")))
 }
 
 /// The 7 bytes every ULog file starts with (then a version byte and a 64-bit timestamp).
 pub const ULOG_MAGIC: [u8; 7] = [b'U', b'L', b'o', b'g', 0x01, 0x12, 0x35];
-
-/// The 16-byte ULog file header must be there and start with [`ULOG_MAGIC`].
-fn check_magic(path: &Path, name: &str) -> Result<(), ULogError> {
-    use std::io::Read as _;
-    let mut head = Vec::with_capacity(16);
-    std::fs::File::open(path)
-        .and_then(|f| f.take(16).read_to_end(&mut head))
-        .map_err(|e| ULogError::new(format!("{name}: cannot read: {e}")))?;
-    if head.is_empty() {
-        return Err(ULogError::new(format!(
-            "{name}: the file is empty (0 bytes), not a PX4 ULog; was the copy complete?"
-        )));
-    }
-    let n = head.len().min(ULOG_MAGIC.len());
-    if head[..n] != ULOG_MAGIC[..n] {
-        return Err(ULogError::new(format!(
-            "{name}: not a PX4 ULog file: it does not start with the ULog magic bytes `ULog\\x01\\x12\\x35`"
-        )));
-    }
-    if head.len() < 16 {
-        return Err(ULogError::new(format!(
-            "{name}: a truncated ULog: the 16-byte file header is cut after {} bytes",
-            head.len()
-        )));
-    }
-    Ok(())
-}
-
-fn is_definitions(stage: &px4_ulog::stream_parser::LogStage) -> bool {
-    matches!(stage, px4_ulog::stream_parser::LogStage::Definitions)
-}
-
-/// One little-endian field value at `offset` of a data message, as `f64` (`None` for `char`).
-fn decode(ty: &FlattenedFieldType, data: &[u8], offset: usize) -> Option<f64> {
-    fn bytes<const N: usize>(data: &[u8], offset: usize) -> Option<[u8; N]> {
-        data.get(offset..offset + N)?.try_into().ok()
-    }
-    Some(match ty {
-        FlattenedFieldType::Int8 => i8::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::UInt8 => u8::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::Int16 => i16::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::UInt16 => u16::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::Int32 => i32::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::UInt32 => u32::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::Int64 => i64::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::UInt64 => u64::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::Float => f32::from_le_bytes(bytes(data, offset)?) as f64,
-        FlattenedFieldType::Double => f64::from_le_bytes(bytes(data, offset)?),
-        FlattenedFieldType::Bool => (*data.get(offset)? != 0) as u8 as f64,
-        FlattenedFieldType::Char => return None,
-    })
-}
-
-/// An info message's value as text: `char[n]` as a string, integers and floats in decimal, anything
-/// else in hex.
-fn info_text(type_str: &str, value: &[u8]) -> String {
-    let ty = type_str.trim();
-    let num = |n: usize| value.get(..n).map(|b| b.to_vec());
-    match ty {
-        t if t.starts_with("char") => String::from_utf8_lossy(value).trim_end_matches('\0').to_string(),
-        "int32_t" | "uint32_t" | "float" => match num(4) {
-            Some(b) => {
-                let b: [u8; 4] = b.try_into().unwrap_or([0; 4]);
-                match ty {
-                    "int32_t" => i32::from_le_bytes(b).to_string(),
-                    "uint32_t" => u32::from_le_bytes(b).to_string(),
-                    _ => f32::from_le_bytes(b).to_string(),
-                }
-            }
-            None => String::new(),
-        },
-        "int64_t" | "uint64_t" | "double" => match num(8) {
-            Some(b) => {
-                let b: [u8; 8] = b.try_into().unwrap_or([0; 8]);
-                match ty {
-                    "int64_t" => i64::from_le_bytes(b).to_string(),
-                    "uint64_t" => u64::from_le_bytes(b).to_string(),
-                    _ => f64::from_le_bytes(b).to_string(),
-                }
-            }
-            None => String::new(),
-        },
-        _ => value.iter().map(|b| format!("{b:02x}")).collect(),
-    }
-}

@@ -358,10 +358,27 @@ fn empty_and_truncated_ulogs_say_so() {
     std::fs::write(&other, b"PK\x03\x04 a zip file, not a log").unwrap();
     let e = ulog::read(&other).unwrap_err().to_string();
     assert!(e.contains("not a PX4 ULog file") && e.contains("magic"), "{e}");
-    // A malformed record on which PX4's parser panics (found by the ulog_convert fuzz target).
+    // A parameter record whose key runs past its end, in the definitions section (found by the
+    // ulog_convert fuzz target: px4-ulog 0.6.1 panicked on it): refused, naming the record.
     let crash = ulog_fixture().with_file_name("fuzz-crash-parser-slice.ulg");
     let e = ulog::read(&crash).unwrap_err().to_string();
-    assert!(e.contains("fuzz-crash-parser-slice.ulg") && e.contains("malformed record"), "{e}");
+    assert!(
+        e.contains("fuzz-crash-parser-slice.ulg")
+            && e.contains("not a readable ULog file")
+            && e.contains("key (47 bytes) runs past its end (the 'P' record at byte 29870)"),
+        "{e}"
+    );
+    // The same record in the data section (a parameter change): the log before it is kept, with a
+    // note naming it.
+    let bad_param = [&[12u8, 0, b'P', 200][..], b"float X\0\0\0\0"].concat();
+    let mid = dir.join("bad-param.ulg");
+    std::fs::write(&mid, [&bytes[..], &bad_param[..]].concat()).unwrap();
+    let log = ulog::read(&mid).unwrap();
+    let why = log.incomplete.as_deref().unwrap_or_default();
+    assert!(why.contains("malformed record") && why.contains("'P' record"), "{why}");
+    let whole = ulog::read(&ulog_fixture()).unwrap();
+    let sizes = |d: &ulog::ULogData| d.topics.values().flatten().map(|t| (t.name.clone(), t.len())).collect::<Vec<_>>();
+    assert_eq!(sizes(&log), sizes(&whole));
     // Cut inside its data: read, said in words (not in Rust's Debug form).
     let cut = dir.join("cut.ulg");
     std::fs::write(&cut, &bytes[..bytes.len() / 2 + 3]).unwrap();
