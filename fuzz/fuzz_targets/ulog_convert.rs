@@ -8,7 +8,7 @@ use rotormix_tool::ulog;
 use std::io::Write as _;
 
 fuzz_target!(|data: &[u8]| {
-    // The reader works on files (PX4's parser streams them): one scratch file per process.
+    // `ulog::read` reads a file: one scratch file per process.
     let path = std::env::temp_dir().join(format!("rotormix-fuzz-{}.ulg", std::process::id()));
     {
         let mut f = std::fs::File::create(&path).expect("scratch file");
