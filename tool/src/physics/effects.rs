@@ -507,7 +507,7 @@ pub(crate) fn samples() -> [Effect; 19] {
         Effect::Discovered {
             terms: vec![
                 Term { channel: Channel::DwY, feature: Feature::VX, coefficient: -12.3 },
-                Term { channel: Channel::AccZ, feature: Feature::CVZ, coefficient: -0.05 },
+                Term { channel: Channel::AccZ, feature: Feature::C, coefficient: -0.05 },
             ],
         },
     ]
