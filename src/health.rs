@@ -50,8 +50,11 @@
 //! new fitness is the maximum-likelihood jump over the samples since its `g_i` was last zero,
 //! `γ̂_i − δ̂`, `δ̂ = −Σ b̃_iᵀ ẽ / Σ ‖b̃_i‖²`. On an alarm γ̂_i is set to it, rotor i's variance is
 //! reopened to [`P_MAX`] (its covariances zeroed) so that the Kalman filter refines it, and every
-//! CUSUM restarts. The detector is armed after five filter time constants; until then the CUSUMs
-//! are held at zero.
+//! CUSUM restarts. The estimator is armed after five times the slowest start-up transient (the
+//! filter's τ_f, the motors' α_up and α_down: the nominal thrusts start at the steady state of the
+//! first commands, which the motors need not be at). Until then the CUSUMs are held at zero and the
+//! Kalman filter does not update: the rows do not yet follow the model, and on six or more rotors
+//! an early error in a direction the flight hardly excites would stay for seconds.
 //!
 //! # What can and cannot be observed
 //! The measurement has 3 rows (torques only) or 4 (with the accelerometer z). γ is observable
@@ -193,6 +196,14 @@ impl<T: Real> HealthConfig<T> {
             return Err(Error::InvalidGain);
         }
         Ok(())
+    }
+
+    /// The time from the first sample after which the detector is armed, s: five times the slowest
+    /// of the start-up transients, the filters' τ_f and the nominal thrusts' α_up, α_down (eq. 7;
+    /// they start at the steady state of the first commands, which the motors need not be at).
+    fn arming_time(&self) -> T {
+        let slowest = self.filter_time.max(self.motor.alpha_up).max(self.motor.alpha_down);
+        T::lit(5.0) * slowest
     }
 
     /// The filter coefficient a = Ts / (τ_f + Ts) of `x ← x + a (raw − x)`.
@@ -439,9 +450,11 @@ impl<T: Real> RotorHealthEstimator<T> {
         let (raw_y, raw_h) = self.measure(input, previous);
         let rows = self.filter(&raw_y, &raw_h, input.specific_force_z.is_some());
         self.predict();
-        let armed = T::lit(tick as f64) * self.config.sample_time >= T::lit(5.0) * self.config.filter_time;
+        let armed = T::lit(tick as f64) * self.config.sample_time >= self.config.arming_time();
         let alarm = self.detect(rows, armed);
-        self.update(rows);
+        if armed {
+            self.update(rows);
+        }
         self.hold(input);
         let detection = alarm.map(|rotor| self.raise(rotor, tick));
         Ok(detection)

@@ -420,3 +420,21 @@ fn the_start_up_transient_is_not_accumulated_into_an_alarm_at_arming() {
         assert!(flown.detections.is_empty(), "seed {seed}: {:?}", flown.detections);
     }
 }
+
+/// The start-up: the vehicle's motors sit at hover while the estimator starts its nominal thrusts
+/// at the steady state of the first (excited) commands. Over many noise seeds, healthy quads and
+/// hexas raise nothing in their first second, and no estimate leaves 1 by more than 0.05.
+#[test]
+fn a_healthy_start_up_raises_nothing() {
+    let seeds = (0..40u64).map(|k| k.wrapping_mul(7919).wrapping_add(11840361280316965238));
+    for seed in seeds {
+        for preset in [Preset::QuadX, Preset::HexaX] {
+            let mut v = vehicle(preset, seed);
+            let e = v.estimator();
+            let flown = v.fly(1.0, None, e);
+            assert!(flown.detections.is_empty(), "{preset:?} seed {seed}: {:?}", flown.detections);
+            let g = &flown.estimator.gamma()[..preset.rotors()];
+            assert!(g.iter().all(|g| (g - 1.0).abs() < 0.05), "{preset:?} seed {seed}: γ̂ {g:?}");
+        }
+    }
+}
