@@ -200,7 +200,7 @@ struct Controller {
     mass: f64,
     inertia: Vector3<f64>,
     alloc_inv: Matrix4<f64>,
-    model: VehicleModel,
+    rotor: rotormix::rotor::RotorModel<f64>,
 }
 
 impl Controller {
@@ -213,7 +213,7 @@ impl Controller {
             mass: m.mass,
             inertia: Vector3::from(m.inertia),
             alloc_inv: a.try_inverse().unwrap(),
-            model: m.clone(),
+            rotor: m.rotor_model().expect("valid rotor model"),
         }
     }
 
@@ -245,7 +245,7 @@ impl Controller {
         let eta = j.component_mul(&(w_des - w).component_mul(&gain)) + w.cross(&j.component_mul(w));
         let thrust = self.mass * acc.dot(&(r * Vector3::z())) * (1.0 + dthrust);
         let fr = self.alloc_inv * Vector4::new(eta.x, eta.y, eta.z, thrust);
-        let rotor = self.model.rotor_model().unwrap();
+        let rotor = &self.rotor;
         (0..4).map(|i| rotor.command(fr[i].clamp(rotor.thrust_min(), rotor.thrust_max()))).collect()
     }
 }
