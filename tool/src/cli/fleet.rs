@@ -49,9 +49,11 @@ pub fn run(args: &FleetArgs) -> Result<(), String> {
         }
     );
     println!(
-        "{} reports, {} findings, {} errors: {}/{{flights.csv, findings.csv, findings.parquet, errors.csv}}",
+        "{} reports, {} findings, {} discovered, {} errors: {}/{{flights.csv, findings.csv, findings.parquet, \
+         discovered.csv, errors.csv}}",
         s.tables.reports,
         s.tables.findings,
+        s.tables.discovered,
         s.tables.errors,
         args.out.display()
     );

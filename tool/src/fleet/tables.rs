@@ -4,13 +4,16 @@
 //! * `findings.csv` and `findings.parquet`: one row per flight × finding: flight, vehicle, effect,
 //!   parameters and their one-sigma uncertainties (JSON objects, the report's names and units),
 //!   the windows where it is significant (s, JSON, `null` for throughout), explains, summary;
+//! * `discovered.csv`: one row per flight × `discovered` entry (structure outside the catalogue,
+//!   never a finding): flight, vehicle, channel, terms (JSON: feature, coefficient, uncertainty),
+//!   windows, explains, held-out rms before and after, what it resembles;
 //! * `errors.csv`: one row per flight that could not be diagnosed, with the message.
 //!
 //! The Parquet file is written in row groups of [`ROW_GROUP`] findings, so memory stays bounded.
 
 use super::discover::FlightSource;
 use super::run::flight_dir;
-use crate::report::{Finding, Param, Report, Verdict};
+use crate::report::{Discovered, Finding, Param, Report, Verdict};
 use parquet::data_type::{ByteArray, ByteArrayType, DoubleType};
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
@@ -78,6 +81,8 @@ pub struct TableSummary {
     pub reports: usize,
     /// Findings over all flights.
     pub findings: usize,
+    /// `discovered` entries over all flights.
+    pub discovered: usize,
     /// Flights with an error.
     pub errors: usize,
     /// The trend series, for the plots.
@@ -117,6 +122,21 @@ fn rows(f: &FlightSource, r: &Report) -> Vec<FindingRow> {
             summary: x.summary.clone(),
         })
         .collect()
+}
+
+/// The `discovered.csv` fields of one entry of a report.
+fn discovered_fields(f: &FlightSource, d: &Discovered) -> [String; 9] {
+    [
+        f.id.clone(),
+        f.vehicle.clone(),
+        d.channel.clone(),
+        serde_json::to_string(&d.terms).unwrap_or_else(|_| "[]".into()),
+        serde_json::to_string(&d.windows).unwrap_or_else(|_| "null".into()),
+        format!("{:.4}", d.explains),
+        format!("{}", d.rms_before),
+        format!("{}", d.rms_after),
+        d.interpretation.clone(),
+    ]
 }
 
 /// Adds the scalar parameters of a report's findings to the trends.
@@ -244,7 +264,8 @@ impl Pending {
 /// Writes the tables into `out` from the flights' folders, reading one report at a time. Every
 /// table is written under a temporary name and renamed when complete (removed on failure).
 pub fn write(flights: &[FlightSource], out: &Path) -> Result<TableSummary, String> {
-    let files = ["flights.csv", "findings.csv", "errors.csv", "findings.parquet"].map(|n| Pending::new(out.join(n)));
+    let files = ["flights.csv", "findings.csv", "errors.csv", "findings.parquet", "discovered.csv"]
+        .map(|n| Pending::new(out.join(n)));
     let result = write_into(flights, out, &files);
     match result {
         Ok(summary) => {
@@ -262,18 +283,22 @@ pub fn write(flights: &[FlightSource], out: &Path) -> Result<TableSummary, Strin
     }
 }
 
-fn write_into(flights: &[FlightSource], out: &Path, files: &[Pending; 4]) -> Result<TableSummary, String> {
+fn write_into(flights: &[FlightSource], out: &Path, files: &[Pending; 5]) -> Result<TableSummary, String> {
     let create = |p: &Pending| -> Result<BufWriter<File>, String> {
         File::create(&p.temp).map(BufWriter::new).map_err(|e| format!("{}: {e}", p.path.display()))
     };
     let io_err = |e: std::io::Error| format!("{}: {e}", out.display());
     let pq_err = |e: parquet::errors::ParquetError| format!("{}: {e}", files[3].path.display());
     let (mut fl, mut fi, mut er) = (create(&files[0])?, create(&files[1])?, create(&files[2])?);
+    let mut di = create(&files[4])?;
     let mut pq = ParquetFindings::create(&files[3].temp)?;
     csv_line(&mut fl, &["flight", "vehicle", "recording", "status", "verdict", "findings"]).map_err(io_err)?;
     csv_line(&mut fi, &["flight", "vehicle", "effect", "parameters", "uncertainty", "windows", "explains", "summary"])
         .map_err(io_err)?;
     csv_line(&mut er, &["flight", "vehicle", "recording", "error"]).map_err(io_err)?;
+    let discovered_header =
+        ["flight", "vehicle", "channel", "terms", "windows", "explains", "rms_before", "rms_after", "resembles"];
+    csv_line(&mut di, &discovered_header).map_err(io_err)?;
     let mut summary = TableSummary::default();
     for f in flights {
         let dir = flight_dir(out, &f.id);
@@ -306,6 +331,11 @@ fn write_into(flights: &[FlightSource], out: &Path, files: &[Pending; 4]) -> Res
                 pq.push(row).map_err(pq_err)?;
                 summary.findings += 1;
             }
+            for d in &r.discovered {
+                let fields = discovered_fields(f, d);
+                csv_line(&mut di, &fields.each_ref().map(String::as_str)).map_err(io_err)?;
+                summary.discovered += 1;
+            }
             add_trends(&mut summary.trends, f, &r);
             summary.reports += 1;
         } else {
@@ -317,7 +347,7 @@ fn write_into(flights: &[FlightSource], out: &Path, files: &[Pending; 4]) -> Res
         }
     }
     pq.finish().map_err(pq_err)?;
-    for mut w in [fl, fi, er] {
+    for mut w in [fl, fi, er, di] {
         w.flush().map_err(io_err)?;
     }
     Ok(summary)

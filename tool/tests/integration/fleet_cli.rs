@@ -69,6 +69,20 @@ fn fleet_diagnoses_every_flight_reports_broken_ones_and_reruns_as_a_no_op() {
         reader.get_row_iter(None).unwrap().map(|r| r.unwrap().get_string(2).unwrap().clone()).collect();
     let csv_effects: Vec<String> = findings.iter().map(|f| f.split(',').nth(2).unwrap().to_string()).collect();
     assert_eq!(effects, csv_effects);
+    // The discovered table: one row per `discovered` entry of the reports, counted from them.
+    let discovered = csv_rows(&out.join("discovered.csv"));
+    let mut entries = 0;
+    for dir in std::fs::read_dir(out.join("flights")).unwrap() {
+        let report = dir.unwrap().path().join("report.json");
+        if let Ok(text) = std::fs::read_to_string(&report) {
+            let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+            entries += r.get("discovered").and_then(|d| d.as_array()).map_or(0, Vec::len);
+        }
+    }
+    assert_eq!(discovered.len(), entries, "{discovered:?}");
+    let channels = ["acc_x", "acc_y", "acc_z", "dw_x", "dw_y", "dw_z"];
+    assert!(discovered.iter().all(|d| channels.contains(&d.split(',').nth(2).unwrap())), "{discovered:?}");
+    assert!(stdout.contains(&format!("{entries} discovered")), "{stdout}");
     // Trends: rotor fitness of cf1 across its two flights.
     let trends = std::fs::read_to_string(out.join("trends.csv")).unwrap();
     assert_eq!(trends.lines().filter(|l| l.starts_with("cf1,rotor_fitness.fitness[1],")).count(), 2, "{trends}");
