@@ -198,9 +198,10 @@ impl<T: Real> HealthConfig<T> {
         Ok(())
     }
 
-    /// The time from the first sample after which the detector is armed, s: five times the slowest
-    /// of the start-up transients, the filters' τ_f and the nominal thrusts' α_up, α_down (eq. 7;
-    /// they start at the steady state of the first commands, which the motors need not be at).
+    /// The time from the first sample after which the estimator is armed (Kalman updates and
+    /// CUSUMs), s: five times the slowest of the start-up transients, the filters' τ_f and the
+    /// nominal thrusts' α_up, α_down (eq. 7; they start at the steady state of the first commands,
+    /// which the motors need not be at).
     fn arming_time(&self) -> T {
         let slowest = self.filter_time.max(self.motor.alpha_up).max(self.motor.alpha_down);
         T::lit(5.0) * slowest
