@@ -294,17 +294,20 @@ fn fit_rotor_is_the_core_fit() {
     }
 }
 
+/// The paper's rotor model and a hexa X of arm 0.17 m of it, through the C ABI.
+unsafe fn paper_hexa() -> (RotorModel, Multirotor) {
+    let mut model: RotorModel = uninit();
+    assert_eq!(rotormix_rotor_model_init(&mut model, &paper_params()), Status::Ok);
+    let mut hexa: Multirotor = uninit();
+    assert_eq!(rotormix_multirotor_init_preset(&mut hexa, MultirotorPreset::HexaX as u32, 0.17, &model), Status::Ok);
+    (model, hexa)
+}
+
 #[test]
 fn multirotor_functions_match_the_core_for_a_hexa_with_a_failed_motor() {
     use crate::multirotor as mr;
     unsafe {
-        let mut model: RotorModel = uninit();
-        assert_eq!(rotormix_rotor_model_init(&mut model, &paper_params()), Status::Ok);
-        let mut hexa: Multirotor = uninit();
-        assert_eq!(
-            rotormix_multirotor_init_preset(&mut hexa, MultirotorPreset::HexaX as u32, 0.17, &model),
-            Status::Ok
-        );
+        let (model, mut hexa) = paper_hexa();
         assert_eq!(rotormix_multirotor_set_failed(&mut hexa, 2, true), Status::Ok);
         let mut core = mr::Multirotor::preset(mr::Preset::HexaX, 0.17_f32, *get(&model).unwrap()).unwrap();
         core.set_failed(2, true).unwrap();
@@ -328,13 +331,7 @@ fn health_functions_match_the_core_and_detect_a_lost_hexa_motor() {
     use crate::health as h;
     use crate::multirotor as mr;
     unsafe {
-        let mut model: RotorModel = uninit();
-        assert_eq!(rotormix_rotor_model_init(&mut model, &paper_params()), Status::Ok);
-        let mut hexa: Multirotor = uninit();
-        assert_eq!(
-            rotormix_multirotor_init_preset(&mut hexa, MultirotorPreset::HexaX as u32, 0.17, &model),
-            Status::Ok
-        );
+        let (model, hexa) = paper_hexa();
         let motor = MotorTimeConstants { alpha_up: 0.011, alpha_down: 0.027 };
         let j = [3.75e-3_f32, 3.75e-3, 6e-3];
         let mut config: HealthConfig = uninit();

@@ -233,29 +233,6 @@ const fn coefficients(name: &'static str, unit: &'static str) -> ParamSpec {
 }
 
 impl EffectKind {
-    /// Every effect, in the spec's order.
-    pub const ALL: [EffectKind; 19] = [
-        EffectKind::RotorDrag,
-        EffectKind::BodyDrag,
-        EffectKind::DragTorqueCurve,
-        EffectKind::ThrustCurve,
-        EffectKind::MotorAsymmetry,
-        EffectKind::MotorDelay,
-        EffectKind::RotorFitness,
-        EffectKind::RotorFault,
-        EffectKind::BatterySag,
-        EffectKind::GroundEffect,
-        EffectKind::ComOffset,
-        EffectKind::ExternalForce,
-        EffectKind::Mass,
-        EffectKind::Inertia,
-        EffectKind::GyroBias,
-        EffectKind::AccBias,
-        EffectKind::RotorInertia,
-        EffectKind::RotorMoment,
-        EffectKind::Discovered,
-    ];
-
     /// The named physics of the catalogue: every effect but `discovered` (what the simulator can
     /// conceal and the diagnosis can name).
     pub const CATALOGUE: [EffectKind; 18] = [
@@ -278,6 +255,17 @@ impl EffectKind {
         EffectKind::RotorInertia,
         EffectKind::RotorMoment,
     ];
+
+    /// Every effect, in the spec's order: the catalogue, then `discovered`.
+    pub const ALL: [EffectKind; 19] = {
+        let mut all = [EffectKind::Discovered; 19];
+        let mut i = 0;
+        while i < Self::CATALOGUE.len() {
+            all[i] = Self::CATALOGUE[i];
+            i += 1;
+        }
+        all
+    };
 
     /// The registry's entry of this effect (the `const`s below this `impl`).
     pub const fn spec(self) -> &'static EffectSpec {
