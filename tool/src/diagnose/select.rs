@@ -194,14 +194,63 @@ pub fn explain(
     let nominal = eng.nominal.plant().ok()?;
     let features = FeatureTable::new(eng, &nominal, &predict_with(&nominal, eng.samples, false).collective);
     progress(0.6);
-    let mut state = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
+    let start = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
+    let greedy = grow(eng, ctx, &cands, &features, start.clone(), None, opts, progress);
+    let Some(first) = greedy.alternative else {
+        return Some(greedy.selection);
+    };
+    let other = grow(eng, ctx, &cands, &features, start, Some(first), opts, &mut |_| {});
+    let (g, o) =
+        (eng.penalized_held_out(&greedy.selection.state, opts), eng.penalized_held_out(&other.selection.state, opts));
+    Some(if o < g { other.selection } else { greedy.selection })
+}
+
+/// A first effect whose screening gain is at least this share of the one forward selection
+/// accepts first starts a second selection path ([`explain`]).
+pub const ALTERNATIVE_FIRST: f64 = 0.5;
+
+/// One forward-selection path and the first effect of the other path worth trying.
+struct Path {
+    selection: Selection,
+    /// The kind of the best other first effect, when its gain is at least [`ALTERNATIVE_FIRST`]
+    /// of the accepted one's (only on the unforced path).
+    alternative: Option<EffectKind>,
+}
+
+impl Engine<'_> {
+    /// The held-out whitened SSE of a selection (over τ_c, as [`Score::gain`]) plus the
+    /// significance threshold for all its parameters: the criterion that compares two selection
+    /// paths with the same units and penalty as each addition's test.
+    fn penalized_held_out(&self, st: &LinState, opts: &Options) -> f64 {
+        let cv = self.cv_state(st);
+        let sse: f64 = cv.sse.iter().map(|s| (0..CH).map(|c| s[c] / self.design.tau[c]).sum::<f64>()).sum();
+        let p: usize = st.sel.iter().map(|s| s.theta.len()).sum();
+        sse + self.threshold(p, opts)
+    }
+}
+
+/// Forward selection from `state`: each round scores every candidate against the current
+/// selection, adds the best that passes [`try_add`] (or a discovered term instead), until none
+/// does. With `first`, the first round considers only that kind of effect.
+#[allow(clippy::too_many_arguments)]
+fn grow(
+    eng: &Engine<'_>,
+    ctx: &Context<'_>,
+    cands: &[Candidate],
+    features: &FeatureTable,
+    mut state: LinState,
+    first: Option<EffectKind>,
+    opts: &Options,
+    progress: &mut dyn FnMut(f64),
+) -> Path {
     let mut screening = Vec::new();
     let mut confounded = Vec::new();
+    let mut alternative = None;
     for round in 0..opts.max_effects {
         let base_cv = eng.cv_state(&state);
         let mut pool: Vec<Candidate> =
             cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.kind == c.sel.hyp.kind)).cloned().collect();
-        pool.extend(time_limited(eng, ctx, &state, &cands));
+        pool.extend(time_limited(eng, ctx, &state, cands));
         let mut scored: Vec<(Score, Candidate, Cv)> = pool
             .into_iter()
             .map(|c| {
@@ -215,9 +264,10 @@ pub fn explain(
         if round == 0 {
             screening = scored.iter().map(|(s, _, _)| s.clone()).collect();
         }
+        let forced = if round == 0 { first } else { None };
         let mut accepted = None;
         let mut tries = 0;
-        for (s, c, cv) in &scored {
+        for (s, c, cv) in scored.iter().filter(|(_, c, _)| forced.is_none_or(|k| c.sel.hyp.kind == k)) {
             if s.gain <= s.threshold || tries >= opts.tries_per_round {
                 break;
             }
@@ -233,18 +283,35 @@ pub fn explain(
                 mark(&mut screening, &score);
             }
         }
+        if round == 0 && first.is_none() {
+            alternative = accepted.as_ref().and_then(|(_, a, c)| {
+                scored
+                    .iter()
+                    .filter(|(s, o, _)| {
+                        o.sel.hyp.kind != c.sel.hyp.kind
+                            && o.sel.hyp.kind != EffectKind::Discovered
+                            && s.rejected.is_none()
+                            && s.gain > s.threshold
+                            && s.gain >= ALTERNATIVE_FIRST * a.gain
+                    })
+                    .map(|(_, o, _)| o.sel.hyp.kind)
+                    .next()
+            });
+        }
         let best_named = accepted.as_ref().map_or(0.0, |(_, s, _)| s.gain);
-        if let Some(next) = discovered_instead(eng, &features, &state, &base_cv, best_named, opts) {
-            state = next;
-            progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
-            continue;
+        if forced.is_none() {
+            if let Some(next) = discovered_instead(eng, features, &state, &base_cv, best_named, opts) {
+                state = next;
+                progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
+                continue;
+            }
         }
         let Some((next, s, c)) = accepted else { break };
         confounded.extend(confounds(eng, &next, &s, &c, &scored, opts));
         state = next;
         progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
     }
-    Some(Selection { state, screening, confounded })
+    Path { selection: Selection { state, screening, confounded }, alternative }
 }
 
 /// How much more held-out gain a discovered term (structure outside the catalogue) must have than
@@ -570,14 +637,22 @@ fn force_windows(times: &[f64], world: &[[f64; 3]], eng: &Engine<'_>, ctx: &Cont
     let sigma = (0..3).map(|c| 1.0 / eng.design.weight[c]).fold(0.0, f64::max) * (eng.design.tau[0] / per).sqrt();
     let peak = mag.iter().copied().fold(0.0, f64::max);
     let thr = (6.0 * sigma).max(0.3 * peak);
-    let windows = super::locate::runs(times, &mag.iter().map(|&m| m > thr).collect::<Vec<_>>(), 0.5, 0.3);
+    let windows =
+        super::locate::runs(times, &mag.iter().map(|&m| m > thr).collect::<Vec<_>>(), 0.5, FORCE_WINDOW_MIN_S);
     let covered: f64 = windows.iter().map(|w| w[1] - w[0]).sum();
     let span = ctx.samples.duration();
     (!windows.is_empty() && covered < 0.85 * span).then_some(windows)
 }
 
-/// Moves each window edge (within ±0.6 s) to where a constant force inside the window explains
-/// the residual best, using prefix sums of the per-row normal equations.
+/// Shortest window of a windowed external force, s: the shortest the search finds (a departure of
+/// the residual averaged over 0.5 s) and the shortest the edge refinement may leave. A wind gust
+/// or a tether acts for longer; a shorter window would fit single transients of the manoeuvre.
+const FORCE_WINDOW_MIN_S: f64 = 0.3;
+
+/// Moves each window edge (within ±0.6 s, the window kept at least [`FORCE_WINDOW_MIN_S`] long)
+/// to where a constant force inside the window explains the residual best, using prefix sums of
+/// the per-row normal equations.
+
 fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Vec<f64>], r: &[f64], windows: Vec<Window>) -> Vec<Window> {
     let d = &eng.design;
     let n = times.len();
@@ -612,9 +687,12 @@ fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Vec<f64>], r: &[f64],
         .map(|w| {
             let (mut a, mut b) = (idx(w[0]), idx(w[1]).min(n - 1) + 1);
             for _ in 0..2 {
-                let (lo, hi) = (idx(w[0] - 0.6), idx(w[0] + 0.6).min(b - 1));
+                // Each edge moves within ±0.6 s, keeping the window at least FORCE_WINDOW_MIN_S long.
+                let latest_start = idx(times[b - 1] - FORCE_WINDOW_MIN_S).min(b - 1);
+                let (lo, hi) = (idx(w[0] - 0.6).min(latest_start), idx(w[0] + 0.6).min(latest_start));
                 a = (lo..=hi).max_by(|&x, &y| gain(x, b).total_cmp(&gain(y, b))).unwrap_or(a);
-                let (lo, hi) = ((idx(w[1] - 0.6)).max(a + 1), (idx(w[1] + 0.6) + 1).min(n));
+                let earliest_end = (idx(times[a] + FORCE_WINDOW_MIN_S) + 1).min(n);
+                let (lo, hi) = (idx(w[1] - 0.6).max(earliest_end), (idx(w[1] + 0.6) + 1).min(n).max(earliest_end));
                 b = (lo..=hi).max_by(|&x, &y| gain(a, x).total_cmp(&gain(a, y))).unwrap_or(b);
             }
             [times[a], times[b.saturating_sub(1).max(a)]]
