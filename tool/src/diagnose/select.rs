@@ -652,7 +652,6 @@ const FORCE_WINDOW_MIN_S: f64 = 0.3;
 /// Moves each window edge (within ±0.6 s, the window kept at least [`FORCE_WINDOW_MIN_S`] long)
 /// to where a constant force inside the window explains the residual best, using prefix sums of
 /// the per-row normal equations.
-
 fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Vec<f64>], r: &[f64], windows: Vec<Window>) -> Vec<Window> {
     let d = &eng.design;
     let n = times.len();
