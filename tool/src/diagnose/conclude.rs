@@ -13,7 +13,6 @@ use super::select::{explain, LinState, Selection};
 use super::*;
 use crate::physics::effects::{EffectKind, ParamValue};
 use crate::physics::plant::Plant;
-use nalgebra::DMatrix;
 
 /// [`diagnose`] on an already prepared recording, without the re-simulation (which needs the
 /// recording itself).
@@ -356,16 +355,8 @@ fn uncertainty(
     cv: &select::Cv,
 ) -> Option<BTreeMap<&'static str, ParamValue>> {
     let (a, b) = param_range(st, i);
-    let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
-    let stats = FoldStats::new(&eng.design, &refs, &st.r);
-    let cov_ls = stats.covariance(&eng.design, &vec![0.0; refs.len()])?;
     let p = b - a;
-    let k = cv.delta.len() as f64;
-    let mean: Vec<f64> = (a..b).map(|j| cv.delta.iter().map(|d| d[j]).sum::<f64>() / k).collect();
-    let cov = DMatrix::from_fn(p, p, |x, y| {
-        let jack = (k - 1.0) / k * cv.delta.iter().map(|d| (d[a + x] - mean[x]) * (d[a + y] - mean[y])).sum::<f64>();
-        cov_ls[(a + x, a + y)] + jack
-    });
+    let cov = eng.parameter_covariance(st, a..b, cv)?;
     let s = &st.sel[i];
     let base = flatten(&s.effect());
     let jac: Vec<Vec<f64>> = (0..p)

@@ -102,6 +102,27 @@ impl Engine<'_> {
         Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect(), full }
     }
 
+    /// Covariance of the selection's parameters `range` (indices into its concatenated θ): the
+    /// least-squares covariance ([`FoldStats::covariance`]) plus the jackknife spread of the fold
+    /// solutions of `cv` (the held-out scores of `st`), which a misfit between folds widens.
+    pub fn parameter_covariance(
+        &self,
+        st: &LinState,
+        range: std::ops::Range<usize>,
+        cv: &Cv,
+    ) -> Option<nalgebra::DMatrix<f64>> {
+        let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
+        let cov_ls = FoldStats::new(&self.design, &refs, &st.r).covariance(&self.design, &vec![0.0; refs.len()])?;
+        let a = range.start;
+        let k = cv.delta.len() as f64;
+        let mean: Vec<f64> = range.clone().map(|j| cv.delta.iter().map(|d| d[j]).sum::<f64>() / k).collect();
+        Some(nalgebra::DMatrix::from_fn(range.len(), range.len(), |x, y| {
+            let jack =
+                (k - 1.0) / k * cv.delta.iter().map(|d| (d[a + x] - mean[x]) * (d[a + y] - mean[y])).sum::<f64>();
+            cov_ls[(a + x, a + y)] + jack
+        }))
+    }
+
     /// Held-out SSE of the selection alone.
     pub fn cv_state(&self, st: &LinState) -> Cv {
         let cols: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
@@ -311,7 +332,27 @@ fn grow(
         state = next;
         progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
     }
+    let state = without_indistinct(eng, state, opts);
     Path { selection: Selection { state, screening, confounded }, alternative }
+}
+
+/// The selection without the entries that, at the final joint fit, cannot be told from an
+/// artefact of the recording ([`Hypothesis::indistinct`]; later additions move earlier entries'
+/// parameters), refitted when any leave.
+fn without_indistinct(eng: &Engine<'_>, state: LinState, opts: &Options) -> LinState {
+    if state.sel.iter().all(|s| s.hyp.indistinct.is_none()) {
+        return state;
+    }
+    let cv = eng.cv_state(&state);
+    let drop: Vec<usize> = (0..state.sel.len()).filter(|&i| indistinct_entry(eng, &state, i, &cv).is_some()).collect();
+    if drop.is_empty() {
+        return state;
+    }
+    let (sel, cols) = without(&state.sel, &state.cols, &drop);
+    match eng.refine(sel, opts.refine_iterations, Some(cols)) {
+        Some(r) => LinState { sel: r.sel, r: r.r, cols: r.cols },
+        None => state,
+    }
 }
 
 /// How much more held-out gain a discovered term (structure outside the catalogue) must have than
@@ -412,7 +453,7 @@ fn try_add(
     let p_old: usize = st.sel.iter().map(|s| s.theta.len()).sum();
     let p_new: usize = next.sel.iter().map(|s| s.theta.len()).sum();
     let mut score = eng.score(&added.hyp.label, p_new.saturating_sub(p_old).max(1), base_cv, &cv, opts);
-    score.rejected = acceptance(eng, &next, &score, opts);
+    score.rejected = acceptance(eng, &next, &cv, &score, opts);
     Some((next, score))
 }
 
@@ -469,7 +510,7 @@ fn refine_onset(eng: &Engine<'_>, mut sel: Vec<Selected>) -> Vec<Selected> {
 }
 
 /// Why the last hypothesis of a refitted selection must not be kept, if it must not.
-fn acceptance(eng: &Engine<'_>, st: &LinState, score: &Score, opts: &Options) -> Option<String> {
+fn acceptance(eng: &Engine<'_>, st: &LinState, cv: &Cv, score: &Score, opts: &Options) -> Option<String> {
     if score.gain <= score.threshold {
         return Some(format!("held-out gain {:.1} below the threshold {:.1}", score.gain, score.threshold));
     }
@@ -488,7 +529,25 @@ fn acceptance(eng: &Engine<'_>, st: &LinState, score: &Score, opts: &Options) ->
             return Some(format!("{}: pinned at a bound of the search", s.hyp.label));
         }
     }
-    None
+    indistinct(eng, st, cv)
+}
+
+/// Why the last hypothesis of a selection cannot be told from an artefact of the recording
+/// ([`Hypothesis::indistinct`]), with the uncertainties of its parameters from the selection's
+/// joint covariance; `None` when it can (or has no such test).
+fn indistinct(eng: &Engine<'_>, st: &LinState, cv: &Cv) -> Option<String> {
+    let last = st.sel.last()?;
+    indistinct_entry(eng, st, st.sel.len() - 1, cv).map(|e| format!("{}: {e}", last.hyp.label))
+}
+
+/// [`Hypothesis::indistinct`] of selection entry `i`, with the uncertainties of its parameters.
+fn indistinct_entry(eng: &Engine<'_>, st: &LinState, i: usize, cv: &Cv) -> Option<String> {
+    let s = &st.sel[i];
+    let test = s.hyp.indistinct.as_ref()?;
+    let first: usize = st.sel[..i].iter().map(|x| x.theta.len()).sum();
+    let cov = eng.parameter_covariance(st, first..first + s.theta.len(), cv)?;
+    let sigma: Vec<f64> = (0..s.theta.len()).map(|j| cov[(j, j)].max(0.0).sqrt()).collect();
+    test(&s.theta, &sigma)
 }
 
 /// Alternatives that explained the data nearly as well as the accepted candidate but add

@@ -26,6 +26,11 @@ use std::sync::Arc;
 pub type Build = Arc<dyn Fn(&[f64]) -> Effect + Send + Sync>;
 /// θ → `Ok` when physically plausible and not negligible, else why not.
 pub type Check = Arc<dyn Fn(&[f64]) -> Result<(), String> + Send + Sync>;
+/// (θ, σ_θ) → why θ cannot be told from an artefact of the recording, if it cannot.
+pub type Indistinct = Arc<dyn Fn(&[f64], &[f64]) -> Option<String> + Send + Sync>;
+
+/// A fitted parameter within this many one-sigma uncertainties of a region is consistent with it.
+pub const INDISTINCT_SIGMAS: f64 = 2.0;
 
 /// One hypothesis: an effect of the catalogue with its parametrisation.
 #[derive(Clone)]
@@ -47,6 +52,9 @@ pub struct Hypothesis {
     pub build: Build,
     /// Plausibility.
     pub check: Check,
+    /// Parameters the recording cannot tell from its own artefacts: (θ, one-sigma uncertainty of
+    /// θ) → the reason, when θ is consistent within [`INDISTINCT_SIGMAS`] with such a region.
+    pub indistinct: Option<Indistinct>,
     /// `true` when the effect is nonlinear in θ (searched from several starts).
     pub nonlinear: bool,
     /// `true` when its Jacobian changes with θ (or with the other effects) enough to recompute.
@@ -70,6 +78,7 @@ impl Hypothesis {
             physical: Vec::new(),
             build: Arc::new(|_| Effect::MotorDelay { delay: 0.0 }),
             check: Arc::new(|_| Ok(())),
+            indistinct: None,
             nonlinear: false,
             relinearise: false,
             starts: Vec::new(),
@@ -86,6 +95,12 @@ impl Hypothesis {
     /// Sets the plausibility check.
     pub fn check(mut self, f: impl Fn(&[f64]) -> Result<(), String> + Send + Sync + 'static) -> Hypothesis {
         self.check = Arc::new(f);
+        self
+    }
+
+    /// Sets the test against the recording's own artefacts ([`Hypothesis::indistinct`]).
+    pub fn indistinct(mut self, f: impl Fn(&[f64], &[f64]) -> Option<String> + Send + Sync + 'static) -> Hypothesis {
+        self.indistinct = Some(Arc::new(f));
         self
     }
 

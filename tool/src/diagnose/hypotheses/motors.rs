@@ -12,7 +12,8 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
     // the plant saw intermediate commands up to one row interval earlier, so the predicted rotor
     // response lags by up to half a row interval. Fitted motors that are merely faster than the
     // model's by no more than that timing uncertainty (both time constants shorter by at most
-    // half a row interval) are an artefact of the command sampling, not a finding.
+    // half a row interval, within their uncertainties) may be an artefact of the command
+    // sampling, and are not a finding.
     let t = &ctx.samples.t;
     let mut dts: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).filter(|d| d.is_finite() && *d > 0.0).collect();
     dts.sort_by(f64::total_cmp);
@@ -29,17 +30,23 @@ pub fn add(ctx: &Context<'_>, hyps: &mut Vec<Hypothesis>) {
         .check(move |t| {
             let dev = (0..2).map(|i| (t[i] / nominal[i] - 1.0).abs()).fold(0.0, f64::max);
             within("largest relative time-constant change", dev, 0.05, 4.0)?;
-            let shift = [t[0] - nominal[0], t[1] - nominal[1]];
-            if shift.iter().all(|&d| d <= 0.0 && d >= -timing) {
-                return Err(format!(
-                    "time constants shorter by {:.1} / {:.1} ms: within the command-timing uncertainty of the \
-                         recording (half its row interval, {:.1} ms)",
-                    -1e3 * shift[0],
-                    -1e3 * shift[1],
-                    1e3 * timing
-                ));
-            }
             (0..2).try_for_each(|i| within("time constant (s)", t[i], 0.002, 0.3))
+        })
+        .indistinct(move |t, sigma| {
+            let shift = [t[0] - nominal[0], t[1] - nominal[1]];
+            let k = super::INDISTINCT_SIGMAS;
+            let consistent = (0..2).all(|i| shift[i] - k * sigma[i] <= 0.0 && shift[i] + k * sigma[i] >= -timing);
+            consistent.then(|| {
+                format!(
+                    "time constants shorter by {:.1} ± {:.1} / {:.1} ± {:.1} ms: consistent with the command-timing \
+                     uncertainty of the recording (both shorter by at most half its row interval, {:.1} ms)",
+                    -1e3 * shift[0],
+                    1e3 * sigma[0],
+                    -1e3 * shift[1],
+                    1e3 * sigma[1],
+                    1e3 * timing
+                )
+            })
         })
         .nonlinear(Vec::new()),
     );
