@@ -221,9 +221,43 @@ pub fn explain(
         return Some(greedy.selection);
     };
     let other = grow(eng, ctx, &cands, &features, start, Some(first), opts, &mut |_| {});
+    // The same effects by another route: the first path's record (its confounded pairs) stands.
+    let labels = |p: &Path| {
+        let mut k: Vec<String> = p.selection.state.sel.iter().map(|s| s.hyp.label.clone()).collect();
+        k.sort();
+        k
+    };
+    if labels(&other) == labels(&greedy) {
+        return Some(greedy.selection);
+    }
     let (g, o) =
         (eng.penalized_held_out(&greedy.selection.state, opts), eng.penalized_held_out(&other.selection.state, opts));
-    Some(if o < g { other.selection } else { greedy.selection })
+    let folds_better = eng.folds_better(&other.selection.state, &greedy.selection.state);
+    let better = o < g
+        && folds_better + opts.folds_allowed_worse >= eng.design.folds
+        && every_entry_significant(eng, &other.selection.state, opts);
+    Some(if better { other.selection } else { greedy.selection })
+}
+
+/// Whether every entry of a selection still passes the significance test against the others
+/// (held-out gain of the selection over the selection without it, the others kept at their
+/// values): an entry accepted early may have become redundant once a later one made an earlier
+/// one leave.
+fn every_entry_significant(eng: &Engine<'_>, st: &LinState, opts: &Options) -> bool {
+    let with = eng.cv_state(st);
+    let mut first = 0;
+    st.sel.iter().enumerate().all(|(i, s)| {
+        let range = first..first + s.theta.len();
+        first = range.end;
+        let others: Vec<Selected> =
+            st.sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.clone()).collect();
+        let Some(r) = eng.residual_fit(&effects_of(&others)) else { return false };
+        let cols: Vec<Vec<f64>> =
+            st.cols.iter().enumerate().filter(|(j, _)| !range.contains(j)).map(|(_, c)| c.clone()).collect();
+        let without = eng.cv_state(&LinState { sel: others, r, cols });
+        let score = eng.score(&s.hyp.label, s.theta.len(), &without, &with, opts);
+        score.gain > score.threshold
+    })
 }
 
 /// A first effect whose screening gain is at least this share of the one forward selection
@@ -239,6 +273,13 @@ struct Path {
 }
 
 impl Engine<'_> {
+    /// The number of folds in which selection `a` has the lower held-out whitened SSE than `b`.
+    fn folds_better(&self, a: &LinState, b: &LinState) -> usize {
+        let (ca, cb) = (self.cv_state(a), self.cv_state(b));
+        let fold = |s: &[f64; CH]| (0..CH).map(|c| s[c] / self.design.tau[c]).sum::<f64>();
+        ca.sse.iter().zip(&cb.sse).filter(|(x, y)| fold(x) < fold(y)).count()
+    }
+
     /// The held-out whitened SSE of a selection (over τ_c, as [`Score::gain`]) plus the
     /// significance threshold for all its parameters: the criterion that compares two selection
     /// paths with the same units and penalty as each addition's test.

@@ -138,3 +138,31 @@ fn a_term_outside_the_catalogue_is_discovered_refitted_and_flown() {
     assert!(matches!(d.corrected.effect(EffectKind::Discovered), Some(Effect::Discovered { .. })));
     assert!(!d.unexplained.iter().any(|u| u.channels.contains(&Channel::DwX)), "{:?}", d.unexplained);
 }
+
+/// `motor_asymmetry`'s artefact region: motors that look faster than the model's by no more than
+/// the recording's own command-timing uncertainty (half a row interval, 2 ms at 250 Hz), once the
+/// fit's uncertainty is counted, are not a finding; motors clearly faster, clearly slower, or
+/// faster by more than that are.
+#[test]
+fn motors_faster_only_by_the_recordings_timing_are_indistinct() {
+    use rotormix_tool::diagnose::hypotheses::{catalogue, Context};
+    use rotormix_tool::diagnose::{samples::Samples, Options};
+    let f = Flight::new(CLEAN, 33);
+    let rec = fly(&[], &f);
+    let model = f.nominal();
+    let s = Samples::new(&rec, 4, &Options::default()).unwrap();
+    let ctx = Context::new(&model, &s, 0.17);
+    let (hyps, _) = catalogue(&ctx);
+    let h = hyps.iter().find(|h| h.kind == EffectKind::MotorAsymmetry).unwrap();
+    let test = h.indistinct.as_ref().expect("motor_asymmetry tests the timing region");
+    let (up, down) = (model.motor.alpha_up, model.motor.alpha_down);
+    let at = |d_up: f64, d_down: f64, s_up: f64, s_down: f64| test(&[up + d_up, down + d_down], &[s_up, s_down]);
+    // Both 1.8 ms shorter, well resolved: inside [-2, 0] ms.
+    assert!(at(-1.8e-3, -1.8e-3, 0.1e-3, 0.1e-3).is_some());
+    // One 2.2 ms shorter, but with 1.1 ms uncertainty: consistent with the region.
+    assert!(at(-1.8e-3, -2.2e-3, 0.3e-3, 1.1e-3).is_some());
+    // 2.5 ms shorter with 0.1 ms uncertainty: beyond what the timing can make.
+    assert!(at(-1.8e-3, -2.5e-3, 0.1e-3, 0.1e-3).is_none());
+    // Slower motors are never the timing's artefact.
+    assert!(at(1.0e-3, 1.0e-3, 0.1e-3, 0.1e-3).is_none());
+}
