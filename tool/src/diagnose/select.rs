@@ -43,7 +43,20 @@ pub struct Cv {
     pub delta: Vec<Vec<f64>>,
     /// The solution on all folds.
     pub full: Vec<f64>,
+    /// `fitted[fold][channel]`: in-sample whitened SSE of each fold at the all-fold solution.
+    pub fitted: Vec<[f64; CH]>,
+    /// Whether the candidate's signature lies in one fold ([`CONFINED_SHARE`]): then no fold can
+    /// hold it out, and it is tested in sample ([`Engine::score`]).
+    pub confined: bool,
 }
+
+/// A candidate with at least this share of its signature's whitened energy in one fold is
+/// confined to that fold (a low hover for `ground_effect`): blocked cross-validation fits it on
+/// folds where it is absent and so cannot test it. When its support follows from a physical
+/// regressor and not from a search of the residual, it is tested in sample instead, against the
+/// same threshold (2 ln n_eff per parameter), the test of an information criterion. A windowed
+/// force, whose windows were found in the residual, stays held out.
+pub const CONFINED_SHARE: f64 = 0.9;
 
 /// The score of a hypothesis against the current selection.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,7 +112,8 @@ impl Engine<'_> {
         let stats = FoldStats::new(&self.design, cols, target);
         let (sse, sols) = stats.cross_validate(bounds);
         let full = stats.fit(&|_| true, bounds).delta;
-        Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect(), full }
+        let fitted = (0..self.design.folds).map(|f| stats.sse(f, &full)).collect();
+        Cv { sse, delta: sols.into_iter().map(|s| s.delta).collect(), full, fitted, confined: false }
     }
 
     /// Covariance of the selection's parameters `range` (indices into its concatenated θ): the
@@ -135,12 +149,25 @@ impl Engine<'_> {
             if c.offset.is_empty() { st.r.clone() } else { st.r.iter().zip(&c.offset).map(|(r, o)| r - o).collect() };
         let cols: Vec<&[f64]> = st.cols.iter().chain(&c.cols).map(|c| c.as_slice()).collect();
         let bounds = delta_bounds(&st.sel).join(&delta_bounds(std::slice::from_ref(&c.sel)));
-        self.cv(&cols, &target, &bounds)
+        let mut cv = self.cv(&cols, &target, &bounds);
+        // A support chosen from the residual (windows) has no valid in-sample test: the search
+        // itself fits the noise. Only a physical regressor's support (height, ...) is tested so.
+        cv.confined = c.sel.hyp.windows.is_none() && self.confined(&c.cols);
+        cv
     }
 
-    /// Gain of `with` over `base`: per fold, summed over channels, divided by τ_c.
-    fn fold_gains(&self, base: &Cv, with: &Cv) -> Vec<f64> {
-        base.sse.iter().zip(&with.sse).map(|(b, w)| (0..CH).map(|c| (b[c] - w[c]) / self.design.tau[c]).sum()).collect()
+    /// Whether columns `cols` put at least [`CONFINED_SHARE`] of their whitened energy in one fold.
+    fn confined(&self, cols: &[Vec<f64>]) -> bool {
+        let d = &self.design;
+        let mut energy = vec![0.0; d.folds];
+        for (row, &f) in d.fold.iter().enumerate() {
+            for c in 0..CH {
+                let w2 = d.weight[c] * d.weight[c];
+                energy[f] += cols.iter().map(|col| w2 * col[row * CH + c].powi(2)).sum::<f64>();
+            }
+        }
+        let total: f64 = energy.iter().sum();
+        total > 0.0 && energy.iter().any(|&e| e >= CONFINED_SHARE * total)
     }
 
     /// The significance threshold for `p` added parameters.
@@ -148,12 +175,25 @@ impl Engine<'_> {
         opts.significance * p as f64 * self.design.effective_samples().max(2.0).ln()
     }
 
-    fn score(&self, label: &str, p: usize, base: &Cv, with: &Cv, opts: &Options) -> Score {
-        let g = self.fold_gains(base, with);
+    /// The score of `with` against `base` for `p` added parameters: held-out, or in sample when
+    /// the addition is `confined` to one fold ([`CONFINED_SHARE`]).
+    fn score(&self, label: &str, p: usize, base: &Cv, with: &Cv, confined: bool, opts: &Options) -> Score {
+        let pick = |cv: &Cv| -> Vec<[f64; CH]> {
+            if confined {
+                cv.fitted.clone()
+            } else {
+                cv.sse.clone()
+            }
+        };
+        let (b, w) = (pick(base), pick(with));
+        let g: Vec<f64> =
+            b.iter().zip(&w).map(|(b, w)| (0..CH).map(|c| (b[c] - w[c]) / self.design.tau[c]).sum()).collect();
         let gain: f64 = g.iter().sum();
         let n = self.design.effective_samples().max(2.0);
-        let sse =
-            |cv: &Cv| -> f64 { cv.sse.iter().map(|s| (0..CH).map(|c| s[c] / self.design.tau[c]).sum::<f64>()).sum() };
+        let sse = |s: &[[f64; CH]]| -> f64 {
+            s.iter().map(|s| (0..CH).map(|c| s[c] / self.design.tau[c]).sum::<f64>()).sum()
+        };
+        let (with, base) = (&w[..], &b[..]);
         let delta_bic = super::lsq::bic(sse(with), n, p) - super::lsq::bic(sse(base), n, 0);
         Score {
             label: label.to_string(),
@@ -255,7 +295,7 @@ fn every_entry_significant(eng: &Engine<'_>, st: &LinState, opts: &Options) -> b
         let cols: Vec<Vec<f64>> =
             st.cols.iter().enumerate().filter(|(j, _)| !range.contains(j)).map(|(_, c)| c.clone()).collect();
         let without = eng.cv_state(&LinState { sel: others, r, cols });
-        let score = eng.score(&s.hyp.label, s.theta.len(), &without, &with, opts);
+        let score = eng.score(&s.hyp.label, s.theta.len(), &without, &with, false, opts);
         score.gain > score.threshold
     })
 }
@@ -317,7 +357,7 @@ fn grow(
             .into_iter()
             .map(|c| {
                 let cv = eng.cv_with(&state, &c);
-                let mut score = eng.score(&c.sel.hyp.label, c.sel.theta.len(), &base_cv, &cv, opts);
+                let mut score = eng.score(&c.sel.hyp.label, c.sel.theta.len(), &base_cv, &cv, cv.confined, opts);
                 score.rejected = surrogate_check(&state, &c, &cv);
                 (score, c, cv)
             })
@@ -428,7 +468,7 @@ fn discovered_instead(
     let hyp = super::discover::term_hypothesis(channel, feature, rms);
     let cand = Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols: vec![col] };
     let cv = eng.cv_with(state, &cand);
-    let score = eng.score(&cand.sel.hyp.label, 1, base_cv, &cv, opts);
+    let score = eng.score(&cand.sel.hyp.label, 1, base_cv, &cv, false, opts);
     if score.gain <= score.threshold || score.gain <= DISCOVERY_MARGIN * best_named {
         return None;
     }
@@ -493,7 +533,7 @@ fn try_add(
     let added = next.sel.last()?;
     let p_old: usize = st.sel.iter().map(|s| s.theta.len()).sum();
     let p_new: usize = next.sel.iter().map(|s| s.theta.len()).sum();
-    let mut score = eng.score(&added.hyp.label, p_new.saturating_sub(p_old).max(1), base_cv, &cv, opts);
+    let mut score = eng.score(&added.hyp.label, p_new.saturating_sub(p_old).max(1), base_cv, &cv, joint.confined, opts);
     score.rejected = acceptance(eng, &next, &cv, &score, opts);
     Some((next, score))
 }
@@ -609,7 +649,7 @@ fn confounds(
             continue;
         }
         let cv = eng.cv_with(next, oc);
-        let extra = eng.score(&o.label, oc.sel.theta.len(), &after, &cv, opts);
+        let extra = eng.score(&o.label, oc.sel.theta.len(), &after, &cv, cv.confined, opts);
         if extra.gain < extra.threshold {
             out.push((c.sel.hyp.kind, oc.sel.hyp.kind));
         }

@@ -12,3 +12,18 @@ fn fast_subset_of_the_blind_suite_passes() {
     let failed: Vec<String> = scores.iter().filter(|s| !s.pass).map(rotormix_tool::score::case_line).collect();
     assert!(failed.is_empty(), "blind cases failed:\n{}", failed.join("\n"));
 }
+
+/// An effect whose signature lies in one cross-validation fold (the excitation flight's one low
+/// hover, for `ground_effect`) cannot be held out by blocked folds; its physical regressor fixes
+/// its support, so it is tested in sample. The full suite's vibrating ground-effect case.
+#[test]
+fn ground_effect_confined_to_one_low_hover_is_found() {
+    use rotormix_tool::cli::score::suite_cases;
+    use rotormix_tool::conceal::{generate, write_case};
+    let case = suite_cases(true).into_iter().find(|c| c.name == "ground_effect-vibrating").expect("the case");
+    let dir = std::env::temp_dir().join(format!("rotormix-ground-{}", std::process::id()));
+    write_case(&dir, &generate(&case.spec).expect("generates"), true).expect("writes");
+    let score = rotormix_tool::score::score_case(&dir).expect("scores");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(score.pass, "{}", rotormix_tool::score::case_line(&score));
+}
