@@ -11,6 +11,7 @@ use super::predict::predict_with;
 use super::Options;
 use crate::physics::effects::{Effect, EffectKind, Window};
 use crate::physics::features::{Channel, Feature};
+use std::borrow::Cow;
 
 /// A hypothesis linearised at its own best fit on the current residual: r_new ≈ r − offset − X δ.
 #[derive(Clone)]
@@ -350,10 +351,15 @@ fn grow(
     let mut alternative = None;
     for round in 0..opts.max_effects {
         let base_cv = eng.cv_state(&state);
-        let mut pool: Vec<Candidate> =
-            cands.iter().filter(|c| !state.sel.iter().any(|s| s.hyp.kind == c.sel.hyp.kind)).cloned().collect();
-        pool.extend(time_limited(eng, ctx, &state, cands));
-        let mut scored: Vec<(Score, Candidate, Cv)> = pool
+        // The screened candidates are borrowed (their Jacobian columns are most of the memory);
+        // only the time-limited ones built for this round are owned.
+        let mut pool: Vec<Cow<'_, Candidate>> = cands
+            .iter()
+            .filter(|c| !state.sel.iter().any(|s| s.hyp.kind == c.sel.hyp.kind))
+            .map(Cow::Borrowed)
+            .collect();
+        pool.extend(time_limited(eng, ctx, &state, cands).into_iter().map(Cow::Owned));
+        let mut scored: Vec<(Score, Cow<'_, Candidate>, Cv)> = pool
             .into_iter()
             .map(|c| {
                 let cv = eng.cv_with(&state, &c);
@@ -638,7 +644,7 @@ fn confounds(
     next: &LinState,
     s: &Score,
     c: &Candidate,
-    scored: &[(Score, Candidate, Cv)],
+    scored: &[(Score, Cow<'_, Candidate>, Cv)],
     opts: &Options,
 ) -> Vec<(EffectKind, EffectKind)> {
     let after = eng.cv_state(next);
