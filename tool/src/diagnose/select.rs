@@ -261,14 +261,10 @@ pub fn explain(
     let Some(first) = greedy.alternative else {
         return Some(greedy.selection);
     };
-    let other = grow(eng, ctx, &cands, &features, start, Some(first), opts, &mut |_| {});
+    let route = Some((first, greedy.history.as_slice()));
+    let other = grow(eng, ctx, &cands, &features, start, route, opts, &mut |_| {});
     // The same effects by another route: the first path's record (its confounded pairs) stands.
-    let labels = |p: &Path| {
-        let mut k: Vec<String> = p.selection.state.sel.iter().map(|s| s.hyp.label.clone()).collect();
-        k.sort();
-        k
-    };
-    if labels(&other) == labels(&greedy) {
+    if other.merged || labels(&other.selection.state) == labels(&greedy.selection.state) {
         return Some(greedy.selection);
     }
     let (g, o) =
@@ -311,6 +307,18 @@ struct Path {
     /// The kind of the best other first effect, when its gain is at least [`ALTERNATIVE_FIRST`]
     /// of the accepted one's (only on the unforced path).
     alternative: Option<EffectKind>,
+    /// The selection's effects ([`labels`]) after each round.
+    history: Vec<Vec<String>>,
+    /// `true` when a forced path reached effects the first path held after one of its rounds:
+    /// from there on it is the first path, and it stopped.
+    merged: bool,
+}
+
+/// The labels of a selection's effects, sorted.
+fn labels(st: &LinState) -> Vec<String> {
+    let mut k: Vec<String> = st.sel.iter().map(|s| s.hyp.label.clone()).collect();
+    k.sort();
+    k
 }
 
 impl Engine<'_> {
@@ -334,7 +342,8 @@ impl Engine<'_> {
 
 /// Forward selection from `state`: each round scores every candidate against the current
 /// selection, adds the best that passes [`try_add`] (or a discovered term instead), until none
-/// does. With `first`, the first round considers only that kind of effect.
+/// does. With `route` = (kind, the first path's history), the first round considers only that
+/// kind of effect, and the path stops as soon as it holds effects the first path held.
 #[allow(clippy::too_many_arguments)]
 fn grow(
     eng: &Engine<'_>,
@@ -342,10 +351,13 @@ fn grow(
     cands: &[Candidate],
     features: &FeatureTable,
     mut state: LinState,
-    first: Option<EffectKind>,
+    route: Option<(EffectKind, &[Vec<String>])>,
     opts: &Options,
     progress: &mut dyn FnMut(f64),
 ) -> Path {
+    let first = route.map(|r| r.0);
+    let mut history = Vec::new();
+    let mut merged = false;
     let mut screening = Vec::new();
     let mut confounded = Vec::new();
     let mut alternative = None;
@@ -411,6 +423,7 @@ fn grow(
             if let Some(next) = discovered_instead(eng, features, &state, &base_cv, best_named, opts) {
                 state = next;
                 progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
+                history.push(labels(&state));
                 continue;
             }
         }
@@ -418,9 +431,14 @@ fn grow(
         confounded.extend(confounds(eng, &next, &s, &c, &scored, opts));
         state = next;
         progress(0.6 + 0.4 * (round + 1) as f64 / opts.max_effects as f64);
+        history.push(labels(&state));
+        if route.is_some_and(|(_, h)| h.contains(history.last().unwrap_or(&Vec::new()))) {
+            merged = true;
+            break;
+        }
     }
     let state = without_indistinct(eng, state, opts);
-    Path { selection: Selection { state, screening, confounded }, alternative }
+    Path { selection: Selection { state, screening, confounded }, alternative, history, merged }
 }
 
 /// The selection without the entries that, at the final joint fit, cannot be told from an
