@@ -41,12 +41,19 @@ pub fn thrust_curve(ctx: &Context<'_>) -> Hypothesis {
     .build(|t| Effect::ThrustCurve { thrust: [t[0], t[1], t[2]] })
     .check(move |t| {
         let q = Quadratic::new(t[0], t[1], t[2]);
-        let dev = flown.iter().map(|&u| ((q.eval(u) - nominal.eval(u)) / nominal.eval(u).abs().max(1e-12)).abs());
-        let dev = dev.fold(0.0, f64::max);
+        // Relative to the largest nominal thrust over the flown commands, not to the thrust at
+        // each command: near zero thrust any change would look large.
+        let largest = flown.iter().map(|&u| nominal.eval(u).abs()).fold(0.0, f64::max).max(1e-300);
+        let dev = flown.iter().map(|&u| (q.eval(u) - nominal.eval(u)).abs()).fold(0.0, f64::max) / largest;
         if q.slope(range.0) <= 0.0 || q.slope(range.1) <= 0.0 {
             return Err("thrust map not increasing over the flown commands".into());
         }
-        within("largest relative thrust-map change over the flown commands", dev, 0.01, 0.45)
+        within(
+            "largest thrust-map change over the flown commands, relative to the largest thrust there",
+            dev,
+            0.01,
+            0.45,
+        )
     })
 }
 
@@ -78,11 +85,14 @@ pub fn drag_torque_curve(ctx: &Context<'_>) -> Hypothesis {
     .build(move |t| Effect::DragTorqueCurve { torque: [t[0], t[1], k0] })
     .check(move |t| {
         let q = Quadratic::new(t[0], t[1], k0);
-        let dev = flown.iter().map(|&u| (q.slope(u) / nominal.slope(u) - 1.0).abs()).fold(0.0, f64::max);
+        // Relative to the largest nominal slope over the flown commands, not to the slope at each
+        // command: near the vertex of τ(u) the slope vanishes and any change would look large.
+        let largest = flown.iter().map(|&u| nominal.slope(u).abs()).fold(0.0, f64::max).max(1e-300);
+        let dev = flown.iter().map(|&u| (q.slope(u) - nominal.slope(u)).abs()).fold(0.0, f64::max) / largest;
         if flown.iter().any(|&u| q.eval(u) <= 0.0) {
             return Err("drag torque not positive over the flown commands".into());
         }
-        within("largest relative change of dτ/du over the flown commands", dev, 0.03, 2.0)
+        within("largest change of dτ/du over the flown commands, relative to its largest value there", dev, 0.03, 2.0)
     })
 }
 
