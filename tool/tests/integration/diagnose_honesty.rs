@@ -166,3 +166,30 @@ fn motors_faster_only_by_the_recordings_timing_are_indistinct() {
     // Slower motors are never the timing's artefact.
     assert!(at(1.0e-3, 1.0e-3, 0.1e-3, 0.1e-3).is_none());
 }
+
+/// A thrust-map change is measured against the largest thrust over the flown commands: a shift of
+/// 0.5 % of that is negligible even where the thrust itself is small (at the lowest flown command
+/// it is a far larger share of the thrust there), and a shift of 5 % of it is a finding.
+#[test]
+fn a_thrust_map_change_is_sized_against_the_largest_flown_thrust() {
+    use rotormix_tool::diagnose::hypotheses::{catalogue, Context};
+    use rotormix_tool::diagnose::{samples::Samples, Options};
+    let f = Flight::new(CLEAN, 33);
+    let rec = fly(&[], &f);
+    let model = f.nominal();
+    let s = Samples::new(&rec, 4, &Options::default()).unwrap();
+    let ctx = Context::new(&model, &s, 0.17);
+    let (hyps, _) = catalogue(&ctx);
+    let h = hyps.iter().find(|h| h.kind == EffectKind::ThrustCurve).unwrap();
+    let k = model.motor.thrust;
+    let thrust = |u: f64| k[0] * u * u + k[1] * u + k[2];
+    let flown = ctx.flown_commands(9);
+    let largest = flown.iter().map(|&u| thrust(u)).fold(0.0, f64::max);
+    let smallest = flown.iter().map(|&u| thrust(u)).fold(f64::INFINITY, f64::min);
+    let shifted = |share: f64| [k[0], k[1], k[2] + share * largest];
+    // The same shift is more than 1 % of the thrust at the lowest flown command.
+    assert!(0.005 * largest > 0.01 * smallest, "flight too narrow for this test: {smallest} .. {largest} N");
+    let small = (h.check)(&shifted(0.005));
+    assert!(small.as_ref().is_err_and(|e| e.contains("negligible")), "{small:?}");
+    assert!((h.check)(&shifted(0.05)).is_ok());
+}
