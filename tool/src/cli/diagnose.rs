@@ -309,9 +309,9 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
             rs.windows.len(),
             rs.window_s
         );
-        let _ = writeln!(s, "  {:<18} {:>10} {:>10}", "", "nominal", "corrected");
+        let _ = writeln!(s, "  {:<18} {:>22} {:>22}", "", "nominal", "corrected");
         for (name, a, b) in rs.rows() {
-            let _ = writeln!(s, "  {name:<18} {a:>10.4} {b:>10.4}");
+            let _ = writeln!(s, "  {name:<18} {a:>22} {b:>22}");
         }
     }
     if !report.ignored_columns.is_empty() {

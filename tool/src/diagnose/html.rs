@@ -344,7 +344,7 @@ fn resimulation(h: &mut String, d: &Diagnosis, plots: &[Plot]) {
         rs.window_s
     );
     for (name, a, b) in rs.rows() {
-        let _ = writeln!(h, "<tr><td>{name}</td><td>{a:.4}</td><td>{b:.4}</td></tr>");
+        let _ = writeln!(h, "<tr><td>{name}</td><td>{a}</td><td>{b}</td></tr>");
     }
     h.push_str("</table>\n");
     for plot in plots.iter().filter(|x| x.kind == PlotKind::Resimulation) {
