@@ -83,10 +83,15 @@ pub struct Finding {
     pub channels: Vec<String>,
     /// Where the signature is significant, s; `None` (JSON `null`) when it acts throughout.
     pub windows: Option<Vec<Window>>,
-    /// Fraction of the residual variance in its channels that the finding removes, held-out data.
+    /// Fraction of the residual variance in its channels that the finding removes, held-out data
+    /// (in sample when `tested` says so).
     pub explains: f64,
     /// One sentence a flight engineer understands.
     pub summary: String,
+    /// Extension: `"in_sample"` when the finding's signature lies in one cross-validation fold, so
+    /// that it was tested, and `explains` measured, in sample; absent for held-out findings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tested: Option<String>,
 }
 
 /// A departure from the model that no hypothesis explains.
@@ -195,6 +200,17 @@ pub fn effect_from(
 }
 
 impl Finding {
+    /// How `explains` was measured, in words, and why when not held out: ("held-out", "") or
+    /// ("in-sample", the reason) for a signature confined to one cross-validation fold (`tested`).
+    pub fn share_measured(&self) -> (&'static str, &'static str) {
+        match self.tested.as_deref() {
+            Some("in_sample") => {
+                ("in-sample", " (its signature lies in one cross-validation fold, which no fold holds out)")
+            }
+            _ => ("held-out", ""),
+        }
+    }
+
     /// The parameters of `effect` in report form, and its `windows` (for an effect that carries
     /// them as a parameter: `external_force`).
     pub fn parameters_of(effect: &Effect) -> (BTreeMap<String, Param>, Option<Vec<Window>>) {

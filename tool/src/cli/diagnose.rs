@@ -256,11 +256,13 @@ pub fn terminal_report(report: &Report, d: &Diagnosis, recording_summary: &str) 
     for (i, f) in report.findings.iter().enumerate() {
         let _ = writeln!(
             s,
-            "  {}. {} — explains {:.0}% of the held-out residual variance in {}",
+            "  {}. {} — explains {:.0}% of the {} residual variance in {}{}",
             i + 1,
             f.effect,
             100.0 * f.explains,
-            f.channels.join(", ")
+            f.share_measured().0,
+            f.channels.join(", "),
+            f.share_measured().1
         );
         for (k, v) in &f.parameters {
             let unit = f.unit(k);

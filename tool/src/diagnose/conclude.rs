@@ -309,9 +309,13 @@ fn finding(
 ) -> Option<Finding> {
     let s = &st.sel[i];
     let (without, r_without) = without_entry(eng, st, i)?;
-    let diff: [f64; CH] = core::array::from_fn(|c| {
-        without.sse.iter().map(|x| x[c]).sum::<f64>() - cv_final.sse.iter().map(|x| x[c]).sum::<f64>()
-    });
+    // A signature confined to one fold was tested in sample; its share is measured so too.
+    let (a, b) = param_range(st, i);
+    let in_sample = s.hyp.windows.is_none() && eng.signature_in_one_fold(&st.cols[a..b]);
+    let sse = |cv: &select::Cv, c: usize| -> f64 {
+        if in_sample { cv.fitted.iter() } else { cv.sse.iter() }.map(|x| x[c]).sum()
+    };
+    let diff: [f64; CH] = core::array::from_fn(|c| sse(&without, c) - sse(cv_final, c));
     let mut chans: Vec<usize> =
         (0..CH).filter(|&c| diff[c] >= 0.02 * nominal_sse[c] && diff[c] >= 25.0 * eng.design.tau[c]).collect();
     if chans.is_empty() {
@@ -334,6 +338,7 @@ fn finding(
         channels: chans.iter().map(|&c| Channel::ALL[c]).collect(),
         windows: s.hyp.windows.clone().or_else(|| signature_windows(eng, ctx, &contribution)),
         explains: (gained / total.max(1e-300)).clamp(0.0, 1.0),
+        in_sample,
         summary: super::conclude_text::summary(&effect, ctx),
         effect,
     })
@@ -433,6 +438,7 @@ fn gyro_finding(ctx: &Context<'_>, opts: &Options) -> Option<Finding> {
         channels,
         windows: None,
         explains: fit.explains,
+        in_sample: false,
         summary: super::conclude_text::summary(&effect, ctx),
         effect,
     })

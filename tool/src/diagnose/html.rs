@@ -232,13 +232,15 @@ fn findings(h: &mut String, r: &Report, d: &Diagnosis, plots: &[Plot]) {
         let _ = write!(
             h,
             "<div class=\"card finding\" id=\"finding-{}\"><h3>{}. <code class=\"effect\">{}</code></h3>\n<p>{}</p>\n\
-             <p class=\"meta\">explains {:.0} % of the held-out residual variance in {}; windows: {}</p>\n",
+             <p class=\"meta\">explains {:.0} % of the {} residual variance in {}{}; windows: {}</p>\n",
             i + 1,
             i + 1,
             escape(&f.effect),
             escape(&f.summary),
             100.0 * f.explains,
+            f.share_measured().0,
             escape(&f.channels.join(", ")),
+            f.share_measured().1,
             escape(&windows_text(&f.windows, 6))
         );
         h.push_str("<table><tr><th>parameter</th><th>fitted ± 1σ</th><th>unit</th></tr>");

@@ -242,8 +242,11 @@ pub struct Finding {
     /// Where its signature is significant; `None` when it acts throughout.
     pub windows: Option<Vec<Window>>,
     /// Fraction of the residual variance in its channels it removes, on held-out data (for
-    /// `gyro_bias`: of the attitude drift).
+    /// `gyro_bias`: of the attitude drift; in sample when `in_sample`).
     pub explains: f64,
+    /// `true` when its signature lies in one cross-validation fold: tested, and `explains` and
+    /// `channels` measured, in sample ([`select::CONFINED_SHARE`]).
+    pub in_sample: bool,
     /// One sentence.
     pub summary: String,
 }

@@ -36,6 +36,7 @@ pub fn to_report(d: &Diagnosis, recording: &str, model: &str, ignored_columns: &
                 windows: effect_windows.or_else(|| f.windows.clone()),
                 explains: if f.explains.is_nan() { 0.0 } else { f.explains.clamp(0.0, 1.0) },
                 summary: f.summary.clone(),
+                tested: f.in_sample.then(|| "in_sample".to_string()),
             }
         })
         .collect();

@@ -153,12 +153,12 @@ impl Engine<'_> {
         let mut cv = self.cv(&cols, &target, &bounds);
         // A support chosen from the residual (windows) has no valid in-sample test: the search
         // itself fits the noise. Only a physical regressor's support (height, ...) is tested so.
-        cv.confined = c.sel.hyp.windows.is_none() && self.confined(&c.cols);
+        cv.confined = c.sel.hyp.windows.is_none() && self.signature_in_one_fold(&c.cols);
         cv
     }
 
     /// Whether columns `cols` put at least [`CONFINED_SHARE`] of their whitened energy in one fold.
-    fn confined(&self, cols: &[Vec<f64>]) -> bool {
+    pub fn signature_in_one_fold(&self, cols: &[Vec<f64>]) -> bool {
         let d = &self.design;
         let mut energy = vec![0.0; d.folds];
         for (row, &f) in d.fold.iter().enumerate() {

@@ -21,7 +21,16 @@ fn finding(effect: &Effect, explains: f64) -> Finding {
         })
         .collect();
     let channels = vec!["acc_x".to_string(), "acc_y".to_string()];
-    Finding { effect: effect.id().into(), parameters, uncertainty, channels, windows, explains, summary: "s".into() }
+    Finding {
+        effect: effect.id().into(),
+        parameters,
+        uncertainty,
+        channels,
+        windows,
+        explains,
+        summary: "s".into(),
+        tested: None,
+    }
 }
 
 fn report() -> Report {
@@ -129,7 +138,10 @@ fn reports_round_trip_through_a_file() {
     let path = dir.join("report.json");
     let mut r = report();
     r.ignored_columns = vec!["mode".into()];
+    // The extension field of a finding tested in sample (omitted for held-out findings).
+    r.findings[2].tested = Some("in_sample".into());
     r.write(&path).unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap().matches("\"tested\": \"in_sample\"").count(), 1);
     let back = Report::read(&path).unwrap();
     back.validate().unwrap();
     r.sort_findings();
