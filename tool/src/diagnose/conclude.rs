@@ -3,7 +3,7 @@
 //! near-equal alternatives `confounded`; per-channel RMS before and after on held-out folds.
 
 use super::discover::Discovery;
-use super::engine::{effects_of, Engine, Selected};
+use super::engine::{effects_of, Engine};
 use super::hypotheses::{catalogue, flatten, gyro_bias, Context};
 use super::locate::{locate, regressors, Located};
 use super::lsq::{FoldStats, CH};
@@ -205,10 +205,10 @@ fn conclude(
 fn selected_discovery(eng: &Engine<'_>, st: &LinState, i: usize, cv_final: &select::Cv) -> Option<Discovery> {
     let Effect::Discovered { terms } = st.sel[i].effect() else { return None };
     let c = terms.first()?.channel as usize;
-    let (a, _) = param_range(st, i);
+    let a = st.param_range(i).start;
     let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
     let cov = FoldStats::new(&eng.design, &refs, &st.r).covariance(&eng.design, &vec![0.0; refs.len()])?;
-    let (without, _) = without_entry(eng, st, i)?;
+    let (without, _) = eng.cv_without(st, i)?;
     let sse = |cv: &select::Cv| cv.sse.iter().map(|s| s[c]).sum::<f64>();
     Some(Discovery::new(eng, terms, vec![cov[(a, a)].max(0.0).sqrt()], sse(&without), sse(cv_final)))
 }
@@ -287,17 +287,6 @@ fn channel_reports(eng: &Engine<'_>, noise: &[f64; CH], r0: &[f64], cv: &select:
         .collect()
 }
 
-/// The held-out scores of the selection without entry `i` (the others' columns kept), and its
-/// fit-row residual.
-fn without_entry(eng: &Engine<'_>, st: &LinState, i: usize) -> Option<(select::Cv, Vec<f64>)> {
-    let others: Vec<Selected> = st.sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.clone()).collect();
-    let r_without = eng.residual_fit(&effects_of(&others))?;
-    let (a, b) = param_range(st, i);
-    let cols: Vec<Vec<f64>> =
-        st.cols.iter().enumerate().filter(|&(j, _)| j < a || j >= b).map(|(_, c)| c.clone()).collect();
-    Some((eng.cv_state(&LinState { sel: others, r: r_without.clone(), cols }), r_without))
-}
-
 /// The finding of selection entry `i`: leave-one-out held-out share, channels, uncertainty.
 fn finding(
     eng: &Engine<'_>,
@@ -308,9 +297,9 @@ fn finding(
     nominal_sse: &[f64; CH],
 ) -> Option<Finding> {
     let s = &st.sel[i];
-    let (without, r_without) = without_entry(eng, st, i)?;
+    let (without, r_without) = eng.cv_without(st, i)?;
     // A signature confined to one fold was tested in sample; its share is measured so too.
-    let (a, b) = param_range(st, i);
+    let std::ops::Range { start: a, end: b } = st.param_range(i);
     let in_sample = s.hyp.windows.is_none() && eng.signature_in_one_fold(&st.cols[a..b]);
     let sse = |cv: &select::Cv, c: usize| -> f64 {
         if in_sample { cv.fitted.iter() } else { cv.sse.iter() }.map(|x| x[c]).sum()
@@ -344,12 +333,6 @@ fn finding(
     })
 }
 
-/// Index range of selection entry `i`'s parameters in the concatenated parameter vector.
-fn param_range(st: &LinState, i: usize) -> (usize, usize) {
-    let a: usize = st.sel[..i].iter().map(|s| s.theta.len()).sum();
-    (a, a + st.sel[i].theta.len())
-}
-
 /// One-sigma uncertainties by spec name: the LS covariance (scaled by the residual variance and
 /// the noise correlation time) plus the spread of the fold solutions, propagated through θ → spec;
 /// `None` when the information matrix has no usable inverse.
@@ -359,7 +342,7 @@ fn uncertainty(
     i: usize,
     cv: &select::Cv,
 ) -> Option<BTreeMap<&'static str, ParamValue>> {
-    let (a, b) = param_range(st, i);
+    let std::ops::Range { start: a, end: b } = st.param_range(i);
     let p = b - a;
     let cov = eng.parameter_covariance(st, a..b, cv)?;
     let s = &st.sel[i];

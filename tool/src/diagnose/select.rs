@@ -35,6 +35,14 @@ pub struct LinState {
     pub cols: Vec<Vec<f64>>,
 }
 
+impl LinState {
+    /// Index range of entry `i`'s parameters in the concatenated θ (and in `cols`).
+    pub fn param_range(&self, i: usize) -> std::ops::Range<usize> {
+        let a: usize = self.sel[..i].iter().map(|s| s.theta.len()).sum();
+        a..a + self.sel[i].theta.len()
+    }
+}
+
 /// Held-out whitened SSE per fold and channel, and the fold solutions.
 #[derive(Clone, Debug)]
 pub struct Cv {
@@ -136,6 +144,14 @@ impl Engine<'_> {
                 (k - 1.0) / k * cv.delta.iter().map(|d| (d[a + x] - mean[x]) * (d[a + y] - mean[y])).sum::<f64>();
             cov_ls[(a + x, a + y)] + jack
         }))
+    }
+
+    /// The held-out scores of the selection without entry `i` (the others' parameters and columns
+    /// kept), and its fit-row residual.
+    pub fn cv_without(&self, st: &LinState, i: usize) -> Option<(Cv, Vec<f64>)> {
+        let (sel, cols) = without(&st.sel, &st.cols, &[i]);
+        let r = self.residual_fit(&effects_of(&sel))?;
+        Some((self.cv_state(&LinState { sel, r: r.clone(), cols }), r))
     }
 
     /// Held-out SSE of the selection alone.
@@ -282,16 +298,8 @@ pub fn explain(
 /// one leave.
 fn every_entry_significant(eng: &Engine<'_>, st: &LinState, opts: &Options) -> bool {
     let with = eng.cv_state(st);
-    let mut first = 0;
     st.sel.iter().enumerate().all(|(i, s)| {
-        let range = first..first + s.theta.len();
-        first = range.end;
-        let others: Vec<Selected> =
-            st.sel.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, x)| x.clone()).collect();
-        let Some(r) = eng.residual_fit(&effects_of(&others)) else { return false };
-        let cols: Vec<Vec<f64>> =
-            st.cols.iter().enumerate().filter(|(j, _)| !range.contains(j)).map(|(_, c)| c.clone()).collect();
-        let without = eng.cv_state(&LinState { sel: others, r, cols });
+        let Some((without, _)) = eng.cv_without(st, i) else { return false };
         let score = eng.score(&s.hyp.label, s.theta.len(), &without, &with, false, opts);
         score.gain > score.threshold
     })
@@ -649,8 +657,7 @@ fn indistinct(eng: &Engine<'_>, st: &LinState, cv: &Cv) -> Option<String> {
 fn indistinct_entry(eng: &Engine<'_>, st: &LinState, i: usize, cv: &Cv) -> Option<String> {
     let s = &st.sel[i];
     let test = s.hyp.indistinct.as_ref()?;
-    let first: usize = st.sel[..i].iter().map(|x| x.theta.len()).sum();
-    let cov = eng.parameter_covariance(st, first..first + s.theta.len(), cv)?;
+    let cov = eng.parameter_covariance(st, st.param_range(i), cv)?;
     let sigma: Vec<f64> = (0..s.theta.len()).map(|j| cov[(j, j)].max(0.0).sqrt()).collect();
     test(&s.theta, &sigma)
 }

@@ -139,12 +139,11 @@ fn a_term_outside_the_catalogue_is_discovered_refitted_and_flown() {
     assert!(!d.unexplained.iter().any(|u| u.channels.contains(&Channel::DwX)), "{:?}", d.unexplained);
 }
 
-/// `motor_asymmetry`'s artefact region: motors that look faster than the model's by no more than
-/// the recording's own command-timing uncertainty (half a row interval, 2 ms at 250 Hz), once the
-/// fit's uncertainty is counted, are not a finding; motors clearly faster, clearly slower, or
-/// faster by more than that are.
-#[test]
-fn motors_faster_only_by_the_recordings_timing_are_indistinct() {
+/// The nominal model, the catalogue's hypothesis of `kind` built for a clean null flight of it, and
+/// the flight's flown commands (the points its plausibility checks evaluate).
+fn hypothesis_on_a_null_flight(
+    kind: EffectKind,
+) -> (rotormix_tool::model::VehicleModel, rotormix_tool::diagnose::hypotheses::Hypothesis, Vec<f64>) {
     use rotormix_tool::diagnose::hypotheses::{catalogue, Context};
     use rotormix_tool::diagnose::{samples::Samples, Options};
     let f = Flight::new(CLEAN, 33);
@@ -152,8 +151,18 @@ fn motors_faster_only_by_the_recordings_timing_are_indistinct() {
     let model = f.nominal();
     let s = Samples::new(&rec, 4, &Options::default()).unwrap();
     let ctx = Context::new(&model, &s, 0.17);
-    let (hyps, _) = catalogue(&ctx);
-    let h = hyps.iter().find(|h| h.kind == EffectKind::MotorAsymmetry).unwrap();
+    let h = catalogue(&ctx).0.into_iter().find(|h| h.kind == kind).unwrap();
+    let flown = ctx.flown_commands(9);
+    (model, h, flown)
+}
+
+/// `motor_asymmetry`'s artefact region: motors that look faster than the model's by no more than
+/// the recording's own command-timing uncertainty (half a row interval, 2 ms at 250 Hz), once the
+/// fit's uncertainty is counted, are not a finding; motors clearly faster, clearly slower, or
+/// faster by more than that are.
+#[test]
+fn motors_faster_only_by_the_recordings_timing_are_indistinct() {
+    let (model, h, _) = hypothesis_on_a_null_flight(EffectKind::MotorAsymmetry);
     let test = h.indistinct.as_ref().expect("motor_asymmetry tests the timing region");
     let (up, down) = (model.motor.alpha_up, model.motor.alpha_down);
     let at = |d_up: f64, d_down: f64, s_up: f64, s_down: f64| test(&[up + d_up, down + d_down], &[s_up, s_down]);
@@ -172,18 +181,9 @@ fn motors_faster_only_by_the_recordings_timing_are_indistinct() {
 /// it is a far larger share of the thrust there), and a shift of 5 % of it is a finding.
 #[test]
 fn a_thrust_map_change_is_sized_against_the_largest_flown_thrust() {
-    use rotormix_tool::diagnose::hypotheses::{catalogue, Context};
-    use rotormix_tool::diagnose::{samples::Samples, Options};
-    let f = Flight::new(CLEAN, 33);
-    let rec = fly(&[], &f);
-    let model = f.nominal();
-    let s = Samples::new(&rec, 4, &Options::default()).unwrap();
-    let ctx = Context::new(&model, &s, 0.17);
-    let (hyps, _) = catalogue(&ctx);
-    let h = hyps.iter().find(|h| h.kind == EffectKind::ThrustCurve).unwrap();
+    let (model, h, flown) = hypothesis_on_a_null_flight(EffectKind::ThrustCurve);
     let k = model.motor.thrust;
     let thrust = |u: f64| k[0] * u * u + k[1] * u + k[2];
-    let flown = ctx.flown_commands(9);
     let largest = flown.iter().map(|&u| thrust(u)).fold(0.0, f64::max);
     let smallest = flown.iter().map(|&u| thrust(u)).fold(f64::INFINITY, f64::min);
     let shifted = |share: f64| [k[0], k[1], k[2] + share * largest];
