@@ -298,7 +298,7 @@ fn read_effects(effects: &Table<'_, '_, '_>, rotors: usize) -> Result<Vec<Effect
             Effect::from_parameters(id.get_ref(), &params, rotors).map_err(|e| effect_error(effects, &t, e))?;
         if let Effect::BatterySag { v_ref, .. } = effect {
             if !(super::plausible::V_REF_RANGE.0..=super::plausible::V_REF_RANGE.1).contains(&v_ref) {
-                return Err(t.error("v_ref", format!("must be a battery voltage in [0.1, 1000] V, got {v_ref} V")));
+                return Err(t.error("v_ref", format!("must be a battery voltage in [0.1, 1000] V, got {v_ref:?} V")));
             }
         }
         found.push((id.span().start, effect));

@@ -44,7 +44,7 @@ fn within(key: &'static str, x: f64, (lo, hi): (f64, f64), unit: &str) -> Result
     if x >= lo && x <= hi {
         Ok(())
     } else {
-        Err(out(key, format!("{x} {unit} is outside the physical range [{lo:e}, {hi:e}] {unit} of a multirotor")))
+        Err(out(key, format!("{x:?} {unit} is outside the physical range [{lo:e}, {hi:e}] {unit} of a multirotor")))
     }
 }
 
@@ -86,7 +86,7 @@ pub fn check_ranges(m: &VehicleModel) -> Result<(), Implausible> {
     }
     if let Some(v) = m.motor.v_ref {
         if v <= 0.0 {
-            return Err(out("motor.v_ref", format!("must be a battery voltage > 0 V, got {v} V")));
+            return Err(out("motor.v_ref", format!("must be a battery voltage > 0 V, got {v:?} V")));
         }
         within("motor.v_ref", v, V_REF_RANGE, "V")?;
     }

@@ -80,7 +80,7 @@ impl std::fmt::Display for Refusal {
         match self {
             Refusal::TimeJump { from, to, .. } => write!(
                 f,
-                "time jumps from {from} s to {to} s: a corrupted timestamp (a step above {MAX_TIME_STEP:e} s); \
+                "time jumps from {from:?} s to {to:?} s: a corrupted timestamp (a step above {MAX_TIME_STEP:e} s); \
                  remove or fix the row"
             ),
             Refusal::TooManyGlitches { column, rows } => write!(
@@ -93,7 +93,7 @@ impl std::fmt::Display for Refusal {
             ),
             Refusal::Impossible { column, value, .. } => write!(
                 f,
-                "`{column}` = {value} is physically impossible (|{column}| ≤ {}{}); a corrupted cell or a unit \
+                "`{column}` = {value:?} is physically impossible (|{column}| ≤ {}{}); a corrupted cell or a unit \
                  mistake: fix or remove the row",
                 limit(column).unwrap_or(f64::INFINITY),
                 if column == "vbat" { ", ≥ 0" } else { "" }

@@ -105,6 +105,8 @@ fn absurd_model_values_are_refused_with_their_key() {
         let text = base.replace("mass = 0.503", &format!("mass = {mass}"));
         let e = model_file::parse(&text, "m.toml").unwrap_err().to_string();
         assert!(e.starts_with("m.toml:") && e.contains(": mass: ") && e.contains("physical range"), "{e}");
+        // The value is quoted as written (`1e308 kg`), not spelled out in hundreds of digits.
+        assert!(e.contains(&format!(": mass: {mass} kg ")) && e.len() < 200, "{e}");
     }
 }
 
@@ -218,6 +220,8 @@ fn an_absurd_last_timestamp_is_refused() {
         e.starts_with(&format!("flight.csv:{}:1 (column t)", last + 2)) && e.contains("corrupted timestamp"),
         "{e}"
     );
+    // The value is printed as it was written, not as 309 digits.
+    assert!(e.contains("to 1e308 s"), "{e}");
 }
 
 #[test]
