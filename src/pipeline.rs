@@ -9,6 +9,11 @@
 //!
 //! [`Allocator`] is the allocation half of a tick on its own (desired wrench → mixer → Algorithm 1
 //! → motor commands), for a flight stack that keeps its own rate controller.
+//!
+//! [`multirotor::MultirotorPipeline`] is the same tick for N rotors (4 to 12), with the rotor-health
+//! estimator in the loop.
+
+pub mod multirotor;
 
 use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
