@@ -656,14 +656,13 @@ typedef struct rotormix_multirotor_allocation {
 } rotormix_multirotor_allocation;
 
 /**
- * The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
- * commands, with its torque-estimator state. Opaque storage: initialize with
- * `rotormix_pipeline_init`.
+ * The low-level controller for 4 to 12 rotors. Opaque storage: initialize with
+ * `rotormix_multirotor_pipeline_init`.
  */
-typedef struct rotormix_pipeline {
+typedef struct rotormix_multirotor_pipeline {
   uint64_t _tag;
-  uint64_t _data[207];
-} rotormix_pipeline;
+  uint64_t _data[600];
+} rotormix_multirotor_pipeline;
 
 /**
  * A body-rate controller: LQR (eq. 12) or proportional. Opaque storage: initialize with
@@ -673,6 +672,124 @@ typedef struct rotormix_rate_controller {
   uint64_t _tag;
   uint64_t _data[14];
 } rotormix_rate_controller;
+
+/**
+ * Everything an N-rotor pipeline needs; `rotormix_multirotor_pipeline_init` validates it.
+ */
+typedef struct rotormix_multirotor_pipeline_config {
+  /**
+   * Vehicle mass m, kg.
+   */
+  float mass;
+  /**
+   * The airframe (initialized object, copied): positions, signs, motor model, fitness, limits,
+   * failed rotors.
+   */
+  struct rotormix_multirotor frame;
+  /**
+   * Mixer iterations (1 to ROTORMIX_MAX_ITERATIONS).
+   */
+  uint8_t iterations;
+  /**
+   * Active-set iteration budget of the prioritized saturation (1 to 255).
+   */
+  uint8_t budget;
+  /**
+   * True: the mix is clipped to the limits instead of the prioritized saturation.
+   */
+  bool clipping;
+  /**
+   * Motor time constants for the torque estimate (eq. 7).
+   */
+  struct rotormix_motor_time_constants motor;
+  /**
+   * Control period, s.
+   */
+  float sample_time;
+  /**
+   * Body-rate controller (initialized object, copied).
+   */
+  struct rotormix_rate_controller controller;
+  /**
+   * True: run the rotor-health estimator with `health` and hand its estimates to the allocation.
+   */
+  bool use_health;
+  /**
+   * The rotor-health estimator's parameters (read when `use_health`).
+   */
+  struct rotormix_health_config health;
+} rotormix_multirotor_pipeline_config;
+
+/**
+ * The desired body rates and their derivative from the high-level controller (body frame).
+ */
+typedef struct rotormix_rate_setpoint {
+  /**
+   * omega_des, rad/s.
+   */
+  float rate[3];
+  /**
+   * d(omega_des)/dt, rad/s^2 (feed-forward; zero when the high level gives none).
+   */
+  float rate_derivative[3];
+} rotormix_rate_setpoint;
+
+/**
+ * One control tick's inputs.
+ */
+typedef struct rotormix_multirotor_pipeline_input {
+  /**
+   * omega_des and its derivative from the high-level controller, body frame.
+   */
+  struct rotormix_rate_setpoint setpoint;
+  /**
+   * Desired mass-normalized collective thrust c_des, m/s^2.
+   */
+  float collective_thrust;
+  /**
+   * Measured body rates (gyro), rad/s.
+   */
+  float rate[3];
+  /**
+   * Accelerometer specific force along body z, m/s^2 (read by the health estimator when
+   * `has_specific_force`).
+   */
+  float specific_force_z;
+  /**
+   * False: no accelerometer row for the health estimator.
+   */
+  bool has_specific_force;
+} rotormix_multirotor_pipeline_input;
+
+/**
+ * One control tick's outputs.
+ */
+typedef struct rotormix_multirotor_pipeline_output {
+  /**
+   * The allocation. On NON_FINITE_INPUT only `allocation.commands` (the safe commands: the last
+   * valid ones, u_min before the first valid tick) and `allocation.rotor_count` are set.
+   */
+  struct rotormix_multirotor_allocation allocation;
+  /**
+   * The allocation's input: eta_des (N m) from the rate controller and m c_des (N) (0 on a
+   * fault).
+   */
+  struct rotormix_wrench desired;
+  /**
+   * A sudden rotor loss the health estimator detected at this tick (`detected` false: none).
+   */
+  struct rotormix_health_detection detection;
+} rotormix_multirotor_pipeline_output;
+
+/**
+ * The whole low-level controller of sections II-V: rate controller, mixer, Algorithm 1, motor
+ * commands, with its torque-estimator state. Opaque storage: initialize with
+ * `rotormix_pipeline_init`.
+ */
+typedef struct rotormix_pipeline {
+  uint64_t _tag;
+  uint64_t _data[207];
+} rotormix_pipeline;
 
 /**
  * How rotor thrusts are brought inside their limits.
@@ -725,20 +842,6 @@ typedef struct rotormix_pipeline_config {
    */
   struct rotormix_saturation_config saturation;
 } rotormix_pipeline_config;
-
-/**
- * The desired body rates and their derivative from the high-level controller (body frame).
- */
-typedef struct rotormix_rate_setpoint {
-  /**
-   * omega_des, rad/s.
-   */
-  float rate[3];
-  /**
-   * d(omega_des)/dt, rad/s^2 (feed-forward; zero when the high level gives none).
-   */
-  float rate_derivative[3];
-} rotormix_rate_setpoint;
 
 /**
  * One control tick's inputs.
@@ -1249,6 +1352,61 @@ rotormix_status rotormix_multirotor_allocate(const struct rotormix_multirotor *f
                                              uint8_t budget,
                                              const struct rotormix_wrench *desired,
                                              struct rotormix_multirotor_allocation *allocation);
+
+/**
+ * Validates `config` and initializes `pipeline`: the thrust estimate at the allocation of a hover,
+ * the safe commands at u_min. The objects inside `config` are copied.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED (an object inside config); NON_FINITE_PARAMETER;
+ * INVALID_MASS; INVALID_TIME_CONSTANT; INVALID_SAMPLE_TIME; INVALID_ITERATIONS; and the health
+ * estimator's errors (see `rotormix_health_init`) when `use_health`.
+ */
+rotormix_status rotormix_multirotor_pipeline_init(struct rotormix_multirotor_pipeline *pipeline,
+                                                  const struct rotormix_multirotor_pipeline_config *config);
+
+/**
+ * One control tick: rate controller (eq. 12) -> N-rotor allocation -> motor commands, then the
+ * health estimator (when configured), whose estimates of detected rotors go to the airframe.
+ *
+ * Fault behaviour: on non-finite inputs (or a non-finite result) it returns NON_FINITE_INPUT, writes
+ * the safe commands to `output->allocation.commands` and zeroes the other fields (but
+ * `rotor_count` and `detection`); the thrust estimate is untouched. Motor commands are always
+ * finite and inside [u_min, u_max].
+ *
+ * Errors: NULL_POINTER (pipeline or output NULL: nothing written; input NULL: the safe commands
+ * are written as for a fault); NOT_INITIALIZED; NON_FINITE_INPUT.
+ */
+rotormix_status rotormix_multirotor_pipeline_step(struct rotormix_multirotor_pipeline *pipeline,
+                                                  const struct rotormix_multirotor_pipeline_input *input,
+                                                  struct rotormix_multirotor_pipeline_output *output);
+
+/**
+ * The fitness the allocation uses now, gamma_i (12 values; entries >= N are 0), and whether each
+ * rotor is working (12 values, may be NULL; false for a failed rotor and entries >= N).
+ *
+ * Errors: NULL_POINTER (pipeline or fitness); NOT_INITIALIZED.
+ */
+rotormix_status rotormix_multirotor_pipeline_fitness(const struct rotormix_multirotor_pipeline *pipeline,
+                                                     float *fitness,
+                                                     bool *working);
+
+/**
+ * Marks rotor `rotor` (0 to N-1) failed or working again, by hand.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ROTOR.
+ */
+rotormix_status rotormix_multirotor_pipeline_set_failed(struct rotormix_multirotor_pipeline *pipeline,
+                                                        uint32_t rotor,
+                                                        bool failed);
+
+/**
+ * Sets rotor `rotor`'s fitness gamma in [0, 2] by hand.
+ *
+ * Errors: NULL_POINTER; NOT_INITIALIZED; INVALID_ROTOR; NON_FINITE_PARAMETER; INVALID_FITNESS.
+ */
+rotormix_status rotormix_multirotor_pipeline_set_fitness(struct rotormix_multirotor_pipeline *pipeline,
+                                                         uint32_t rotor,
+                                                         float fitness);
 
 /**
  * Validates `config` and initializes `pipeline` with the torque estimate at hover thrust

@@ -180,23 +180,32 @@ pub unsafe extern "C" fn rotormix_multirotor_allocate(
         let f = get(frame)?;
         let w = read(desired)?;
         let out_ptr = out(allocation)?;
-        let allocator =
-            mr::MultirotorAllocator::new(iterations).and_then(|a| a.with_budget(budget)).map_err(core_err)?;
+        let allocator = to_core_allocator(iterations, budget)?;
         wrench_finite(w)?;
         let a = allocator.allocate(f, &to_core_wrench(w)).map_err(core_err)?;
-        out_ptr.write(MultirotorAllocation {
-            thrusts: a.thrusts,
-            commands: a.commands,
-            kappa: a.kappa,
-            allocated: from_core_wrench(&a.allocated),
-            unallocated: from_core_wrench(&a.unallocated),
-            gave_way: a.gave_way.0,
-            unreachable: a.unreachable.0,
-            mixer_iterations: a.mixer_iterations,
-            saturation_iterations: a.saturation_iterations,
-            converged: a.converged,
-            rotor_count: f.len() as u8,
-        });
+        out_ptr.write(from_core_allocation(&a, f.len()));
         Ok(())
     })
+}
+
+/// The allocator of `iterations` mixer iterations and an active-set `budget`.
+pub(super) fn to_core_allocator(iterations: u8, budget: u8) -> Result<mr::MultirotorAllocator, Status> {
+    mr::MultirotorAllocator::new(iterations).and_then(|a| a.with_budget(budget)).map_err(core_err)
+}
+
+/// The C form of an allocation on `n` rotors.
+pub(super) fn from_core_allocation(a: &mr::MultirotorAllocation<f32>, n: usize) -> MultirotorAllocation {
+    MultirotorAllocation {
+        thrusts: a.thrusts,
+        commands: a.commands,
+        kappa: a.kappa,
+        allocated: from_core_wrench(&a.allocated),
+        unallocated: from_core_wrench(&a.unallocated),
+        gave_way: a.gave_way.0,
+        unreachable: a.unreachable.0,
+        mixer_iterations: a.mixer_iterations,
+        saturation_iterations: a.saturation_iterations,
+        converged: a.converged,
+        rotor_count: n as u8,
+    }
 }

@@ -52,6 +52,8 @@ fn published_sizes_are_pinned() {
     assert_eq!(size_of::<Allocation>(), 68);
     assert_eq!(size_of::<Multirotor>(), 1608);
     assert_eq!(size_of::<MultirotorAllocation>(), 184);
+    assert_eq!(size_of::<MultirotorPipeline>(), 4808);
+    assert_eq!(size_of::<MultirotorPipelineOutput>(), 224);
     assert_eq!(align_of::<Pipeline>(), 8);
     assert_eq!(size_of::<Status>(), 4);
 }
@@ -323,6 +325,67 @@ fn multirotor_functions_match_the_core_for_a_hexa_with_a_failed_motor() {
         assert_eq!(rotormix_multirotor_init_preset(&mut hexa, 7, 0.17, &model), Status::InvalidArgument);
         assert_eq!(rotormix_multirotor_allocate(&hexa, 3, 48, &w, &mut out), Status::NotInitialized);
         assert_eq!(rotormix_multirotor_init(&mut hexa, 3, null(), null(), null(), &model), Status::InvalidRotor);
+    }
+}
+
+#[test]
+fn the_multirotor_pipeline_matches_the_core_tick_by_tick() {
+    use crate::pipeline::multirotor as mp;
+    unsafe {
+        let (_, hexa) = paper_hexa();
+        let j = [3.75e-3_f32, 3.75e-3, 6.0e-3];
+        let motor = MotorTimeConstants { alpha_up: 0.011, alpha_down: 0.027 };
+        let mut config: MultirotorPipelineConfig = core::mem::zeroed();
+        config.mass = 0.7545;
+        config.frame = hexa;
+        config.iterations = 3;
+        config.budget = 96;
+        config.motor = motor;
+        config.sample_time = 1e-3;
+        config.use_health = true;
+        assert_eq!(
+            rotormix_rate_controller_init_proportional(&mut config.controller, j.as_ptr(), [20.0_f32; 3].as_ptr()),
+            Status::Ok
+        );
+        assert_eq!(
+            rotormix_health_config_default(&mut config.health, 0.7545, j.as_ptr(), &motor, 1e-3, 0.01, 0.05),
+            Status::Ok
+        );
+        let mut pipe: MultirotorPipeline = uninit();
+        assert_eq!(rotormix_multirotor_pipeline_init(&mut pipe, &config), Status::Ok);
+        let mut core = mp::MultirotorPipeline::new(mp::MultirotorPipelineConfig {
+            mass: 0.7545,
+            frame: *get(&config.frame).unwrap(),
+            allocator: crate::multirotor::MultirotorAllocator::default(),
+            motor: super::rate_control::to_core_motor(&motor).unwrap(),
+            sample_time: 1e-3,
+            controller: *get(&config.controller).unwrap(),
+            health: Some(super::health::to_core_config(&config.health).unwrap()),
+        })
+        .unwrap();
+        for k in 0..50 {
+            let rate = [0.01 * k as f32, -0.02, 0.3];
+            let input = MultirotorPipelineInput {
+                collective_thrust: 9.81 + 0.1 * k as f32,
+                rate,
+                specific_force_z: 9.7,
+                has_specific_force: true,
+                ..MultirotorPipelineInput::default()
+            };
+            let mut out: MultirotorPipelineOutput = uninit();
+            assert_eq!(rotormix_multirotor_pipeline_step(&mut pipe, &input, &mut out), Status::Ok);
+            let core_input = crate::pipeline::PipelineInput {
+                setpoint: super::rate_control::to_core_setpoint(&input.setpoint),
+                collective_thrust: input.collective_thrust,
+                rate: super::vec3(rate),
+            };
+            let want = core.step(&core_input, Some(9.7)).unwrap();
+            assert_eq!(out.allocation, super::multirotor::from_core_allocation(&want.allocation, 6), "tick {k}");
+            assert_eq!(out.detection, super::health::from_core_detection(want.detection));
+        }
+        let mut fitness = [0.0_f32; 12];
+        assert_eq!(rotormix_multirotor_pipeline_fitness(&pipe, fitness.as_mut_ptr(), null_mut()), Status::Ok);
+        assert_eq!(&fitness, core.frame().fitness());
     }
 }
 

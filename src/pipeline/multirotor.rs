@@ -211,21 +211,18 @@ impl<T: Real> MultirotorPipeline<T> {
         let h = self.health.as_mut()?;
         let input = HealthInput { rate, specific_force_z, commands: *commands };
         let detection = h.estimator.step(&input).ok().flatten();
-        if let Some(d) = detection {
-            h.tracked[d.rotor] = true;
+        if let Some(tracked) = detection.and_then(|d| h.tracked.get_mut(d.rotor)) {
+            *tracked = true;
         }
         let frame = &mut self.config.frame;
-        for i in 0..frame.len() {
-            if !h.tracked[i] || !frame.working(i) {
+        let n = frame.len();
+        for (i, (&tracked, &gamma)) in h.tracked.iter().zip(h.estimator.gamma()).enumerate().take(n) {
+            if !tracked || !frame.working(i) {
                 continue;
             }
             // Both calls fail only for an index ≥ N or γ outside [0, 2]; the estimator keeps γ̂ in
             // [0, GAMMA_MAX] and i < N.
-            let _ = if h.estimator.failed(i) {
-                frame.set_failed(i, true)
-            } else {
-                frame.set_fitness(i, h.estimator.gamma()[i])
-            };
+            let _ = if h.estimator.failed(i) { frame.set_failed(i, true) } else { frame.set_fitness(i, gamma) };
         }
         detection
     }

@@ -107,7 +107,11 @@ fn main() {
         HealthConfig,
         HealthInput,
         HealthDetection,
-        HealthEstimator
+        HealthEstimator,
+        MultirotorPipeline,
+        MultirotorPipelineConfig,
+        MultirotorPipelineInput,
+        MultirotorPipelineOutput
     );
 
     // ---- Rotor model (the reference vehicle's, eqs. 3-5).

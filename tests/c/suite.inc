@@ -105,6 +105,10 @@ static void test_layout(void) {
     CHECK_LAYOUT(rotormix_health_input, HealthInput);
     CHECK_LAYOUT(rotormix_health_detection, HealthDetection);
     CHECK_LAYOUT(rotormix_health_estimator, HealthEstimator);
+    CHECK_LAYOUT(rotormix_multirotor_pipeline, MultirotorPipeline);
+    CHECK_LAYOUT(rotormix_multirotor_pipeline_config, MultirotorPipelineConfig);
+    CHECK_LAYOUT(rotormix_multirotor_pipeline_input, MultirotorPipelineInput);
+    CHECK_LAYOUT(rotormix_multirotor_pipeline_output, MultirotorPipelineOutput);
     CHECK_LAYOUT(rotormix_pipeline_output, PipelineOutput);
     CHECK_LAYOUT(rotormix_allocator, Allocator);
     CHECK_LAYOUT(rotormix_allocation, Allocation);
@@ -999,12 +1003,71 @@ static void test_multirotor(void) {
 #define HX_N 6
 #define HX_TS 0.001f
 #define HX_SUB 10
+#define HX_MASS 0.7545f
 static float hx_thrust(float u) { return 0.5f * u * u + 1.1f * u + 1.2f; }
+static const float hx_inertia[3] = {3.75e-3f, 3.75e-3f, 6.0e-3f};
 
-static void test_health(void) {
-    const float mass = 0.7545f, inertia[3] = {3.75e-3f, 3.75e-3f, 6.0e-3f}, kappa = 0.0163f;
-    const float h = HX_TS / HX_SUB;
+/* The hexa X plant of the rotor-health tests (arm 0.17 m, kappa 0.0163 m): per rotor its thrust
+ * phi_i and true fitness, the body rates w; the thrusts start at hover. */
+typedef struct {
+    float px[HX_N], py[HX_N], sign[HX_N], phi[HX_N], gamma[HX_N], w[3];
+} hx_plant;
+
+static void hx_init(hx_plant *p) {
+    int i;
+    memset(p, 0, sizeof *p);
+    for (i = 0; i < HX_N; ++i) {
+        double a = (30.0 - 60.0 * i) * 3.14159265358979323846 / 180.0;
+        p->px[i] = (float)(0.17 * cos(a));
+        p->py[i] = (float)(0.17 * sin(a));
+        p->sign[i] = i % 2 == 0 ? 1.0f : -1.0f;
+        p->gamma[i] = 1.0f;
+        p->phi[i] = HX_MASS * 9.81f / HX_N;
+    }
+}
+
+/* The accelerometer's specific force along body z, m/s^2. */
+static float hx_specific_force(const hx_plant *p) {
+    float force = 0.0f;
+    int i;
+    for (i = 0; i < HX_N; ++i) force += p->gamma[i] * p->phi[i];
+    return force / HX_MASS;
+}
+
+/* One tick with the commands held: HX_SUB Euler steps of the motor lag (eq. 7) and Euler's
+ * equation. */
+static void hx_step(hx_plant *p, const float *commands) {
+    const float h = HX_TS / HX_SUB, kappa = 0.0163f;
     const float up = expf(-h / 0.011f), down = expf(-h / 0.027f);
+    const float *j = hx_inertia;
+    float torque[3], *w = p->w;
+    int i, sub;
+    for (sub = 0; sub < HX_SUB; ++sub) {
+        torque[0] = torque[1] = torque[2] = 0.0f;
+        for (i = 0; i < HX_N; ++i) {
+            float f = p->gamma[i] * p->phi[i], target = hx_thrust(commands[i]);
+            torque[0] += p->py[i] * f;
+            torque[1] -= p->px[i] * f;
+            torque[2] += p->sign[i] * kappa * f;
+            p->phi[i] = target + (p->phi[i] - target) * (target >= p->phi[i] ? up : down);
+        }
+        w[0] += h * (torque[0] - (j[2] - j[1]) * w[1] * w[2]) / j[0];
+        w[1] += h * (torque[1] - (j[0] - j[2]) * w[2] * w[0]) / j[1];
+        w[2] += h * (torque[2] - (j[1] - j[0]) * w[0] * w[1]) / j[2];
+    }
+}
+
+static float hx_worst_roll_pitch(const hx_plant *p, float worst) {
+    float m = fabsf(p->w[0]) > fabsf(p->w[1]) ? fabsf(p->w[0]) : fabsf(p->w[1]);
+    return m > worst ? m : worst;
+}
+
+/* A hexa X whose rotor 4 stops at t = 0.5 s, flown by this C caller: a proportional rate loop
+ * (20 1/s) allocating with rotormix_multirotor_allocate. The health estimator must name rotor 4
+ * within 0.2 s; from then on the caller hands the estimates to the allocator (failed below
+ * failed_below, else the fitness), which ends up flying on five rotors with the failed one at
+ * u_min. */
+static void test_health(void) {
     rotormix_motor_time_constants motor = {0.011f, 0.027f};
     rotormix_multirotor hexa;
     rotormix_health_config config;
@@ -1013,37 +1076,26 @@ static void test_health(void) {
     rotormix_health_detection det, first;
     rotormix_multirotor_allocation out;
     rotormix_wrench want;
-    float px[HX_N], py[HX_N], sign[HX_N], phi[HX_N], gamma_true[HX_N], w[3] = {0.0f, 0.0f, 0.0f};
+    hx_plant plant;
     float gamma[12], variance[12], worst_after = 0.0f;
     bool failed[12];
-    int i, k, sub, steps_ok = 1;
+    int i, k, steps_ok = 1;
     memset(&first, 0, sizeof first);
     memset(&zeroed, 0, sizeof zeroed);
-    for (i = 0; i < HX_N; ++i) {
-        double a = (30.0 - 60.0 * i) * 3.14159265358979323846 / 180.0;
-        px[i] = (float)(0.17 * cos(a));
-        py[i] = (float)(0.17 * sin(a));
-        sign[i] = i % 2 == 0 ? 1.0f : -1.0f;
-        gamma_true[i] = 1.0f;
-        phi[i] = mass * 9.81f / HX_N;
-    }
+    hx_init(&plant);
     CHECK_STATUS(rotormix_multirotor_init_preset(&hexa, ROTORMIX_MULTIROTOR_PRESET_HEXA_X, 0.17f, &g_model), ROTORMIX_STATUS_OK);
-    CHECK_STATUS(rotormix_health_config_default(&config, mass, inertia, &motor, HX_TS, 0.01f, 0.05f), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_health_config_default(&config, HX_MASS, hx_inertia, &motor, HX_TS, 0.01f, 0.05f), ROTORMIX_STATUS_OK);
     CHECK(config.sample_time == HX_TS && config.smallest_loss > 0.0f && config.alarm_threshold > 0.0f);
     CHECK_STATUS(rotormix_health_init(&est, &hexa, &config), ROTORMIX_STATUS_OK);
     memset(&in, 0, sizeof in);
     in.has_specific_force = true;
     for (k = 0; k < 1000; ++k) {
-        float force = 0.0f, torque[3];
-        if (k == 500) gamma_true[3] = 0.0f;
-        want.torque[0] = -20.0f * inertia[0] * w[0];
-        want.torque[1] = -20.0f * inertia[1] * w[1];
-        want.torque[2] = -20.0f * inertia[2] * w[2];
-        want.collective_thrust = mass * 9.81f;
+        if (k == 500) plant.gamma[3] = 0.0f;
+        for (i = 0; i < 3; ++i) want.torque[i] = -20.0f * hx_inertia[i] * plant.w[i];
+        want.collective_thrust = HX_MASS * 9.81f;
         steps_ok &= rotormix_multirotor_allocate(&hexa, 3, 96, &want, &out) == ROTORMIX_STATUS_OK;
-        for (i = 0; i < HX_N; ++i) force += gamma_true[i] * phi[i];
-        memcpy(in.rate, w, sizeof w);
-        in.specific_force_z = force / mass;
+        memcpy(in.rate, plant.w, sizeof plant.w);
+        in.specific_force_z = hx_specific_force(&plant);
         memcpy(in.commands, out.commands, sizeof out.commands);
         steps_ok &= rotormix_health_step(&est, &in, &det) == ROTORMIX_STATUS_OK;
         if (det.detected && !first.detected) first = det;
@@ -1055,23 +1107,8 @@ static void test_health(void) {
                                        : rotormix_multirotor_set_fitness(&hexa, (uint32_t)i, gamma[i])) == ROTORMIX_STATUS_OK;
             }
         }
-        if (first.detected && (float)k * HX_TS > first.time + 0.3f) {
-            float m = fabsf(w[0]) > fabsf(w[1]) ? fabsf(w[0]) : fabsf(w[1]);
-            worst_after = m > worst_after ? m : worst_after;
-        }
-        for (sub = 0; sub < HX_SUB; ++sub) {
-            torque[0] = torque[1] = torque[2] = 0.0f;
-            for (i = 0; i < HX_N; ++i) {
-                float f = gamma_true[i] * phi[i], target = hx_thrust(in.commands[i]);
-                torque[0] += py[i] * f;
-                torque[1] -= px[i] * f;
-                torque[2] += sign[i] * kappa * f;
-                phi[i] = target + (phi[i] - target) * (target >= phi[i] ? up : down);
-            }
-            w[0] += h * (torque[0] - (inertia[2] - inertia[1]) * w[1] * w[2]) / inertia[0];
-            w[1] += h * (torque[1] - (inertia[0] - inertia[2]) * w[2] * w[0]) / inertia[1];
-            w[2] += h * (torque[2] - (inertia[1] - inertia[0]) * w[0] * w[1]) / inertia[2];
-        }
+        if (first.detected && (float)k * HX_TS > first.time + 0.3f) worst_after = hx_worst_roll_pitch(&plant, worst_after);
+        hx_step(&plant, in.commands);
     }
     CHECK(steps_ok);
     CHECK(first.detected && first.rotor == 3);
@@ -1098,6 +1135,80 @@ static void test_health(void) {
     CHECK_STATUS(rotormix_health_init(&zeroed, &hexa, &config), ROTORMIX_STATUS_INVALID_MASS);
 }
 
+/* The same flight through the N-rotor pipeline, one call per tick: the pipeline's own rate
+ * controller (proportional, 20 1/s) and allocation, the health estimator inside it handing its
+ * estimates over. The caller only feeds the gyro and the accelerometer. */
+static void test_multirotor_pipeline(void) {
+    const float gains[3] = {20.0f, 20.0f, 20.0f};
+    rotormix_multirotor_pipeline_config config;
+    rotormix_multirotor_pipeline pipe, zeroed;
+    rotormix_multirotor_pipeline_input in;
+    rotormix_multirotor_pipeline_output out, last;
+    rotormix_health_detection first;
+    hx_plant plant;
+    float fitness[12], worst_after = 0.0f;
+    bool working[12];
+    int k, steps_ok = 1;
+    memset(&config, 0, sizeof config);
+    memset(&zeroed, 0, sizeof zeroed);
+    memset(&first, 0, sizeof first);
+    memset(&in, 0, sizeof in);
+    hx_init(&plant);
+    config.mass = HX_MASS;
+    config.iterations = 3;
+    config.budget = 96;
+    config.motor.alpha_up = 0.011f;
+    config.motor.alpha_down = 0.027f;
+    config.sample_time = HX_TS;
+    config.use_health = true;
+    CHECK_STATUS(rotormix_multirotor_init_preset(&config.frame, ROTORMIX_MULTIROTOR_PRESET_HEXA_X, 0.17f, &g_model), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_rate_controller_init_proportional(&config.controller, hx_inertia, gains), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_health_config_default(&config.health, HX_MASS, hx_inertia, &config.motor, HX_TS, 0.01f, 0.05f), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_multirotor_pipeline_init(&pipe, &config), ROTORMIX_STATUS_OK);
+    in.collective_thrust = 9.81f;
+    in.has_specific_force = true;
+    for (k = 0; k < 1000; ++k) {
+        if (k == 500) plant.gamma[3] = 0.0f;
+        memcpy(in.rate, plant.w, sizeof plant.w);
+        in.specific_force_z = hx_specific_force(&plant);
+        steps_ok &= rotormix_multirotor_pipeline_step(&pipe, &in, &out) == ROTORMIX_STATUS_OK;
+        if (out.detection.detected && !first.detected) first = out.detection;
+        if (first.detected && (float)k * HX_TS > first.time + 0.3f) worst_after = hx_worst_roll_pitch(&plant, worst_after);
+        hx_step(&plant, out.allocation.commands);
+    }
+    CHECK(steps_ok && out.allocation.rotor_count == HX_N);
+    CHECK(first.detected && first.rotor == 3);
+    CHECK(first.time >= 0.5f && first.time < 0.7f);
+    CHECK_STATUS(rotormix_multirotor_pipeline_fitness(&pipe, fitness, working), ROTORMIX_STATUS_OK);
+    CHECK(!working[3] && working[0] && working[1] && working[2] && working[4] && working[5] && !working[6]);
+    CHECK(fitness[0] == 1.0f && fitness[5] == 1.0f);
+    CHECK(out.allocation.thrusts[3] == 0.0f && out.allocation.commands[3] == -1.0f);
+    CHECK(worst_after < 0.5f);
+    printf("multirotor pipeline: rotor %u detected at %.3f s (lost at 0.500 s); worst roll/pitch rate after 0.3 s: %.3f rad/s\n",
+           (unsigned)first.rotor + 1, (double)first.time, (double)worst_after);
+
+    /* A fault sends the last valid commands; a NULL input too. */
+    last = out;
+    in.rate[1] = NAN;
+    CHECK_STATUS(rotormix_multirotor_pipeline_step(&pipe, &in, &out), ROTORMIX_STATUS_NON_FINITE_INPUT);
+    CHECK(memcmp(out.allocation.commands, last.allocation.commands, sizeof out.allocation.commands) == 0);
+    CHECK(out.desired.collective_thrust == 0.0f);
+    CHECK_STATUS(rotormix_multirotor_pipeline_step(&pipe, NULL, &out), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK(memcmp(out.allocation.commands, last.allocation.commands, sizeof out.allocation.commands) == 0);
+    CHECK_STATUS(rotormix_multirotor_pipeline_step(&zeroed, &in, &out), ROTORMIX_STATUS_NOT_INITIALIZED);
+    CHECK_STATUS(rotormix_multirotor_pipeline_step(&pipe, &in, NULL), ROTORMIX_STATUS_NULL_POINTER);
+    CHECK_STATUS(rotormix_multirotor_pipeline_set_failed(&pipe, 6, true), ROTORMIX_STATUS_INVALID_ROTOR);
+    CHECK_STATUS(rotormix_multirotor_pipeline_set_fitness(&pipe, 0, 2.5f), ROTORMIX_STATUS_INVALID_FITNESS);
+    CHECK_STATUS(rotormix_multirotor_pipeline_set_failed(&pipe, 3, false), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_multirotor_pipeline_fitness(&pipe, fitness, NULL), ROTORMIX_STATUS_OK);
+    CHECK_STATUS(rotormix_multirotor_pipeline_init(&zeroed, NULL), ROTORMIX_STATUS_NULL_POINTER);
+    config.mass = 0.0f;
+    CHECK_STATUS(rotormix_multirotor_pipeline_init(&zeroed, &config), ROTORMIX_STATUS_INVALID_MASS);
+    config.mass = HX_MASS;
+    config.iterations = 0;
+    CHECK_STATUS(rotormix_multirotor_pipeline_init(&zeroed, &config), ROTORMIX_STATUS_INVALID_ITERATIONS);
+}
+
 static int run_suite(const char *language) {
     test_layout();
     test_status();
@@ -1112,6 +1223,7 @@ static int run_suite(const char *language) {
     test_allocator();
     test_multirotor();
     test_health();
+    test_multirotor_pipeline();
     printf("rotormix %s test\n", language);
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed == 0 ? 0 : 1;
