@@ -24,6 +24,9 @@ enum Command {
         /// CI-sized run (a few seconds).
         #[arg(long)]
         quick: bool,
+        /// Airframe: quad-x (the paper's), quad-plus, hexa-x, hexa-plus, hexa-ppnnpn, octo-x or coaxial-x8.
+        #[arg(long, default_value = "quad-x", value_parser = rotormix_tool::cli::experiments::airframe)]
+        airframe: rotormix::multirotor::Preset,
     },
     /// Convert a PX4 ULog into a recording CSV (and a nominal model from its parameters).
     Convert(args::Convert),
@@ -44,7 +47,9 @@ enum Command {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         None => rotormix_tool::cli::demo::run(std::path::Path::new("target/rotormix-demo")).map_err(Into::into),
-        Some(Command::Experiments { out, quick }) => rotormix_tool::cli::experiments::run(&out, quick).map(|_| ()),
+        Some(Command::Experiments { out, quick, airframe }) => {
+            rotormix_tool::cli::experiments::run(&out, quick, airframe).map(|_| ())
+        }
         Some(Command::Convert(a)) => rotormix_tool::cli::convert::run(&a.into()).map_err(Into::into),
         Some(Command::Conceal(a)) => rotormix_tool::cli::conceal::run(&a.into()).map_err(Into::into),
         Some(Command::Diagnose(a)) => rotormix_tool::cli::diagnose::run(&a.into()).map_err(Into::into),

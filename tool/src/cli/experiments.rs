@@ -1,15 +1,18 @@
-//! `rotormix experiments [--out DIR] [--quick]`: reruns the paper's experiments in the simulator,
-//! prints each table with the paper's real-flight values beside the simulated ones, and writes SVG
-//! plots of the Fig. 6, 7, 8 and 9 analogues into DIR.
+//! `rotormix experiments [--out DIR] [--quick] [--airframe NAME]`: reruns the paper's experiments
+//! in the simulator, prints each table with the paper's real-flight values beside the simulated
+//! ones, and writes SVG plots of the Fig. 6, 7, 8 and 9 analogues into DIR. `--airframe` flies them
+//! on another preset ([`experiment_vehicle_on`]); on more than four rotors there is no Table II
+//! (no one-shot mixer) and no Fig. 8.
 
 use crate::sim::experiments::{
-    one_shot_yaw_torque_gain, run_all, FigureNine, Results, Scale, StepSummary, TableOne, TableOneRow, PAPER_TABLE_ONE,
-    PAPER_TABLE_TWO, TRACK_A_MAX, TRACK_CRUISE, TRACK_V_MAX,
+    experiment_vehicle_on, one_shot_yaw_torque_gain, run_all, FigureNine, Results, Scale, StepSummary, TableOne,
+    TableOneRow, TableTwo, PAPER_TABLE_ONE, PAPER_TABLE_TWO, TRACK_A_MAX, TRACK_CRUISE, TRACK_V_MAX,
 };
 use crate::sim::trajectory::back_and_forth_ramp;
 use crate::sim::LogRow;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
+use rotormix::multirotor::Preset;
 use std::error::Error;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -25,16 +28,34 @@ pub const PLOT_FILES: [&str; 7] = [
     "fig9_asymmetric_clipping.svg",
 ];
 
-/// Runs every experiment (`quick`: CI-sized), prints the tables and writes the plots into `out`.
-/// Returns the printed report.
-pub fn run(out: &Path, quick: bool) -> Result<String, Box<dyn Error>> {
-    let files: Vec<std::path::PathBuf> = PLOT_FILES.iter().map(|f| out.join(f)).collect();
+/// The `--airframe` names, in the order of [`Preset::ALL`].
+pub const AIRFRAMES: [&str; 7] = ["quad-x", "quad-plus", "hexa-x", "hexa-plus", "hexa-ppnnpn", "octo-x", "coaxial-x8"];
+
+/// The preset named `name` (one of [`AIRFRAMES`]).
+pub fn airframe(name: &str) -> Result<Preset, String> {
+    AIRFRAMES
+        .iter()
+        .position(|&a| a == name)
+        .map(|i| Preset::ALL[i])
+        .ok_or_else(|| format!("unknown airframe `{name}`: one of {}", AIRFRAMES.join(", ")))
+}
+
+/// The plots [`run`] writes for `airframe`: [`PLOT_FILES`] without Fig. 8 on more than four rotors.
+pub fn plot_files(airframe: Preset) -> Vec<&'static str> {
+    PLOT_FILES.iter().copied().filter(|f| airframe.rotors() == 4 || !f.starts_with("fig8")).collect()
+}
+
+/// Runs every experiment (`quick`: CI-sized) on `airframe`, prints the tables and writes the plots
+/// into `out`. Returns the printed report.
+pub fn run(out: &Path, quick: bool, airframe: Preset) -> Result<String, Box<dyn Error>> {
+    experiment_vehicle_on(airframe)?;
+    let files: Vec<std::path::PathBuf> = plot_files(airframe).iter().map(|f| out.join(f)).collect();
     let file_refs: Vec<&Path> = files.iter().map(|f| f.as_path()).collect();
     crate::io::check_outputs(&[], &file_refs, &[out])?;
     let scale = if quick { Scale::quick() } else { Scale::full() };
     let bar = ProgressBar::new(scale.flights());
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} flights {msg}")?);
-    let results = run_all(&scale, &mut |label| {
+    let results = run_all(&scale, airframe, &mut |label| {
         bar.set_message(label.to_string());
         bar.inc(1);
     })?;
@@ -53,6 +74,15 @@ pub fn run(out: &Path, quick: bool) -> Result<String, Box<dyn Error>> {
 /// The tables as text (markdown), simulated values beside the paper's real-flight values.
 pub fn report(r: &Results, scale: &Scale) -> String {
     let mut s = String::new();
+    if r.airframe != Preset::QuadX {
+        let name = AIRFRAMES[Preset::ALL.iter().position(|&p| p == r.airframe).unwrap_or(0)];
+        let _ = writeln!(
+            s,
+            "Airframe: {name} ({} rotors, the reference vehicle's mass, inertia and arm; each rotor's thrust \
+             and drag torque scaled by 4/N; the paper's values are for its quadrotor)\n",
+            r.airframe.rotors()
+        );
+    }
     let _ = writeln!(
         s,
         "## Table I: body-rate controllers ({} back-and-forth motions, {} arm hits each)\n",
@@ -63,24 +93,14 @@ pub fn report(r: &Results, scale: &Scale) -> String {
         let _ = writeln!(s, "\nSensitivity (not in the paper's setup), vehicle with {name}:\n");
         table_one(&mut s, t, false);
     }
-    let t2 = &r.table_two;
-    let _ =
-        writeln!(s, "\n## Table II: yaw error in a {:.0} s hover, one-shot vs iterative mixer\n", scale.hover_seconds);
-    let _ = writeln!(s, "| yaw error [°] | sim one-shot | sim iterative | paper one-shot | paper iterative |");
-    let _ = writeln!(s, "|---|---|---|---|---|");
-    let rows = [("max", t2.one_shot.max, t2.iterative.max), ("mean", t2.one_shot.mean, t2.iterative.mean)];
-    for (k, (name, a, b)) in rows.iter().chain([("std", t2.one_shot.std, t2.iterative.std)].iter()).enumerate() {
-        let (pa, pb) = PAPER_TABLE_TWO[k];
-        let _ = writeln!(s, "| {name} | {a:.3} | {b:.3} | {pa:.3} | {pb:.3} |");
+    if let Some(t2) = &r.table_two {
+        table_two(&mut s, t2, scale);
+    } else {
+        let _ = writeln!(s, "\n## Table II: not flown (the N-rotor mixer always iterates κ(f); no one-shot mixer)");
     }
     let _ = writeln!(
         s,
-        "\nSmall-signal yaw torque the one-shot mixer achieves per unit demanded at hover: {:.3} (iterative: 1)",
-        one_shot_yaw_torque_gain()
-    );
-    let _ = writeln!(
-        s,
-        "\n## Fig. 9: 1 m height + 90° yaw step, thrust limits 0.8/1.6 N ({} runs each)\n",
+        "\n## Fig. 9: 1 m height + 90° yaw step, thrust limits 0.8/1.6 N per rotor × 4/N ({} runs each)\n",
         scale.step_runs
     );
     let _ = writeln!(s, "| scheme | mean max x deviation [m] | mean max y deviation [m] | mean yaw settle [s] | yaw unsettled | crashes |");
@@ -96,6 +116,23 @@ pub fn report(r: &Results, scale: &Scale) -> String {
          settles yaw later; clipping deflects x/y a lot and crashed 1 of 10 runs."
     );
     s
+}
+
+fn table_two(s: &mut String, t2: &TableTwo, scale: &Scale) {
+    let _ =
+        writeln!(s, "\n## Table II: yaw error in a {:.0} s hover, one-shot vs iterative mixer\n", scale.hover_seconds);
+    let _ = writeln!(s, "| yaw error [°] | sim one-shot | sim iterative | paper one-shot | paper iterative |");
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    let rows = [("max", t2.one_shot.max, t2.iterative.max), ("mean", t2.one_shot.mean, t2.iterative.mean)];
+    for (k, (name, a, b)) in rows.iter().chain([("std", t2.one_shot.std, t2.iterative.std)].iter()).enumerate() {
+        let (pa, pb) = PAPER_TABLE_TWO[k];
+        let _ = writeln!(s, "| {name} | {a:.3} | {b:.3} | {pa:.3} | {pb:.3} |");
+    }
+    let _ = writeln!(
+        s,
+        "\nSmall-signal yaw torque the one-shot mixer achieves per unit demanded at hover: {:.3} (iterative: 1)",
+        one_shot_yaw_torque_gain()
+    );
 }
 
 fn step_row(s: &mut String, name: &str, m: &StepSummary) {
@@ -220,13 +257,14 @@ fn plots(r: &Results, out: &Path) -> Result<(), Box<dyn Error>> {
         Panel { y_label: "e_ωy [°/s]", series: ew },
     ];
     draw(&out.join("fig7_tracking_errors.svg"), "Fig. 7 analogue: tracking errors (sim)", "t [s]", &fig7)?;
-    let t2 = &r.table_two;
-    let yaw = |label: &str, c, tr: &[(f64, f64)]| Series { label: label.into(), points: tr.to_vec(), color: c };
-    let fig8 = [
-        Panel { y_label: "yaw error [°]", series: vec![yaw("iterative", CASE_COLORS[2], &t2.iterative_trace)] },
-        Panel { y_label: "yaw error [°]", series: vec![yaw("one-shot", CASE_COLORS[1], &t2.one_shot_trace)] },
-    ];
-    draw(&out.join("fig8_hover_yaw.svg"), "Fig. 8 analogue: hover yaw error (sim)", "t [s]", &fig8)?;
+    if let Some(t2) = &r.table_two {
+        let yaw = |label: &str, c, tr: &[(f64, f64)]| Series { label: label.into(), points: tr.to_vec(), color: c };
+        let fig8 = [
+            Panel { y_label: "yaw error [°]", series: vec![yaw("iterative", CASE_COLORS[2], &t2.iterative_trace)] },
+            Panel { y_label: "yaw error [°]", series: vec![yaw("one-shot", CASE_COLORS[1], &t2.one_shot_trace)] },
+        ];
+        draw(&out.join("fig8_hover_yaw.svg"), "Fig. 8 analogue: hover yaw error (sim)", "t [s]", &fig8)?;
+    }
     let f9 = [
         ("prioritizing", &r.figure_nine.prioritizing),
         ("clipping", &r.figure_nine.clipping),

@@ -16,10 +16,11 @@ use super::flight::{
 };
 use super::trajectory::{Reference, Trajectory};
 use super::SimError;
-use crate::model::VehicleModel;
+use crate::model::{DragSpec, Geometry, RotorSpec, VehicleModel};
 use crate::physics::effects::Effect;
 use nalgebra::Vector3;
 use rotormix::lqr::LqrWeights;
+use rotormix::multirotor::{Multirotor, Preset};
 
 /// Proportional body-rate gains K_p (1/s) of controller (a): roll/pitch 1/(4α) with α = 19 ms, the
 /// largest gain without overshoot of the rate loop with the mean motor lag (ζ = 1); yaw half.
@@ -88,7 +89,8 @@ impl Scale {
         Self { back_and_forth: 2, hits: 4, hover_seconds: 30.0, step_runs: 3 }
     }
 
-    /// Number of simulated flights (progress units).
+    /// Number of simulated flights (progress units) on a quadrotor (two fewer on more rotors: no
+    /// Table II).
     pub fn flights(&self) -> u64 {
         (3 * (3 + 3 * self.hits) + 2 + 4 * self.step_runs) as u64
     }
@@ -164,6 +166,39 @@ pub fn lqr_weights_for(model: &VehicleModel, kp: [f64; 3]) -> LqrWeights<f64> {
 /// The vehicle of all experiments: the paper's reference vehicle.
 pub fn experiment_vehicle() -> VehicleModel {
     VehicleModel::paper_reference()
+}
+
+/// The experiment vehicle on another airframe: the reference vehicle's mass, inertia, arm length
+/// (0.17 m) and motor time constants on the preset's rotor positions and spin directions, each
+/// rotor's thrust and drag-torque polynomials (eqs. 3–4) scaled by 4/N so that the N rotors have
+/// the quadrotor's total thrust range and the same κ(f) at the same share of it. The quad X is the
+/// reference vehicle itself.
+pub fn experiment_vehicle_on(airframe: Preset) -> Result<VehicleModel, SimError> {
+    let mut m = experiment_vehicle();
+    if airframe == Preset::QuadX {
+        return Ok(m);
+    }
+    let rotor = m.rotor_model()?;
+    let frame = Multirotor::preset(airframe, 0.17, rotor)?;
+    let share = 4.0 / frame.len() as f64;
+    m.geometry = Geometry::Rotors(
+        (0..frame.len())
+            .map(|i| RotorSpec { position: frame.position(i).unwrap_or([0.0; 2]), direction: frame.directions()[i] })
+            .collect(),
+    );
+    m.motor.thrust = m.motor.thrust.map(|k| k * share);
+    if let DragSpec::Torque(t) = &mut m.motor.drag {
+        *t = t.map(|k| k * share);
+    }
+    Ok(m)
+}
+
+/// The number of rotors of a model.
+fn rotor_count(model: &VehicleModel) -> usize {
+    match &model.geometry {
+        Geometry::ArmLength(_) => 4,
+        Geometry::Rotors(r) => r.len(),
+    }
 }
 
 fn base_config(model: VehicleModel, seed: u64) -> FlightConfig {
@@ -248,7 +283,8 @@ fn hit_flight(vehicle: &VehicleModel, case: RateCase, k: usize) -> Result<Flight
     let hit_at = 1.0;
     let mut cfg = with_controller(base_config(vehicle.clone(), 100 + k as u64), table_one_controller(case));
     cfg.record_every = 1;
-    cfg.hits = vec![Hit { start: hit_at, duration: HIT_DURATION, force: HIT_FORCE, rotor: k % 4 + 1 }];
+    cfg.hits =
+        vec![Hit { start: hit_at, duration: HIT_DURATION, force: HIT_FORCE, rotor: k % rotor_count(vehicle) + 1 }];
     let tr = Trajectory::hover(Vector3::new(0.0, 0.0, HOVER_HEIGHT), 0.0, hit_at + SETTLE_WINDOW);
     fly(&cfg, &tr)
 }
@@ -322,11 +358,15 @@ pub struct TableTwo {
 /// The Table II vehicle: the reference vehicle with unequal rotor fitness and a centre-of-mass
 /// offset (both unknown to the controller).
 pub fn hover_vehicle() -> VehicleModel {
-    let mut m = experiment_vehicle();
-    m.effects = vec![
-        Effect::RotorFitness { fitness: HOVER_FITNESS.to_vec() },
-        Effect::ComOffset { x: HOVER_COM_OFFSET[0], y: HOVER_COM_OFFSET[1] },
-    ];
+    with_hover_effects(experiment_vehicle())
+}
+
+/// `m` with the Table II vehicle's unknown effects: [`HOVER_FITNESS`] repeated over its rotors and
+/// [`HOVER_COM_OFFSET`].
+fn with_hover_effects(mut m: VehicleModel) -> VehicleModel {
+    let fitness = (0..rotor_count(&m)).map(|i| HOVER_FITNESS[i % HOVER_FITNESS.len()]).collect();
+    m.effects =
+        vec![Effect::RotorFitness { fitness }, Effect::ComOffset { x: HOVER_COM_OFFSET[0], y: HOVER_COM_OFFSET[1] }];
     m
 }
 
@@ -340,9 +380,9 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
-fn hover_flight(mixing: Mixing, scale: &Scale) -> Result<Vec<(f64, f64)>, SimError> {
+fn hover_flight(vehicle: &VehicleModel, mixing: Mixing, scale: &Scale) -> Result<Vec<(f64, f64)>, SimError> {
     let (tau, f, q) = HOVER_TURBULENCE;
-    let mut cfg = base_config(hover_vehicle(), 7);
+    let mut cfg = base_config(vehicle.clone(), 7);
     cfg.controller = controller(RateCase::Lqr.rate_control(), mixing, SaturationMode::Prioritizing(STEP_ASSURED_YAW));
     cfg.turbulence = Some(Turbulence { tau, force_sigma: Vector3::from(f), torque_sigma: Vector3::from(q) });
     let settle = 2.0;
@@ -364,9 +404,18 @@ fn yaw_stats(trace: &[(f64, f64)]) -> YawStats {
 
 /// Table II.
 pub fn table_two(scale: &Scale, progress: &mut dyn FnMut(&str)) -> Result<TableTwo, SimError> {
-    let one_shot_trace = hover_flight(Mixing::OneShot, scale)?;
+    table_two_with(&hover_vehicle(), scale, progress)
+}
+
+/// Table II flown with another hover vehicle (four rotors: the one-shot mixer is the quadrotor's).
+pub fn table_two_with(
+    vehicle: &VehicleModel,
+    scale: &Scale,
+    progress: &mut dyn FnMut(&str),
+) -> Result<TableTwo, SimError> {
+    let one_shot_trace = hover_flight(vehicle, Mixing::OneShot, scale)?;
     progress("Table II one-shot");
-    let iterative_trace = hover_flight(Mixing::Iterative(3), scale)?;
+    let iterative_trace = hover_flight(vehicle, Mixing::Iterative(3), scale)?;
     progress("Table II iterative");
     Ok(TableTwo {
         one_shot: yaw_stats(&one_shot_trace),
@@ -441,7 +490,9 @@ pub fn step_reference() -> Trajectory {
 
 fn step_run(vehicle: &VehicleModel, saturation: SaturationMode, seed: u64) -> Result<StepRun, SimError> {
     let mut c = controller(RateCase::Lqr.rate_control(), Mixing::Iterative(3), saturation);
-    c.thrust_limits = Some(STEP_THRUST_LIMITS);
+    // Per-rotor limits scaled by 4/N: the quadrotor's total thrust range on N rotors.
+    let share = 4.0 / rotor_count(vehicle) as f64;
+    c.thrust_limits = Some((STEP_THRUST_LIMITS.0 * share, STEP_THRUST_LIMITS.1 * share));
     let cfg = with_controller(base_config(vehicle.clone(), 1000 + seed), c);
     let tr = step_reference();
     let flight = fly(&cfg, &tr)?;
@@ -491,8 +542,13 @@ pub fn figure_nine_with(
 /// paper's controller does not model. Chosen to explain where the simulated Table I departs from
 /// the paper (docs/experiments.md).
 pub fn sensitivity_vehicles() -> Vec<(String, VehicleModel)> {
+    sensitivity_vehicles_on(&experiment_vehicle())
+}
+
+/// [`sensitivity_vehicles`] built on `base`.
+fn sensitivity_vehicles_on(base: &VehicleModel) -> Vec<(String, VehicleModel)> {
     let with = |e: Effect| {
-        let mut v = experiment_vehicle();
+        let mut v = base.clone();
         v.effects = vec![e];
         v
     };
@@ -520,30 +576,37 @@ pub fn one_shot_yaw_torque_gain() -> f64 {
 /// All experiments.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Results {
+    /// The airframe flown ([`experiment_vehicle_on`]).
+    pub airframe: Preset,
     /// Table I.
     pub table_one: TableOne,
     /// Table I on the [`sensitivity_vehicles`].
     pub sensitivity: Vec<(String, TableOne)>,
-    /// Table II.
-    pub table_two: TableTwo,
+    /// Table II; `None` on more than four rotors, whose mixer always iterates κ(f) (no one-shot
+    /// mixer to compare).
+    pub table_two: Option<TableTwo>,
     /// Fig. 9.
     pub figure_nine: FigureNine,
     /// Fig. 9 on [`hover_vehicle`] (unequal rotor fitness and a centre-of-mass offset).
     pub figure_nine_asymmetric: FigureNine,
 }
 
-/// Runs every experiment at `scale`, calling `progress` after each simulated flight.
-pub fn run_all(scale: &Scale, progress: &mut dyn FnMut(&str)) -> Result<Results, SimError> {
-    let sensitivity = sensitivity_vehicles()
+/// Runs every experiment at `scale` on `airframe` ([`experiment_vehicle_on`]), calling `progress`
+/// after each simulated flight.
+pub fn run_all(scale: &Scale, airframe: Preset, progress: &mut dyn FnMut(&str)) -> Result<Results, SimError> {
+    let vehicle = experiment_vehicle_on(airframe)?;
+    let sensitivity = sensitivity_vehicles_on(&vehicle)
         .into_iter()
         .map(|(name, v)| table_one_with(&v, scale, progress).map(|t| (name, t)))
         .collect::<Result<_, _>>()?;
+    let hover = with_hover_effects(vehicle.clone());
     Ok(Results {
-        table_one: table_one(scale, progress)?,
+        airframe,
+        table_one: table_one_with(&vehicle, scale, progress)?,
         sensitivity,
-        table_two: table_two(scale, progress)?,
-        figure_nine: figure_nine(scale, progress)?,
-        figure_nine_asymmetric: figure_nine_with(&hover_vehicle(), scale, progress)?,
+        table_two: if rotor_count(&vehicle) == 4 { Some(table_two_with(&hover, scale, progress)?) } else { None },
+        figure_nine: figure_nine_with(&vehicle, scale, progress)?,
+        figure_nine_asymmetric: figure_nine_with(&hover, scale, progress)?,
     })
 }
 

@@ -3,7 +3,7 @@
 #[test]
 fn quick_experiments_write_tables_and_plots() {
     let dir = std::env::temp_dir().join(format!("rotormix-experiments-{}", std::process::id()));
-    let report = rotormix_tool::cli::experiments::run(&dir, true).unwrap();
+    let report = rotormix_tool::cli::experiments::run(&dir, true, rotormix::multirotor::Preset::QuadX).unwrap();
     for needle in ["Table I", "Table II", "Fig. 9", "paper (a)", "paper one-shot"] {
         assert!(report.contains(needle), "missing {needle}");
     }

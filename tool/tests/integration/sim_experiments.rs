@@ -1,8 +1,9 @@
 //! The experiments' qualitative claims, at `--quick` size (run in release mode, as CI does).
 //! Where a claim of the paper does not reproduce in simulation, the test pins the documented
 //! finding instead (docs/experiments.md explains each).
+use rotormix::multirotor::Preset;
 use rotormix_tool::sim::experiments::{
-    figure_nine, figure_nine_with, hover_vehicle, one_shot_yaw_torque_gain, sensitivity_vehicles, table_one,
+    experiment_vehicle, experiment_vehicle_on, figure_nine, figure_nine_with, hover_vehicle, one_shot_yaw_torque_gain, sensitivity_vehicles, table_one,
     table_one_with, table_two, FigureNine, Scale, TableOne,
 };
 
@@ -70,4 +71,27 @@ fn one_shot_and_iterative_mixers_in_hover() {
     assert!(gain > 1.05 && gain < 1.1, "gain {gain}");
     let ratio = t.iterative.mean / t.one_shot.mean;
     assert!(ratio > 1.0 && ratio < gain + 0.03, "iterative/one-shot mean yaw error {ratio}");
+}
+
+#[test]
+fn the_presets_have_the_quadrotors_thrust_range_and_fly_fig_nine() {
+    let quad = experiment_vehicle();
+    let total = |m: &rotormix_tool::model::VehicleModel, n: f64| {
+        let r = m.rotor_model().unwrap();
+        n * r.thrust(r.command_range().1)
+    };
+    for preset in [Preset::QuadPlus, Preset::HexaX, Preset::HexaPpnnpn, Preset::OctoX, Preset::CoaxialX8] {
+        let m = experiment_vehicle_on(preset).unwrap();
+        assert_eq!(m.multirotor_geometry().unwrap().len(), preset.rotors());
+        let (want, got) = (total(&quad, 4.0), total(&m, preset.rotors() as f64));
+        assert!((got - want).abs() < 1e-9 * want, "{preset:?}: {got} N against {want} N");
+        assert_eq!((m.mass, m.inertia), (quad.mass, quad.inertia));
+    }
+    // The hexa flies the Fig. 9 step: prioritizing keeps x and y closer than clipping, no crash.
+    let one = Scale { step_runs: 1, ..scale() };
+    let f9 = figure_nine_with(&experiment_vehicle_on(Preset::HexaX).unwrap(), &one, &mut |_| {}).unwrap();
+    let (p, c) = (FigureNine::summary(&f9.prioritizing), FigureNine::summary(&f9.clipping));
+    println!("hexa prioritizing {p:?}\nhexa clipping {c:?}");
+    assert!(p.max_dev_x + p.max_dev_y < 0.5 * (c.max_dev_x + c.max_dev_y));
+    assert_eq!((p.crashes, c.crashes), (0, 0));
 }
