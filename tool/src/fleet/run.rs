@@ -93,10 +93,38 @@ fn process(out: &Path, f: &FlightSource) -> Result<Outcome, String> {
     Ok(outcome)
 }
 
+/// Caps the C library's malloc arenas at `n` (glibc on Linux; elsewhere nothing). By default glibc
+/// gives threads that allocate concurrently their own arenas, up to eight per core, and the memory
+/// one flight's diagnosis frees stays reserved in them: over a batch the peak memory grows with the
+/// arenas ever used, not with one diagnosis. Measured on 17 flights of one worker
+/// (`rotormix fleet DIR --jobs 1`, GNU time's peak RSS): 237 MB with glibc's default, 170 MB with
+/// one arena, the same CPU time.
+fn limit_malloc_arenas(n: usize) {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        extern "C" {
+            fn mallopt(param: std::ffi::c_int, value: std::ffi::c_int) -> std::ffi::c_int;
+        }
+        /// glibc's `M_ARENA_MAX` (malloc.h).
+        const M_ARENA_MAX: std::ffi::c_int = -8;
+        let n = std::ffi::c_int::try_from(n.max(1)).unwrap_or(std::ffi::c_int::MAX);
+        // SAFETY: mallopt only sets a tunable of glibc's allocator; it takes two integers, touches
+        // no Rust memory and is safe to call at any time (it returns 0 when it refuses the value,
+        // which changes nothing).
+        unsafe {
+            mallopt(M_ARENA_MAX, n);
+        }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    let _ = n;
+}
+
 /// Diagnoses every flight on `jobs` threads (each takes the next flight when it is free), with a
-/// progress bar on stderr when it is a terminal. Memory is one diagnosis per thread.
+/// progress bar on stderr when it is a terminal. Memory is one diagnosis per thread (the malloc
+/// arenas capped at one per thread, [`limit_malloc_arenas`]).
 pub fn run(flights: &[FlightSource], out: &Path, jobs: usize, progress: bool) -> Result<RunSummary, String> {
     let start = Instant::now();
+    limit_malloc_arenas(jobs);
     let bar = if progress { ProgressBar::new(flights.len() as u64) } else { ProgressBar::hidden() };
     if progress {
         bar.set_draw_target(ProgressDrawTarget::stderr());
