@@ -286,23 +286,44 @@ pub fn explain(
     let (g, o) =
         (eng.penalized_held_out(&greedy.selection.state, opts), eng.penalized_held_out(&other.selection.state, opts));
     let folds_better = eng.folds_better(&other.selection.state, &greedy.selection.state);
-    let better = o < g
-        && folds_better + opts.folds_allowed_worse >= eng.design.folds
-        && every_entry_significant(eng, &other.selection.state, opts);
+    // Both paths end with backward elimination, so every entry of each is significant.
+    let better = o < g && folds_better + opts.folds_allowed_worse >= eng.design.folds;
     Some(if better { other.selection } else { greedy.selection })
 }
 
-/// Whether every entry of a selection still passes the significance test against the others
-/// (held-out gain of the selection over the selection without it, the others kept at their
-/// values): an entry accepted early may have become redundant once a later one made an earlier
-/// one leave.
-fn every_entry_significant(eng: &Engine<'_>, st: &LinState, opts: &Options) -> bool {
-    let with = eng.cv_state(st);
-    st.sel.iter().enumerate().all(|(i, s)| {
-        let Some((without, _)) = eng.cv_without(st, i) else { return false };
-        let score = eng.score(&s.hyp.label, s.theta.len(), &without, &with, false, opts);
-        score.gain > score.threshold
-    })
+/// Entry `i`'s significance margin against the rest of the selection: the held-out gain of the
+/// selection over the selection without it (the others refitted), less the threshold for its
+/// parameters, tested in sample when its signature is confined to one fold as at its acceptance.
+fn entry_margin(eng: &Engine<'_>, st: &LinState, with: &Cv, i: usize, opts: &Options) -> Option<f64> {
+    let (without, _) = eng.cv_without(st, i)?;
+    let s = &st.sel[i];
+    let confined = s.hyp.windows.is_none() && eng.signature_in_one_fold(&st.cols[st.param_range(i)]);
+    let score = eng.score(&s.hyp.label, s.theta.len(), &without, with, confined, opts);
+    Some(score.gain - score.threshold)
+}
+
+/// Backward elimination after the forward path: while some entry no longer passes the
+/// significance test against the others ([`entry_margin`] ≤ 0), the least significant leaves and
+/// the rest are refitted. An entry accepted early may have become redundant once later ones took
+/// what it explained (a catalogue effect that shared a feature's signature before the discovered
+/// term for that feature entered, or one effect of a pair that a third one covers).
+fn without_redundant(eng: &Engine<'_>, mut state: LinState, opts: &Options) -> LinState {
+    while state.sel.len() > 1 {
+        let with = eng.cv_state(&state);
+        let margins: Vec<(usize, f64)> = (0..state.sel.len())
+            .map(|i| (i, entry_margin(eng, &state, &with, i, opts).unwrap_or(f64::INFINITY)))
+            .collect();
+        let Some(&(worst, margin)) = margins.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else { break };
+        if margin > 0.0 {
+            break;
+        }
+        let (sel, cols) = without(&state.sel, &state.cols, &[worst]);
+        match eng.refine(sel, opts.refine_iterations, Some(cols)) {
+            Some(r) => state = LinState { sel: r.sel, r: r.r, cols: r.cols },
+            None => break,
+        }
+    }
+    state
 }
 
 /// A first effect whose screening gain is at least this share of the one forward selection
@@ -445,7 +466,7 @@ fn grow(
             break;
         }
     }
-    let state = without_indistinct(eng, state, opts);
+    let state = without_redundant(eng, without_indistinct(eng, state, opts), opts);
     Path { selection: Selection { state, screening, confounded }, alternative, history, merged }
 }
 

@@ -18,10 +18,24 @@ fn fast_subset_of_the_blind_suite_passes() {
 /// its support, so it is tested in sample. The full suite's vibrating ground-effect case.
 #[test]
 fn ground_effect_confined_to_one_low_hover_is_found() {
+    full_suite_case_passes("ground_effect-vibrating");
+}
+
+/// Axial inflow (outside the catalogue) shares `rotor_drag`'s dz signature at nearly constant
+/// thrust: rotor drag entered the selection first, then the discovered c·v_z term took its share
+/// and left it explaining nothing. Backward elimination drops what the later entries made
+/// redundant. The full suite's vibrating axial-inflow case.
+#[test]
+fn an_entry_made_redundant_by_a_discovered_term_leaves() {
+    full_suite_case_passes("outside-axial_inflow-vibrating");
+}
+
+/// Generates the full suite's case `name`, diagnoses it blind and scores it.
+fn full_suite_case_passes(name: &str) {
     use rotormix_tool::cli::score::suite_cases;
     use rotormix_tool::conceal::{generate, write_case};
-    let case = suite_cases(true).into_iter().find(|c| c.name == "ground_effect-vibrating").expect("the case");
-    let dir = std::env::temp_dir().join(format!("rotormix-ground-{}", std::process::id()));
+    let case = suite_cases(true).into_iter().find(|c| c.name == name).expect("the case");
+    let dir = std::env::temp_dir().join(format!("rotormix-{name}-{}", std::process::id()));
     write_case(&dir, &generate(&case.spec).expect("generates"), true).expect("writes");
     let score = rotormix_tool::score::score_case(&dir).expect("scores");
     let _ = std::fs::remove_dir_all(&dir);

@@ -3,8 +3,8 @@
 //! finding instead (docs/experiments.md explains each).
 use rotormix::multirotor::Preset;
 use rotormix_tool::sim::experiments::{
-    experiment_vehicle, experiment_vehicle_on, figure_nine, figure_nine_with, hover_vehicle, one_shot_yaw_torque_gain, sensitivity_vehicles, table_one,
-    table_one_with, table_two, FigureNine, Scale, TableOne,
+    experiment_vehicle, experiment_vehicle_on, figure_nine, figure_nine_with, hover_vehicle, one_shot_yaw_torque_gain,
+    sensitivity_vehicles, table_one, table_one_with, table_two, FigureNine, Scale, TableOne,
 };
 
 fn scale() -> Scale {
