@@ -119,6 +119,16 @@ unsafe fn read<'a, T>(p: *const T) -> Result<&'a T, Status> {
     p.as_ref().ok_or(Status::NullPointer)
 }
 
+/// The input at `p` and `false`, or for a NULL `p` the input `refused` (one the core refuses as
+/// non-finite, so that a NULL input takes the core's fault path: the safe commands, the state
+/// untouched) and `true`.
+unsafe fn read_or_refused<T: Copy>(p: *const T, refused: T) -> (T, bool) {
+    match read(p) {
+        Ok(i) => (*i, false),
+        Err(_) => (refused, true),
+    }
+}
+
 unsafe fn read_array<const N: usize>(p: *const f32) -> Result<[f32; N], Status> {
     Ok(nonnull(p)?.cast::<[f32; N]>().read())
 }

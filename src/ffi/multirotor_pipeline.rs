@@ -5,7 +5,7 @@
 use super::airframe::from_core_wrench;
 use super::health::{from_core_detection, to_core_config, HealthConfig, HealthDetection};
 use super::multirotor::{from_core_allocation, to_core_allocator, Multirotor, MultirotorAllocation};
-use super::rate_control::to_core_setpoint;
+use super::pipeline::to_core_input;
 use super::*;
 use crate::pipeline::multirotor as mp;
 
@@ -124,16 +124,9 @@ pub unsafe extern "C" fn rotormix_multirotor_pipeline_step(
     run(|| {
         let p = get_mut(pipeline)?;
         let o = out(output)?;
-        let (i, null_input) = match read(input) {
-            Ok(i) => (*i, false),
-            // A NaN input takes the core's fault path: the safe commands, the state untouched.
-            Err(_) => (MultirotorPipelineInput { collective_thrust: f32::NAN, ..Default::default() }, true),
-        };
-        let core_input = crate::pipeline::PipelineInput {
-            setpoint: to_core_setpoint(&i.setpoint),
-            collective_thrust: i.collective_thrust,
-            rate: vec3(i.rate),
-        };
+        let refused = MultirotorPipelineInput { collective_thrust: f32::NAN, ..Default::default() };
+        let (i, null_input) = read_or_refused(input, refused);
+        let core_input = to_core_input(&i.setpoint, i.collective_thrust, i.rate);
         let n = p.frame().len();
         match p.step(&core_input, i.has_specific_force.then_some(i.specific_force_z)) {
             Ok(r) => {

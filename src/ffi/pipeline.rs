@@ -98,6 +98,11 @@ pub struct PipelineOutput {
 opaque!(Pipeline, pl::Pipeline<f32>, 0x524d_5049_5045_4c07);
 opaque!(Allocator, pl::Allocator<f32>, 0x524d_414c_4c4f_4308);
 
+/// The core's tick input from the C fields: ω_des and ω̇_des, c_des (m/s²), the gyro rates (rad/s).
+pub(super) fn to_core_input(setpoint: &RateSetpoint, collective_thrust: f32, rate: [f32; 3]) -> pl::PipelineInput<f32> {
+    pl::PipelineInput { setpoint: to_core_setpoint(setpoint), collective_thrust, rate: vec3(rate) }
+}
+
 /// Validates `config` and initializes `pipeline` with the torque estimate at hover thrust
 /// (m g / 4 per rotor) and the safe commands at u_min. The objects inside `config` are copied.
 ///
@@ -143,17 +148,9 @@ pub unsafe extern "C" fn rotormix_pipeline_step(
     run(|| {
         let p = get_mut(pipeline)?;
         let o = out(output)?;
-        let (i, null_input) = match read(input) {
-            Ok(i) => (*i, false),
-            // A NaN input takes the core's fault path: the safe commands, the state untouched.
-            Err(_) => (PipelineInput { collective_thrust: f32::NAN, ..PipelineInput::default() }, true),
-        };
-        let core_input = pl::PipelineInput {
-            setpoint: to_core_setpoint(&i.setpoint),
-            collective_thrust: i.collective_thrust,
-            rate: vec3(i.rate),
-        };
-        match p.step(&core_input) {
+        let refused = PipelineInput { collective_thrust: f32::NAN, ..PipelineInput::default() };
+        let (i, null_input) = read_or_refused(input, refused);
+        match p.step(&to_core_input(&i.setpoint, i.collective_thrust, i.rate)) {
             Ok(r) => {
                 o.write(PipelineOutput {
                     commands: r.commands,
