@@ -51,6 +51,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod active_set;
+mod lanes;
 
 use crate::airframe::Wrench;
 use crate::error::{check_finite, Error};
@@ -58,6 +59,7 @@ use crate::rotor::RotorModel;
 use crate::scalar::{all_finite, clamp, max};
 use crate::Real;
 use active_set::{orthonormalize, Levels, Rows};
+use lanes::V;
 use nalgebra::Vector3;
 
 /// The most rotors an airframe holds (storage is sized for it: no heap).
@@ -245,12 +247,12 @@ impl<T: Real> Multirotor<T> {
         }
         frame.derive();
         let rows = Rows::new(&frame, &[model.fitted_kappa(model.thrust_max() * T::lit(0.5)); MAX_ROTORS]);
-        let basis = orthonormalize(&rows, 4, &frame.working, n);
+        let basis = orthonormalize(&rows, 4, V::indicator(&frame.working));
         if basis.independent != [true; 4] {
             return Err(Error::InvalidGeometry);
         }
         // The thrust of the minimum-norm solution for F = 1 N, roll, pitch and yaw 0.
-        let per_newton = basis.solve(&[T::zero(), T::zero(), T::one(), T::zero()], n);
+        let per_newton = basis.solve(&[T::zero(), T::zero(), T::one(), T::zero()]).store();
         if per_newton.iter().take(n).any(|&h| h <= T::zero()) {
             return Err(Error::InvalidGeometry);
         }
@@ -508,7 +510,8 @@ impl MultirotorAllocator {
         // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
         if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
-            let mut levels = Levels::new(frame, &rows, &thrusts, self.budget);
+            let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
+            let mut levels = Levels::new(frame, &rows, &thrusts, independent, self.budget);
             converged = levels.run(&target);
             thrusts = levels.thrusts();
             saturation_iterations = levels.iterations();
@@ -560,13 +563,13 @@ impl MultirotorAllocator {
         }
         let mut rows = Rows::new(frame, &frame.kappa(&thrusts));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
-        let fixed = orthonormalize(&rows, 3, &frame.working, n);
+        let fixed = orthonormalize(&rows, 3, V::indicator(&frame.working));
         let mut done = 0;
         let mut unreachable = 0;
         while done < self.iterations {
             let mut basis = fixed;
-            basis.push(&rows, 3, &frame.working, n);
-            thrusts = basis.solve(target, n);
+            basis.push(&rows, 3);
+            thrusts = basis.solve(target).store();
             unreachable = basis.dropped_axes();
             done += 1;
             if done == self.iterations || !within_limits(frame, &thrusts) {

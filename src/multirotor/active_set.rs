@@ -1,26 +1,31 @@
 //! The linear algebra of the N-rotor allocation: the rows of eq. (1N), their rank-revealing
 //! orthonormalization in priority order, and the primal active-set method of the prioritized
 //! saturation (levels 1–4 of the module documentation of [`super`]).
+//!
+//! Vectors are [`V`]: all [`MAX_ROTORS`] entries in four-wide lanes, masks as 0/1 entries, so that
+//! dot products and updates have no per-rotor branches.
 
 // Several per-rotor arrays are indexed side by side over 0..N with N provably at most 12, so
 // no index check (and no panic path, which the firmware's link test forbids) remains.
 #![allow(clippy::needless_range_loop)]
 
+use super::lanes::V;
 use super::{Multirotor, PerRotor, MAX_ROTORS};
-use crate::scalar::{clamp, max};
+use crate::scalar::max;
 use crate::Real;
 
 /// Number of rows of eq. (1N): roll, pitch, collective thrust, yaw (the priority order).
 const AXES: usize = 4;
 
 /// The rows of B(κ) of eq. (1N), zero on rotors that do not work.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Rows<T> {
-    r: [PerRotor<T>; AXES],
+#[derive(Clone, Copy)]
+pub(super) struct Rows<T: Real> {
+    r: [V<T>; AXES],
     kappa: PerRotor<T>,
-    /// Each row's norm over all N rotors of the healthy frame (the yaw row's with the largest κ_i
-    /// for every rotor): the scale the rank tolerance is relative to, so that a row that vanishes
-    /// for the healthy frame too (the pitch row of two rotors on the y axis) counts as dependent.
+    /// Each row's squared norm over all N rotors of the healthy frame (the yaw row's with the
+    /// largest κ_i for every rotor): the scale the rank tolerance is relative to, so that a row that
+    /// vanishes for the healthy frame too (the pitch row of two rotors on the y axis) counts as
+    /// dependent.
     reference: [T; AXES],
 }
 
@@ -29,32 +34,33 @@ impl<T: Real> Rows<T> {
     pub(super) fn new(frame: &Multirotor<T>, kappa: &PerRotor<T>) -> Self {
         let n = frame.n();
         let mut r = [[T::zero(); MAX_ROTORS]; AXES];
+        let mut reference = [T::zero(); AXES];
         for i in 0..n {
             if frame.working[i] {
                 r[0][i] = frame.y[i];
                 r[1][i] = -frame.x[i];
                 r[2][i] = T::one();
             }
-        }
-        let mut reference = [T::zero(); AXES];
-        for i in 0..n {
             reference[0] += frame.y[i] * frame.y[i];
             reference[1] += frame.x[i] * frame.x[i];
             reference[2] += T::one();
         }
-        let mut rows = Self { r, kappa: [T::zero(); MAX_ROTORS], reference };
+        let mut rows = Self { r: r.map(|row| V::load(&row)), kappa: [T::zero(); MAX_ROTORS], reference };
         rows.set_yaw(frame, kappa);
         rows
     }
 
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
+        let mut yaw = [T::zero(); MAX_ROTORS];
+        let mut largest = T::zero();
         for i in 0..frame.n() {
             let k = if frame.working[i] { kappa[i] } else { T::zero() };
             self.kappa[i] = k;
-            self.r[3][i] = frame.directions[i] * k;
+            yaw[i] = frame.directions[i] * k;
+            largest = max(largest, k);
         }
-        let largest = self.kappa.iter().fold(T::zero(), |m, &k| max(m, k));
+        self.r[3] = V::load(&yaw);
         self.reference[3] = largest * largest * T::lit(frame.count as f64);
     }
 
@@ -63,25 +69,29 @@ impl<T: Real> Rows<T> {
         self.kappa
     }
 
-    /// Row `k` (taken modulo the row count: indices are always in range) times `f`.
-    fn dot(&self, k: usize, f: &PerRotor<T>, n: usize) -> T {
-        self.r[k % AXES].iter().zip(f).take(n).fold(T::zero(), |acc, (&r, &x)| acc + r * x)
+    /// Row `k` (taken modulo the row count: indices are always in range).
+    fn row(&self, k: usize) -> V<T> {
+        self.r[k % AXES]
     }
 
-    fn row(&self, k: usize) -> &PerRotor<T> {
-        &self.r[k % AXES]
+    /// Row `k` times `f`.
+    fn dot(&self, k: usize, f: V<T>) -> T {
+        self.row(k).dot(f)
     }
 }
 
 /// An orthonormal basis of the first rows of (1N) restricted to a set of rotors (the mask),
 /// built row by row in priority order (modified Gram–Schmidt).
 ///
-/// Each basis vector is kept as the full-length linear combination of the rows (`q`); restricted to
-/// the mask these are orthonormal. `l[k][j]` is row k's coordinate along basis vector j on the
-/// mask, so that row k = Σ_j l[k][j] q_j there (up to a dependent residual below the tolerance).
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Basis<T> {
-    q: [PerRotor<T>; AXES],
+/// Each basis vector is kept as the full-length linear combination of the rows (`q`, its value at
+/// every rotor); restricted to the mask (`qm`) these are orthonormal. `l[k][j]` is row k's
+/// coordinate along basis vector j on the mask, so that row k = Σ_j l[k][j] q_j there (up to a
+/// dependent residual below the tolerance).
+#[derive(Clone, Copy)]
+pub(super) struct Basis<T: Real> {
+    q: [V<T>; AXES],
+    qm: [V<T>; AXES],
+    mask: V<T>,
     l: [[T; AXES]; AXES],
     own: [usize; AXES],
     pub(super) independent: [bool; AXES],
@@ -89,10 +99,12 @@ pub(super) struct Basis<T> {
     rows: usize,
 }
 
-/// The basis of rows `0..rows` on the rotors where `mask` is set (of the first `n`).
-pub(super) fn orthonormalize<T: Real>(rows: &Rows<T>, count: usize, mask: &[bool; MAX_ROTORS], n: usize) -> Basis<T> {
+/// The basis of rows `0..count` on the rotors where `mask` is 1.
+pub(super) fn orthonormalize<T: Real>(rows: &Rows<T>, count: usize, mask: V<T>) -> Basis<T> {
     let mut b = Basis {
-        q: [[T::zero(); MAX_ROTORS]; AXES],
+        q: [V::zero(); AXES],
+        qm: [V::zero(); AXES],
+        mask,
         l: [[T::zero(); AXES]; AXES],
         own: [0; AXES],
         independent: [false; AXES],
@@ -100,33 +112,30 @@ pub(super) fn orthonormalize<T: Real>(rows: &Rows<T>, count: usize, mask: &[bool
         rows: 0,
     };
     for k in 0..count {
-        b.push(rows, k, mask, n);
+        b.push(rows, k);
     }
     b
 }
 
 impl<T: Real> Basis<T> {
     /// Adds row `k` (the next row: `k` must equal the rows taken so far).
-    pub(super) fn push(&mut self, rows: &Rows<T>, k: usize, mask: &[bool; MAX_ROTORS], n: usize) {
+    pub(super) fn push(&mut self, rows: &Rows<T>, k: usize) {
         debug_assert_eq!(k, self.rows);
         let k = k % AXES;
-        let row = rows.row(k);
-        let mut v = *row;
-        for (q, l) in self.q.iter().zip(self.l[k].iter_mut()).take(self.count) {
-            let c = masked_dot(q, &v, mask, n);
+        let mut v = rows.row(k);
+        for ((q, qm), l) in self.q.iter().zip(&self.qm).zip(self.l[k].iter_mut()).take(self.count) {
+            let c = qm.dot(v);
             *l = c;
-            axpy(&mut v, -c, q, n);
+            v = v.axpy(-c, *q);
         }
-        let reference = rows.reference[k].sqrt();
-        let norm = masked_dot(&v, &v, mask, n).sqrt();
+        let reference = rows.reference[k].sqrt_hw();
+        let norm = v.mul(self.mask).dot(v).sqrt_hw();
         self.rows += 1;
         let j = self.count;
         if j < AXES && reference > T::zero() && norm > super::rank_tolerance::<T>() * reference {
-            let inv = T::one() / norm;
-            for x in v.iter_mut().take(n) {
-                *x *= inv;
-            }
-            self.q[j] = v;
+            let q = v.scale(T::one() / norm);
+            self.q[j] = q;
+            self.qm[j] = q.mul(self.mask);
             self.l[k][j] = norm;
             self.own[k] = j;
             self.independent[k] = true;
@@ -136,7 +145,7 @@ impl<T: Real> Basis<T> {
 
     /// The minimum-norm thrusts (on the mask, 0 elsewhere) that meet the independent rows exactly:
     /// forward substitution of the triangular `l`, then f = Σ_j y_j q_j. `target` is in row order.
-    pub(super) fn solve(&self, target: &[T; AXES], n: usize) -> PerRotor<T> {
+    pub(super) fn solve(&self, target: &[T; AXES]) -> V<T> {
         let mut y = [T::zero(); AXES];
         for k in 0..self.rows.min(AXES) {
             if self.independent[k] {
@@ -145,43 +154,26 @@ impl<T: Real> Basis<T> {
                 y[j] = (target[k] - known) / self.l[k][j];
             }
         }
-        self.combine(&y, 0, n)
+        self.combine(&y, 0).mul(self.mask)
     }
 
     /// Σ_{j ≥ first} y_j q_j.
-    fn combine(&self, y: &[T; AXES], first: usize, n: usize) -> PerRotor<T> {
-        let mut f = [T::zero(); MAX_ROTORS];
-        for (q, &yj) in self.q.iter().zip(y).take(self.count).skip(first) {
-            axpy(&mut f, yj, q, n);
-        }
-        f
+    fn combine(&self, y: &[T; AXES], first: usize) -> V<T> {
+        let terms = self.q.iter().zip(y).take(self.count).skip(first);
+        terms.fold(V::zero(), |f, (q, &yj)| f.axpy(yj, *q))
     }
 
-    /// `v` minus its part along the first `count` basis vectors, on the mask.
-    fn reject(&self, v: &PerRotor<T>, count: usize, mask: &[bool; MAX_ROTORS], n: usize) -> PerRotor<T> {
-        let mut out = *v;
-        for q in self.q.iter().take(count) {
-            axpy(&mut out, -masked_dot(q, v, mask, n), q, n);
-        }
-        out
+    /// Σ_{j < count} (q_j · v on the mask) q_j: the part of `v` in the span of the first `count`
+    /// basis vectors, at every rotor.
+    fn project(&self, v: V<T>, count: usize) -> V<T> {
+        let terms = self.q.iter().zip(&self.qm).take(count.min(self.count));
+        terms.fold(V::zero(), |p, (q, qm)| p.axpy(qm.dot(v), *q))
     }
 
     /// The axes whose rows were dependent ([`super::Axes`] bits).
     pub(super) fn dropped_axes(&self) -> u8 {
         let taken = self.independent.iter().zip(super::AXIS_FLAGS).take(self.rows);
         taken.filter(|(&independent, _)| !independent).fold(0, |acc, (_, flag)| acc | flag)
-    }
-}
-
-fn masked_dot<T: Real>(a: &PerRotor<T>, b: &PerRotor<T>, mask: &[bool; MAX_ROTORS], n: usize) -> T {
-    let terms = a.iter().zip(b).zip(mask).take(n);
-    terms.fold(T::zero(), |acc, ((&a, &b), &m)| if m { acc + a * b } else { acc })
-}
-
-/// `y += a x` on the first `n` entries.
-fn axpy<T: Real>(y: &mut PerRotor<T>, a: T, x: &PerRotor<T>, n: usize) {
-    for (y, &x) in y.iter_mut().zip(x).take(n) {
-        *y += a * x;
     }
 }
 
@@ -194,12 +186,21 @@ enum Objective {
     MinimumNorm,
 }
 
+/// The face of the box the active-set method is on: the basis of the kept rows (its first `kept`
+/// vectors) and then of the objective rows, on the free rotors.
+struct Face<T: Real> {
+    basis: Basis<T>,
+    kept: usize,
+}
+
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
 pub(super) struct Levels<'a, T: Real> {
     frame: &'a Multirotor<T>,
     rows: &'a Rows<T>,
-    f: PerRotor<T>,
+    f: V<T>,
+    lower: V<T>,
+    upper: V<T>,
     free: [bool; MAX_ROTORS],
     at_upper: [bool; MAX_ROTORS],
     budget: u8,
@@ -207,6 +208,10 @@ pub(super) struct Levels<'a, T: Real> {
     /// Steps shorter than this (max norm, N) count as zero.
     step_tolerance: T,
     authority: [T; AXES],
+    /// Each row's largest entry in magnitude.
+    width: [T; AXES],
+    /// `rank[k]`: how many of rows `0..k` are independent on all working rotors.
+    rank: [usize; AXES + 1],
 }
 
 /// Tolerances of the active-set method in units of rounding: a step below `PRECISION` ε times the
@@ -214,8 +219,15 @@ pub(super) struct Levels<'a, T: Real> {
 const PRECISION: f64 = 1e3;
 
 impl<'a, T: Real> Levels<'a, T> {
-    /// Starts from `thrusts` clipped to the limits; clipped rotors start at their bound.
-    pub(super) fn new(frame: &'a Multirotor<T>, rows: &'a Rows<T>, thrusts: &PerRotor<T>, budget: u8) -> Self {
+    /// Starts from `thrusts` clipped to the limits; clipped rotors start at their bound. `independent`
+    /// says which rows are independent on the working rotors (the mixer's rank-revealing solve).
+    pub(super) fn new(
+        frame: &'a Multirotor<T>,
+        rows: &'a Rows<T>,
+        thrusts: &PerRotor<T>,
+        independent: [bool; AXES],
+        budget: u8,
+    ) -> Self {
         let mut f = [T::zero(); MAX_ROTORS];
         let mut free = [false; MAX_ROTORS];
         let mut at_upper = [false; MAX_ROTORS];
@@ -227,22 +239,30 @@ impl<'a, T: Real> Levels<'a, T> {
             let (lo, hi) = (frame.lower[i], frame.upper[i]);
             largest = max(largest, hi);
             // A NaN thrust (never expected) starts at the lower bound.
-            f[i] = clamp(thrusts[i], lo, hi);
+            f[i] = crate::scalar::clamp(thrusts[i], lo, hi);
             let above = thrusts[i] > hi;
             free[i] = !above && thrusts[i] >= lo;
             at_upper[i] = above;
+        }
+        let mut rank = [0; AXES + 1];
+        for k in 0..AXES {
+            rank[k + 1] = rank[k] + independent[k] as usize;
         }
         let eps = T::default_epsilon() * T::lit(PRECISION);
         Self {
             frame,
             rows,
-            f,
+            f: V::load(&f),
+            lower: V::load(&frame.lower),
+            upper: V::load(&frame.upper),
             free,
             at_upper,
             budget,
             used: 0,
             step_tolerance: eps * largest,
             authority: frame.authority(&rows.kappa),
+            width: rows.r.map(|r| r.max_abs()),
+            rank,
         }
     }
 
@@ -256,7 +276,7 @@ impl<'a, T: Real> Levels<'a, T> {
 
     /// The thrusts, N.
     pub(super) fn thrusts(&self) -> PerRotor<T> {
-        self.f
+        self.f.store()
     }
 
     /// Active-set iterations run.
@@ -264,20 +284,37 @@ impl<'a, T: Real> Levels<'a, T> {
         self.used
     }
 
+    /// The basis of the kept rows `0..kept`, then of the objective rows, on the free rotors.
+    fn face(&self, kept: usize, objective_rows: core::ops::Range<usize>) -> Face<T> {
+        let mut basis = orthonormalize(self.rows, kept, V::indicator(&self.free));
+        let kept = basis.count;
+        for k in objective_rows {
+            basis.push(self.rows, k);
+        }
+        Face { basis, kept }
+    }
+
     /// One level: the objective with rows `0..kept` held at their current values. `true` once the
     /// level is optimal (KKT conditions up to the tolerances), `false` when the budget ran out.
+    ///
+    /// The level starts on the previous level's face (the rotors it left at a bound stay there)
+    /// when the kept rows are independent on its free rotors, that is, when the kept rows and the
+    /// bounds are linearly independent constraints; else with every rotor free (those at a bound
+    /// are fixed again as soon as a step would take them out). Either way the constraints stay
+    /// independent during the level (a blocking bound's normal is never in their span), which
+    /// makes the one-rotor-at-a-time test of `release` the exact KKT test.
     fn level(&mut self, kept: usize, objective: Objective, target: &[T; AXES]) -> bool {
         let n = self.frame.n();
         let objective_rows = match objective {
             Objective::Rows { first, count } => first..first + count,
             Objective::MinimumNorm => kept..kept,
         };
-        // Every level starts with all rotors free (those at a bound are fixed again as soon as a
-        // step would take them out): the kept rows, new at each level, and the bounds in the working
-        // set then stay linearly independent (a blocking bound's normal is never in their span), which
-        // makes the one-rotor-at-a-time test of `release` the exact KKT test.
-        for i in 0..n {
-            self.free[i] = self.frame.working[i];
+        let mut face = self.face(kept, objective_rows.clone());
+        if face.kept != self.rank[kept % (AXES + 1)] {
+            for i in 0..n {
+                self.free[i] = self.frame.working[i];
+            }
+            face = self.face(kept, objective_rows.clone());
         }
         // After a full (unblocked) least-squares step the point is the face's optimum: recomputing
         // the step there would only chase rounding.
@@ -288,206 +325,202 @@ impl<'a, T: Real> Levels<'a, T> {
             }
             self.used += 1;
             if !face_optimum {
-                let step = self.step(kept, objective, objective_rows.clone(), target);
-                let longest = (0..n).filter(|&i| self.free[i]).fold(T::zero(), |m, i| max(m, step[i].abs()));
-                if longest > self.step_tolerance {
-                    face_optimum = !self.advance(&step, T::one());
+                let step = self.step(&face, objective, objective_rows.clone(), target);
+                if step.max_abs() > self.step_tolerance {
+                    let blocked = self.advance(step, T::one());
+                    if blocked {
+                        face = self.face(kept, objective_rows.clone());
+                    }
+                    face_optimum = !blocked;
                     continue;
                 }
             }
             // At the optimum of this face: leave the bound along which the objective falls most.
-            if !self.release(kept, objective, objective_rows.clone(), target) {
+            if !self.release(&face, kept, objective, objective_rows.clone(), target) {
                 return true;
             }
+            face = self.face(kept, objective_rows.clone());
             face_optimum = false;
         }
     }
 
     /// The step to the optimum of the current face: the objective on the free rotors with the kept
-    /// rows (`0..kept`) unchanged.
+    /// rows unchanged.
     fn step(
         &self,
-        kept: usize,
+        face: &Face<T>,
         objective: Objective,
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
-    ) -> PerRotor<T> {
-        let n = self.frame.n();
-        let mut basis = orthonormalize(self.rows, kept, &self.free, n);
-        let kept_count = basis.count;
-        for k in objective_rows.clone() {
-            basis.push(self.rows, k, &self.free, n);
-        }
+    ) -> V<T> {
+        let basis = &face.basis;
         match objective {
-            Objective::Rows { .. } => self.rows_step(&basis, kept_count, objective_rows, target),
-            Objective::MinimumNorm => {
-                let mut p = basis.reject(&self.f, kept_count, &self.free, n);
-                for x in p.iter_mut() {
-                    *x = -*x;
+            Objective::Rows { .. } => {
+                let mut residual = [T::zero(); AXES];
+                for k in objective_rows.clone() {
+                    residual[k % AXES] = target[k % AXES] - self.rows.dot(k, self.f);
                 }
-                p
+                let mut y = [T::zero(); AXES];
+                let l = &basis.l;
+                let j = face.kept % AXES;
+                match basis.count - face.kept {
+                    0 => return V::zero(),
+                    1 => {
+                        let (num, den) = objective_rows.map(|k| k % AXES).fold((T::zero(), T::zero()), |(a, b), k| {
+                            (a + l[k][j] * residual[k], b + l[k][j] * l[k][j])
+                        });
+                        y[j] = num / den;
+                    }
+                    _ => {
+                        // Two objective rows, both independent: the 2×2 lower-triangular system.
+                        let (a, b, j1) =
+                            (objective_rows.start % AXES, (objective_rows.start + 1) % AXES, (j + 1) % AXES);
+                        y[j] = residual[a] / l[a][j];
+                        y[j1] = (residual[b] - l[b][j] * y[j]) / l[b][j1];
+                    }
+                }
+                basis.combine(&y, face.kept).mul(basis.mask)
             }
+            // −(f minus its part along the kept rows) on the free rotors.
+            Objective::MinimumNorm => basis.project(self.f, face.kept).sub(self.f).mul(basis.mask),
         }
     }
 
-    /// The KKT test at a face's optimum, and the step off a bound where it fails. For each rotor at
-    /// a bound, d is the least-norm direction that moves it off the bound by one unit (times
+    /// The KKT test at a face's optimum, and the step off a bound where it fails. For each rotor i
+    /// at a bound, d is the least-norm direction that moves it off the bound by one unit (times
     /// 1 − its share of the kept rows) with the kept rows unchanged, and g·d the objective's slope
-    /// along it (its Lagrange multiplier). If the most negative slope is below the tolerance, the
-    /// rotor is freed and f moves along d to the objective's minimum on that line or the first
-    /// blocking limit, and `true` is returned; else the level is optimal (`false`).
+    /// along it. If the most negative slope is below the tolerance, the rotor is freed and f moves
+    /// along d to the objective's minimum on that line or the first blocking limit, and `true` is
+    /// returned; else the level is optimal (`false`).
+    ///
+    /// All from the face's basis Q of the kept rows on the free rotors F (no factorization per
+    /// rotor): with v = (q_j,i)_j the basis at rotor i, the basis on F ∪ {i} has the Gram matrix
+    /// I + v vᵀ, so d = σ (e_i − Σ_j v_j q_j|F) / (1 + |v|²) (σ = +1 off a lower bound, −1 off an
+    /// upper one) and g·d = σ μ_i / (1 + |v|²), where μ_i = g_i − Σ_j v_j (q_j · g)_F is rotor i's
+    /// Lagrange multiplier. A kept row dependent on F whose residual at rotor i is above the rank
+    /// tolerance would become independent on F ∪ {i}: then d = 0 and rotor i is no candidate.
     ///
     /// Moving along d rather than taking the next least-squares step keeps the method from cycling
     /// where the objective is only semidefinite (the least-norm step may not move the freed rotor
     /// off its bound); every release strictly lowers the objective.
     fn release(
         &mut self,
+        face: &Face<T>,
         kept: usize,
         objective: Objective,
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> bool {
         let n = self.frame.n();
+        let basis = &face.basis;
         let (gradient, scale) = self.gradient(objective, objective_rows.clone(), target);
-        let mut best: Option<(usize, PerRotor<T>)> = None;
-        let mut steepest = -(T::default_epsilon() * T::lit(PRECISION) * scale);
-        for i in 0..n {
-            if !self.frame.working[i] || self.free[i] {
+        let mut share = V::splat(T::one());
+        for q in basis.q.iter().take(face.kept) {
+            share = share.add(q.mul(*q));
+        }
+        let slopes = gradient.sub(basis.project(gradient, face.kept)).div(share).store();
+        let mut excluded = [false; MAX_ROTORS];
+        let tolerance = super::rank_tolerance::<T>();
+        for k in 0..kept.min(AXES) {
+            if basis.independent[k] || self.rows.reference[k] <= T::zero() {
                 continue;
             }
-            let mut mask = self.free;
-            mask[i] = true;
-            let basis = orthonormalize(self.rows, kept, &mask, n);
-            let sigma = if self.at_upper[i] { -T::one() } else { T::one() };
-            let mut d = [T::zero(); MAX_ROTORS];
-            d[i] = sigma;
-            for q in basis.q.iter().take(basis.count) {
-                axpy(&mut d, -sigma * q[i], q, n);
+            let mut residual = self.rows.row(k);
+            for (q, &l) in basis.q.iter().zip(&basis.l[k]).take(face.kept) {
+                residual = residual.axpy(-l, *q);
             }
-            for (x, &m) in d.iter_mut().zip(&mask) {
-                if !m {
-                    *x = T::zero();
-                }
-            }
-            let slope = masked_dot(&gradient, &d, &mask, n);
-            if slope < steepest {
-                steepest = slope;
-                best = Some((i, d));
+            let squared = residual.mul(residual).div(share).store();
+            let limit = tolerance * tolerance * self.rows.reference[k];
+            for i in 0..MAX_ROTORS {
+                excluded[i] |= squared[i] > limit;
             }
         }
-        let Some((i, d)) = best else { return false };
+        let mut best = None;
+        let mut steepest = -(T::default_epsilon() * T::lit(PRECISION) * scale);
+        for i in 0..n {
+            if !self.frame.working[i] || self.free[i] || excluded[i] {
+                continue;
+            }
+            let slope = if self.at_upper[i] { -slopes[i] } else { slopes[i] };
+            if slope < steepest {
+                steepest = slope;
+                best = Some(i);
+            }
+        }
+        let Some(i) = best else { return false };
+        let mut w = V::zero();
+        let mut norm = T::one();
+        for q in basis.q.iter().take(face.kept) {
+            let v = q.store()[i % MAX_ROTORS];
+            w = w.axpy(-v, *q);
+            norm += v * v;
+        }
+        let mut w = w.mul(basis.mask).store();
+        let sigma = if self.at_upper[i % MAX_ROTORS] { -T::one() } else { T::one() };
+        w[i % MAX_ROTORS] = T::one();
+        let d = V::load(&w).scale(sigma / norm);
         let curvature = match objective {
             Objective::Rows { .. } => objective_rows.fold(T::zero(), |acc, k| {
-                let v = self.rows.dot(k, &d, n);
+                let v = self.rows.dot(k, d);
                 acc + v * v
             }),
-            Objective::MinimumNorm => masked_dot(&d, &d, &[true; MAX_ROTORS], n),
+            Objective::MinimumNorm => d.dot(d),
         };
         let alpha = if curvature > T::zero() { -steepest / curvature } else { T::max_value().unwrap_or(T::one()) };
         if let Some(free) = self.free.get_mut(i) {
             *free = true;
         }
-        self.advance(&d, alpha);
+        self.advance(d, alpha);
         true
     }
 
-    /// The least-squares step of the objective rows on the free rotors, with the kept rows (the
-    /// first `kept_count` basis vectors) unchanged.
-    fn rows_step(
-        &self,
-        basis: &Basis<T>,
-        kept_count: usize,
-        objective_rows: core::ops::Range<usize>,
-        target: &[T; AXES],
-    ) -> PerRotor<T> {
-        let n = self.frame.n();
-        let mut residual = [T::zero(); AXES];
-        for k in objective_rows.clone() {
-            residual[k % AXES] = target[k % AXES] - self.rows.dot(k, &self.f, n);
-        }
-        let mut y = [T::zero(); AXES];
-        let l = &basis.l;
-        let j = kept_count % AXES;
-        match basis.count - kept_count {
-            0 => return [T::zero(); MAX_ROTORS],
-            1 => {
-                let (num, den) = objective_rows
-                    .map(|k| k % AXES)
-                    .fold((T::zero(), T::zero()), |(a, b), k| (a + l[k][j] * residual[k], b + l[k][j] * l[k][j]));
-                y[j] = num / den;
-            }
-            _ => {
-                // Two objective rows, both independent: the 2×2 lower-triangular system.
-                let (a, b, j1) = (objective_rows.start % AXES, (objective_rows.start + 1) % AXES, (j + 1) % AXES);
-                y[j] = residual[a] / l[a][j];
-                y[j1] = (residual[b] - l[b][j] * y[j]) / l[b][j1];
-            }
-        }
-        let mut p = basis.combine(&y, kept_count, n);
-        for (x, &free) in p.iter_mut().zip(self.free.iter()) {
-            if !free {
-                *x = T::zero();
-            }
-        }
-        p
-    }
-
-    /// The objective's gradient (full length) and the scale of its entries for the tolerance.
-    fn gradient(
-        &self,
-        objective: Objective,
-        objective_rows: core::ops::Range<usize>,
-        target: &[T; AXES],
-    ) -> (PerRotor<T>, T) {
-        let n = self.frame.n();
+    /// The objective's gradient (at every rotor) and the scale of its entries for the tolerance.
+    fn gradient(&self, objective: Objective, objective_rows: core::ops::Range<usize>, target: &[T; AXES]) -> (V<T>, T) {
         match objective {
             Objective::MinimumNorm => (self.f, self.step_tolerance / (T::default_epsilon() * T::lit(PRECISION))),
             Objective::Rows { .. } => {
-                let mut g = [T::zero(); MAX_ROTORS];
+                let mut g = V::zero();
                 let mut scale = T::zero();
                 for k in objective_rows.map(|k| k % AXES) {
-                    let row = self.rows.row(k);
-                    let r = self.rows.dot(k, &self.f, n) - target[k];
-                    let width = row.iter().take(n).fold(T::zero(), |m, x| max(m, x.abs()));
-                    scale += width * (r.abs() + self.authority[k]);
-                    axpy(&mut g, r, row, n);
+                    let r = self.rows.dot(k, self.f) - target[k];
+                    scale += self.width[k] * (r.abs() + self.authority[k]);
+                    g = g.axpy(r, self.rows.row(k));
                 }
                 (g, scale)
             }
         }
     }
 
-    /// Moves along `step` as far as the limits allow (at most `longest` times the step); a rotor that blocks
-    /// the step is fixed at its bound (`true` when one did).
-    fn advance(&mut self, step: &PerRotor<T>, longest: T) -> bool {
+    /// Moves along `step` (0 on the rotors that are not free) as far as the limits allow (at most
+    /// `longest` times the step); a rotor that blocks the step is fixed at its bound (`true` when
+    /// one did).
+    fn advance(&mut self, step: V<T>, longest: T) -> bool {
         let frame = self.frame;
         let n = frame.n();
+        let s = step.store();
+        let f = self.f.store();
         let mut alpha = longest;
         let mut blocking = None;
         for i in 0..n {
-            if !self.free[i] || step[i] == T::zero() {
+            if !self.free[i] || s[i] == T::zero() {
                 continue;
             }
-            let (bound, upper) = if step[i] > T::zero() { (frame.upper[i], true) } else { (frame.lower[i], false) };
-            let room = (bound - self.f[i]) / step[i];
+            let (bound, upper) = if s[i] > T::zero() { (frame.upper[i], true) } else { (frame.lower[i], false) };
+            let room = (bound - f[i]) / s[i];
             if room < alpha {
                 alpha = max(room, T::zero());
                 blocking = Some((i, upper));
             }
         }
-        for i in 0..n {
-            if self.free[i] {
-                self.f[i] = clamp(self.f[i] + alpha * step[i], frame.lower[i], frame.upper[i]);
-            }
-        }
-        // The blocking rotor exactly at its bound (`get` only to keep index checks off the path).
-        let fixed = blocking.and_then(|(i, upper)| {
-            let bound = if upper { frame.upper.get(i) } else { frame.lower.get(i) };
-            Some((self.f.get_mut(i)?, self.free.get_mut(i)?, self.at_upper.get_mut(i)?, *bound?, upper))
-        });
-        if let Some((f, free, at_upper, bound, upper)) = fixed {
-            (*f, *free, *at_upper) = (bound, false, upper);
-        }
-        blocking.is_some()
+        self.f = self.f.axpy(alpha, step).clamp(self.lower, self.upper);
+        let Some((i, upper)) = blocking else { return false };
+        // The blocking rotor exactly at its bound.
+        let i = i % MAX_ROTORS;
+        let mut f = self.f.store();
+        f[i] = if upper { frame.upper[i] } else { frame.lower[i] };
+        self.f = V::load(&f);
+        self.free[i] = false;
+        self.at_upper[i] = upper;
+        true
     }
 }
