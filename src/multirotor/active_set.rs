@@ -118,6 +118,15 @@ pub(super) fn orthonormalize<T: Real>(rows: &Rows<T>, count: usize, mask: V<T>) 
 }
 
 impl<T: Real> Basis<T> {
+    /// Empties the basis and sets its mask.
+    fn reset(&mut self, mask: V<T>) {
+        self.mask = mask;
+        self.l = [[T::zero(); AXES]; AXES];
+        self.independent = [false; AXES];
+        self.count = 0;
+        self.rows = 0;
+    }
+
     /// Adds row `k` (the next row: `k` must equal the rows taken so far).
     pub(super) fn push(&mut self, rows: &Rows<T>, k: usize) {
         debug_assert_eq!(k, self.rows);
@@ -186,13 +195,6 @@ enum Objective {
     MinimumNorm,
 }
 
-/// The face of the box the active-set method is on: the basis of the kept rows (its first `kept`
-/// vectors) and then of the objective rows, on the free rotors.
-struct Face<T: Real> {
-    basis: Basis<T>,
-    kept: usize,
-}
-
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
 pub(super) struct Levels<'a, T: Real> {
@@ -203,6 +205,12 @@ pub(super) struct Levels<'a, T: Real> {
     upper: V<T>,
     free: [bool; MAX_ROTORS],
     at_upper: [bool; MAX_ROTORS],
+    /// The face the method is on: the basis of the kept rows (its first `kept` vectors), then of
+    /// the objective rows, on the free rotors.
+    basis: Basis<T>,
+    kept: usize,
+    /// `false` when the free rotors changed since the basis was built.
+    current: bool,
     budget: u8,
     used: u8,
     /// Steps shorter than this (max norm, N) count as zero.
@@ -257,6 +265,9 @@ impl<'a, T: Real> Levels<'a, T> {
             upper: V::load(&frame.upper),
             free,
             at_upper,
+            basis: orthonormalize(rows, 0, V::zero()),
+            kept: 0,
+            current: false,
             budget,
             used: 0,
             step_tolerance: eps * largest,
@@ -284,37 +295,105 @@ impl<'a, T: Real> Levels<'a, T> {
         self.used
     }
 
-    /// The basis of the kept rows `0..kept`, then of the objective rows, on the free rotors.
-    fn face(&self, kept: usize, objective_rows: core::ops::Range<usize>) -> Face<T> {
-        let mut basis = orthonormalize(self.rows, kept, V::indicator(&self.free));
-        let kept = basis.count;
-        for k in objective_rows {
-            basis.push(self.rows, k);
+    /// Rebuilds the face's basis: the kept rows `0..kept`, then the objective rows, on the free
+    /// rotors.
+    fn refresh(&mut self, kept: usize, objective_rows: core::ops::Range<usize>) {
+        let rows = self.rows;
+        self.current = true;
+        self.basis.reset(V::indicator(&self.free));
+        for k in 0..kept {
+            self.basis.push(rows, k);
         }
-        Face { basis, kept }
+        self.kept = self.basis.count;
+        for k in objective_rows {
+            self.basis.push(rows, k);
+        }
+    }
+
+    /// For each rotor, the squared norm of kept row k's residual (its part outside the basis of
+    /// the kept rows on the free rotors) on the free rotors and that rotor, taken at that rotor:
+    /// ρ_i² / (1 + |v|²) with v = (q_j,i)_j (see [`Levels::release`]).
+    fn residual_at(&self, k: usize, share: V<T>) -> PerRotor<T> {
+        let k = k % AXES;
+        let mut residual = self.rows.row(k);
+        for (q, &l) in self.basis.q.iter().zip(&self.basis.l[k]).take(self.kept) {
+            residual = residual.axpy(-l, *q);
+        }
+        residual.mul(residual).div(share).store()
+    }
+
+    /// 1 + Σ_j q_j,i² for each rotor i, over the basis of the kept rows.
+    fn share(&self) -> V<T> {
+        let qs = self.basis.q.iter().take(self.kept);
+        qs.fold(V::splat(T::one()), |s, q| s.add(q.mul(*q)))
+    }
+
+    /// Makes the kept rows independent on the free rotors again when the previous level left them
+    /// dependent (its objective row met on a face too small for it): frees, one at a time, the
+    /// bound rotor at which the first dependent kept row's residual is largest, until the kept
+    /// rows have their rank on all working rotors. The freed rotors stay at their bound: the bounds
+    /// left in the working set and the kept rows are then independent and imply the freed ones.
+    /// `false` when no rotor can restore the rank.
+    fn restore_rank(&mut self, kept: usize, objective_rows: core::ops::Range<usize>) -> bool {
+        let n = self.frame.n();
+        let want = self.rank[kept % (AXES + 1)];
+        let limit_scale = super::rank_tolerance::<T>() * super::rank_tolerance::<T>();
+        for _ in 0..AXES {
+            if self.kept == want {
+                return true;
+            }
+            let Some(k) = (0..kept.min(AXES)).find(|&k| !self.basis.independent[k] && self.rank[k + 1] > self.rank[k])
+            else {
+                return false;
+            };
+            let squared = self.residual_at(k, self.share());
+            let mut best = None;
+            let mut largest = limit_scale * self.rows.reference[k];
+            for i in 0..n {
+                if self.frame.working[i] && !self.free[i] && squared[i] > largest {
+                    largest = squared[i];
+                    best = Some(i);
+                }
+            }
+            let Some(i) = best else { return false };
+            if let Some(free) = self.free.get_mut(i) {
+                *free = true;
+            }
+            self.refresh(kept, objective_rows.clone());
+        }
+        self.kept == want
     }
 
     /// One level: the objective with rows `0..kept` held at their current values. `true` once the
     /// level is optimal (KKT conditions up to the tolerances), `false` when the budget ran out.
     ///
-    /// The level starts on the previous level's face (the rotors it left at a bound stay there)
-    /// when the kept rows are independent on its free rotors, that is, when the kept rows and the
-    /// bounds are linearly independent constraints; else with every rotor free (those at a bound
-    /// are fixed again as soon as a step would take them out). Either way the constraints stay
-    /// independent during the level (a blocking bound's normal is never in their span), which
-    /// makes the one-rotor-at-a-time test of `release` the exact KKT test.
+    /// The level starts on the previous level's face (the rotors it left at a bound stay there),
+    /// with the kept rows made independent on the free rotors ([`Levels::restore_rank`]), so that
+    /// the kept rows and the bounds of the working set are linearly independent constraints; if
+    /// that fails, with every rotor free (those at a bound are fixed again as soon as a step would
+    /// take them out). Either way the constraints stay independent during the level (a blocking
+    /// bound's normal is never in their span), which makes the one-rotor-at-a-time test of
+    /// `release` the exact KKT test.
     fn level(&mut self, kept: usize, objective: Objective, target: &[T; AXES]) -> bool {
         let n = self.frame.n();
         let objective_rows = match objective {
             Objective::Rows { first, count } => first..first + count,
             Objective::MinimumNorm => kept..kept,
         };
-        let mut face = self.face(kept, objective_rows.clone());
-        if face.kept != self.rank[kept % (AXES + 1)] {
+        if self.basis.rows == kept && self.current {
+            // The previous level ended on this face: its basis holds the kept rows already.
+            self.kept = self.basis.count;
+            for k in objective_rows.clone() {
+                self.basis.push(self.rows, k);
+            }
+        } else {
+            self.refresh(kept, objective_rows.clone());
+        }
+        if !self.restore_rank(kept, objective_rows.clone()) {
             for i in 0..n {
                 self.free[i] = self.frame.working[i];
             }
-            face = self.face(kept, objective_rows.clone());
+            self.refresh(kept, objective_rows.clone());
         }
         // After a full (unblocked) least-squares step the point is the face's optimum: recomputing
         // the step there would only chase rounding.
@@ -325,35 +404,29 @@ impl<'a, T: Real> Levels<'a, T> {
             }
             self.used += 1;
             if !face_optimum {
-                let step = self.step(&face, objective, objective_rows.clone(), target);
+                let step = self.step(objective, objective_rows.clone(), target);
                 if step.max_abs() > self.step_tolerance {
                     let blocked = self.advance(step, T::one());
                     if blocked {
-                        face = self.face(kept, objective_rows.clone());
+                        self.refresh(kept, objective_rows.clone());
                     }
                     face_optimum = !blocked;
                     continue;
                 }
             }
             // At the optimum of this face: leave the bound along which the objective falls most.
-            if !self.release(&face, kept, objective, objective_rows.clone(), target) {
+            if !self.release(kept, objective, objective_rows.clone(), target) {
                 return true;
             }
-            face = self.face(kept, objective_rows.clone());
+            self.refresh(kept, objective_rows.clone());
             face_optimum = false;
         }
     }
 
     /// The step to the optimum of the current face: the objective on the free rotors with the kept
     /// rows unchanged.
-    fn step(
-        &self,
-        face: &Face<T>,
-        objective: Objective,
-        objective_rows: core::ops::Range<usize>,
-        target: &[T; AXES],
-    ) -> V<T> {
-        let basis = &face.basis;
+    fn step(&self, objective: Objective, objective_rows: core::ops::Range<usize>, target: &[T; AXES]) -> V<T> {
+        let basis = &self.basis;
         match objective {
             Objective::Rows { .. } => {
                 let mut residual = [T::zero(); AXES];
@@ -362,8 +435,8 @@ impl<'a, T: Real> Levels<'a, T> {
                 }
                 let mut y = [T::zero(); AXES];
                 let l = &basis.l;
-                let j = face.kept % AXES;
-                match basis.count - face.kept {
+                let j = self.kept % AXES;
+                match basis.count - self.kept {
                     0 => return V::zero(),
                     1 => {
                         let (num, den) = objective_rows.map(|k| k % AXES).fold((T::zero(), T::zero()), |(a, b), k| {
@@ -379,10 +452,10 @@ impl<'a, T: Real> Levels<'a, T> {
                         y[j1] = (residual[b] - l[b][j] * y[j]) / l[b][j1];
                     }
                 }
-                basis.combine(&y, face.kept).mul(basis.mask)
+                basis.combine(&y, self.kept).mul(basis.mask)
             }
             // −(f minus its part along the kept rows) on the free rotors.
-            Objective::MinimumNorm => basis.project(self.f, face.kept).sub(self.f).mul(basis.mask),
+            Objective::MinimumNorm => basis.project(self.f, self.kept).sub(self.f).mul(basis.mask),
         }
     }
 
@@ -405,31 +478,22 @@ impl<'a, T: Real> Levels<'a, T> {
     /// off its bound); every release strictly lowers the objective.
     fn release(
         &mut self,
-        face: &Face<T>,
         kept: usize,
         objective: Objective,
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> bool {
         let n = self.frame.n();
-        let basis = &face.basis;
         let (gradient, scale) = self.gradient(objective, objective_rows.clone(), target);
-        let mut share = V::splat(T::one());
-        for q in basis.q.iter().take(face.kept) {
-            share = share.add(q.mul(*q));
-        }
-        let slopes = gradient.sub(basis.project(gradient, face.kept)).div(share).store();
+        let share = self.share();
+        let slopes = gradient.sub(self.basis.project(gradient, self.kept)).div(share).store();
         let mut excluded = [false; MAX_ROTORS];
         let tolerance = super::rank_tolerance::<T>();
         for k in 0..kept.min(AXES) {
-            if basis.independent[k] || self.rows.reference[k] <= T::zero() {
+            if self.basis.independent[k] || self.rows.reference[k] <= T::zero() {
                 continue;
             }
-            let mut residual = self.rows.row(k);
-            for (q, &l) in basis.q.iter().zip(&basis.l[k]).take(face.kept) {
-                residual = residual.axpy(-l, *q);
-            }
-            let squared = residual.mul(residual).div(share).store();
+            let squared = self.residual_at(k, share);
             let limit = tolerance * tolerance * self.rows.reference[k];
             for i in 0..MAX_ROTORS {
                 excluded[i] |= squared[i] > limit;
@@ -448,16 +512,17 @@ impl<'a, T: Real> Levels<'a, T> {
             }
         }
         let Some(i) = best else { return false };
+        let i = i % MAX_ROTORS;
         let mut w = V::zero();
         let mut norm = T::one();
-        for q in basis.q.iter().take(face.kept) {
-            let v = q.store()[i % MAX_ROTORS];
+        for q in self.basis.q.iter().take(self.kept) {
+            let v = q.store()[i];
             w = w.axpy(-v, *q);
             norm += v * v;
         }
-        let mut w = w.mul(basis.mask).store();
-        let sigma = if self.at_upper[i % MAX_ROTORS] { -T::one() } else { T::one() };
-        w[i % MAX_ROTORS] = T::one();
+        let mut w = w.mul(self.basis.mask).store();
+        let sigma = if self.at_upper[i] { -T::one() } else { T::one() };
+        w[i] = T::one();
         let d = V::load(&w).scale(sigma / norm);
         let curvature = match objective {
             Objective::Rows { .. } => objective_rows.fold(T::zero(), |acc, k| {
@@ -467,9 +532,8 @@ impl<'a, T: Real> Levels<'a, T> {
             Objective::MinimumNorm => d.dot(d),
         };
         let alpha = if curvature > T::zero() { -steepest / curvature } else { T::max_value().unwrap_or(T::one()) };
-        if let Some(free) = self.free.get_mut(i) {
-            *free = true;
-        }
+        self.free[i] = true;
+        self.current = false;
         self.advance(d, alpha);
         true
     }
@@ -521,6 +585,7 @@ impl<'a, T: Real> Levels<'a, T> {
         self.f = V::load(&f);
         self.free[i] = false;
         self.at_upper[i] = upper;
+        self.current = false;
         true
     }
 }
