@@ -58,7 +58,7 @@ use crate::error::{check_finite, Error};
 use crate::rotor::RotorModel;
 use crate::scalar::{all_finite, clamp, max};
 use crate::Real;
-use active_set::{orthonormalize, Levels, Rows};
+use active_set::{orthonormalize, FixedBasis, Levels, Rows};
 use lanes::V;
 use nalgebra::Vector3;
 
@@ -187,6 +187,11 @@ pub struct Multirotor<T: Real> {
     working: [bool; MAX_ROTORS],
     lower: PerRotor<T>,
     upper: PerRotor<T>,
+    /// Derived: the orthonormal basis of the roll, pitch and collective thrust rows of (1N) on the
+    /// working rotors (independent of κ).
+    fixed: FixedBasis<T>,
+    /// Derived: γ_i for the working rotors, 1 for the others (f_i / γ_i is the load-cell thrust).
+    divisor: PerRotor<T>,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -240,6 +245,8 @@ impl<T: Real> Multirotor<T> {
             working: [false; MAX_ROTORS],
             lower: [T::zero(); MAX_ROTORS],
             upper: [T::zero(); MAX_ROTORS],
+            fixed: FixedBasis::empty(),
+            divisor: [T::one(); MAX_ROTORS],
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -267,12 +274,20 @@ impl<T: Real> Multirotor<T> {
             let on = if self.working[i] { g } else { T::zero() };
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
+            self.divisor[i] = if self.working[i] { g } else { T::one() };
         }
+        let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
+        self.fixed = FixedBasis::new(&rows, V::indicator(&self.working));
     }
 
     /// N, provably at most [`MAX_ROTORS`] (so that loops up to it index the arrays without checks).
     fn n(&self) -> usize {
         self.count.min(MAX_ROTORS)
+    }
+
+    /// The groups of four lanes that hold rotors, ⌈N / 4⌉.
+    fn groups(&self) -> usize {
+        self.n().div_ceil(4)
     }
 
     fn check_index(&self, rotor: usize) -> Result<(), Error> {
@@ -367,13 +382,9 @@ impl<T: Real> Multirotor<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) (the model's hot-path κ fit, eq. 5) for the working rotors, 0 for the
     /// others, m.
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
-        let mut k = [T::zero(); MAX_ROTORS];
-        for i in 0..self.n() {
-            if self.working[i] {
-                k[i] = self.model.fitted_kappa(thrusts[i] / self.fitness[i]);
-            }
-        }
-        k
+        let f = V::load(thrusts).div(V::load(&self.divisor));
+        let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
+        k.mul(V::indicator(&self.working)).store()
     }
 
     /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
@@ -392,13 +403,9 @@ impl<T: Real> Multirotor<T> {
     /// working rotors, `u_min` for the others (and entries ≥ N).
     pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let u_min = self.model.command_range().0;
-        let mut u = [u_min; MAX_ROTORS];
-        for i in 0..self.n() {
-            if self.working[i] {
-                u[i] = self.model.command(thrusts[i] / self.fitness[i]);
-            }
-        }
-        u
+        let f = V::load(thrusts).div(V::load(&self.divisor));
+        let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
+        V::indicator(&self.working).select_gt(V::zero(), u, V::splat(u_min)).store()
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
@@ -563,11 +570,12 @@ impl MultirotorAllocator {
         }
         let mut rows = Rows::new(frame, &frame.kappa(&thrusts));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
-        let fixed = orthonormalize(&rows, 3, V::indicator(&frame.working));
+        let mut basis = frame.fixed.basis(V::indicator(&frame.working));
+        let fixed = basis.len();
         let mut done = 0;
         let mut unreachable = 0;
         while done < self.iterations {
-            let mut basis = fixed;
+            basis.truncate(3, fixed);
             basis.push(&rows, 3);
             thrusts = basis.solve(target).store();
             unreachable = basis.dropped_axes();

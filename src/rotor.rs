@@ -309,6 +309,53 @@ impl<T: Real> RotorModel<T> {
         }
     }
 
+    /// [`RotorModel::fitted_kappa`] for four load-cell thrusts side by side (the same values, lane
+    /// by lane), m.
+    #[inline(always)]
+    pub(crate) fn fitted_kappa_lanes(&self, f: T::X4) -> T::X4 {
+        let fit = &self.kappa_fit;
+        let s = T::X4::splat;
+        let x = f.clamp(s(self.kappa_floor), s(self.f_max));
+        match (fit.form(), self.torque) {
+            (KappaForm::Segmented { .. }, _) => {
+                let xs = x.store();
+                let r = T::X4::rows6([0, 1, 2, 3].map(|i| fit.row(xs[i])));
+                let t = x - r[0];
+                (((r[5] * t + r[4]) * t + r[3]) * t + r[2]) * t + r[1]
+            }
+            (KappaForm::Polynomial { .. }, _) => {
+                let a = fit.polynomial_coeffs();
+                let mut acc = s(a[COEFFS - 1]);
+                for &c in a.iter().rev().skip(1) {
+                    acc = acc * x + s(c);
+                }
+                acc
+            }
+            _ => T::X4::load(&f.store().map(|f| self.kappa(f))),
+        }
+    }
+
+    /// [`RotorModel::command`] for four load-cell thrusts side by side (the same values, lane by
+    /// lane).
+    #[inline(always)]
+    pub(crate) fn command_lanes(&self, f: T::X4) -> T::X4 {
+        let (t, s) = (&self.thrust, T::X4::splat);
+        let u = if t.k2 == T::zero() {
+            (f - s(t.k0)) * s(T::one() / t.k1)
+        } else {
+            // Quadratic::increasing_root: D = max(k1² − 4 k2 (k0 − f), 0).
+            let sqrt_d = (s(t.k1 * t.k1) - s(T::lit(4.0) * t.k2) * (s(t.k0) - f)).max(s(T::zero())).sqrt();
+            let (num, den) = if t.conjugate_form() {
+                let rise = f - s(t.k0);
+                (rise + rise, s(t.k1) + sqrt_d)
+            } else {
+                (sqrt_d - s(t.k1), s(t.k2 + t.k2))
+            };
+            den.where_positive(num / den)
+        };
+        u.clamp(s(self.u_min), s(self.u_max))
+    }
+
     /// The hot-path form of κ(f) and its stated error ([`kappa`]).
     pub fn kappa_fit(&self) -> &KappaFit<T> {
         &self.kappa_fit

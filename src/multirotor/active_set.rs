@@ -50,6 +50,11 @@ impl<T: Real> Rows<T> {
         rows
     }
 
+    /// No rows (every entry 0).
+    fn zero() -> Self {
+        Self { r: [V::zero(); AXES], kappa: [T::zero(); MAX_ROTORS], reference: [T::zero(); AXES] }
+    }
+
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
         let mut yaw = [T::zero(); MAX_ROTORS];
@@ -99,6 +104,56 @@ pub(super) struct Basis<T: Real> {
     rows: usize,
 }
 
+/// The basis of the roll, pitch and collective thrust rows on the working rotors, which do not
+/// depend on κ: kept in the airframe ([`Multirotor`]) and rebuilt when its working rotors change.
+/// Plain arrays, so that the airframe keeps the alignment of its scalars.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct FixedBasis<T> {
+    q: [PerRotor<T>; 3],
+    l: [[T; 3]; 3],
+    own: [u8; 3],
+    independent: [bool; 3],
+    count: u8,
+}
+
+impl<T: Real> FixedBasis<T> {
+    /// Nothing yet (before the first [`FixedBasis::new`]).
+    pub(super) fn empty() -> Self {
+        Self { q: [[T::zero(); MAX_ROTORS]; 3], l: [[T::zero(); 3]; 3], own: [0; 3], independent: [false; 3], count: 0 }
+    }
+
+    /// The basis of the first three rows of `rows` on the rotors where `mask` is 1.
+    pub(super) fn new(rows: &Rows<T>, mask: V<T>) -> Self {
+        let b = orthonormalize(rows, 3, mask);
+        let mut out = Self::empty();
+        for k in 0..3 {
+            out.q[k] = b.q[k].store();
+            out.l[k] = [b.l[k][0], b.l[k][1], b.l[k][2]];
+            out.own[k] = b.own[k] as u8;
+            out.independent[k] = b.independent[k];
+        }
+        out.count = b.count as u8;
+        out
+    }
+
+    /// As a [`Basis`] on the rotors where `mask` is 1 (the mask it was built on), ready for the
+    /// yaw row.
+    pub(super) fn basis(&self, mask: V<T>) -> Basis<T> {
+        let mut b = orthonormalize(&Rows::zero(), 0, mask);
+        for k in 0..3 {
+            let q = V::load(&self.q[k]);
+            b.q[k] = q;
+            b.qm[k] = q.mul(mask);
+            b.l[k] = [self.l[k][0], self.l[k][1], self.l[k][2], T::zero()];
+            b.own[k] = self.own[k] as usize;
+            b.independent[k] = self.independent[k];
+        }
+        b.count = (self.count as usize).min(3);
+        b.rows = 3;
+        b
+    }
+}
+
 /// The basis of rows `0..count` on the rotors where `mask` is 1.
 pub(super) fn orthonormalize<T: Real>(rows: &Rows<T>, count: usize, mask: V<T>) -> Basis<T> {
     let mut b = Basis {
@@ -125,6 +180,21 @@ impl<T: Real> Basis<T> {
         self.independent = [false; AXES];
         self.count = 0;
         self.rows = 0;
+    }
+
+    /// Back to the basis of the first `rows` rows, which had `count` independent ones.
+    pub(super) fn truncate(&mut self, rows: usize, count: usize) {
+        for k in rows..AXES {
+            self.l[k] = [T::zero(); AXES];
+            self.independent[k] = false;
+        }
+        self.rows = rows;
+        self.count = count;
+    }
+
+    /// The number of basis vectors (independent rows).
+    pub(super) fn len(&self) -> usize {
+        self.count
     }
 
     /// Adds row `k` (the next row: `k` must equal the rows taken so far).
@@ -198,13 +268,15 @@ enum Objective {
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
 pub(super) struct Levels<'a, T: Real> {
-    frame: &'a Multirotor<T>,
     rows: &'a Rows<T>,
     f: V<T>,
     lower: V<T>,
     upper: V<T>,
-    free: [bool; MAX_ROTORS],
-    at_upper: [bool; MAX_ROTORS],
+    /// Bit sets over the rotors: working, free, at the upper bound (the others not free at the
+    /// lower one).
+    working: u16,
+    free: u16,
+    at_upper: u16,
     /// The face the method is on: the basis of the kept rows (its first `kept` vectors), then of
     /// the objective rows, on the free rotors.
     basis: Basis<T>,
@@ -237,8 +309,7 @@ impl<'a, T: Real> Levels<'a, T> {
         budget: u8,
     ) -> Self {
         let mut f = [T::zero(); MAX_ROTORS];
-        let mut free = [false; MAX_ROTORS];
-        let mut at_upper = [false; MAX_ROTORS];
+        let (mut working, mut free, mut at_upper) = (0, 0, 0);
         let mut largest = T::zero();
         for i in 0..frame.n() {
             if !frame.working[i] {
@@ -249,8 +320,9 @@ impl<'a, T: Real> Levels<'a, T> {
             // A NaN thrust (never expected) starts at the lower bound.
             f[i] = crate::scalar::clamp(thrusts[i], lo, hi);
             let above = thrusts[i] > hi;
-            free[i] = !above && thrusts[i] >= lo;
-            at_upper[i] = above;
+            working |= 1 << i;
+            free |= ((!above && thrusts[i] >= lo) as u16) << i;
+            at_upper |= (above as u16) << i;
         }
         let mut rank = [0; AXES + 1];
         for k in 0..AXES {
@@ -258,11 +330,11 @@ impl<'a, T: Real> Levels<'a, T> {
         }
         let eps = T::default_epsilon() * T::lit(PRECISION);
         Self {
-            frame,
             rows,
             f: V::load(&f),
             lower: V::load(&frame.lower),
             upper: V::load(&frame.upper),
+            working,
             free,
             at_upper,
             basis: orthonormalize(rows, 0, V::zero()),
@@ -300,7 +372,7 @@ impl<'a, T: Real> Levels<'a, T> {
     fn refresh(&mut self, kept: usize, objective_rows: core::ops::Range<usize>) {
         let rows = self.rows;
         self.current = true;
-        self.basis.reset(V::indicator(&self.free));
+        self.basis.reset(V::from_bits(self.free));
         for k in 0..kept {
             self.basis.push(rows, k);
         }
@@ -313,13 +385,13 @@ impl<'a, T: Real> Levels<'a, T> {
     /// For each rotor, the squared norm of kept row k's residual (its part outside the basis of
     /// the kept rows on the free rotors) on the free rotors and that rotor, taken at that rotor:
     /// ρ_i² / (1 + |v|²) with v = (q_j,i)_j (see [`Levels::release`]).
-    fn residual_at(&self, k: usize, share: V<T>) -> PerRotor<T> {
+    fn residual_at(&self, k: usize, share: V<T>) -> V<T> {
         let k = k % AXES;
         let mut residual = self.rows.row(k);
         for (q, &l) in self.basis.q.iter().zip(&self.basis.l[k]).take(self.kept) {
             residual = residual.axpy(-l, *q);
         }
-        residual.mul(residual).div(share).store()
+        residual.mul(residual).div(share)
     }
 
     /// 1 + Σ_j q_j,i² for each rotor i, over the basis of the kept rows.
@@ -335,7 +407,6 @@ impl<'a, T: Real> Levels<'a, T> {
     /// left in the working set and the kept rows are then independent and imply the freed ones.
     /// `false` when no rotor can restore the rank.
     fn restore_rank(&mut self, kept: usize, objective_rows: core::ops::Range<usize>) -> bool {
-        let n = self.frame.n();
         let want = self.rank[kept % (AXES + 1)];
         let limit_scale = super::rank_tolerance::<T>() * super::rank_tolerance::<T>();
         for _ in 0..AXES {
@@ -346,19 +417,14 @@ impl<'a, T: Real> Levels<'a, T> {
             else {
                 return false;
             };
-            let squared = self.residual_at(k, self.share());
-            let mut best = None;
-            let mut largest = limit_scale * self.rows.reference[k];
-            for i in 0..n {
-                if self.frame.working[i] && !self.free[i] && squared[i] > largest {
-                    largest = squared[i];
-                    best = Some(i);
-                }
+            let bound = V::from_bits(self.working & !self.free);
+            let squared = self.residual_at(k, self.share()).mul(bound);
+            let largest = squared.max_entry();
+            if !(largest > limit_scale * self.rows.reference[k]) {
+                return false;
             }
-            let Some(i) = best else { return false };
-            if let Some(free) = self.free.get_mut(i) {
-                *free = true;
-            }
+            let Some(i) = squared.first_eq(largest) else { return false };
+            self.free |= 1 << (i % MAX_ROTORS);
             self.refresh(kept, objective_rows.clone());
         }
         self.kept == want
@@ -375,7 +441,6 @@ impl<'a, T: Real> Levels<'a, T> {
     /// bound's normal is never in their span), which makes the one-rotor-at-a-time test of
     /// `release` the exact KKT test.
     fn level(&mut self, kept: usize, objective: Objective, target: &[T; AXES]) -> bool {
-        let n = self.frame.n();
         let objective_rows = match objective {
             Objective::Rows { first, count } => first..first + count,
             Objective::MinimumNorm => kept..kept,
@@ -390,9 +455,7 @@ impl<'a, T: Real> Levels<'a, T> {
             self.refresh(kept, objective_rows.clone());
         }
         if !self.restore_rank(kept, objective_rows.clone()) {
-            for i in 0..n {
-                self.free[i] = self.frame.working[i];
-            }
+            self.free = self.working;
             self.refresh(kept, objective_rows.clone());
         }
         // After a full (unblocked) least-squares step the point is the face's optimum: recomputing
@@ -483,47 +546,37 @@ impl<'a, T: Real> Levels<'a, T> {
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> bool {
-        let n = self.frame.n();
         let (gradient, scale) = self.gradient(objective, objective_rows.clone(), target);
         let share = self.share();
-        let slopes = gradient.sub(self.basis.project(gradient, self.kept)).div(share).store();
-        let mut excluded = [false; MAX_ROTORS];
+        // σ_i: −1 at an upper bound, +1 at a lower one.
+        let sigma = V::splat(T::one()).sub(V::from_bits(self.at_upper).scale(T::lit(2.0)));
+        let slopes = gradient.sub(self.basis.project(gradient, self.kept)).div(share).mul(sigma);
+        let mut candidates = self.working & !self.free;
         let tolerance = super::rank_tolerance::<T>();
         for k in 0..kept.min(AXES) {
             if self.basis.independent[k] || self.rows.reference[k] <= T::zero() {
                 continue;
             }
-            let squared = self.residual_at(k, share);
             let limit = tolerance * tolerance * self.rows.reference[k];
-            for i in 0..MAX_ROTORS {
-                excluded[i] |= squared[i] > limit;
-            }
+            candidates &= !self.residual_at(k, share).gt_bits(limit);
         }
-        let mut best = None;
-        let mut steepest = -(T::default_epsilon() * T::lit(PRECISION) * scale);
-        for i in 0..n {
-            if !self.frame.working[i] || self.free[i] || excluded[i] {
-                continue;
-            }
-            let slope = if self.at_upper[i] { -slopes[i] } else { slopes[i] };
-            if slope < steepest {
-                steepest = slope;
-                best = Some(i);
-            }
+        let slopes =
+            V::from_bits(candidates).select_gt(V::zero(), slopes, V::splat(T::max_value().unwrap_or(T::one())));
+        let steepest = slopes.min_entry();
+        if !(steepest < -(T::default_epsilon() * T::lit(PRECISION) * scale)) {
+            return false;
         }
-        let Some(i) = best else { return false };
+        let Some(i) = slopes.first_eq(steepest) else { return false };
         let i = i % MAX_ROTORS;
         let mut w = V::zero();
         let mut norm = T::one();
         for q in self.basis.q.iter().take(self.kept) {
-            let v = q.store()[i];
+            let v = q.get(i);
             w = w.axpy(-v, *q);
             norm += v * v;
         }
-        let mut w = w.mul(self.basis.mask).store();
-        let sigma = if self.at_upper[i] { -T::one() } else { T::one() };
-        w[i] = T::one();
-        let d = V::load(&w).scale(sigma / norm);
+        let sigma = if self.at_upper >> i & 1 != 0 { -T::one() } else { T::one() };
+        let d = w.mul(self.basis.mask).add(V::from_bits(1 << i)).scale(sigma / norm);
         let curvature = match objective {
             Objective::Rows { .. } => objective_rows.fold(T::zero(), |acc, k| {
                 let v = self.rows.dot(k, d);
@@ -532,7 +585,7 @@ impl<'a, T: Real> Levels<'a, T> {
             Objective::MinimumNorm => d.dot(d),
         };
         let alpha = if curvature > T::zero() { -steepest / curvature } else { T::max_value().unwrap_or(T::one()) };
-        self.free[i] = true;
+        self.free |= 1 << i;
         self.current = false;
         self.advance(d, alpha);
         true
@@ -557,34 +610,24 @@ impl<'a, T: Real> Levels<'a, T> {
 
     /// Moves along `step` (0 on the rotors that are not free) as far as the limits allow (at most
     /// `longest` times the step); a rotor that blocks the step is fixed at its bound (`true` when
-    /// one did).
+    /// one did). The first rotor (lowest index) of the shortest room blocks.
     fn advance(&mut self, step: V<T>, longest: T) -> bool {
-        let frame = self.frame;
-        let n = frame.n();
-        let s = step.store();
-        let f = self.f.store();
-        let mut alpha = longest;
-        let mut blocking = None;
-        for i in 0..n {
-            if !self.free[i] || s[i] == T::zero() {
-                continue;
-            }
-            let (bound, upper) = if s[i] > T::zero() { (frame.upper[i], true) } else { (frame.lower[i], false) };
-            let room = (bound - f[i]) / s[i];
-            if room < alpha {
-                alpha = max(room, T::zero());
-                blocking = Some((i, upper));
-            }
-        }
+        let zero = V::zero();
+        let bound = step.select_gt(zero, self.upper, self.lower);
+        let room = bound.sub(self.f).div(step);
+        let room = step.abs().select_gt(zero, room, V::splat(T::max_value().unwrap_or(T::one())));
+        let shortest = room.min_entry();
+        let blocking = if shortest < longest { room.first_eq(shortest) } else { None };
+        let alpha = if blocking.is_some() { max(shortest, T::zero()) } else { longest };
         self.f = self.f.axpy(alpha, step).clamp(self.lower, self.upper);
-        let Some((i, upper)) = blocking else { return false };
+        let Some(i) = blocking else { return false };
         // The blocking rotor exactly at its bound.
         let i = i % MAX_ROTORS;
-        let mut f = self.f.store();
-        f[i] = if upper { frame.upper[i] } else { frame.lower[i] };
-        self.f = V::load(&f);
-        self.free[i] = false;
-        self.at_upper[i] = upper;
+        let upper = step.get(i) > T::zero();
+        let at = V::from_bits(1 << i);
+        self.f = at.select_gt(zero, V::splat(bound.get(i)), self.f);
+        self.free &= !(1 << i);
+        self.at_upper = (self.at_upper & !(1 << i)) | ((upper as u16) << i);
         self.current = false;
         true
     }

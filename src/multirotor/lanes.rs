@@ -27,8 +27,30 @@ impl<T: Real> V<T> {
     /// The entries of `a`.
     #[inline(always)]
     pub(super) fn load(a: &PerRotor<T>) -> Self {
-        let lanes = |k: usize| T::X4::load(&[a[4 * k], a[4 * k + 1], a[4 * k + 2], a[4 * k + 3]]);
-        Self([lanes(0), lanes(1), lanes(2)])
+        let mut out = Self::zero();
+        for (lanes, chunk) in out.0.iter_mut().zip(a.chunks_exact(4)) {
+            if let Ok(chunk) = <&[T; 4]>::try_from(chunk) {
+                *lanes = T::X4::load(chunk);
+            }
+        }
+        out
+    }
+
+    /// `f` applied to each group of four lanes.
+    #[inline(always)]
+    pub(super) fn map(self, f: impl Fn(T::X4) -> T::X4) -> Self {
+        Self([f(self.0[0]), f(self.0[1]), f(self.0[2])])
+    }
+
+    /// `f` applied to the first `groups` groups of four lanes (the others 0): the groups that hold
+    /// rotors.
+    #[inline(always)]
+    pub(super) fn map_groups(self, groups: usize, f: impl Fn(T::X4) -> T::X4) -> Self {
+        let mut out = Self::zero();
+        for (o, &x) in out.0.iter_mut().zip(&self.0).take(groups) {
+            *o = f(x);
+        }
+        out
     }
 
     /// The entries as an array.
@@ -104,7 +126,60 @@ impl<T: Real> V<T> {
     /// max_i |a_i|.
     #[inline(always)]
     pub(super) fn max_abs(self) -> T {
-        let a = self.0.map(|x| x.abs());
-        a[0].max(a[1]).max(a[2]).max_lane()
+        self.abs().max_entry()
+    }
+
+    /// Entry-wise `if self > other { a } else { b }` (`b` where unordered).
+    #[inline(always)]
+    pub(super) fn select_gt(self, other: Self, a: Self, b: Self) -> Self {
+        let g = |k: usize| self.0[k].select_gt(other.0[k], a.0[k], b.0[k]);
+        Self([g(0), g(1), g(2)])
+    }
+
+    /// Entry-wise absolute value.
+    #[inline(always)]
+    pub(super) fn abs(self) -> Self {
+        self.map(|x| x.abs())
+    }
+
+    /// The smallest entry.
+    #[inline(always)]
+    pub(super) fn min_entry(self) -> T {
+        self.0[0].min(self.0[1]).min(self.0[2]).min_lane()
+    }
+
+    /// The largest entry.
+    #[inline(always)]
+    pub(super) fn max_entry(self) -> T {
+        self.0[0].max(self.0[1]).max(self.0[2]).max_lane()
+    }
+
+    /// Bit i set where entry i is greater than `x` (not where unordered).
+    #[inline(always)]
+    pub(super) fn gt_bits(self, x: T) -> u16 {
+        let s = T::X4::splat(x);
+        let b = |k: usize| self.0[k].gt_bits(s) as u16;
+        b(0) | b(1) << 4 | b(2) << 8
+    }
+
+    /// The first entry equal to `x`, if any.
+    #[inline(always)]
+    pub(super) fn first_eq(self, x: T) -> Option<usize> {
+        let s = T::X4::splat(x);
+        let b = |k: usize| self.0[k].eq_bits(s) as u16;
+        let bits = b(0) | b(1) << 4 | b(2) << 8;
+        (bits != 0).then(|| bits.trailing_zeros() as usize)
+    }
+
+    /// Entry i.
+    #[inline(always)]
+    pub(super) fn get(self, i: usize) -> T {
+        self.0[(i / 4) % 3].store()[i % 4]
+    }
+
+    /// 1 where bit i of `bits` is set, 0 elsewhere.
+    #[inline(always)]
+    pub(super) fn from_bits(bits: u16) -> Self {
+        Self::load(&core::array::from_fn(|i| if bits >> i & 1 != 0 { T::one() } else { T::zero() }))
     }
 }
