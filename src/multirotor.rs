@@ -56,7 +56,7 @@ mod lanes;
 use crate::airframe::Wrench;
 use crate::error::{check_finite, Error};
 use crate::rotor::RotorModel;
-use crate::scalar::{all_finite, clamp, max};
+use crate::scalar::{all_finite, max};
 use crate::Real;
 use active_set::{orthonormalize, FixedBasis, Levels, Rows};
 use lanes::V;
@@ -192,6 +192,12 @@ pub struct Multirotor<T: Real> {
     fixed: FixedBasis<T>,
     /// Derived: γ_i for the working rotors, 1 for the others (f_i / γ_i is the load-cell thrust).
     divisor: PerRotor<T>,
+    /// Derived: γ_i f_max,i with γ_i taken as at least 1 (the healthy frame's reach), N, and the
+    /// first three entries of [`Multirotor::authority`].
+    reach: PerRotor<T>,
+    authority: [T; 3],
+    /// Derived: 1 for the working rotors, 0 for the others.
+    on: PerRotor<T>,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -247,6 +253,9 @@ impl<T: Real> Multirotor<T> {
             upper: [T::zero(); MAX_ROTORS],
             fixed: FixedBasis::empty(),
             divisor: [T::one(); MAX_ROTORS],
+            reach: [T::zero(); MAX_ROTORS],
+            authority: [T::zero(); 3],
+            on: [T::zero(); MAX_ROTORS],
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -275,7 +284,18 @@ impl<T: Real> Multirotor<T> {
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
             self.divisor[i] = if self.working[i] { g } else { T::one() };
+            self.on[i] = if self.working[i] { T::one() } else { T::zero() };
         }
+
+        let mut authority = [T::zero(); 3];
+        for i in 0..self.n() {
+            let hi = self.limits[i][1] * max(self.fitness[i], T::one());
+            self.reach[i] = hi;
+            authority[0] += self.y[i].abs() * hi;
+            authority[1] += self.x[i].abs() * hi;
+            authority[2] += hi;
+        }
+        self.authority = authority;
         let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
         self.fixed = FixedBasis::new(&rows, V::indicator(&self.working));
     }
@@ -384,19 +404,26 @@ impl<T: Real> Multirotor<T> {
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let f = V::load(thrusts).div(V::load(&self.divisor));
         let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
-        k.mul(V::indicator(&self.working)).store()
+        k.mul(V::load(&self.on)).store()
+    }
+
+    /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
+    /// working rotors share their fitness).
+    fn kappa_equal(&self, f: T) -> PerRotor<T> {
+        let gamma = self.divisor[0];
+        if (0..self.n()).all(|i| self.divisor[i] == gamma) {
+            V::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
+        } else {
+            self.kappa(&V::load(&self.on).scale(f).store())
+        }
     }
 
     /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
     pub fn wrench(&self, thrusts: &PerRotor<T>, kappa: &PerRotor<T>) -> Wrench<T> {
-        let mut v = [T::zero(); 4];
-        for (i, &f) in thrusts.iter().enumerate().take(self.n()) {
-            v[0] += self.y[i] * f;
-            v[1] -= self.x[i] * f;
-            v[2] += self.directions[i] * kappa[i] * f;
-            v[3] += f;
-        }
-        Wrench::new(Vector3::new(v[0], v[1], v[2]), v[3])
+        let f = V::load(thrusts);
+        let yaw = V::load(&self.directions).mul(V::load(kappa));
+        let torque = Vector3::new(V::load(&self.y).dot(f), -V::load(&self.x).dot(f), yaw.dot(f));
+        Wrench::new(torque, V::splat(T::one()).dot(f))
     }
 
     /// Motor commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range) for the
@@ -405,21 +432,14 @@ impl<T: Real> Multirotor<T> {
         let u_min = self.model.command_range().0;
         let f = V::load(thrusts).div(V::load(&self.divisor));
         let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
-        V::indicator(&self.working).select_gt(V::zero(), u, V::splat(u_min)).store()
+        V::load(&self.on).select_gt(V::zero(), u, V::splat(u_min)).store()
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
     /// Σ f_max,i, Σ κ_i f_max,i over the healthy frame (roll, pitch, thrust, yaw order).
     fn authority(&self, kappa: &PerRotor<T>) -> [T; 4] {
-        let mut a = [T::zero(); 4];
-        for i in 0..self.n() {
-            let hi = self.limits[i][1] * max(self.fitness[i], T::one());
-            a[0] += self.y[i].abs() * hi;
-            a[1] += self.x[i].abs() * hi;
-            a[2] += hi;
-            a[3] += kappa[i] * hi;
-        }
-        a
+        let [a0, a1, a2] = self.authority;
+        [a0, a1, a2, V::load(kappa).dot(V::load(&self.reach))]
     }
 }
 
@@ -508,7 +528,6 @@ impl MultirotorAllocator {
         if !desired.is_finite() {
             return Err(Error::NonFiniteInput);
         }
-        let n = frame.n();
         let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
         let (mut thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix(frame, &target);
         let mut saturation_iterations = 0;
@@ -523,9 +542,7 @@ impl MultirotorAllocator {
             thrusts = levels.thrusts();
             saturation_iterations = levels.iterations();
         }
-        for i in 0..n {
-            thrusts[i] = clamp(thrusts[i], frame.lower[i], frame.upper[i]);
-        }
+        let thrusts = V::load(&thrusts).clamp(V::load(&frame.lower), V::load(&frame.upper)).store();
         let allocated = frame.wrench(&thrusts, &kappa);
         let commands = frame.commands(&thrusts);
         if !all_finite(&thrusts) || !all_finite(&commands) || !allocated.is_finite() {
@@ -563,21 +580,20 @@ impl MultirotorAllocator {
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
         let mut thrusts = [T::zero(); MAX_ROTORS];
-        for i in 0..n {
-            if frame.working[i] {
-                thrusts[i] = equal;
-            }
-        }
-        let mut rows = Rows::new(frame, &frame.kappa(&thrusts));
+        let mut rows = Rows::new(frame, &frame.kappa_equal(equal));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
         let mut basis = frame.fixed.basis(V::indicator(&frame.working));
         let fixed = basis.len();
+        // The part of the minimum-norm solution along the roll, pitch and thrust basis vectors
+        // does not depend on κ either.
+        let y = basis.coordinates(target);
+        let partial = basis.combine(&y, 0);
         let mut done = 0;
         let mut unreachable = 0;
         while done < self.iterations {
             basis.truncate(3, fixed);
             basis.push(&rows, 3);
-            thrusts = basis.solve(target).store();
+            thrusts = basis.complete(partial, &y, target).store();
             unreachable = basis.dropped_axes();
             done += 1;
             if done == self.iterations || !within_limits(frame, &thrusts) {
@@ -595,10 +611,9 @@ const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, A
 /// `true` when every working rotor's thrust is within its limits up to rounding
 /// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
 fn within_limits<T: Real>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
-    (0..frame.n()).all(|i| {
-        let tol = frame.upper[i] * T::lit(crate::rotor::LIMIT_TOLERANCE);
-        thrusts[i] >= frame.lower[i] - tol && thrusts[i] <= frame.upper[i] + tol
-    })
+    let upper = V::load(&frame.upper);
+    let tol = upper.scale(T::lit(crate::rotor::LIMIT_TOLERANCE));
+    V::load(thrusts).all_within(V::load(&frame.lower).sub(tol), upper.add(tol))
 }
 
 #[cfg(test)]

@@ -319,7 +319,7 @@ impl<T: Real> RotorModel<T> {
         match (fit.form(), self.torque) {
             (KappaForm::Segmented { .. }, _) => {
                 let xs = x.store();
-                let r = T::X4::rows6([0, 1, 2, 3].map(|i| fit.row(xs[i])));
+                let r = T::X4::rows6([fit.row(xs[0]), fit.row(xs[1]), fit.row(xs[2]), fit.row(xs[3])]);
                 let t = x - r[0];
                 (((r[5] * t + r[4]) * t + r[3]) * t + r[2]) * t + r[1]
             }

@@ -32,20 +32,11 @@ pub(super) struct Rows<T: Real> {
 impl<T: Real> Rows<T> {
     /// The rows for coefficients κ_i (m).
     pub(super) fn new(frame: &Multirotor<T>, kappa: &PerRotor<T>) -> Self {
-        let n = frame.n();
-        let mut r = [[T::zero(); MAX_ROTORS]; AXES];
-        let mut reference = [T::zero(); AXES];
-        for i in 0..n {
-            if frame.working[i] {
-                r[0][i] = frame.y[i];
-                r[1][i] = -frame.x[i];
-                r[2][i] = T::one();
-            }
-            reference[0] += frame.y[i] * frame.y[i];
-            reference[1] += frame.x[i] * frame.x[i];
-            reference[2] += T::one();
-        }
-        let mut rows = Self { r: r.map(|row| V::load(&row)), kappa: [T::zero(); MAX_ROTORS], reference };
+        let (x, y) = (V::load(&frame.x), V::load(&frame.y));
+        let working = V::indicator(&frame.working);
+        let r = [y.mul(working), V::zero().sub(x).mul(working), working, V::zero()];
+        let reference = [y.dot(y), x.dot(x), T::lit(frame.n() as f64), T::zero()];
+        let mut rows = Self { r, kappa: [T::zero(); MAX_ROTORS], reference };
         rows.set_yaw(frame, kappa);
         rows
     }
@@ -57,15 +48,10 @@ impl<T: Real> Rows<T> {
 
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
-        let mut yaw = [T::zero(); MAX_ROTORS];
-        let mut largest = T::zero();
-        for i in 0..frame.n() {
-            let k = if frame.working[i] { kappa[i] } else { T::zero() };
-            self.kappa[i] = k;
-            yaw[i] = frame.directions[i] * k;
-            largest = max(largest, k);
-        }
-        self.r[3] = V::load(&yaw);
+        let k = V::load(kappa).mul(V::indicator(&frame.working));
+        self.kappa = k.store();
+        self.r[3] = V::load(&frame.directions).mul(k);
+        let largest = max(k.max_entry(), T::zero());
         self.reference[3] = largest * largest * T::lit(frame.count as f64);
     }
 
@@ -111,15 +97,13 @@ pub(super) struct Basis<T: Real> {
 pub(super) struct FixedBasis<T> {
     q: [PerRotor<T>; 3],
     l: [[T; 3]; 3],
-    own: [u8; 3],
     independent: [bool; 3],
-    count: u8,
 }
 
 impl<T: Real> FixedBasis<T> {
     /// Nothing yet (before the first [`FixedBasis::new`]).
     pub(super) fn empty() -> Self {
-        Self { q: [[T::zero(); MAX_ROTORS]; 3], l: [[T::zero(); 3]; 3], own: [0; 3], independent: [false; 3], count: 0 }
+        Self { q: [[T::zero(); MAX_ROTORS]; 3], l: [[T::zero(); 3]; 3], independent: [false; 3] }
     }
 
     /// The basis of the first three rows of `rows` on the rotors where `mask` is 1.
@@ -129,10 +113,8 @@ impl<T: Real> FixedBasis<T> {
         for k in 0..3 {
             out.q[k] = b.q[k].store();
             out.l[k] = [b.l[k][0], b.l[k][1], b.l[k][2]];
-            out.own[k] = b.own[k] as u8;
             out.independent[k] = b.independent[k];
         }
-        out.count = b.count as u8;
         out
     }
 
@@ -145,10 +127,11 @@ impl<T: Real> FixedBasis<T> {
             b.q[k] = q;
             b.qm[k] = q.mul(mask);
             b.l[k] = [self.l[k][0], self.l[k][1], self.l[k][2], T::zero()];
-            b.own[k] = self.own[k] as usize;
+            // Row k's own basis vector is the next one when it is independent.
+            b.own[k] = b.count;
             b.independent[k] = self.independent[k];
+            b.count += self.independent[k] as usize;
         }
-        b.count = (self.count as usize).min(3);
         b.rows = 3;
         b
     }
@@ -225,6 +208,12 @@ impl<T: Real> Basis<T> {
     /// The minimum-norm thrusts (on the mask, 0 elsewhere) that meet the independent rows exactly:
     /// forward substitution of the triangular `l`, then f = Σ_j y_j q_j. `target` is in row order.
     pub(super) fn solve(&self, target: &[T; AXES]) -> V<T> {
+        self.combine(&self.coordinates(target), 0).mul(self.mask)
+    }
+
+    /// The coordinates y_j of the minimum-norm solution along the basis vectors (forward
+    /// substitution of the triangular `l`).
+    pub(super) fn coordinates(&self, target: &[T; AXES]) -> [T; AXES] {
         let mut y = [T::zero(); AXES];
         for k in 0..self.rows.min(AXES) {
             if self.independent[k] {
@@ -233,11 +222,23 @@ impl<T: Real> Basis<T> {
                 y[j] = (target[k] - known) / self.l[k][j];
             }
         }
-        self.combine(&y, 0).mul(self.mask)
+        y
+    }
+
+    /// [`Basis::solve`] after the yaw row was pushed onto a basis of the first three rows whose
+    /// coordinates are `y` and whose solution Σ_j y_j q_j is `partial`.
+    pub(super) fn complete(&self, partial: V<T>, y: &[T; AXES], target: &[T; AXES]) -> V<T> {
+        let mut f = partial;
+        if self.rows == AXES && self.independent[3] {
+            let j = self.own[3] % AXES;
+            let known = self.l[3].iter().zip(y).take(j).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
+            f = f.axpy((target[3] - known) / self.l[3][j], self.q[j]);
+        }
+        f.mul(self.mask)
     }
 
     /// Σ_{j ≥ first} y_j q_j.
-    fn combine(&self, y: &[T; AXES], first: usize) -> V<T> {
+    pub(super) fn combine(&self, y: &[T; AXES], first: usize) -> V<T> {
         let terms = self.q.iter().zip(y).take(self.count).skip(first);
         terms.fold(V::zero(), |f, (q, &yj)| f.axpy(yj, *q))
     }
@@ -420,7 +421,9 @@ impl<'a, T: Real> Levels<'a, T> {
             let bound = V::from_bits(self.working & !self.free);
             let squared = self.residual_at(k, self.share()).mul(bound);
             let largest = squared.max_entry();
-            if !(largest > limit_scale * self.rows.reference[k]) {
+            // (A NaN residual restores nothing.)
+            let restores = largest > limit_scale * self.rows.reference[k];
+            if !restores {
                 return false;
             }
             let Some(i) = squared.first_eq(largest) else { return false };
@@ -563,7 +566,8 @@ impl<'a, T: Real> Levels<'a, T> {
         let slopes =
             V::from_bits(candidates).select_gt(V::zero(), slopes, V::splat(T::max_value().unwrap_or(T::one())));
         let steepest = slopes.min_entry();
-        if !(steepest < -(T::default_epsilon() * T::lit(PRECISION) * scale)) {
+        let descends = steepest < -(T::default_epsilon() * T::lit(PRECISION) * scale);
+        if !descends {
             return false;
         }
         let Some(i) = slopes.first_eq(steepest) else { return false };

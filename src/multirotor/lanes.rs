@@ -46,11 +46,11 @@ impl<T: Real> V<T> {
     /// rotors.
     #[inline(always)]
     pub(super) fn map_groups(self, groups: usize, f: impl Fn(T::X4) -> T::X4) -> Self {
-        let mut out = Self::zero();
-        for (o, &x) in out.0.iter_mut().zip(&self.0).take(groups) {
-            *o = f(x);
-        }
-        out
+        let zero = T::X4::splat(T::zero());
+        let first = f(self.0[0]);
+        let second = if groups > 1 { f(self.0[1]) } else { zero };
+        let third = if groups > 2 { f(self.0[2]) } else { zero };
+        Self([first, second, third])
     }
 
     /// The entries as an array.
@@ -169,6 +169,13 @@ impl<T: Real> V<T> {
         let b = |k: usize| self.0[k].eq_bits(s) as u16;
         let bits = b(0) | b(1) << 4 | b(2) << 8;
         (bits != 0).then(|| bits.trailing_zeros() as usize)
+    }
+
+    /// `true` when every entry lies in `[lo, hi]` (a NaN entry does not).
+    #[inline(always)]
+    pub(super) fn all_within(self, lo: Self, hi: Self) -> bool {
+        let w = |k: usize| self.0[k].all_within(lo.0[k], hi.0[k]);
+        w(0) & w(1) & w(2)
     }
 
     /// Entry i.
