@@ -187,6 +187,7 @@ impl<T: Real> V<T> {
     /// 1 where bit i of `bits` is set, 0 elsewhere.
     #[inline(always)]
     pub(super) fn from_bits(bits: u16) -> Self {
-        Self::load(&core::array::from_fn(|i| if bits >> i & 1 != 0 { T::one() } else { T::zero() }))
+        let b = bits as u32;
+        Self([T::X4::from_bits(b), T::X4::from_bits(b >> 4), T::X4::from_bits(b >> 8)])
     }
 }

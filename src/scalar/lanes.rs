@@ -40,6 +40,8 @@ pub trait Lanes<T: Copy>:
     /// The lanes with lane `j & 3` taken from `other`, as a mask rather than a store into memory
     /// (which a following vector load would have to wait for).
     fn replace_lane(self, j: usize, other: Self) -> Self;
+    /// Lane i is 1 where bit i of `bits` is set, else 0.
+    fn from_bits(bits: u32) -> Self;
     /// Lane-wise absolute value.
     fn abs(self) -> Self;
     /// The sum of the lanes, (x0 + x2) + (x1 + x3).
@@ -152,6 +154,10 @@ impl<T: Real> Lanes<T> for Arr4<T> {
     fn replace_lane(mut self, j: usize, other: Self) -> Self {
         self.0[j & 3] = other.0[j & 3];
         self
+    }
+    #[inline(always)]
+    fn from_bits(bits: u32) -> Self {
+        Self(core::array::from_fn(|i| if bits >> i & 1 != 0 { T::one() } else { T::zero() }))
     }
     #[inline(always)]
     fn sum(self) -> T {
@@ -298,6 +304,14 @@ mod sse {
             }
         }
         #[inline(always)]
+        fn from_bits(bits: u32) -> Self {
+            unsafe {
+                let lane = _mm_and_si128(_mm_set1_epi32(bits as i32), _mm_set_epi32(8, 4, 2, 1));
+                let clear = _mm_castsi128_ps(_mm_cmpeq_epi32(lane, _mm_setzero_si128()));
+                Self(_mm_andnot_ps(clear, _mm_set1_ps(1.0)))
+            }
+        }
+        #[inline(always)]
         fn rows6(rows: [&[f32; 6]; 4]) -> [Self; 6] {
             unsafe {
                 // Values 0-3 and 2-5 of every row (two in-bounds unaligned loads), each four
@@ -414,5 +428,9 @@ mod tests {
                 assert_eq!(x.any_outside(y, y + F32x4::splat(2.0)), p.any_outside(q, q + Arr4::splat(2.0)));
             }
         }
+        for b in [0u32, 1, 2, 5, 8, 15, 16, 0xffff_fff0, 0xffff_ffff] {
+            assert_eq!(bits(F32x4::from_bits(b).store()), bits(Arr4::<f32>::from_bits(b).store()), "{b:#x}");
+        }
+        assert_eq!(Arr4::<f32>::from_bits(0b1010).store(), [0.0, 1.0, 0.0, 1.0]);
     }
 }
