@@ -59,7 +59,10 @@ use crate::rotor::RotorModel;
 use crate::scalar::{all_finite, max};
 use crate::Real;
 use active_set::{orthonormalize, FixedBasis, Levels, Rows};
-use lanes::V;
+use lanes::{GROUPS, V};
+
+/// All rotor slots in lanes.
+type W<T> = V<T, GROUPS>;
 use nalgebra::Vector3;
 
 /// The most rotors an airframe holds (storage is sized for it: no heap).
@@ -263,7 +266,7 @@ impl<T: Real> Multirotor<T> {
         }
         frame.derive();
         let rows = Rows::new(&frame, &[model.fitted_kappa(model.thrust_max() * T::lit(0.5)); MAX_ROTORS]);
-        let basis = orthonormalize(&rows, 4, V::indicator(&frame.working));
+        let basis = orthonormalize(&rows, 4, W::indicator(&frame.working));
         if basis.independent != [true; 4] {
             return Err(Error::InvalidGeometry);
         }
@@ -297,7 +300,7 @@ impl<T: Real> Multirotor<T> {
         }
         self.authority = authority;
         let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
-        self.fixed = FixedBasis::new(&rows, V::indicator(&self.working));
+        self.fixed = FixedBasis::new(&rows, W::indicator(&self.working));
     }
 
     /// N, provably at most [`MAX_ROTORS`] (so that loops up to it index the arrays without checks).
@@ -402,9 +405,9 @@ impl<T: Real> Multirotor<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) (the model's hot-path κ fit, eq. 5) for the working rotors, 0 for the
     /// others, m.
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
-        let f = V::load(thrusts).div(V::load(&self.divisor));
+        let f = W::load(thrusts).div(W::load(&self.divisor));
         let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
-        k.mul(V::load(&self.on)).store()
+        k.mul(W::load(&self.on)).store()
     }
 
     /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
@@ -412,34 +415,34 @@ impl<T: Real> Multirotor<T> {
     fn kappa_equal(&self, f: T) -> PerRotor<T> {
         let gamma = self.divisor[0];
         if (0..self.n()).all(|i| self.divisor[i] == gamma) {
-            V::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
+            W::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
         } else {
-            self.kappa(&V::load(&self.on).scale(f).store())
+            self.kappa(&W::load(&self.on).scale(f).store())
         }
     }
 
     /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
     pub fn wrench(&self, thrusts: &PerRotor<T>, kappa: &PerRotor<T>) -> Wrench<T> {
-        let f = V::load(thrusts);
-        let yaw = V::load(&self.directions).mul(V::load(kappa));
-        let torque = Vector3::new(V::load(&self.y).dot(f), -V::load(&self.x).dot(f), yaw.dot(f));
-        Wrench::new(torque, V::splat(T::one()).dot(f))
+        let f = W::load(thrusts);
+        let yaw = W::load(&self.directions).mul(W::load(kappa));
+        let torque = Vector3::new(W::load(&self.y).dot(f), -W::load(&self.x).dot(f), yaw.dot(f));
+        Wrench::new(torque, W::splat(T::one()).dot(f))
     }
 
     /// Motor commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range) for the
     /// working rotors, `u_min` for the others (and entries ≥ N).
     pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let u_min = self.model.command_range().0;
-        let f = V::load(thrusts).div(V::load(&self.divisor));
+        let f = W::load(thrusts).div(W::load(&self.divisor));
         let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
-        V::load(&self.on).select_gt(V::zero(), u, V::splat(u_min)).store()
+        W::load(&self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
     /// Σ f_max,i, Σ κ_i f_max,i over the healthy frame (roll, pitch, thrust, yaw order).
     fn authority(&self, kappa: &PerRotor<T>) -> [T; 4] {
         let [a0, a1, a2] = self.authority;
-        [a0, a1, a2, V::load(kappa).dot(V::load(&self.reach))]
+        [a0, a1, a2, W::load(kappa).dot(W::load(&self.reach))]
     }
 }
 
@@ -529,20 +532,14 @@ impl MultirotorAllocator {
             return Err(Error::NonFiniteInput);
         }
         let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
-        let (mut thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix(frame, &target);
-        let mut saturation_iterations = 0;
-        let mut converged = true;
-        // Roll and pitch are one level (least squares together): when one of them is dependent on
-        // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
-        let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
-        if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
-            let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
-            let mut levels = Levels::new(frame, &rows, &thrusts, independent, self.budget);
-            converged = levels.run(&target);
-            thrusts = levels.thrusts();
-            saturation_iterations = levels.iterations();
-        }
-        let thrusts = V::load(&thrusts).clamp(V::load(&frame.lower), V::load(&frame.upper)).store();
+        // The vector work runs on the ⌈N / 4⌉ groups of four lanes that hold rotors.
+        let solved = match frame.groups() {
+            1 => self.solve::<T, 1>(frame, &target),
+            2 => self.solve::<T, 2>(frame, &target),
+            _ => self.solve::<T, 3>(frame, &target),
+        };
+        let Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations, converged } = solved;
+        let thrusts = W::load(&thrusts).clamp(W::load(&frame.lower), W::load(&frame.upper)).store();
         let allocated = frame.wrench(&thrusts, &kappa);
         let commands = frame.commands(&thrusts);
         if !all_finite(&thrusts) || !all_finite(&commands) || !allocated.is_finite() {
@@ -572,9 +569,32 @@ impl MultirotorAllocator {
         })
     }
 
+    /// Steps 1–3 on G groups of four lanes (G = ⌈N / 4⌉).
+    fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
+        let (thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix::<T, G>(frame, target);
+        let mut solved =
+            Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations: 0, converged: true };
+        // Roll and pitch are one level (least squares together): when one of them is dependent on
+        // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
+        let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
+        if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
+            let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
+            let mut levels = Levels::new(frame, &rows, &thrusts, independent, self.budget);
+            solved.converged = levels.run(target);
+            solved.thrusts = levels.thrusts();
+            solved.saturation_iterations = levels.iterations();
+        }
+        solved
+    }
+
     /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve). Returns the thrusts, the κ of
     /// the last solve, its rows, the unreachable axes and the iterations run.
-    fn mix<T: Real>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> (PerRotor<T>, PerRotor<T>, Rows<T>, Axes, u8) {
+    #[allow(clippy::type_complexity)]
+    fn mix<T: Real, const G: usize>(
+        &self,
+        frame: &Multirotor<T>,
+        target: &[T; 4],
+    ) -> (PerRotor<T>, PerRotor<T>, Rows<T, G>, Axes, u8) {
         let n = frame.n();
         let working = frame.working.iter().take(n).filter(|&&w| w).count();
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
@@ -582,7 +602,7 @@ impl MultirotorAllocator {
         let mut thrusts = [T::zero(); MAX_ROTORS];
         let mut rows = Rows::new(frame, &frame.kappa_equal(equal));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
-        let mut basis = frame.fixed.basis(V::indicator(&frame.working));
+        let mut basis = frame.fixed.basis(V::<T, G>::load(&frame.on));
         let fixed = basis.len();
         // The part of the minimum-norm solution along the roll, pitch and thrust basis vectors
         // does not depend on κ either.
@@ -605,15 +625,25 @@ impl MultirotorAllocator {
     }
 }
 
+/// What steps 1–3 produced.
+struct Solved<T> {
+    thrusts: PerRotor<T>,
+    kappa: PerRotor<T>,
+    unreachable: Axes,
+    mixer_iterations: u8,
+    saturation_iterations: u8,
+    converged: bool,
+}
+
 /// The [`Axes`] flag of each row of (1N), in row order.
 const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, Axes::YAW];
 
 /// `true` when every working rotor's thrust is within its limits up to rounding
 /// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
 fn within_limits<T: Real>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
-    let upper = V::load(&frame.upper);
+    let upper = W::load(&frame.upper);
     let tol = upper.scale(T::lit(crate::rotor::LIMIT_TOLERANCE));
-    V::load(thrusts).all_within(V::load(&frame.lower).sub(tol), upper.add(tol))
+    W::load(thrusts).all_within(W::load(&frame.lower).sub(tol), upper.add(tol))
 }
 
 #[cfg(test)]

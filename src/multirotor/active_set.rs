@@ -9,7 +9,7 @@
 // no index check (and no panic path, which the firmware's link test forbids) remains.
 #![allow(clippy::needless_range_loop)]
 
-use super::lanes::V;
+use super::lanes::{GROUPS, V};
 use super::{Multirotor, PerRotor, MAX_ROTORS};
 use crate::scalar::max;
 use crate::Real;
@@ -19,8 +19,8 @@ const AXES: usize = 4;
 
 /// The rows of B(κ) of eq. (1N), zero on rotors that do not work.
 #[derive(Clone, Copy)]
-pub(super) struct Rows<T: Real> {
-    r: [V<T>; AXES],
+pub(super) struct Rows<T: Real, const G: usize = GROUPS> {
+    r: [V<T, G>; AXES],
     kappa: PerRotor<T>,
     /// Each row's squared norm over all N rotors of the healthy frame (the yaw row's with the
     /// largest κ_i for every rotor): the scale the rank tolerance is relative to, so that a row that
@@ -29,7 +29,7 @@ pub(super) struct Rows<T: Real> {
     reference: [T; AXES],
 }
 
-impl<T: Real> Rows<T> {
+impl<T: Real, const G: usize> Rows<T, G> {
     /// The rows for coefficients κ_i (m).
     pub(super) fn new(frame: &Multirotor<T>, kappa: &PerRotor<T>) -> Self {
         let (x, y) = (V::load(&frame.x), V::load(&frame.y));
@@ -61,12 +61,12 @@ impl<T: Real> Rows<T> {
     }
 
     /// Row `k` (taken modulo the row count: indices are always in range).
-    fn row(&self, k: usize) -> V<T> {
+    fn row(&self, k: usize) -> V<T, G> {
         self.r[k % AXES]
     }
 
     /// Row `k` times `f`.
-    fn dot(&self, k: usize, f: V<T>) -> T {
+    fn dot(&self, k: usize, f: V<T, G>) -> T {
         self.row(k).dot(f)
     }
 }
@@ -79,10 +79,10 @@ impl<T: Real> Rows<T> {
 /// coordinate along basis vector j on the mask, so that row k = Σ_j l[k][j] q_j there (up to a
 /// dependent residual below the tolerance).
 #[derive(Clone, Copy)]
-pub(super) struct Basis<T: Real> {
-    q: [V<T>; AXES],
-    qm: [V<T>; AXES],
-    mask: V<T>,
+pub(super) struct Basis<T: Real, const G: usize = GROUPS> {
+    q: [V<T, G>; AXES],
+    qm: [V<T, G>; AXES],
+    mask: V<T, G>,
     l: [[T; AXES]; AXES],
     own: [usize; AXES],
     pub(super) independent: [bool; AXES],
@@ -120,7 +120,7 @@ impl<T: Real> FixedBasis<T> {
 
     /// As a [`Basis`] on the rotors where `mask` is 1 (the mask it was built on), ready for the
     /// yaw row.
-    pub(super) fn basis(&self, mask: V<T>) -> Basis<T> {
+    pub(super) fn basis<const G: usize>(&self, mask: V<T, G>) -> Basis<T, G> {
         let mut b = orthonormalize(&Rows::zero(), 0, mask);
         for k in 0..3 {
             let q = V::load(&self.q[k]);
@@ -138,7 +138,7 @@ impl<T: Real> FixedBasis<T> {
 }
 
 /// The basis of rows `0..count` on the rotors where `mask` is 1.
-pub(super) fn orthonormalize<T: Real>(rows: &Rows<T>, count: usize, mask: V<T>) -> Basis<T> {
+pub(super) fn orthonormalize<T: Real, const G: usize>(rows: &Rows<T, G>, count: usize, mask: V<T, G>) -> Basis<T, G> {
     let mut b = Basis {
         q: [V::zero(); AXES],
         qm: [V::zero(); AXES],
@@ -155,9 +155,9 @@ pub(super) fn orthonormalize<T: Real>(rows: &Rows<T>, count: usize, mask: V<T>) 
     b
 }
 
-impl<T: Real> Basis<T> {
+impl<T: Real, const G: usize> Basis<T, G> {
     /// Empties the basis and sets its mask.
-    fn reset(&mut self, mask: V<T>) {
+    fn reset(&mut self, mask: V<T, G>) {
         self.mask = mask;
         self.l = [[T::zero(); AXES]; AXES];
         self.independent = [false; AXES];
@@ -181,7 +181,7 @@ impl<T: Real> Basis<T> {
     }
 
     /// Adds row `k` (the next row: `k` must equal the rows taken so far).
-    pub(super) fn push(&mut self, rows: &Rows<T>, k: usize) {
+    pub(super) fn push(&mut self, rows: &Rows<T, G>, k: usize) {
         debug_assert_eq!(k, self.rows);
         let k = k % AXES;
         let mut v = rows.row(k);
@@ -207,7 +207,7 @@ impl<T: Real> Basis<T> {
 
     /// The minimum-norm thrusts (on the mask, 0 elsewhere) that meet the independent rows exactly:
     /// forward substitution of the triangular `l`, then f = Σ_j y_j q_j. `target` is in row order.
-    pub(super) fn solve(&self, target: &[T; AXES]) -> V<T> {
+    pub(super) fn solve(&self, target: &[T; AXES]) -> V<T, G> {
         self.combine(&self.coordinates(target), 0).mul(self.mask)
     }
 
@@ -227,7 +227,7 @@ impl<T: Real> Basis<T> {
 
     /// [`Basis::solve`] after the yaw row was pushed onto a basis of the first three rows whose
     /// coordinates are `y` and whose solution Σ_j y_j q_j is `partial`.
-    pub(super) fn complete(&self, partial: V<T>, y: &[T; AXES], target: &[T; AXES]) -> V<T> {
+    pub(super) fn complete(&self, partial: V<T, G>, y: &[T; AXES], target: &[T; AXES]) -> V<T, G> {
         let mut f = partial;
         if self.rows == AXES && self.independent[3] {
             let j = self.own[3] % AXES;
@@ -238,14 +238,14 @@ impl<T: Real> Basis<T> {
     }
 
     /// Σ_{j ≥ first} y_j q_j.
-    pub(super) fn combine(&self, y: &[T; AXES], first: usize) -> V<T> {
+    pub(super) fn combine(&self, y: &[T; AXES], first: usize) -> V<T, G> {
         let terms = self.q.iter().zip(y).take(self.count).skip(first);
         terms.fold(V::zero(), |f, (q, &yj)| f.axpy(yj, *q))
     }
 
     /// Σ_{j < count} (q_j · v on the mask) q_j: the part of `v` in the span of the first `count`
     /// basis vectors, at every rotor.
-    fn project(&self, v: V<T>, count: usize) -> V<T> {
+    fn project(&self, v: V<T, G>, count: usize) -> V<T, G> {
         let terms = self.q.iter().zip(&self.qm).take(count.min(self.count));
         terms.fold(V::zero(), |p, (q, qm)| p.axpy(qm.dot(v), *q))
     }
@@ -268,11 +268,11 @@ enum Objective {
 
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
-pub(super) struct Levels<'a, T: Real> {
-    rows: &'a Rows<T>,
-    f: V<T>,
-    lower: V<T>,
-    upper: V<T>,
+pub(super) struct Levels<'a, T: Real, const G: usize> {
+    rows: &'a Rows<T, G>,
+    f: V<T, G>,
+    lower: V<T, G>,
+    upper: V<T, G>,
     /// Bit sets over the rotors: working, free, at the upper bound (the others not free at the
     /// lower one).
     working: u16,
@@ -280,7 +280,7 @@ pub(super) struct Levels<'a, T: Real> {
     at_upper: u16,
     /// The face the method is on: the basis of the kept rows (its first `kept` vectors), then of
     /// the objective rows, on the free rotors.
-    basis: Basis<T>,
+    basis: Basis<T, G>,
     kept: usize,
     /// `false` when the free rotors changed since the basis was built.
     current: bool,
@@ -299,12 +299,12 @@ pub(super) struct Levels<'a, T: Real> {
 /// largest thrust limit is zero, and so is a Lagrange multiplier below `PRECISION` ε times its scale.
 const PRECISION: f64 = 1e3;
 
-impl<'a, T: Real> Levels<'a, T> {
+impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// Starts from `thrusts` clipped to the limits; clipped rotors start at their bound. `independent`
     /// says which rows are independent on the working rotors (the mixer's rank-revealing solve).
     pub(super) fn new(
         frame: &'a Multirotor<T>,
-        rows: &'a Rows<T>,
+        rows: &'a Rows<T, G>,
         thrusts: &PerRotor<T>,
         independent: [bool; AXES],
         budget: u8,
@@ -386,7 +386,7 @@ impl<'a, T: Real> Levels<'a, T> {
     /// For each rotor, the squared norm of kept row k's residual (its part outside the basis of
     /// the kept rows on the free rotors) on the free rotors and that rotor, taken at that rotor:
     /// ρ_i² / (1 + |v|²) with v = (q_j,i)_j (see [`Levels::release`]).
-    fn residual_at(&self, k: usize, share: V<T>) -> V<T> {
+    fn residual_at(&self, k: usize, share: V<T, G>) -> V<T, G> {
         let k = k % AXES;
         let mut residual = self.rows.row(k);
         for (q, &l) in self.basis.q.iter().zip(&self.basis.l[k]).take(self.kept) {
@@ -396,7 +396,7 @@ impl<'a, T: Real> Levels<'a, T> {
     }
 
     /// 1 + Σ_j q_j,i² for each rotor i, over the basis of the kept rows.
-    fn share(&self) -> V<T> {
+    fn share(&self) -> V<T, G> {
         let qs = self.basis.q.iter().take(self.kept);
         qs.fold(V::splat(T::one()), |s, q| s.add(q.mul(*q)))
     }
@@ -491,7 +491,7 @@ impl<'a, T: Real> Levels<'a, T> {
 
     /// The step to the optimum of the current face: the objective on the free rotors with the kept
     /// rows unchanged.
-    fn step(&self, objective: Objective, objective_rows: core::ops::Range<usize>, target: &[T; AXES]) -> V<T> {
+    fn step(&self, objective: Objective, objective_rows: core::ops::Range<usize>, target: &[T; AXES]) -> V<T, G> {
         let basis = &self.basis;
         match objective {
             Objective::Rows { .. } => {
@@ -596,7 +596,12 @@ impl<'a, T: Real> Levels<'a, T> {
     }
 
     /// The objective's gradient (at every rotor) and the scale of its entries for the tolerance.
-    fn gradient(&self, objective: Objective, objective_rows: core::ops::Range<usize>, target: &[T; AXES]) -> (V<T>, T) {
+    fn gradient(
+        &self,
+        objective: Objective,
+        objective_rows: core::ops::Range<usize>,
+        target: &[T; AXES],
+    ) -> (V<T, G>, T) {
         match objective {
             Objective::MinimumNorm => (self.f, self.step_tolerance / (T::default_epsilon() * T::lit(PRECISION))),
             Objective::Rows { .. } => {
@@ -615,7 +620,7 @@ impl<'a, T: Real> Levels<'a, T> {
     /// Moves along `step` (0 on the rotors that are not free) as far as the limits allow (at most
     /// `longest` times the step); a rotor that blocks the step is fixed at its bound (`true` when
     /// one did). The first rotor (lowest index) of the shortest room blocks.
-    fn advance(&mut self, step: V<T>, longest: T) -> bool {
+    fn advance(&mut self, step: V<T, G>, longest: T) -> bool {
         let zero = V::zero();
         let bound = step.select_gt(zero, self.upper, self.lower);
         let room = bound.sub(self.f).div(step);

@@ -1,16 +1,20 @@
-//! Twelve per-rotor values as three groups of four lanes ([`crate::scalar::lanes`], the quad hot
-//! path's lane code): the vector arithmetic of the N-rotor allocation, without branches, on all
-//! [`MAX_ROTORS`] entries (entries ≥ N stay 0, since every row of eq. (1N) is 0 there).
+//! Per-rotor values in groups of four lanes ([`crate::scalar::lanes`], the quad hot path's lane
+//! code): the vector arithmetic of the N-rotor allocation, without branches. `V<T, G>` holds the
+//! first 4 G rotor slots (G = ⌈N / 4⌉ groups hold every rotor; entries ≥ N stay 0, since every row
+//! of eq. (1N) is 0 there).
 
 use super::{PerRotor, MAX_ROTORS};
 use crate::scalar::lanes::Lanes;
 use crate::Real;
 
-/// Twelve values of `T`, one per rotor slot.
-#[derive(Clone, Copy)]
-pub(super) struct V<T: Real>(pub(super) [T::X4; 3]);
+/// The most groups of four lanes ([`MAX_ROTORS`] / 4).
+pub(super) const GROUPS: usize = MAX_ROTORS / 4;
 
-impl<T: Real> V<T> {
+/// The first 4 G per-rotor values of `T` (G ≤ [`GROUPS`]).
+#[derive(Clone, Copy)]
+pub(super) struct V<T: Real, const G: usize = GROUPS>(pub(super) [T::X4; G]);
+
+impl<T: Real, const G: usize> V<T, G> {
     /// All entries 0.
     #[inline(always)]
     pub(super) fn zero() -> Self {
@@ -20,11 +24,10 @@ impl<T: Real> V<T> {
     /// All entries `x`.
     #[inline(always)]
     pub(super) fn splat(x: T) -> Self {
-        let s = T::X4::splat(x);
-        Self([s, s, s])
+        Self([T::X4::splat(x); G])
     }
 
-    /// The entries of `a`.
+    /// The first 4 G entries of `a`.
     #[inline(always)]
     pub(super) fn load(a: &PerRotor<T>) -> Self {
         let mut out = Self::zero();
@@ -36,24 +39,7 @@ impl<T: Real> V<T> {
         out
     }
 
-    /// `f` applied to each group of four lanes.
-    #[inline(always)]
-    pub(super) fn map(self, f: impl Fn(T::X4) -> T::X4) -> Self {
-        Self([f(self.0[0]), f(self.0[1]), f(self.0[2])])
-    }
-
-    /// `f` applied to the first `groups` groups of four lanes (the others 0): the groups that hold
-    /// rotors.
-    #[inline(always)]
-    pub(super) fn map_groups(self, groups: usize, f: impl Fn(T::X4) -> T::X4) -> Self {
-        let zero = T::X4::splat(T::zero());
-        let first = f(self.0[0]);
-        let second = if groups > 1 { f(self.0[1]) } else { zero };
-        let third = if groups > 2 { f(self.0[2]) } else { zero };
-        Self([first, second, third])
-    }
-
-    /// The entries as an array.
+    /// The entries as an array (0 beyond the first 4 G).
     #[inline(always)]
     pub(super) fn store(self) -> PerRotor<T> {
         let mut out = [T::zero(); MAX_ROTORS];
@@ -63,15 +49,35 @@ impl<T: Real> V<T> {
         out
     }
 
+    /// `f` applied to each group of four lanes.
+    #[inline(always)]
+    pub(super) fn map(self, f: impl Fn(T::X4) -> T::X4) -> Self {
+        Self(self.0.map(f))
+    }
+
+    /// `f` applied to the first `groups` groups of four lanes (the others 0): the groups that hold
+    /// rotors.
+    #[inline(always)]
+    pub(super) fn map_groups(self, groups: usize, f: impl Fn(T::X4) -> T::X4) -> Self {
+        let zero = T::X4::splat(T::zero());
+        Self(core::array::from_fn(|k| if k < groups { f(self.0[k]) } else { zero }))
+    }
+
     /// 1 where `mask` is set, 0 elsewhere.
     #[inline(always)]
     pub(super) fn indicator(mask: &[bool; MAX_ROTORS]) -> Self {
         Self::load(&core::array::from_fn(|i| if mask[i] { T::one() } else { T::zero() }))
     }
 
+    /// 1 where bit i of `bits` is set, 0 elsewhere.
+    #[inline(always)]
+    pub(super) fn from_bits(bits: u16) -> Self {
+        Self(core::array::from_fn(|k| T::X4::from_bits((bits as u32) >> (4 * k))))
+    }
+
     #[inline(always)]
     fn map2(self, o: Self, f: impl Fn(T::X4, T::X4) -> T::X4) -> Self {
-        Self([f(self.0[0], o.0[0]), f(self.0[1], o.0[1]), f(self.0[2], o.0[2])])
+        Self(core::array::from_fn(|k| f(self.0[k], o.0[k])))
     }
 
     /// Entry-wise sum.
@@ -116,24 +122,10 @@ impl<T: Real> V<T> {
         self.map2(lo, |a, l| a.max(l)).map2(hi, |a, h| a.min(h))
     }
 
-    /// Σ_i a_i b_i (lanes summed first, then the groups).
-    #[inline(always)]
-    pub(super) fn dot(self, o: Self) -> T {
-        let p = self.mul(o);
-        (p.0[0] + p.0[1] + p.0[2]).sum()
-    }
-
-    /// max_i |a_i|.
-    #[inline(always)]
-    pub(super) fn max_abs(self) -> T {
-        self.abs().max_entry()
-    }
-
     /// Entry-wise `if self > other { a } else { b }` (`b` where unordered).
     #[inline(always)]
     pub(super) fn select_gt(self, other: Self, a: Self, b: Self) -> Self {
-        let g = |k: usize| self.0[k].select_gt(other.0[k], a.0[k], b.0[k]);
-        Self([g(0), g(1), g(2)])
+        Self(core::array::from_fn(|k| self.0[k].select_gt(other.0[k], a.0[k], b.0[k])))
     }
 
     /// Entry-wise absolute value.
@@ -142,52 +134,64 @@ impl<T: Real> V<T> {
         self.map(|x| x.abs())
     }
 
+    /// The groups folded into one by `f`.
+    #[inline(always)]
+    fn fold(self, f: impl Fn(T::X4, T::X4) -> T::X4) -> T::X4 {
+        let mut acc = self.0[0];
+        for &x in self.0.iter().skip(1) {
+            acc = f(acc, x);
+        }
+        acc
+    }
+
+    /// Σ_i a_i b_i (the groups summed first, then the lanes).
+    #[inline(always)]
+    pub(super) fn dot(self, o: Self) -> T {
+        self.mul(o).fold(|a, b| a + b).sum()
+    }
+
+    /// max_i |a_i|.
+    #[inline(always)]
+    pub(super) fn max_abs(self) -> T {
+        self.abs().max_entry()
+    }
+
     /// The smallest entry.
     #[inline(always)]
     pub(super) fn min_entry(self) -> T {
-        self.0[0].min(self.0[1]).min(self.0[2]).min_lane()
+        self.fold(|a, b| a.min(b)).min_lane()
     }
 
     /// The largest entry.
     #[inline(always)]
     pub(super) fn max_entry(self) -> T {
-        self.0[0].max(self.0[1]).max(self.0[2]).max_lane()
+        self.fold(|a, b| a.max(b)).max_lane()
+    }
+
+    /// `true` when every entry lies in `[lo, hi]` (a NaN entry does not).
+    #[inline(always)]
+    pub(super) fn all_within(self, lo: Self, hi: Self) -> bool {
+        (0..G).fold(true, |all, k| all & self.0[k].all_within(lo.0[k], hi.0[k]))
     }
 
     /// Bit i set where entry i is greater than `x` (not where unordered).
     #[inline(always)]
     pub(super) fn gt_bits(self, x: T) -> u16 {
         let s = T::X4::splat(x);
-        let b = |k: usize| self.0[k].gt_bits(s) as u16;
-        b(0) | b(1) << 4 | b(2) << 8
+        (0..G).fold(0, |bits, k| bits | (self.0[k].gt_bits(s) as u16) << (4 * k))
     }
 
     /// The first entry equal to `x`, if any.
     #[inline(always)]
     pub(super) fn first_eq(self, x: T) -> Option<usize> {
         let s = T::X4::splat(x);
-        let b = |k: usize| self.0[k].eq_bits(s) as u16;
-        let bits = b(0) | b(1) << 4 | b(2) << 8;
+        let bits = (0..G).fold(0u16, |bits, k| bits | (self.0[k].eq_bits(s) as u16) << (4 * k));
         (bits != 0).then(|| bits.trailing_zeros() as usize)
     }
 
-    /// `true` when every entry lies in `[lo, hi]` (a NaN entry does not).
-    #[inline(always)]
-    pub(super) fn all_within(self, lo: Self, hi: Self) -> bool {
-        let w = |k: usize| self.0[k].all_within(lo.0[k], hi.0[k]);
-        w(0) & w(1) & w(2)
-    }
-
-    /// Entry i.
+    /// Entry i (0 beyond the first 4 G).
     #[inline(always)]
     pub(super) fn get(self, i: usize) -> T {
-        self.0[(i / 4) % 3].store()[i % 4]
-    }
-
-    /// 1 where bit i of `bits` is set, 0 elsewhere.
-    #[inline(always)]
-    pub(super) fn from_bits(bits: u16) -> Self {
-        let b = bits as u32;
-        Self([T::X4::from_bits(b), T::X4::from_bits(b >> 4), T::X4::from_bits(b >> 8)])
+        self.0.get(i / 4).map_or(T::zero(), |lanes| lanes.store()[i % 4])
     }
 }
