@@ -549,12 +549,15 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
     ) -> bool {
+        let mut candidates = self.working & !self.free;
+        if candidates == 0 {
+            return false;
+        }
         let (gradient, scale) = self.gradient(objective, objective_rows.clone(), target);
         let share = self.share();
         // σ_i: −1 at an upper bound, +1 at a lower one.
         let sigma = V::splat(T::one()).sub(V::from_bits(self.at_upper).scale(T::lit(2.0)));
         let slopes = gradient.sub(self.basis.project(gradient, self.kept)).div(share).mul(sigma);
-        let mut candidates = self.working & !self.free;
         let tolerance = super::rank_tolerance::<T>();
         for k in 0..kept.min(AXES) {
             if self.basis.independent[k] || self.rows.reference[k] <= T::zero() {

@@ -109,3 +109,49 @@ fn every_preset_builds_in_f32_and_f64() {
         assert!(Multirotor::preset(p, 0.17f32, m32).is_ok(), "{p:?}");
     }
 }
+
+/// The lane forms of κ (eq. 5s, 5f or 5) and of the commands (eq. 3 inverted) give the scalar
+/// model's values bit for bit, rotor by rotor, for every fit form, fitness and failed rotor.
+fn lanes_match_the_scalar_model<T: crate::Real>(model: RotorModel<T>) {
+    let mut h = Multirotor::preset(Preset::OctoX, T::lit(0.17), model).unwrap();
+    h.set_fitness(1, T::lit(0.8)).unwrap();
+    h.set_fitness(4, T::lit(1.3)).unwrap();
+    h.set_failed(6, true).unwrap();
+    let (lo, hi) = (model.thrust_min(), model.thrust_max());
+    for step in 0..=40 {
+        // From below the lower limit to beyond the upper one, each rotor at a different thrust.
+        let thrusts: PerRotor<T> = core::array::from_fn(|i| {
+            let x = T::lit(((step * 7 + i * 3) % 41) as f64 / 40.0 * 1.2 - 0.1);
+            lo + (hi - lo) * x
+        });
+        let (kappa, commands) = (h.kappa(&thrusts), h.commands(&thrusts));
+        for i in 0..MAX_ROTORS {
+            let (want_k, want_u) = if h.working(i) {
+                let f = thrusts[i] / h.fitness()[i];
+                (model.fitted_kappa(f), model.command(f))
+            } else {
+                (T::zero(), model.command_range().0)
+            };
+            assert!(kappa[i] == want_k && commands[i] == want_u, "rotor {i}: {:?} {:?}", kappa[i], commands[i]);
+        }
+    }
+}
+
+#[test]
+fn lane_kappa_and_commands_are_the_scalar_ones() {
+    use crate::rotor::{DragTorqueMap, Quadratic};
+    lanes_match_the_scalar_model(reference::paper_rotor_model::<f32>().unwrap());
+    lanes_match_the_scalar_model(reference::paper_rotor_model::<f64>().unwrap());
+    lanes_match_the_scalar_model(zero_idle_model());
+    // κ linear and cubic in f (the polynomial forms of the fit, eq. 5f).
+    for thrust in [Quadratic::new(0.0, 1.0, 0.0), Quadratic::new(0.02, 1.0, 0.0)] {
+        let m = RotorModel::new(thrust, DragTorqueMap::Polynomial(Quadratic::new(0.01, 0.045, 0.0)), 0.0, 1.0).unwrap();
+        assert!(matches!(m.kappa_fit().form(), crate::rotor::kappa::KappaForm::Polynomial { .. }));
+        lanes_match_the_scalar_model(m);
+    }
+    let linear = Quadratic::new(0.0, 2.0, 1.0);
+    for torque in [DragTorqueMap::ConstantKappa(0.016), DragTorqueMap::Polynomial(Quadratic::new(0.04, 0.03, 0.01))] {
+        lanes_match_the_scalar_model(RotorModel::new(linear, torque, 0.0, 1.0).unwrap());
+        lanes_match_the_scalar_model(RotorModel::new(Quadratic::new(2.0, -0.5, 1.0), torque, 0.2, 1.0).unwrap());
+    }
+}
