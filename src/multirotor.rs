@@ -456,7 +456,7 @@ pub struct MultirotorAllocator {
 }
 
 /// Default active-set iteration budget per allocation (all levels together). The benchmark tables
-/// (`benches/multirotor.rs`) need at most 21 for six rotors and 46 for twelve.
+/// (`benches/multirotor.rs`) need at most 15 for six rotors and 19 for twelve.
 pub const DEFAULT_BUDGET: u8 = 96;
 
 impl Default for MultirotorAllocator {

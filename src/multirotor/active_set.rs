@@ -541,7 +541,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     ///
     /// Moving along d rather than taking the next least-squares step keeps the method from cycling
     /// where the objective is only semidefinite (the least-norm step may not move the freed rotor
-    /// off its bound); every release strictly lowers the objective.
+    /// off its bound); a release lowers the objective unless another rotor blocks it at once (a
+    /// free rotor already at its bound, such as one [`Levels::restore_rank`] freed).
     fn release(
         &mut self,
         kept: usize,
