@@ -51,13 +51,18 @@
 #![allow(clippy::needless_range_loop)]
 
 mod active_set;
+mod lanes;
 
 use crate::airframe::Wrench;
 use crate::error::{check_finite, Error};
 use crate::rotor::RotorModel;
-use crate::scalar::{all_finite, clamp, max};
+use crate::scalar::{all_finite, max};
 use crate::Real;
-use active_set::{orthonormalize, Levels, Rows};
+use active_set::{orthonormalize, FixedBasis, Levels, Rows};
+use lanes::{GROUPS, V};
+
+/// All rotor slots in lanes.
+type W<T> = V<T, GROUPS>;
 use nalgebra::Vector3;
 
 /// The most rotors an airframe holds (storage is sized for it: no heap).
@@ -185,6 +190,17 @@ pub struct Multirotor<T: Real> {
     working: [bool; MAX_ROTORS],
     lower: PerRotor<T>,
     upper: PerRotor<T>,
+    /// Derived: the orthonormal basis of the roll, pitch and collective thrust rows of (1N) on the
+    /// working rotors (independent of κ).
+    fixed: FixedBasis<T>,
+    /// Derived: γ_i for the working rotors, 1 for the others (f_i / γ_i is the load-cell thrust).
+    divisor: PerRotor<T>,
+    /// Derived: γ_i f_max,i with γ_i taken as at least 1 (the healthy frame's reach), N, and the
+    /// first three entries of [`Multirotor::authority`].
+    reach: PerRotor<T>,
+    authority: [T; 3],
+    /// Derived: 1 for the working rotors, 0 for the others.
+    on: PerRotor<T>,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -238,6 +254,11 @@ impl<T: Real> Multirotor<T> {
             working: [false; MAX_ROTORS],
             lower: [T::zero(); MAX_ROTORS],
             upper: [T::zero(); MAX_ROTORS],
+            fixed: FixedBasis::empty(),
+            divisor: [T::one(); MAX_ROTORS],
+            reach: [T::zero(); MAX_ROTORS],
+            authority: [T::zero(); 3],
+            on: [T::zero(); MAX_ROTORS],
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -245,12 +266,12 @@ impl<T: Real> Multirotor<T> {
         }
         frame.derive();
         let rows = Rows::new(&frame, &[model.fitted_kappa(model.thrust_max() * T::lit(0.5)); MAX_ROTORS]);
-        let basis = orthonormalize(&rows, 4, &frame.working, n);
+        let basis = orthonormalize(&rows, 4, W::indicator(&frame.working));
         if basis.independent != [true; 4] {
             return Err(Error::InvalidGeometry);
         }
         // The thrust of the minimum-norm solution for F = 1 N, roll, pitch and yaw 0.
-        let per_newton = basis.solve(&[T::zero(), T::zero(), T::one(), T::zero()], n);
+        let per_newton = basis.solve(&[T::zero(), T::zero(), T::one(), T::zero()]).store();
         if per_newton.iter().take(n).any(|&h| h <= T::zero()) {
             return Err(Error::InvalidGeometry);
         }
@@ -265,12 +286,31 @@ impl<T: Real> Multirotor<T> {
             let on = if self.working[i] { g } else { T::zero() };
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
+            self.divisor[i] = if self.working[i] { g } else { T::one() };
+            self.on[i] = if self.working[i] { T::one() } else { T::zero() };
         }
+
+        let mut authority = [T::zero(); 3];
+        for i in 0..self.n() {
+            let hi = self.limits[i][1] * max(self.fitness[i], T::one());
+            self.reach[i] = hi;
+            authority[0] += self.y[i].abs() * hi;
+            authority[1] += self.x[i].abs() * hi;
+            authority[2] += hi;
+        }
+        self.authority = authority;
+        let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
+        self.fixed = FixedBasis::new(&rows, W::indicator(&self.working));
     }
 
     /// N, provably at most [`MAX_ROTORS`] (so that loops up to it index the arrays without checks).
     fn n(&self) -> usize {
         self.count.min(MAX_ROTORS)
+    }
+
+    /// The groups of four lanes that hold rotors, ⌈N / 4⌉.
+    fn groups(&self) -> usize {
+        self.n().div_ceil(4)
     }
 
     fn check_index(&self, rotor: usize) -> Result<(), Error> {
@@ -365,52 +405,44 @@ impl<T: Real> Multirotor<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) (the model's hot-path κ fit, eq. 5) for the working rotors, 0 for the
     /// others, m.
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
-        let mut k = [T::zero(); MAX_ROTORS];
-        for i in 0..self.n() {
-            if self.working[i] {
-                k[i] = self.model.fitted_kappa(thrusts[i] / self.fitness[i]);
-            }
+        let f = W::load(thrusts).div(W::load(&self.divisor));
+        let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
+        k.mul(W::load(&self.on)).store()
+    }
+
+    /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
+    /// working rotors share their fitness).
+    fn kappa_equal(&self, f: T) -> PerRotor<T> {
+        let gamma = self.divisor[0];
+        if (0..self.n()).all(|i| self.divisor[i] == gamma) {
+            W::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
+        } else {
+            self.kappa(&W::load(&self.on).scale(f).store())
         }
-        k
     }
 
     /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
     pub fn wrench(&self, thrusts: &PerRotor<T>, kappa: &PerRotor<T>) -> Wrench<T> {
-        let mut v = [T::zero(); 4];
-        for (i, &f) in thrusts.iter().enumerate().take(self.n()) {
-            v[0] += self.y[i] * f;
-            v[1] -= self.x[i] * f;
-            v[2] += self.directions[i] * kappa[i] * f;
-            v[3] += f;
-        }
-        Wrench::new(Vector3::new(v[0], v[1], v[2]), v[3])
+        let f = W::load(thrusts);
+        let yaw = W::load(&self.directions).mul(W::load(kappa));
+        let torque = Vector3::new(W::load(&self.y).dot(f), -W::load(&self.x).dot(f), yaw.dot(f));
+        Wrench::new(torque, W::splat(T::one()).dot(f))
     }
 
     /// Motor commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range) for the
     /// working rotors, `u_min` for the others (and entries ≥ N).
     pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let u_min = self.model.command_range().0;
-        let mut u = [u_min; MAX_ROTORS];
-        for i in 0..self.n() {
-            if self.working[i] {
-                u[i] = self.model.command(thrusts[i] / self.fitness[i]);
-            }
-        }
-        u
+        let f = W::load(thrusts).div(W::load(&self.divisor));
+        let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
+        W::load(&self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
     /// Σ f_max,i, Σ κ_i f_max,i over the healthy frame (roll, pitch, thrust, yaw order).
     fn authority(&self, kappa: &PerRotor<T>) -> [T; 4] {
-        let mut a = [T::zero(); 4];
-        for i in 0..self.n() {
-            let hi = self.limits[i][1] * max(self.fitness[i], T::one());
-            a[0] += self.y[i].abs() * hi;
-            a[1] += self.x[i].abs() * hi;
-            a[2] += hi;
-            a[3] += kappa[i] * hi;
-        }
-        a
+        let [a0, a1, a2] = self.authority;
+        [a0, a1, a2, W::load(kappa).dot(W::load(&self.reach))]
     }
 }
 
@@ -424,7 +456,7 @@ pub struct MultirotorAllocator {
 }
 
 /// Default active-set iteration budget per allocation (all levels together). The benchmark tables
-/// (`benches/multirotor.rs`) need at most 21 for six rotors and 46 for twelve.
+/// (`benches/multirotor.rs`) need at most 15 for six rotors and 19 for twelve.
 pub const DEFAULT_BUDGET: u8 = 96;
 
 impl Default for MultirotorAllocator {
@@ -499,23 +531,15 @@ impl MultirotorAllocator {
         if !desired.is_finite() {
             return Err(Error::NonFiniteInput);
         }
-        let n = frame.n();
         let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
-        let (mut thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix(frame, &target);
-        let mut saturation_iterations = 0;
-        let mut converged = true;
-        // Roll and pitch are one level (least squares together): when one of them is dependent on
-        // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
-        let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
-        if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
-            let mut levels = Levels::new(frame, &rows, &thrusts, self.budget);
-            converged = levels.run(&target);
-            thrusts = levels.thrusts();
-            saturation_iterations = levels.iterations();
-        }
-        for i in 0..n {
-            thrusts[i] = clamp(thrusts[i], frame.lower[i], frame.upper[i]);
-        }
+        // The vector work runs on the ⌈N / 4⌉ groups of four lanes that hold rotors.
+        let solved = match frame.groups() {
+            1 => self.solve::<T, 1>(frame, &target),
+            2 => self.solve::<T, 2>(frame, &target),
+            _ => self.solve::<T, 3>(frame, &target),
+        };
+        let Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations, converged } = solved;
+        let thrusts = W::load(&thrusts).clamp(W::load(&frame.lower), W::load(&frame.upper)).store();
         let allocated = frame.wrench(&thrusts, &kappa);
         let commands = frame.commands(&thrusts);
         if !all_finite(&thrusts) || !all_finite(&commands) || !allocated.is_finite() {
@@ -545,28 +569,51 @@ impl MultirotorAllocator {
         })
     }
 
+    /// Steps 1–3 on G groups of four lanes (G = ⌈N / 4⌉).
+    fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
+        let (thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix::<T, G>(frame, target);
+        let mut solved =
+            Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations: 0, converged: true };
+        // Roll and pitch are one level (least squares together): when one of them is dependent on
+        // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
+        let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
+        if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
+            let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
+            let mut levels = Levels::new(frame, &rows, &thrusts, independent, self.budget);
+            solved.converged = levels.run(target);
+            solved.thrusts = levels.thrusts();
+            solved.saturation_iterations = levels.iterations();
+        }
+        solved
+    }
+
     /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve). Returns the thrusts, the κ of
     /// the last solve, its rows, the unreachable axes and the iterations run.
-    fn mix<T: Real>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> (PerRotor<T>, PerRotor<T>, Rows<T>, Axes, u8) {
+    #[allow(clippy::type_complexity)]
+    fn mix<T: Real, const G: usize>(
+        &self,
+        frame: &Multirotor<T>,
+        target: &[T; 4],
+    ) -> (PerRotor<T>, PerRotor<T>, Rows<T, G>, Axes, u8) {
         let n = frame.n();
         let working = frame.working.iter().take(n).filter(|&&w| w).count();
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
         let mut thrusts = [T::zero(); MAX_ROTORS];
-        for i in 0..n {
-            if frame.working[i] {
-                thrusts[i] = equal;
-            }
-        }
-        let mut rows = Rows::new(frame, &frame.kappa(&thrusts));
+        let mut rows = Rows::new(frame, &frame.kappa_equal(equal));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
-        let fixed = orthonormalize(&rows, 3, &frame.working, n);
+        let mut basis = frame.fixed.basis(V::<T, G>::load(&frame.on));
+        let fixed = basis.len();
+        // The part of the minimum-norm solution along the roll, pitch and thrust basis vectors
+        // does not depend on κ either.
+        let y = basis.coordinates(target);
+        let partial = basis.combine(&y, 0);
         let mut done = 0;
         let mut unreachable = 0;
         while done < self.iterations {
-            let mut basis = fixed;
-            basis.push(&rows, 3, &frame.working, n);
-            thrusts = basis.solve(target, n);
+            basis.truncate(3, fixed);
+            basis.push(&rows, 3);
+            thrusts = basis.complete(partial, &y, target).store();
             unreachable = basis.dropped_axes();
             done += 1;
             if done == self.iterations || !within_limits(frame, &thrusts) {
@@ -578,16 +625,25 @@ impl MultirotorAllocator {
     }
 }
 
+/// What steps 1–3 produced.
+struct Solved<T> {
+    thrusts: PerRotor<T>,
+    kappa: PerRotor<T>,
+    unreachable: Axes,
+    mixer_iterations: u8,
+    saturation_iterations: u8,
+    converged: bool,
+}
+
 /// The [`Axes`] flag of each row of (1N), in row order.
 const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, Axes::YAW];
 
 /// `true` when every working rotor's thrust is within its limits up to rounding
 /// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
 fn within_limits<T: Real>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
-    (0..frame.n()).all(|i| {
-        let tol = frame.upper[i] * T::lit(crate::rotor::LIMIT_TOLERANCE);
-        thrusts[i] >= frame.lower[i] - tol && thrusts[i] <= frame.upper[i] + tol
-    })
+    let upper = W::load(&frame.upper);
+    let tol = upper.scale(T::lit(crate::rotor::LIMIT_TOLERANCE));
+    W::load(thrusts).all_within(W::load(&frame.lower).sub(tol), upper.add(tol))
 }
 
 #[cfg(test)]
