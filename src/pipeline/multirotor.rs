@@ -145,9 +145,14 @@ impl<T: Real> MultirotorPipeline<T> {
         self.health.as_ref().map(|h| &h.estimator)
     }
 
-    /// Restarts the thrust estimate from the given thrusts (N), e.g. after the motors were off.
-    pub fn reset(&mut self, thrusts: &PerRotor<T>) {
+    /// Restarts the thrust estimate from the given thrusts (N), e.g. after the motors were off. A
+    /// non-finite thrust is refused with [`Error::NonFiniteInput`] and changes nothing.
+    pub fn reset(&mut self, thrusts: &PerRotor<T>) -> Result<(), Error> {
+        if !all_finite(thrusts) {
+            return Err(Error::NonFiniteInput);
+        }
         self.estimate = *thrusts;
+        Ok(())
     }
 
     /// Sets rotor `rotor`'s fitness γ by hand (e.g. from a ground test), [`Multirotor::set_fitness`].

@@ -89,6 +89,12 @@ fn non_finite_inputs_never_reach_the_motors() {
         assert_eq!(fault.commands, good.allocation.commands);
     }
     assert_eq!(*p.estimated_thrusts(), before, "a refused tick leaves the estimate");
+    let mut bad = before;
+    bad[2] = f64::NAN;
+    assert_eq!(p.reset(&bad), Err(Error::NonFiniteInput));
+    assert_eq!(*p.estimated_thrusts(), before);
+    p.reset(&[1.0; MAX_ROTORS]).unwrap();
+    assert_eq!(*p.estimated_thrusts(), [1.0; MAX_ROTORS]);
 }
 
 #[test]
