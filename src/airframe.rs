@@ -216,6 +216,15 @@ impl<T: Real> Airframe<T> {
         let sfp = T::X4::load(&self.directions) * T::X4::load(fp);
         T::X4::sum2(k * sfp, k * T::X4::load(&self.yaw_null))
     }
+
+    /// [`Airframe::yaw_line`] for κ_i = κ on every rotor: (κ Σ s_i f_p,i, κ Σ s_i n_i), the sums
+    /// taken before κ is known.
+    #[inline(always)]
+    pub(crate) fn yaw_line_equal(&self, fp: &[T; ROTORS], kappa: T) -> (T, T) {
+        let sfp = T::X4::load(&self.directions) * T::X4::load(fp);
+        let (c, d) = T::X4::sum2(sfp, T::X4::load(&self.yaw_null));
+        (kappa * c, kappa * d)
+    }
 }
 
 /// The null vector of a 3×4 matrix from its signed 3×3 minors (zero when the rank is below 3).

@@ -21,7 +21,7 @@
 use crate::airframe::{Airframe, Wrench};
 use crate::error::{check_finite, Error};
 use crate::rotor::kappa::{horner, COEFFS};
-use crate::rotor::{KappaJob, RotorSet, ROTORS};
+use crate::rotor::{Kappa4, KappaJob, PolynomialKappa, RotorSet, ROTORS};
 use crate::scalar::lanes::Lanes;
 use crate::Real;
 use nalgebra::{Matrix4, Vector4};
@@ -143,64 +143,91 @@ impl IterativeMixer {
         struct Solve<'a, T: Real>(&'a IterativeMixer, &'a Airframe<T>, &'a RotorSet<T>, &'a Wrench<T>);
         impl<T: Real> KappaJob<T> for Solve<'_, T> {
             type Output = Mix<T>;
-            fn run(self, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> Mix<T> {
+            fn run(self, kappa: impl Kappa4<T>) -> Mix<T> {
                 self.0.iterate::<T, 1, false>(self.1, self.2, self.3, kappa)
             }
             fn run_polynomial<const D: usize>(self) -> Mix<T> {
-                let rotors = self.2;
-                self.0.iterate::<T, D, true>(self.1, rotors, self.3, |f| rotors.polynomial_kappa::<D>(f))
+                self.0.iterate::<T, D, true>(self.1, self.2, self.3, PolynomialKappa::<T, D>(self.2))
             }
         }
         rotors.with_kappa(Solve(self, frame, rotors, w))
     }
 
-    /// The iteration of section IV with the four-rotor κ `kappa`; with `POLY` that κ is eq. (5f) of
-    /// degree `D` and the iterations along the null line use eq. (13λ).
+    /// The iteration of section IV with the four-rotor κ `kappa_of`; with `POLY` that κ is eq. (5f)
+    /// of degree `D` and the iterations along the null line use eq. (13λ).
     #[inline(always)]
     fn iterate<T: Real, const D: usize, const POLY: bool>(
         &self,
         frame: &Airframe<T>,
         rotors: &RotorSet<T>,
         w: &Wrench<T>,
-        kappa_of: impl Fn(&[T; ROTORS]) -> [T; ROTORS],
+        kappa_of: impl Kappa4<T>,
     ) -> Mix<T> {
         let fp = frame.particular(w);
         let yaw = w.torque.z;
-        let feasible = frame.null_interval(&fp, rotors.lower(), rotors.upper());
-        // Both ends tested (no short circuit): one branch on the outcome, not one per end.
-        let within = |l: T, (lo, hi): (T, T)| (lo <= l) & (l <= hi);
-        // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
-        let mut kappa = rotors.kappa_equal(w.collective_thrust * T::lit(0.25), &kappa_of);
-        let (c0, d) = frame.yaw_line(&fp, &kappa);
+        // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ. With
+        // unit fitness factors their κ_i are equal: one evaluation, and the yaw line is that κ
+        // times sums that do not wait for it.
+        let equal = w.collective_thrust * T::lit(0.25);
+        let (mut kappa, (c0, d)) = if rotors.unit_fitness() {
+            let k = kappa_of.one(equal);
+            ([k; ROTORS], frame.yaw_line_equal(&fp, k))
+        } else {
+            let k = kappa_of.at(&[equal; ROTORS]);
+            (k, frame.yaw_line(&fp, &k))
+        };
         let mut lambda = (yaw - c0) / d;
         let mut done = 1;
-        // Eq. (13λ), built at the first iteration along the line that can use it; and the λ at
-        // which the κ of the last solve is still to be evaluated (it used eq. 13λ).
-        let mut line: Option<(LinePolynomial<T>, (T, T))> = None;
-        let mut kappa_at = None;
-        while done < self.iterations && (!self.stop_when_saturated || within(lambda, feasible)) {
-            let poly = if POLY {
+        if POLY {
+            // Along the line, whether a solution saturates is λ leaving the interval on which every
+            // rotor is within its limits. Both ends tested (no short circuit): one branch on the
+            // outcome, not one per end.
+            let feasible = frame.null_interval(&fp, rotors.lower(), rotors.upper());
+            let within = |l: T, (lo, hi): (T, T)| (lo <= l) & (l <= hi);
+            // Eq. (13λ), built at the first iteration along the line that can use it; and the λ at
+            // which the κ of the last solve is still to be evaluated (it used eq. 13λ).
+            let mut line: Option<(LinePolynomial<T>, (T, T))> = None;
+            let mut kappa_at = None;
+            while done < self.iterations && (!self.stop_when_saturated || within(lambda, feasible)) {
                 let (p, unclamped) = *line.get_or_insert_with(|| LinePolynomial::new::<D>(frame, rotors, &fp));
-                within(lambda, unclamped).then_some(p)
-            } else {
-                None
-            };
-            let (c0, d) = match poly {
-                Some(p) => {
+                let (c0, d) = if within(lambda, unclamped) {
+                    if D == 1 && done + 1 < self.iterations {
+                        // Two iterations whose λ stay on the polynomial part: the second λ from
+                        // the first by one division (eq. 13λ of degree 1 is a Möbius map).
+                        let (next, after) = p.two_steps(yaw, lambda);
+                        if (!self.stop_when_saturated || within(next, feasible)) && within(next, unclamped) {
+                            kappa_at = Some(next);
+                            lambda = after;
+                            done += 2;
+                            continue;
+                        }
+                    }
                     kappa_at = Some(lambda);
                     p.at::<D>(lambda)
-                }
-                None => {
+                } else {
                     kappa_at = None;
-                    kappa = kappa_of(&frame.along_null(&fp, lambda));
+                    kappa = kappa_of.at(&frame.along_null(&fp, lambda));
                     frame.yaw_line(&fp, &kappa)
+                };
+                lambda = (yaw - c0) / d;
+                done += 1;
+            }
+            if let Some(l) = kappa_at {
+                kappa = kappa_of.at(&frame.along_null(&fp, l));
+            }
+        } else {
+            // Rotor by rotor: κ needs the thrusts at λ anyway, so their limits are tested on them.
+            while done < self.iterations {
+                let f = frame.along_null(&fp, lambda);
+                let inside = rotors.within_limits(&f);
+                if self.stop_when_saturated && !inside {
+                    break;
                 }
-            };
-            lambda = (yaw - c0) / d;
-            done += 1;
-        }
-        if let Some(l) = kappa_at {
-            kappa = kappa_of(&frame.along_null(&fp, l));
+                kappa = if inside { kappa_of.within(&f) } else { kappa_of.at(&f) };
+                let (c0, d) = frame.yaw_line(&fp, &kappa);
+                lambda = (yaw - c0) / d;
+                done += 1;
+            }
         }
         Mix { thrusts: frame.along_null(&fp, lambda), kappa, particular: fp, iterations: done }
     }
@@ -264,6 +291,21 @@ impl<T: Real> LinePolynomial<T> {
     #[inline(always)]
     fn at<const D: usize>(&self, lambda: T) -> (T, T) {
         (horner::<T, D>(&self.c, lambda), horner::<T, D>(&self.d, lambda))
+    }
+
+    /// Degree 1 only: the iteration's λ ↦ M(λ) = (η_z − C(λ)) / D(λ) twice from `lambda`, as
+    /// (M(λ), M(M(λ))). M is the Möbius map (β + α λ) / (δ + γ λ) with β = η_z − C_0, α = −C_1,
+    /// δ = D_0, γ = D_1, so M(M(λ)) = (β (δ + α) + (β γ + α²) λ) / ((δ² + γ β) + γ (δ + α) λ):
+    /// its coefficients do not wait for λ, and it needs one division after λ, not two.
+    #[inline(always)]
+    fn two_steps(&self, yaw: T, lambda: T) -> (T, T) {
+        let (c, d) = self.at::<1>(lambda);
+        let next = (yaw - c) / d;
+        let (beta, alpha, delta, gamma) = (yaw - self.c[0], -self.c[1], self.d[0], self.d[1]);
+        let sum = delta + alpha;
+        let num = beta * sum + (beta * gamma + alpha * alpha) * lambda;
+        let den = (delta * delta + gamma * beta) + gamma * sum * lambda;
+        (next, num / den)
     }
 }
 

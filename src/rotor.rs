@@ -375,9 +375,105 @@ pub(crate) trait KappaJob<T> {
     /// The job's result.
     type Output;
     /// The job with `kappa`, κ_i(f_i) for four thrusts.
-    fn run(self, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> Self::Output;
+    fn run(self, kappa: impl Kappa4<T>) -> Self::Output;
     /// The job with eq. (5f) of degree `D` ([`RotorSet::polynomial_kappa`], [`RotorSet::kappa_polynomial`]).
     fn run_polynomial<const D: usize>(self) -> Self::Output;
+}
+
+/// κ_i(f_i) for four thrusts in one of the forms [`RotorSet::with_kappa`] chooses from (always
+/// inlined into the job, which calls it once per mixer iteration).
+pub(crate) trait Kappa4<T>: Copy {
+    /// κ_i(f_i), each held constant outside its rotor's `[γ_i kappa_floor, γ_i f_max]`.
+    fn at(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS];
+    /// κ(f) of one rotor of unit fitness (the value every lane of [`Kappa4::at`] gives for equal
+    /// thrusts `f` when every γ_i is 1).
+    fn one(&self, f: T) -> T;
+    /// [`Kappa4::at`] for thrusts known to lie within their rotors' limits `[γ_i f_min, γ_i f_max]`
+    /// (a NaN thrust does not): where those limits lie inside the range on which κ is not held,
+    /// the hold is skipped.
+    #[inline(always)]
+    fn within(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        self.at(thrusts)
+    }
+}
+
+/// A constant κ for every rotor.
+#[derive(Clone, Copy)]
+pub(crate) struct ConstantKappa<T>(T);
+
+impl<T: Real> Kappa4<T> for ConstantKappa<T> {
+    #[inline(always)]
+    fn at(&self, _: &[T; ROTORS]) -> [T; ROTORS] {
+        [self.0; ROTORS]
+    }
+    #[inline(always)]
+    fn one(&self, _: T) -> T {
+        self.0
+    }
+}
+
+/// Eq. (5s) for every rotor ([`RotorSet::segmented_kappa`]).
+#[derive(Clone, Copy)]
+pub(crate) struct SegmentedKappa<'a, T>(&'a RotorSet<T>);
+
+impl<T: Real> Kappa4<T> for SegmentedKappa<'_, T> {
+    #[inline(always)]
+    fn at(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        self.0.segmented_kappa(thrusts)
+    }
+    #[inline(always)]
+    fn one(&self, f: T) -> T {
+        self.0.model.fitted_kappa(f)
+    }
+    #[inline(always)]
+    fn within(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        if self.0.hold_free_within {
+            // Unit fitness and [f_min, f_max] ⊂ [kappa_floor, f_max]: the thrusts are the
+            // load-cell thrusts and the hold would return them unchanged.
+            self.0.segmented_kappa_unheld(T::X4::load(thrusts))
+        } else {
+            self.0.segmented_kappa(thrusts)
+        }
+    }
+}
+
+/// Eq. (5f) of degree `D` for every rotor ([`RotorSet::polynomial_kappa`]).
+#[derive(Clone, Copy)]
+pub(crate) struct PolynomialKappa<'a, T, const D: usize>(pub(crate) &'a RotorSet<T>);
+
+impl<T: Real, const D: usize> Kappa4<T> for PolynomialKappa<'_, T, D> {
+    #[inline(always)]
+    fn at(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        self.0.polynomial_kappa::<D>(thrusts)
+    }
+    #[inline(always)]
+    fn one(&self, f: T) -> T {
+        // Degree D, not the table's full degree: the coefficients above D are zero, so the value
+        // is the same, with D multiply-adds.
+        let m = &self.0.model;
+        horner::<T, D>(&m.kappa_fit.polynomial_coeffs(), clamp(f, m.kappa_floor, m.f_max))
+    }
+}
+
+/// Eq. (5) itself for every rotor, with the conjugate (`CONJUGATE`) or the direct root form of
+/// u(f).
+#[derive(Clone, Copy)]
+pub(crate) struct ExactKappa<'a, T, const CONJUGATE: bool>(&'a RotorSet<T>, Quadratic<T>);
+
+impl<T: Real, const CONJUGATE: bool> Kappa4<T> for ExactKappa<'_, T, CONJUGATE> {
+    #[inline(always)]
+    fn at(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        let (m, p) = (&self.0.model, &self.1);
+        if CONJUGATE {
+            self.0.per_rotor(thrusts, |f| m.polynomial_kappa(p, f, Quadratic::conjugate_root_fraction))
+        } else {
+            self.0.per_rotor(thrusts, |f| m.polynomial_kappa(p, f, Quadratic::direct_root_fraction))
+        }
+    }
+    #[inline(always)]
+    fn one(&self, f: T) -> T {
+        self.0.model.fitted_kappa(f)
+    }
 }
 
 /// The four rotors of a quadrotor: one [`RotorModel`] (all rotors share the motor type) and a rotor
@@ -400,6 +496,9 @@ pub struct RotorSet<T> {
     kappa_lanes: [[T; ROTORS]; COEFFS],
     /// Every γ_i is 1: equal thrusts give equal κ_i, which are then one evaluation.
     unit_fitness: bool,
+    /// Every γ_i is 1 and `kappa_floor <= f_min`: κ is not held anywhere within the thrust limits
+    /// ([`Kappa4::within`]).
+    hold_free_within: bool,
 }
 
 /// Thrust-limit violations up to this fraction of a rotor's upper limit count as rounding, not
@@ -425,6 +524,7 @@ impl<T: Real> RotorSet<T> {
     fn with_fitness(model: RotorModel<T>, fitness: [T; ROTORS]) -> Self {
         let upper = fitness.map(|g| g * model.thrust_max());
         let inv_fitness = fitness.map(|g| T::one() / g);
+        let unit_fitness = fitness.iter().all(|&g| g == T::one());
         let a = model.kappa_fit.polynomial_coeffs();
         // a_k (f / γ)^k = (a_k / γ^k) f^k.
         let kappa_lanes = core::array::from_fn(|k| inv_fitness.map(|inv| (0..k).fold(a[k], |c, _| c * inv)));
@@ -437,7 +537,8 @@ impl<T: Real> RotorSet<T> {
             tolerance: upper.map(|hi| hi * T::lit(LIMIT_TOLERANCE)),
             kappa_lower: fitness.map(|g| g * model.kappa_floor),
             kappa_lanes,
-            unit_fitness: fitness.iter().all(|&g| g == T::one()),
+            unit_fitness,
+            hold_free_within: unit_fitness && model.kappa_floor <= model.thrust_min(),
         }
     }
 
@@ -451,15 +552,10 @@ impl<T: Real> RotorSet<T> {
         self.fitness
     }
 
-    /// κ_i for four equal thrusts `f` N ([`RotorSet::kappa`] of `[f; 4]`): with unit fitness
-    /// factors one evaluation ([`RotorModel::fitted_kappa`], the same value), else four.
+    /// `true` when every γ_i is 1: equal thrusts then give equal κ_i ([`Kappa4::one`]).
     #[inline(always)]
-    pub(crate) fn kappa_equal(&self, f: T, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> [T; ROTORS] {
-        if self.unit_fitness {
-            [self.model.fitted_kappa(f); ROTORS]
-        } else {
-            kappa(&[f; ROTORS])
-        }
+    pub(crate) fn unit_fitness(&self) -> bool {
+        self.unit_fitness
     }
 
     /// Lower thrust limits γ_i f_min, N.
@@ -487,8 +583,8 @@ impl<T: Real> RotorSet<T> {
         struct Evaluate<'a, T>(&'a RotorSet<T>, &'a [T; ROTORS]);
         impl<T: Real> KappaJob<T> for Evaluate<'_, T> {
             type Output = [T; ROTORS];
-            fn run(self, kappa: impl Fn(&[T; ROTORS]) -> [T; ROTORS]) -> [T; ROTORS] {
-                kappa(self.1)
+            fn run(self, kappa: impl Kappa4<T>) -> [T; ROTORS] {
+                kappa.at(self.1)
             }
             fn run_polynomial<const D: usize>(self) -> [T; ROTORS] {
                 self.0.polynomial_kappa::<D>(self.1)
@@ -504,18 +600,14 @@ impl<T: Real> RotorSet<T> {
     pub(crate) fn with_kappa<J: KappaJob<T>>(&self, job: J) -> J::Output {
         let m = &self.model;
         match (m.kappa_fit.form(), m.torque) {
-            (_, DragTorqueMap::ConstantKappa(k)) => job.run(|_| [k; ROTORS]),
+            (_, DragTorqueMap::ConstantKappa(k)) => job.run(ConstantKappa(k)),
             (KappaForm::Polynomial { degree: 1 }, _) => job.run_polynomial::<1>(),
             (KappaForm::Polynomial { degree: 2 }, _) => job.run_polynomial::<2>(),
             (KappaForm::Polynomial { degree: 3 }, _) => job.run_polynomial::<3>(),
             (KappaForm::Polynomial { .. }, _) => job.run_polynomial::<4>(),
-            (KappaForm::Segmented { .. }, _) => job.run(|f| self.segmented_kappa(f)),
-            (_, DragTorqueMap::Polynomial(p)) if m.thrust.conjugate_form() => {
-                job.run(|f| self.per_rotor(f, |f| m.polynomial_kappa(&p, f, Quadratic::conjugate_root_fraction)))
-            }
-            (_, DragTorqueMap::Polynomial(p)) => {
-                job.run(|f| self.per_rotor(f, |f| m.polynomial_kappa(&p, f, Quadratic::direct_root_fraction)))
-            }
+            (KappaForm::Segmented { .. }, _) => job.run(SegmentedKappa(self)),
+            (_, DragTorqueMap::Polynomial(p)) if m.thrust.conjugate_form() => job.run(ExactKappa::<T, true>(self, p)),
+            (_, DragTorqueMap::Polynomial(p)) => job.run(ExactKappa::<T, false>(self, p)),
         }
     }
 
@@ -525,6 +617,13 @@ impl<T: Real> RotorSet<T> {
     fn segmented_kappa(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
         let (m, l, s) = (&self.model, T::X4::load, T::X4::splat);
         let f = (l(thrusts) * l(&self.inv_fitness)).clamp(s(m.kappa_floor), s(m.f_max));
+        self.segmented_kappa_unheld(f)
+    }
+
+    /// Eq. (5s) at four load-cell thrusts already within the fitted range.
+    #[inline(always)]
+    fn segmented_kappa_unheld(&self, f: T::X4) -> [T; ROTORS] {
+        let m = &self.model;
         let x = f.store();
         let r = T::X4::rows6([0, 1, 2, 3].map(|i| m.kappa_fit.row(x[i])));
         let t = f - r[0];
