@@ -3,7 +3,7 @@
 # instructions per call, and (CYCLES=1) a cycle estimate from the dynamic instruction mix.
 #
 #   scripts/m4.sh            # instruction counts (a few seconds)
-#   CYCLES=1 scripts/m4.sh   # plus the cycle estimate (single-stepped trace, ~2 minutes)
+#   CYCLES=1 scripts/m4.sh   # plus the cycle estimate (single-stepped trace, several minutes)
 #
 # Skips with a notice (exit 0) when the thumbv7em-none-eabihf target or qemu-system-arm is missing.
 set -euo pipefail
@@ -27,7 +27,7 @@ ELF=target/$TARGET/release/rotormix-m4
 timeout 300 "${QEMU[@]}" -icount shift=0 -kernel "$ELF"
 
 if [ "${CYCLES:-0}" = 1 ]; then
-    command -v llvm-objdump >/dev/null 2>&1 || skip "llvm-objdump not found (needed for the cycle estimate)"
+    command -v llvm-objdump >/dev/null 2>&1 && command -v llvm-nm >/dev/null 2>&1 || skip "llvm-objdump or llvm-nm not found (needed for the cycle estimate)"
     cargo build --release --quiet --features trace --target-dir target/trace
     TELF=target/trace/$TARGET/release/rotormix-m4
     FIFO=$(mktemp -u /tmp/rotormix-m4-trace.XXXXXX)
@@ -37,6 +37,9 @@ if [ "${CYCLES:-0}" = 1 ]; then
     # executed instruction's address. It is streamed through a FIFO (about 30 million lines).
     python3 ../scripts/m4_cycles.py "$TELF" "$FIFO" "${MIX:-pipeline/step/hover}" &
     PARSER=$!
-    timeout 900 "${QEMU[@]}" -singlestep -d exec,nochain -D "$FIFO" -kernel "$TELF" >/dev/null
+    # Only code a kernel can run is logged: the f64 model building of the setup (software floating
+    # point, most of the executed instructions) is left out of the log (-dfilter address ranges).
+    DFILTER=$(python3 ../scripts/m4_cycles.py --dfilter "$TELF")
+    timeout 1800 "${QEMU[@]}" -singlestep -d exec,nochain -dfilter "$DFILTER" -D "$FIFO" -kernel "$TELF" >/dev/null
     wait "$PARSER"
 fi

@@ -145,7 +145,35 @@ def disassemble(elf):
     return insns, symbols
 
 
+# Functions no kernel calls: the setup's f64 model building (software floating point) and output.
+SETUP_ONLY = re.compile(
+    r"chebyshev_fit|KappaFit\$LT\$T\$GT\$5build|worst_error|libm4math|__aeabi_(d|ui2d|ul2d|i2d|f2d|uldivmod)"
+    r"|float3|u64_div_rem|kappa_eq5|fmt|check_sqrt|Debug|Display|write_"
+)
+
+
+def dfilter(elf):
+    """QEMU -dfilter ranges: the flash without the functions of SETUP_ONLY."""
+    out = subprocess.run(["llvm-nm", "-S", "-n", "--defined-only", elf], check=True, capture_output=True,
+                         text=True).stdout
+    skip = []
+    for line in out.splitlines():
+        p = line.split()
+        if len(p) == 4 and p[2] in "tTwW" and SETUP_ONLY.search(p[3]) and int(p[1], 16):
+            skip.append((int(p[0], 16), int(p[0], 16) + int(p[1], 16)))
+    ranges, start = [], 0x08000000
+    for a, b in sorted(skip):
+        if a > start:
+            ranges.append(f"0x{start:x}..0x{a - 1:x}")
+        start = max(start, b)
+    ranges.append(f"0x{start:x}..0x080fffff")
+    return ",".join(ranges)
+
+
 def main():
+    if sys.argv[1] == "--dfilter":
+        print(dfilter(sys.argv[2]))
+        return
     elf, trace = sys.argv[1], sys.argv[2]
     insns, symbols = disassemble(elf)
     begin, end = symbols["trace_begin"], symbols["trace_end"]

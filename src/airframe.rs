@@ -212,8 +212,19 @@ impl<T: Real> Airframe<T> {
     /// computed once, and summed pairwise so that the four products reduce as a tree.
     #[inline(always)]
     pub(crate) fn yaw_line(&self, fp: &[T; ROTORS], kappa: &[T; ROTORS]) -> (T, T) {
+        self.yaw_line_weighted(self.yaw_weights(fp), kappa)
+    }
+
+    /// s_i f_p,i, the weights of κ_i in c0 of [`Airframe::yaw_line`].
+    #[inline(always)]
+    pub(crate) fn yaw_weights(&self, fp: &[T; ROTORS]) -> T::X4 {
+        T::X4::load(&self.directions) * T::X4::load(fp)
+    }
+
+    /// [`Airframe::yaw_line`] from the weights [`Airframe::yaw_weights`] (computed once per call).
+    #[inline(always)]
+    pub(crate) fn yaw_line_weighted(&self, sfp: T::X4, kappa: &[T; ROTORS]) -> (T, T) {
         let k = T::X4::load(kappa);
-        let sfp = T::X4::load(&self.directions) * T::X4::load(fp);
         T::X4::sum2(k * sfp, k * T::X4::load(&self.yaw_null))
     }
 

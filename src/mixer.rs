@@ -143,9 +143,13 @@ impl IterativeMixer {
         struct Solve<'a, T: Real>(&'a IterativeMixer, &'a Airframe<T>, &'a RotorSet<T>, &'a Wrench<T>);
         impl<T: Real> KappaJob<T> for Solve<'_, T> {
             type Output = Mix<T>;
+            // Inlined into the caller (one function per κ form there): the mix stays in
+            // registers for Algorithm 1, and the caller's prologue is the only one.
+            #[inline(always)]
             fn run(self, kappa: impl Kappa4<T>) -> Mix<T> {
                 self.0.iterate::<T, 1, false>(self.1, self.2, self.3, kappa)
             }
+            #[inline(always)]
             fn run_polynomial<const D: usize>(self) -> Mix<T> {
                 self.0.iterate::<T, D, true>(self.1, self.2, self.3, PolynomialKappa::<T, D>(self.2))
             }
@@ -217,14 +221,22 @@ impl IterativeMixer {
             }
         } else {
             // Rotor by rotor: κ needs the thrusts at λ anyway, so their limits are tested on them.
+            // (The limit test only branches, so that on a scalar FPU it can stop at the first
+            // rotor outside its limits.)
+            let sfp = frame.yaw_weights(&fp);
             while done < self.iterations {
                 let f = frame.along_null(&fp, lambda);
-                let inside = rotors.within_limits(&f);
-                if self.stop_when_saturated && !inside {
-                    break;
-                }
-                kappa = if inside { kappa_of.within(&f) } else { kappa_of.at(&f) };
-                let (c0, d) = frame.yaw_line(&fp, &kappa);
+                kappa = if self.stop_when_saturated {
+                    if !rotors.within_limits(&f) {
+                        break;
+                    }
+                    kappa_of.within(&f)
+                } else if rotors.within_limits(&f) {
+                    kappa_of.within(&f)
+                } else {
+                    kappa_of.at(&f)
+                };
+                let (c0, d) = frame.yaw_line_weighted(sfp, &kappa);
                 lambda = (yaw - c0) / d;
                 done += 1;
             }

@@ -624,8 +624,7 @@ impl<T: Real> RotorSet<T> {
     #[inline(always)]
     fn segmented_kappa_unheld(&self, f: T::X4) -> [T; ROTORS] {
         let m = &self.model;
-        let x = f.store();
-        let r = T::X4::rows6([0, 1, 2, 3].map(|i| m.kappa_fit.row(x[i])));
+        let r = T::X4::rows6(f.store().map(|x| m.kappa_fit.row(x)));
         let t = f - r[0];
         ((((r[5] * t + r[4]) * t + r[3]) * t + r[2]) * t + r[1]).store()
     }

@@ -169,7 +169,7 @@ pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> O
 /// Stage 1, yaw-torque saturation (section V-A). Returns the new thrusts and whether the assured yaw
 /// torque was imposed, or `None` when the stage does not act (no saturation, or |η_z,des| ≤
 /// η_z,assured).
-#[inline]
+#[inline(always)]
 pub fn yaw_torque_saturation<T: Real>(
     frame: &Airframe<T>,
     rotors: &RotorSet<T>,
@@ -201,7 +201,7 @@ pub fn yaw_torque_saturation<T: Real>(
 
 /// Stage 2, collective-thrust saturation (section V-B): `None` when no rotor is saturated or when
 /// upper and lower limits are both violated.
-#[inline]
+#[inline(always)]
 pub fn collective_thrust_saturation<T: Real>(
     frame: &Airframe<T>,
     rotors: &RotorSet<T>,
@@ -227,7 +227,9 @@ pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> 
     let l = T::X4::load;
     let f = l(thrusts);
     let clipped = f.clamp(l(rotors.lower()), l(rotors.upper()));
-    let acted = !f.all_finite() | ((clipped - f).abs().gt_bits(l(rotors.limit_tolerance())) != 0);
+    // A NaN thrust (clipped to its lower limit) leaves a NaN difference, which is not within the
+    // tolerance either: no separate finiteness test.
+    let acted = (clipped - f).abs().le_bits(l(rotors.limit_tolerance())) != 0b1111;
     (clipped.store(), acted)
 }
 

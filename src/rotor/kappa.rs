@@ -147,9 +147,10 @@ impl<T: Real> KappaFit<T> {
     #[inline(always)]
     pub(crate) fn row(&self, f: T) -> &[T; ROW] {
         // Within the fitted range the key is at most the last row's (the key grows with f); below
-        // the first row it is clamped to it, and the mask keeps any index in bounds.
+        // the first row it is clamped to it, and the upper clamp keeps any index in bounds (one
+        // saturating instruction on ARM).
         let key = (f - self.base).octave_key().wrapping_shr(self.shift);
-        &self.rows[key.wrapping_sub(self.first).max(0) as usize & (KAPPA_FIT_MAX_SEGMENTS - 1)]
+        &self.rows[key.wrapping_sub(self.first).clamp(0, KAPPA_FIT_MAX_SEGMENTS as i32 - 1) as usize]
     }
 
     fn empty(form: KappaForm, max_error: T) -> Self {

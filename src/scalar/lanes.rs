@@ -35,6 +35,8 @@ pub trait Lanes<T: Copy>:
     fn gt_bits(self, other: Self) -> u32;
     /// Bit i set where lane i of `self` equals that of `other` (not where unordered).
     fn eq_bits(self, other: Self) -> u32;
+    /// Bit i set where lane i of `self` is at most that of `other` (not where unordered).
+    fn le_bits(self, other: Self) -> u32;
     /// Four rows of six values transposed: lane i of output k is `rows[i][k]`.
     fn rows6(rows: [&[T; 6]; 4]) -> [Self; 6];
     /// The lanes with lane `j & 3` taken from `other`, as a mask rather than a store into memory
@@ -141,6 +143,10 @@ impl<T: Real> Lanes<T> for Arr4<T> {
         (0..4).fold(0, |bits, i| bits | (((self.0[i] == o.0[i]) as u32) << i))
     }
     #[inline(always)]
+    fn le_bits(self, o: Self) -> u32 {
+        (0..4).fold(0, |bits, i| bits | (((self.0[i] <= o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
     fn abs(self) -> Self {
         Self(self.0.map(|x| x.abs()))
     }
@@ -182,7 +188,9 @@ impl<T: Real> Lanes<T> for Arr4<T> {
     }
     #[inline(always)]
     fn all_within(self, lo: Self, hi: Self) -> bool {
-        (0..4).fold(true, |all, i| all & (self.0[i] >= lo.0[i]) & (self.0[i] <= hi.0[i]))
+        // Short-circuit: on a scalar FPU each comparison is a compare and a flag transfer, and
+        // the first lane outside can end the test.
+        (0..4).all(|i| self.0[i] >= lo.0[i] && self.0[i] <= hi.0[i])
     }
     #[inline(always)]
     fn any_outside(self, lo: Self, hi: Self) -> bool {
@@ -285,6 +293,10 @@ mod sse {
         #[inline(always)]
         fn eq_bits(self, o: Self) -> u32 {
             unsafe { _mm_movemask_ps(_mm_cmpeq_ps(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn le_bits(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmple_ps(self.0, o.0)) as u32 }
         }
         #[inline(always)]
         fn abs(self) -> Self {
@@ -395,6 +407,7 @@ mod tests {
                 assert_eq!(bits(x.sqrt().store()), bits(p.sqrt().store()));
                 assert_eq!(bits(x.select_gt(y, x + y, x - y).store()), bits(p.select_gt(q, p + q, p - q).store()));
                 assert_eq!((x.gt_bits(y), x.eq_bits(y)), (p.gt_bits(q), p.eq_bits(q)));
+                assert_eq!(x.le_bits(y), p.le_bits(q));
                 assert_eq!(bits(x.abs().store()), bits(p.abs().store()));
                 for j in 0..6 {
                     assert_eq!(bits(x.replace_lane(j, y).store()), bits(p.replace_lane(j, q).store()));
