@@ -190,7 +190,9 @@ impl<T: Real> Lanes<T> for Arr4<T> {
     fn all_within(self, lo: Self, hi: Self) -> bool {
         // Short-circuit: on a scalar FPU each comparison is a compare and a flag transfer, and
         // the first lane outside can end the test.
-        (0..4).all(|i| self.0[i] >= lo.0[i] && self.0[i] <= hi.0[i])
+        let [x0, x1, x2, x3] = self.0;
+        let ([l0, l1, l2, l3], [h0, h1, h2, h3]) = (lo.0, hi.0);
+        x0 >= l0 && x0 <= h0 && x1 >= l1 && x1 <= h1 && x2 >= l2 && x2 <= h2 && x3 >= l3 && x3 <= h3
     }
     #[inline(always)]
     fn any_outside(self, lo: Self, hi: Self) -> bool {
