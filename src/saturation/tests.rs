@@ -111,6 +111,13 @@ fn setup(gamma: [f64; 4], f_lo: f64, f_hi: f64) -> (Airframe<f64>, RotorSet<f64>
     (Airframe::quad_x(0.17).unwrap(), RotorSet::new(model, gamma).unwrap())
 }
 
+/// Whether some thrust violates its limits by more than [`RotorSet::limit_tolerance`] (what a stage
+/// of Algorithm 1 acts on).
+fn saturated_beyond_rounding(rotors: &RotorSet<f64>, f: &[f64; 4]) -> bool {
+    let tol = rotors.limit_tolerance();
+    (0..4).any(|i| f[i] < rotors.lower()[i] - tol[i] || f[i] > rotors.upper()[i] + tol[i])
+}
+
 fn inside(rotors: &RotorSet<f64>, f: &[f64; 4]) -> bool {
     (0..4).all(|i| f[i] >= rotors.lower()[i] - EPS && f[i] <= rotors.upper()[i] + EPS)
 }
@@ -166,7 +173,8 @@ proptest! {
     fn only_yaw_gives_way_when_roll_pitch_thrust_are_feasible((gamma, f_lo, f_hi, w, assured) in yaw_heavy()) {
         let (frame, rotors) = setup(gamma, f_lo, f_hi);
         let mix = IterativeMixer::default().solve(&frame, &rotors, &w);
-        prop_assume!(rotors.saturated(&mix.thrusts) && w.torque.z.abs() > assured);
+        // Saturated beyond rounding: a violation within `limit_tolerance` is clamped without a stage.
+        prop_assume!(saturated_beyond_rounding(&rotors, &mix.thrusts) && w.torque.z.abs() > assured);
         let line = oracle(&frame, &rotors, &w, &mix.kappa);
         prop_assume!(line.lo <= line.hi - 1e-9);
         // Yaw torque is the λ of the oracle's line itself; the best yaw in the desired direction:
