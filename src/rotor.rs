@@ -720,23 +720,8 @@ impl<T: Real> RotorSet<T> {
     /// for a linear map, u = (f − k0) / k1 without the square root).
     #[inline(always)]
     pub fn commands(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
-        let (t, s) = (&self.model.thrust, T::X4::splat);
         let f = T::X4::load(thrusts) * T::X4::load(&self.inv_fitness);
-        let u = if t.k2 == T::zero() {
-            // 1 / k1 does not wait for the thrusts: only a multiplication is left on their path.
-            (f - s(t.k0)) * s(T::one() / t.k1)
-        } else {
-            // Quadratic::increasing_root for four thrusts: D = max(k1² − 4 k2 (k0 − f), 0).
-            let sqrt_d = (s(t.k1 * t.k1) - s(T::lit(4.0) * t.k2) * (s(t.k0) - f)).max(s(T::zero())).sqrt();
-            let (num, den) = if t.conjugate_form() {
-                let rise = f - s(t.k0);
-                (rise + rise, s(t.k1) + sqrt_d)
-            } else {
-                (sqrt_d - s(t.k1), s(t.k2 + t.k2))
-            };
-            den.where_positive(num / den)
-        };
-        u.clamp(s(self.model.u_min), s(self.model.u_max)).store()
+        self.model.command_lanes(f).store()
     }
 
     /// `[g(f_1 / γ_1), …, g(f_4 / γ_4)]`: a rotor function of the load-cell thrust, for every rotor.
