@@ -193,14 +193,6 @@ pub fn experiment_vehicle_on(airframe: Preset) -> Result<VehicleModel, SimError>
     Ok(m)
 }
 
-/// The number of rotors of a model.
-fn rotor_count(model: &VehicleModel) -> usize {
-    match &model.geometry {
-        Geometry::ArmLength(_) => 4,
-        Geometry::Rotors(r) => r.len(),
-    }
-}
-
 fn base_config(model: VehicleModel, seed: u64) -> FlightConfig {
     let mut cfg = FlightConfig::new(model);
     cfg.seed = seed;
@@ -284,7 +276,7 @@ fn hit_flight(vehicle: &VehicleModel, case: RateCase, k: usize) -> Result<Flight
     let mut cfg = with_controller(base_config(vehicle.clone(), 100 + k as u64), table_one_controller(case));
     cfg.record_every = 1;
     cfg.hits =
-        vec![Hit { start: hit_at, duration: HIT_DURATION, force: HIT_FORCE, rotor: k % rotor_count(vehicle) + 1 }];
+        vec![Hit { start: hit_at, duration: HIT_DURATION, force: HIT_FORCE, rotor: k % vehicle.rotor_count() + 1 }];
     let tr = Trajectory::hover(Vector3::new(0.0, 0.0, HOVER_HEIGHT), 0.0, hit_at + SETTLE_WINDOW);
     fly(&cfg, &tr)
 }
@@ -364,7 +356,7 @@ pub fn hover_vehicle() -> VehicleModel {
 /// `m` with the Table II vehicle's unknown effects: [`HOVER_FITNESS`] repeated over its rotors and
 /// [`HOVER_COM_OFFSET`].
 fn with_hover_effects(mut m: VehicleModel) -> VehicleModel {
-    let fitness = (0..rotor_count(&m)).map(|i| HOVER_FITNESS[i % HOVER_FITNESS.len()]).collect();
+    let fitness = (0..m.rotor_count()).map(|i| HOVER_FITNESS[i % HOVER_FITNESS.len()]).collect();
     m.effects =
         vec![Effect::RotorFitness { fitness }, Effect::ComOffset { x: HOVER_COM_OFFSET[0], y: HOVER_COM_OFFSET[1] }];
     m
@@ -491,7 +483,7 @@ pub fn step_reference() -> Trajectory {
 fn step_run(vehicle: &VehicleModel, saturation: SaturationMode, seed: u64) -> Result<StepRun, SimError> {
     let mut c = controller(RateCase::Lqr.rate_control(), Mixing::Iterative(3), saturation);
     // Per-rotor limits scaled by 4/N: the quadrotor's total thrust range on N rotors.
-    let share = 4.0 / rotor_count(vehicle) as f64;
+    let share = 4.0 / vehicle.rotor_count() as f64;
     c.thrust_limits = Some((STEP_THRUST_LIMITS.0 * share, STEP_THRUST_LIMITS.1 * share));
     let cfg = with_controller(base_config(vehicle.clone(), 1000 + seed), c);
     let tr = step_reference();
@@ -604,7 +596,7 @@ pub fn run_all(scale: &Scale, airframe: Preset, progress: &mut dyn FnMut(&str)) 
         airframe,
         table_one: table_one_with(&vehicle, scale, progress)?,
         sensitivity,
-        table_two: if rotor_count(&vehicle) == 4 { Some(table_two_with(&hover, scale, progress)?) } else { None },
+        table_two: if vehicle.rotor_count() == 4 { Some(table_two_with(&hover, scale, progress)?) } else { None },
         figure_nine: figure_nine_with(&vehicle, scale, progress)?,
         figure_nine_asymmetric: figure_nine_with(&hover, scale, progress)?,
     })
