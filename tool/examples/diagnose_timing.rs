@@ -22,7 +22,7 @@ fn main() {
     if std::env::var("TIME_PREDICT").is_ok() {
         time_predict(&rec);
     }
-    let t = Instant::now();
+    let (t, cpu) = (Instant::now(), cpu_seconds());
     let mut last = (Stage::Prepare, t.elapsed());
     let mut progress = |s: Stage, _f: f64| {
         if s != last.0 {
@@ -31,8 +31,22 @@ fn main() {
         }
     };
     let d = diagnose(&rec, &support::nominal(), &Options::default(), &mut progress).expect("diagnosis");
-    println!("diagnosed {} rows in {:.2} s", rec.len(), t.elapsed().as_secs_f64());
+    let wall = t.elapsed().as_secs_f64();
+    match (cpu, cpu_seconds()) {
+        (Some(a), Some(b)) => println!("diagnosed {} rows in {wall:.2} s ({:.2} s of CPU)", rec.len(), b - a),
+        _ => println!("diagnosed {} rows in {wall:.2} s", rec.len()),
+    }
     support::print(&d);
+}
+
+/// User + system CPU time of this process so far, s (Linux: `/proc/self/stat`, in clock ticks of
+/// 10 ms), `None` elsewhere.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses): utime and stime are the 12th and 13th.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let ticks: Vec<f64> = rest.split(' ').skip(11).take(2).filter_map(|x| x.parse().ok()).collect();
+    (ticks.len() == 2).then(|| (ticks[0] + ticks[1]) / 100.0)
 }
 
 #[allow(dead_code)]

@@ -36,13 +36,7 @@ pub fn diagnose_samples(
     let regs = regressors(s, &before.collective, rotor_radius(model, &nominal_plant));
     let located = locate(s, &before.residual, noise_model(&before), &regs, opts, 0.0);
     progress.update(Stage::Locate, 1.0);
-    let eng = Engine {
-        samples: s,
-        nominal: model,
-        measured: meas,
-        design: design(s, &before, opts),
-        predictions: std::sync::atomic::AtomicUsize::new(0),
-    };
+    let eng = Engine::new(s, model, meas, design(s, &before, opts));
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
     let (mut hyps, mut notes) = catalogue(&ctx);

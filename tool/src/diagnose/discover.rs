@@ -20,7 +20,7 @@
 //! term the corrected model predicts. The diagnosis never learns what physics produced the
 //! structure: it reports the terms, the channel and the catalogue effect they most resemble.
 
-use super::engine::Engine;
+use super::engine::{par_map, Engine};
 use super::hypotheses::Hypothesis;
 use super::lsq::{Bounds, FoldStats, CH};
 use super::residuals::Residuals;
@@ -100,8 +100,9 @@ pub fn best_term(
     taken: &[(Channel, Feature)],
 ) -> Option<(Channel, Feature, Vec<f64>, f64)> {
     let d = &eng.design;
-    let mut best: Option<(f64, Channel, usize)> = None;
-    for c in Channel::ALL {
+    // The channels are independent: each one's best feature (the first of equal gains), then the
+    // best channel (the first of equal gains), as one loop over both would choose.
+    let best_in = |&c: &Channel| -> Option<(f64, Channel, usize)> {
         let ci = c as usize;
         let mut target = vec![f64::NAN; r.len()];
         for i in 0..d.len() {
@@ -109,18 +110,18 @@ pub fn best_term(
         }
         let none = FoldStats::new(d, &[], &target);
         let start: f64 = (0..d.folds).map(|f| none.sse(f, &[])[ci]).sum();
-        for j in 0..table.features.len() {
-            if taken.contains(&(c, table.features[j])) {
-                continue;
-            }
+        let mut best: Option<(f64, Channel, usize)> = None;
+        for j in (0..table.features.len()).filter(|&j| !taken.contains(&(c, table.features[j]))) {
             let (sse, _) = held_out(eng, &[column(eng, table, j, c)], &target, c);
             let gain = (start - sse.iter().sum::<f64>()) / d.tau[ci];
             if best.is_none_or(|b| gain > b.0) {
                 best = Some((gain, c, j));
             }
         }
-    }
-    let (_, c, j) = best?;
+        best
+    };
+    let per_channel = par_map(&Channel::ALL, best_in);
+    let (_, c, j) = per_channel.into_iter().flatten().reduce(|a, b| if b.0 > a.0 { b } else { a })?;
     let col = column(eng, table, j, c);
     let rms = (col.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
     Some((c, table.features[j], col, rms))

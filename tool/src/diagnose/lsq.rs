@@ -85,58 +85,60 @@ impl Bounds {
 }
 
 impl FoldStats {
-    /// Accumulates the statistics of columns `cols` (each flattened over fit rows) and target `r`.
+    /// Accumulates the statistics of columns `cols` (each flattened over fit rows) and target `r`
+    /// (entries where `r` is not finite are left out; a zero in column a adds nothing to row a).
+    ///
+    /// Channel by channel, over the columns that are not zero throughout the channel (an effect
+    /// acts in some channels only, a discovered term in one): the others add nothing to its sums.
     pub fn new(d: &Design, cols: &[&[f64]], r: &[f64]) -> FoldStats {
         let p = cols.len();
-        let zero_g = || core::array::from_fn(|_| DMatrix::zeros(p, p));
-        let zero_b = || core::array::from_fn(|_| DVector::zeros(p));
-        let mut s = FoldStats {
-            p,
-            g: (0..d.folds).map(|_| zero_g()).collect(),
-            b: (0..d.folds).map(|_| zero_b()).collect(),
-            rr: vec![[0.0; CH]; d.folds],
-            n: vec![[0; CH]; d.folds],
-        };
-        let mut x = vec![0.0; p];
-        for (row, &f) in d.fold.iter().enumerate() {
-            for c in 0..CH {
+        let mut g: Vec<[DMatrix<f64>; CH]> =
+            (0..d.folds).map(|_| core::array::from_fn(|_| DMatrix::zeros(p, p))).collect();
+        let mut b: Vec<[DVector<f64>; CH]> =
+            (0..d.folds).map(|_| core::array::from_fn(|_| DVector::zeros(p))).collect();
+        let mut rr = vec![[0.0; CH]; d.folds];
+        let mut n = vec![[0; CH]; d.folds];
+        // A channel without a finite target (a one-channel fit) adds nothing.
+        for c in (0..CH).filter(|&c| r.iter().skip(c).step_by(CH).any(|y| y.is_finite())) {
+            let index: Vec<usize> = (0..p).filter(|&j| cols[j].iter().skip(c).step_by(CH).any(|&v| v != 0.0)).collect();
+            let active: Vec<&[f64]> = index.iter().map(|&j| cols[j]).collect();
+            let q = active.len();
+            // Per fold: the upper triangle of G (row-major q × q), then b.
+            let mut sums = vec![0.0; d.folds * (q * q + q)];
+            let mut x = vec![0.0; q];
+            let w2 = d.weight[c] * d.weight[c];
+            for (row, &f) in d.fold.iter().enumerate() {
                 let idx = row * CH + c;
-                let w2 = d.weight[c] * d.weight[c];
                 let y = r[idx];
                 if !y.is_finite() {
                     continue;
                 }
-                for (j, col) in cols.iter().enumerate() {
-                    x[j] = col[idx];
+                rr[f][c] += w2 * y * y;
+                n[f][c] += 1;
+                for (x, col) in x.iter_mut().zip(&active) {
+                    *x = col[idx];
                 }
-                s.rr[f][c] += w2 * y * y;
-                s.n[f][c] += 1;
-                if x.iter().all(|&v| v == 0.0) {
-                    continue;
-                }
-                let (g, b) = (&mut s.g[f][c], &mut s.b[f][c]);
-                for a in 0..p {
-                    if x[a] == 0.0 {
-                        continue;
+                let (gs, bs) = sums[f * (q * q + q)..][..q * q + q].split_at_mut(q * q);
+                for a in (0..q).filter(|&a| x[a] != 0.0) {
+                    let wx = w2 * x[a];
+                    bs[a] += wx * y;
+                    for (g, xb) in gs[a * q + a..(a + 1) * q].iter_mut().zip(&x[a..]) {
+                        *g += wx * xb;
                     }
-                    b[a] += w2 * x[a] * y;
-                    for bb in a..p {
-                        g[(a, bb)] += w2 * x[a] * x[bb];
+                }
+            }
+            for f in 0..d.folds {
+                let (gs, bs) = sums[f * (q * q + q)..][..q * q + q].split_at(q * q);
+                for (a, &ja) in index.iter().enumerate() {
+                    b[f][c][ja] = bs[a];
+                    for (bb, &jb) in index.iter().enumerate().skip(a) {
+                        g[f][c][(ja, jb)] = gs[a * q + bb];
+                        g[f][c][(jb, ja)] = gs[a * q + bb];
                     }
                 }
             }
         }
-        for f in 0..d.folds {
-            for c in 0..CH {
-                let g = &mut s.g[f][c];
-                for a in 0..p {
-                    for bb in 0..a {
-                        g[(a, bb)] = g[(bb, a)];
-                    }
-                }
-            }
-        }
-        s
+        FoldStats { p, g, b, rr, n }
     }
 
     /// G and b summed over the folds where `use_fold` is true and all channels, each channel's

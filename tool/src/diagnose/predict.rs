@@ -55,6 +55,45 @@ pub fn lag_run(plant: &Plant, s: &Samples) -> (Vec<f64>, Vec<f64>) {
     (rows, mid)
 }
 
+/// The rotors along a recording: the lag states of [`lag_run`] and their free-air drag torques
+/// ([`crate::physics::vehicle::Vehicle::drag_torque`]), at every row and midpoint (`[row * N + i]`).
+/// They depend only on the rotor model, the fitness, the motor time constants and the delay, so
+/// models that differ elsewhere share them ([`RotorRun::key`]).
+#[derive(Clone, Debug)]
+pub struct RotorRun {
+    rows: Vec<f64>,
+    mid: Vec<f64>,
+    drag_rows: Vec<f64>,
+    drag_mid: Vec<f64>,
+}
+
+/// What a [`RotorRun`] depends on besides the recording.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RotorRunKey {
+    rotor: rotormix::rotor::RotorModel<f64>,
+    fitness: Vec<f64>,
+    motor: rotormix::rate_control::MotorTimeConstants<f64>,
+    delay: f64,
+}
+
+impl RotorRun {
+    /// The rotors of `plant` along `s`.
+    pub fn new(plant: &Plant, s: &Samples) -> RotorRun {
+        let (rows, mid) = lag_run(plant, s);
+        let nr = plant.rotors();
+        let drag = |lag: &[f64]| -> Vec<f64> {
+            lag.iter().enumerate().map(|(k, &f)| plant.vehicle().drag_torque(k % nr, f)).collect()
+        };
+        RotorRun { drag_rows: drag(&rows), drag_mid: drag(&mid), rows, mid }
+    }
+
+    /// The key under which the rotors of `plant` can be shared.
+    pub fn key(plant: &Plant) -> RotorRunKey {
+        let v = plant.vehicle();
+        RotorRunKey { rotor: *v.rotor(), fitness: v.fitness().to_vec(), motor: *v.motor(), delay: plant.delay() }
+    }
+}
+
 /// The model's prediction along a recording.
 #[derive(Clone, Debug)]
 pub struct Prediction {
@@ -149,8 +188,13 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
 /// As [`predict`]; without `with_dw` the filtered angular acceleration `dw` is left empty (apply
 /// the sample's derivative to `integral` at the rows needed).
 pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
+    predict_on(plant, s, &RotorRun::new(plant, s), with_dw)
+}
+
+/// As [`predict_with`], with the rotors `run` of this plant along `s` ([`RotorRun::new`]).
+pub fn predict_on(plant: &Plant, s: &Samples, run: &RotorRun, with_dw: bool) -> Prediction {
     let (n, nr) = (s.len(), plant.rotors());
-    let (rows, mid) = lag_run(plant, s);
+    let (rows, mid) = (&run.rows, &run.mid);
     let mut acc: [Vec<f64>; 3] = Default::default();
     let mut raw: [Vec<f64>; 3] = Default::default();
     let mut integral: [Vec<f64>; 3] = Default::default();
@@ -168,10 +212,11 @@ pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     for seg in &s.segments {
         for k in seg.start..seg.end {
             rotor_speeds_at(s, k, None, &mut speeds, &mut accels);
-            thrust_rates_at(s, &rows, &mid, k, false, k == seg.start, &mut rates);
+            thrust_rates_at(s, rows, mid, k, false, k == seg.start, &mut rates);
             let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
             let st = state_at(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-            let out = plant.evaluate(&st, &rows[k * nr..(k + 1) * nr], &none, &mut thrusts);
+            let at = k * nr..(k + 1) * nr;
+            let out = plant.evaluate_with_drag(&st, &rows[at.clone()], &run.drag_rows[at], &none, &mut thrusts);
             let a = out.specific_force + plant.acc_offset();
             for c in 0..3 {
                 acc[c][k] = a[c];
@@ -186,10 +231,13 @@ pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
             }
             if k + 1 < seg.end {
                 rotor_speeds_at(s, k, Some(k + 1), &mut speeds, &mut accels);
-                thrust_rates_at(s, &rows, &mid, k, true, false, &mut rates);
+                thrust_rates_at(s, rows, mid, k, true, false, &mut rates);
                 let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
                 let st = state_mid(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-                prev_mid = plant.evaluate(&st, &mid[k * nr..(k + 1) * nr], &none, &mut thrusts).angular_acceleration;
+                let at = k * nr..(k + 1) * nr;
+                prev_mid = plant
+                    .evaluate_with_drag(&st, &mid[at.clone()], &run.drag_mid[at], &none, &mut thrusts)
+                    .angular_acceleration;
             }
         }
     }

@@ -107,16 +107,17 @@ impl Resimulation {
             })?;
             Ok(state_errors(s, &p, a))
         };
-        let windows = window_starts(s, window_s, max_windows)
-            .into_iter()
-            .map(|(a, b)| {
-                Ok(ResimWindow {
-                    window: [s.t[a], s.t[b]],
-                    nominal: errors(nominal, a, b)?,
-                    corrected: errors(corrected, a, b)?,
-                })
+        // Every window is an independent pair of simulations.
+        let spans = window_starts(s, window_s, max_windows);
+        let windows = super::engine::par_map(&spans, |&(a, b)| {
+            Ok(ResimWindow {
+                window: [s.t[a], s.t[b]],
+                nominal: errors(nominal, a, b)?,
+                corrected: errors(corrected, a, b)?,
             })
-            .collect::<Result<Vec<_>, DiagnoseError>>()?;
+        })
+        .into_iter()
+        .collect::<Result<Vec<_>, DiagnoseError>>()?;
         let med = |f: &dyn Fn(&ResimWindow) -> StateErrors| StateErrors {
             attitude: median(windows.iter().map(|w| f(w).attitude)),
             rate: median(windows.iter().map(|w| f(w).rate)),

@@ -400,15 +400,15 @@ fn grow(
             .map(Cow::Borrowed)
             .collect();
         pool.extend(time_limited(eng, ctx, &state, cands).into_iter().map(Cow::Owned));
-        let mut scored: Vec<(Score, Cow<'_, Candidate>, Cv)> = pool
-            .into_iter()
-            .map(|c| {
-                let cv = eng.cv_with(&state, &c);
-                let mut score = eng.score(&c.sel.hyp.label, c.sel.theta.len(), &base_cv, &cv, cv.confined, opts);
-                score.rejected = surrogate_check(&state, &c, &cv);
-                (score, c, cv)
-            })
-            .collect();
+        // Each candidate's joint linear fit is independent of the others'.
+        let fits = par_map(&pool, |c| {
+            let cv = eng.cv_with(&state, c);
+            let mut score = eng.score(&c.sel.hyp.label, c.sel.theta.len(), &base_cv, &cv, cv.confined, opts);
+            score.rejected = surrogate_check(&state, c, &cv);
+            (score, cv)
+        });
+        let mut scored: Vec<(Score, Cow<'_, Candidate>, Cv)> =
+            pool.into_iter().zip(fits).map(|(c, (score, cv))| (score, c, cv)).collect();
         scored.sort_by(|a, b| (b.0.gain - b.0.threshold).total_cmp(&(a.0.gain - a.0.threshold)));
         if round == 0 {
             screening = scored.iter().map(|(s, _, _)| s.clone()).collect();

@@ -70,9 +70,6 @@ pub struct PlantOutput {
     pub angular_acceleration: Vector3<f64>,
     /// Collective thrust Σ T_i, N.
     pub collective_thrust: f64,
-    /// The feature vocabulary's inputs at this state (body velocity, rates, c, ċ, height,
-    /// vbat − v_ref), what discovered terms are evaluated on.
-    pub features: crate::physics::features::FeatureInputs,
 }
 
 /// A vehicle model with its effects, ready to evaluate.
@@ -166,6 +163,32 @@ impl Plant {
         disturbance: &Disturbance,
         thrusts: &mut [f64],
     ) -> PlantOutput {
+        self.evaluate_rotors(s, lag, |i| self.vehicle.drag_torque(i, lag[i]), disturbance, thrusts)
+    }
+
+    /// [`Plant::evaluate`] with the rotors' free-air drag torques `drag` (N m, one per rotor,
+    /// [`Vehicle::drag_torque`] of the lag states) already computed: what a prediction along a
+    /// recording reuses between models that share the rotors.
+    pub fn evaluate_with_drag(
+        &self,
+        s: &PlantState<'_>,
+        lag: &[f64],
+        drag: &[f64],
+        disturbance: &Disturbance,
+        thrusts: &mut [f64],
+    ) -> PlantOutput {
+        self.evaluate_rotors(s, lag, |i| drag[i], disturbance, thrusts)
+    }
+
+    #[inline(always)]
+    fn evaluate_rotors(
+        &self,
+        s: &PlantState<'_>,
+        lag: &[f64],
+        drag_torque: impl Fn(usize) -> f64,
+        disturbance: &Disturbance,
+        thrusts: &mut [f64],
+    ) -> PlantOutput {
         let v = &self.vehicle;
         let pre = self.effect_state(s, lag);
         let mut torque = Vector3::zeros();
@@ -176,7 +199,7 @@ impl Plant {
             });
             *thrust = lag[i] * scale.thrust;
             let [x, y] = v.positions()[i];
-            let drag = v.directions()[i] * v.drag_torque(i, lag[i]) * scale.torque;
+            let drag = v.directions()[i] * drag_torque(i) * scale.torque;
             torque += Vector3::new(y * *thrust, -x * *thrust, drag);
         }
         let collective: f64 = thrusts.iter().sum();
@@ -192,13 +215,7 @@ impl Plant {
         let force = s.attitude.transform_vector(&(Vector3::z() * collective)) + external;
         let specific_force =
             Vector3::new(0.0, 0.0, collective / m) + s.attitude.inverse_transform_vector(&external) / m;
-        PlantOutput {
-            force,
-            specific_force,
-            angular_acceleration,
-            collective_thrust: collective,
-            features: post.features(),
-        }
+        PlantOutput { force, specific_force, angular_acceleration, collective_thrust: collective }
     }
 
     fn effect_state<'a>(&'a self, s: &'a PlantState<'a>, thrusts: &'a [f64]) -> EffectState<'a> {
