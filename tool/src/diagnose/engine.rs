@@ -247,13 +247,37 @@ impl Engine<'_> {
     }
 }
 
-/// `f` over `items` on up to two threads (this machine's cores; the items are independent
-/// predictions), results in the order of `items`.
-pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(2);
-    if threads < 2 || items.len() < 2 {
-        return items.iter().map(f).collect();
+/// Threads beyond the caller's that a parallel section may still start: one on a machine with
+/// two or more cores (this machine's two), none on one. A section inside another one (the
+/// prediction inside a screen) runs on its caller's thread when the helper is taken, so the
+/// cores are never oversubscribed; the results never depend on where the work ran.
+fn spare_threads() -> &'static AtomicUsize {
+    static SPARE: std::sync::OnceLock<AtomicUsize> = std::sync::OnceLock::new();
+    SPARE.get_or_init(|| AtomicUsize::new(std::thread::available_parallelism().map_or(1, |n| n.get()).min(2) - 1))
+}
+
+/// A helper thread taken from [`spare_threads`], given back when dropped.
+struct Helper;
+
+impl Helper {
+    fn take() -> Option<Helper> {
+        spare_threads().fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| n.checked_sub(1)).ok().map(|_| Helper)
     }
+}
+
+impl Drop for Helper {
+    fn drop(&mut self) {
+        spare_threads().fetch_add(1, Ordering::AcqRel);
+    }
+}
+
+/// `f` over `items`, on a helper thread as well when one is free ([`spare_threads`]; the items are
+/// independent predictions or fits), results in the order of `items`.
+pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let helper = if items.len() < 2 { None } else { Helper::take() };
+    let Some(_helper) = helper else {
+        return items.iter().map(f).collect();
+    };
     let next = AtomicUsize::new(0);
     let work = || {
         let mut out = Vec::new();
@@ -272,6 +296,21 @@ pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec
     });
     all.sort_by_key(|(i, _)| *i);
     all.into_iter().map(|(_, r)| r).collect()
+}
+
+/// `f` over the rows `0..n`: on two halves at once when a helper thread is free
+/// ([`spare_threads`]), else on all of them; results in row order.
+pub fn par_ranges<R: Send>(n: usize, f: impl Fn(std::ops::Range<usize>) -> R + Sync) -> Vec<R> {
+    let helper = if n < 2 { None } else { Helper::take() };
+    let Some(_helper) = helper else {
+        return vec![f(0..n)];
+    };
+    let half = n / 2;
+    std::thread::scope(|scope| {
+        let second = scope.spawn(|| f(half..n));
+        let first = f(0..half);
+        vec![first, second.join().unwrap_or_else(|e| std::panic::resume_unwind(e))]
+    })
 }
 
 /// The result of a refinement.

@@ -192,57 +192,101 @@ pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
 }
 
 /// As [`predict_with`], with the rotors `run` of this plant along `s` ([`RotorRun::new`]).
+///
+/// The plant evaluations of every row are independent (the rotor states are in `run`), so they
+/// run on two row ranges at once when a core is free; the Simpson integral then sums them in
+/// row order.
 pub fn predict_on(plant: &Plant, s: &Samples, run: &RotorRun, with_dw: bool) -> Prediction {
-    let (n, nr) = (s.len(), plant.rotors());
-    let (rows, mid) = (&run.rows, &run.mid);
-    let mut acc: [Vec<f64>; 3] = Default::default();
-    let mut raw: [Vec<f64>; 3] = Default::default();
-    let mut integral: [Vec<f64>; 3] = Default::default();
-    for c in 0..3 {
-        acc[c] = vec![0.0; n];
-        raw[c] = vec![0.0; n];
-        integral[c] = vec![0.0; n];
+    let n = s.len();
+    let mut parts = super::engine::par_ranges(n, |range| evaluate_rows(plant, s, run, range)).into_iter();
+    let mut at = parts.next().unwrap_or_else(|| RowOutputs::zeros(0));
+    for part in parts {
+        at.append(part);
     }
-    let mut collective = vec![0.0; n];
+    let mut integral: [Vec<f64>; 3] = Default::default();
+    for i in &mut integral {
+        *i = vec![0.0; n];
+    }
+    let (raw, mid) = (&at.raw, &at.mid);
+    for seg in &s.segments {
+        for k in seg.start + 1..seg.end {
+            let dt = s.t[k] - s.t[k - 1];
+            for c in 0..3 {
+                integral[c][k] = integral[c][k - 1] + dt / 6.0 * (raw[c][k - 1] + 4.0 * mid[c][k - 1] + raw[c][k]);
+            }
+        }
+    }
+    let dw = if with_dw { integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
+    Prediction { acc: at.acc, dw, dw_raw: at.raw, collective: at.collective, integral }
+}
+
+/// The plant's outputs at a range of rows (zero outside the recording's segments).
+struct RowOutputs {
+    /// Predicted accelerometer reading, m/s², body.
+    acc: [Vec<f64>; 3],
+    /// Angular acceleration at each row, rad/s², body.
+    raw: [Vec<f64>; 3],
+    /// Angular acceleration halfway to the next row of the segment, rad/s² (zero at its last row).
+    mid: [Vec<f64>; 3],
+    /// Collective thrust over mass, m/s².
+    collective: Vec<f64>,
+}
+
+impl RowOutputs {
+    fn zeros(len: usize) -> RowOutputs {
+        let z = || [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+        RowOutputs { acc: z(), raw: z(), mid: z(), collective: vec![0.0; len] }
+    }
+
+    /// The rows of `next` after these.
+    fn append(&mut self, mut next: RowOutputs) {
+        for c in 0..3 {
+            self.acc[c].append(&mut next.acc[c]);
+            self.raw[c].append(&mut next.raw[c]);
+            self.mid[c].append(&mut next.mid[c]);
+        }
+        self.collective.append(&mut next.collective);
+    }
+}
+
+/// The plant at the rows `range` of the recording and halfway to the next row of each segment.
+fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, range: std::ops::Range<usize>) -> RowOutputs {
+    let nr = plant.rotors();
+    let (rows, mid) = (&run.rows, &run.mid);
+    let mut out = RowOutputs::zeros(range.len());
     let mut thrusts = vec![0.0; nr];
     let none = Disturbance::default();
     let (mut speeds, mut accels, mut rates) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
     let has_w = s.w.is_some();
-    let mut prev_mid = Vector3::zeros();
     for seg in &s.segments {
-        for k in seg.start..seg.end {
+        for k in seg.start.max(range.start)..seg.end.min(range.end) {
+            let i = k - range.start;
             rotor_speeds_at(s, k, None, &mut speeds, &mut accels);
             thrust_rates_at(s, rows, mid, k, false, k == seg.start, &mut rates);
             let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
             let st = state_at(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
             let at = k * nr..(k + 1) * nr;
-            let out = plant.evaluate_with_drag(&st, &rows[at.clone()], &run.drag_rows[at], &none, &mut thrusts);
-            let a = out.specific_force + plant.acc_offset();
+            let o = plant.evaluate_with_drag(&st, &rows[at.clone()], &run.drag_rows[at], &none, &mut thrusts);
+            let a = o.specific_force + plant.acc_offset();
             for c in 0..3 {
-                acc[c][k] = a[c];
-                raw[c][k] = out.angular_acceleration[c];
+                out.acc[c][i] = a[c];
+                out.raw[c][i] = o.angular_acceleration[c];
             }
-            collective[k] = out.collective_thrust / plant.vehicle().mass();
-            if k > seg.start {
-                let dt = s.t[k] - s.t[k - 1];
-                for c in 0..3 {
-                    integral[c][k] = integral[c][k - 1] + dt / 6.0 * (raw[c][k - 1] + 4.0 * prev_mid[c] + raw[c][k]);
-                }
-            }
+            out.collective[i] = o.collective_thrust / plant.vehicle().mass();
             if k + 1 < seg.end {
                 rotor_speeds_at(s, k, Some(k + 1), &mut speeds, &mut accels);
                 thrust_rates_at(s, rows, mid, k, true, false, &mut rates);
                 let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
                 let st = state_mid(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
                 let at = k * nr..(k + 1) * nr;
-                prev_mid = plant
-                    .evaluate_with_drag(&st, &mid[at.clone()], &run.drag_mid[at], &none, &mut thrusts)
-                    .angular_acceleration;
+                let dw = plant.evaluate_with_drag(&st, &mid[at.clone()], &run.drag_mid[at], &none, &mut thrusts);
+                for c in 0..3 {
+                    out.mid[c][i] = dw.angular_acceleration[c];
+                }
             }
         }
     }
-    let dw = if with_dw { integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
-    Prediction { acc, dw, dw_raw: raw, collective, integral }
+    out
 }
 
 /// Rotor speeds and accelerations at row `k`, or halfway to row `next`.
