@@ -316,6 +316,47 @@ mod tests {
     }
 
     #[test]
+    fn fold_statistics_are_the_weighted_normal_equations_of_each_fold() {
+        // 60 fit rows in 3 folds; column 0 acts in every channel, column 1 only in acc_y, column 2
+        // in dw_z and is zero on some rows; the target is missing in a few entries and in all of dw_x.
+        let n = 60;
+        let d = Design {
+            rows: (0..n).collect(),
+            fold: (0..n).map(|i| i * 3 / n).collect(),
+            folds: 3,
+            weight: [1.0, 2.0, 0.5, 1.5, 3.0, 0.25],
+            tau: [1.0; CH],
+        };
+        let wave = |i: usize, k: f64| ((i as f64) * k).sin();
+        let mut cols = vec![vec![0.0; n * CH]; 3];
+        let mut r = vec![0.0; n * CH];
+        for i in 0..n {
+            for c in 0..CH {
+                cols[0][i * CH + c] = wave(i, 0.3 + c as f64);
+                r[i * CH + c] = if c == 3 || (i * 7 + c) % 11 == 0 { f64::NAN } else { wave(i, 1.7 + 0.2 * c as f64) };
+            }
+            cols[1][i * CH + 1] = wave(i, 0.9);
+            cols[2][i * CH + 5] = if i % 4 == 0 { 0.0 } else { wave(i, 2.3) };
+        }
+        let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+        let stats = FoldStats::new(&d, &refs, &r);
+        for f in 0..3 {
+            let (g, b) = stats.summed(&|k| k == f, &[1.0; CH]);
+            let (mut g0, mut b0) = (DMatrix::<f64>::zeros(3, 3), DVector::<f64>::zeros(3));
+            for i in (0..n).filter(|&i| d.fold[i] == f) {
+                for c in (0..CH).filter(|&c| r[i * CH + c].is_finite()) {
+                    let w2 = d.weight[c] * d.weight[c];
+                    let x = DVector::from_fn(3, |j, _| cols[j][i * CH + c]);
+                    g0 += &x * x.transpose() * w2;
+                    b0 += &x * (w2 * r[i * CH + c]);
+                }
+            }
+            assert!((&g - &g0).abs().max() < 1e-12 && (&b - &b0).abs().max() < 1e-12, "fold {f}");
+            assert_eq!(g[(1, 2)], 0.0, "columns in different channels do not meet");
+        }
+    }
+
+    #[test]
     fn bounded_solve_of_unusable_matrix_moves_nothing() {
         let g = DMatrix::from_row_slice(2, 2, &[f64::NAN, 0.0, 0.0, 1.0]);
         let s = solve_bounded(&g, &DVector::from_column_slice(&[1.0, 1.0]), &Bounds::free(2));

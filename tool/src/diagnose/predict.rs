@@ -359,6 +359,37 @@ mod tests {
     }
 
     #[test]
+    fn rows_evaluated_in_two_ranges_are_those_of_one_range() {
+        let mut m = VehicleModel::paper_reference();
+        m.effects.push(Effect::MotorDelay { delay: 0.005 });
+        m.effects.push(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 });
+        let plant = m.plant().unwrap();
+        let s = Samples::new(&recording(300), 4, &Options::default()).unwrap();
+        let run = RotorRun::new(&plant, &s);
+        let whole = evaluate_rows(&plant, &s, &run, 0..s.len());
+        let mut split = evaluate_rows(&plant, &s, &run, 0..137);
+        split.append(evaluate_rows(&plant, &s, &run, 137..s.len()));
+        assert_eq!((&whole.acc, &whole.raw, &whole.mid), (&split.acc, &split.raw, &split.mid));
+        assert_eq!(whole.collective, split.collective);
+        assert!(whole.mid[0].iter().any(|&x| x != 0.0), "the midpoints were evaluated");
+    }
+
+    #[test]
+    fn models_share_a_rotor_run_exactly_when_their_rotors_agree() {
+        let nominal = VehicleModel::paper_reference();
+        let with = |e: Effect| {
+            let mut m = nominal.clone();
+            m.effects.push(e);
+            RotorRun::key(&m.plant().unwrap())
+        };
+        let key = RotorRun::key(&nominal.plant().unwrap());
+        assert_eq!(with(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 }), key);
+        assert_eq!(with(Effect::Mass { mass: 0.6 }), key);
+        assert_ne!(with(Effect::MotorDelay { delay: 0.005 }), key);
+        assert_ne!(with(Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.0] }), key);
+    }
+
+    #[test]
     fn hover_prediction_is_one_g_and_no_rotation() {
         let m = VehicleModel::paper_reference();
         let plant = m.plant().unwrap();
