@@ -4,12 +4,11 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::{predict_on, RotorRun, RotorRunKey};
+use super::predict::predict_with;
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
 
 /// Everything a fit needs: the prepared recording, the measured channels, the fit design.
 pub struct Engine<'a> {
@@ -23,14 +22,7 @@ pub struct Engine<'a> {
     pub design: Design,
     /// Number of full predictions run (for timing and progress).
     pub predictions: AtomicUsize,
-    /// The rotors of the last plants predicted, most recent first ([`Engine::rotor_run`]).
-    rotor_runs: Mutex<Vec<(RotorRunKey, Arc<RotorRun>)>>,
 }
-
-/// How many [`RotorRun`]s the engine keeps (a 150 000-row quadrotor flight holds 19 MB in each).
-/// One is enough: consecutive predictions share their rotors or none do (keeping three saved no
-/// time on the timing flight and cost 10 MB more).
-const ROTOR_RUNS_KEPT: usize = 1;
 
 /// One selected hypothesis with its parameters.
 #[derive(Clone)]
@@ -62,40 +54,7 @@ impl<'a> Engine<'a> {
         measured: [Vec<f64>; CH],
         design: Design,
     ) -> Engine<'a> {
-        Engine {
-            samples,
-            nominal,
-            measured,
-            design,
-            predictions: AtomicUsize::new(0),
-            rotor_runs: Mutex::new(Vec::new()),
-        }
-    }
-
-    /// The rotors of `plant` along the recording: shared with an earlier plant whose rotor model,
-    /// fitness, motor time constants and delay are the same (most hypotheses leave them alone),
-    /// else computed and kept.
-    fn rotor_run(&self, plant: &crate::physics::plant::Plant) -> Arc<RotorRun> {
-        let key = RotorRun::key(plant);
-        {
-            let mut runs = self.runs();
-            if let Some(i) = runs.iter().position(|(k, _)| *k == key) {
-                let hit = runs.remove(i);
-                let run = Arc::clone(&hit.1);
-                runs.insert(0, hit);
-                return run;
-            }
-        }
-        let run = Arc::new(RotorRun::new(plant, self.samples));
-        let mut runs = self.runs();
-        runs.insert(0, (key, Arc::clone(&run)));
-        runs.truncate(ROTOR_RUNS_KEPT);
-        run
-    }
-
-    fn runs(&self) -> std::sync::MutexGuard<'_, Vec<(RotorRunKey, Arc<RotorRun>)>> {
-        // A panic elsewhere cannot leave the list half-changed: insert and truncate are whole.
-        self.rotor_runs.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+        Engine { samples, nominal, measured, design, predictions: AtomicUsize::new(0) }
     }
 }
 
@@ -112,7 +71,7 @@ impl Engine<'_> {
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
         self.predictions.fetch_add(1, Ordering::Relaxed);
-        let p = predict_on(&plant, self.samples, &self.rotor_run(&plant), false);
+        let p = predict_with(&plant, self.samples, false);
         let d = &self.samples.derivative;
         let mut out = Vec::with_capacity(self.design.len() * CH);
         for &k in &self.design.rows {

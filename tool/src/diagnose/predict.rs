@@ -56,24 +56,14 @@ pub fn lag_run(plant: &Plant, s: &Samples) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The rotors along a recording: the lag states of [`lag_run`] and their free-air drag torques
-/// ([`crate::physics::vehicle::Vehicle::drag_torque`]), at every row and midpoint (`[row * N + i]`).
-/// They depend only on the rotor model, the fitness, the motor time constants and the delay, so
-/// models that differ elsewhere share them ([`RotorRun::key`]).
+/// ([`crate::physics::vehicle::Vehicle::drag_torque`]), at every row and midpoint (`[row * N + i]`),
+/// computed before the plant evaluations (which then need no square root per rotor).
 #[derive(Clone, Debug)]
 pub struct RotorRun {
     rows: Vec<f64>,
     mid: Vec<f64>,
     drag_rows: Vec<f64>,
     drag_mid: Vec<f64>,
-}
-
-/// What a [`RotorRun`] depends on besides the recording.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RotorRunKey {
-    rotor: rotormix::rotor::RotorModel<f64>,
-    fitness: Vec<f64>,
-    motor: rotormix::rate_control::MotorTimeConstants<f64>,
-    delay: f64,
 }
 
 impl RotorRun {
@@ -85,12 +75,6 @@ impl RotorRun {
             lag.iter().enumerate().map(|(k, &f)| plant.vehicle().drag_torque(k % nr, f)).collect()
         };
         RotorRun { drag_rows: drag(&rows), drag_mid: drag(&mid), rows, mid }
-    }
-
-    /// The key under which the rotors of `plant` can be shared.
-    pub fn key(plant: &Plant) -> RotorRunKey {
-        let v = plant.vehicle();
-        RotorRunKey { rotor: *v.rotor(), fitness: v.fitness().to_vec(), motor: *v.motor(), delay: plant.delay() }
     }
 }
 
@@ -372,21 +356,6 @@ mod tests {
         assert_eq!((&whole.acc, &whole.raw, &whole.mid), (&split.acc, &split.raw, &split.mid));
         assert_eq!(whole.collective, split.collective);
         assert!(whole.mid[0].iter().any(|&x| x != 0.0), "the midpoints were evaluated");
-    }
-
-    #[test]
-    fn models_share_a_rotor_run_exactly_when_their_rotors_agree() {
-        let nominal = VehicleModel::paper_reference();
-        let with = |e: Effect| {
-            let mut m = nominal.clone();
-            m.effects.push(e);
-            RotorRun::key(&m.plant().unwrap())
-        };
-        let key = RotorRun::key(&nominal.plant().unwrap());
-        assert_eq!(with(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 }), key);
-        assert_eq!(with(Effect::Mass { mass: 0.6 }), key);
-        assert_ne!(with(Effect::MotorDelay { delay: 0.005 }), key);
-        assert_ne!(with(Effect::RotorFitness { fitness: vec![1.0, 0.9, 1.0, 1.0] }), key);
     }
 
     #[test]
