@@ -57,7 +57,7 @@ pub struct Discovery {
 /// The features evaluable on this recording, with their values per recording row.
 pub struct FeatureTable {
     features: Vec<Feature>,
-    /// `values[j][k]`: feature `features[j]` at row `k`.
+    /// `values[j][i]`: feature `features[j]` at fit row `i`.
     values: Vec<Vec<f64>>,
     /// The same through the gyro's derivative (for the `dw_*` channels), at the fit rows.
     filtered: Vec<Vec<f64>>,
@@ -157,14 +157,16 @@ fn feature_table(eng: &Engine<'_>, plant: &Plant, collective: &[f64]) -> Feature
     let features = available(s, plant, rows);
     let c_dot = central_difference(&s.t, collective, &s.segments);
     let inputs: Vec<FeatureInputs> = (0..s.len()).map(|k| inputs_at(s, plant, collective, &c_dot, k)).collect();
-    let values: Vec<Vec<f64>> = features.iter().map(|f| inputs.iter().map(|x| f.value(x)).collect()).collect();
-    let filtered = values
+    // Each feature at every row only while its integral is taken: the table keeps the fit rows.
+    let (values, filtered) = features
         .iter()
-        .map(|v| {
-            let integral = integrate(s, v);
-            rows.iter().map(|&k| s.derivative.apply_at(&integral, k)).collect()
+        .map(|f| {
+            let v: Vec<f64> = inputs.iter().map(|x| f.value(x)).collect();
+            let integral = integrate(s, &v);
+            let at_rows = rows.iter().map(|&k| v[k]).collect();
+            (at_rows, rows.iter().map(|&k| s.derivative.apply_at(&integral, k)).collect())
         })
-        .collect();
+        .unzip();
     FeatureTable { features, values, filtered }
 }
 
@@ -200,8 +202,8 @@ fn integrate(s: &Samples, x: &[f64]) -> Vec<f64> {
 fn column(eng: &Engine<'_>, table: &FeatureTable, j: usize, c: Channel) -> Vec<f64> {
     let n = eng.design.len();
     let mut col = vec![0.0; n * CH];
-    for (i, &k) in eng.design.rows.iter().enumerate() {
-        col[i * CH + c as usize] = if c.is_acc() { table.values[j][k] } else { table.filtered[j][i] };
+    for i in 0..n {
+        col[i * CH + c as usize] = if c.is_acc() { table.values[j][i] } else { table.filtered[j][i] };
     }
     col
 }
