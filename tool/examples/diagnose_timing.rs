@@ -61,7 +61,7 @@ fn time_predict(rec: &rotormix_tool::recording::Recording) {
     println!("one prediction: {:.1} ms", t.elapsed().as_secs_f64() * 200.0);
     let t = Instant::now();
     for _ in 0..5 {
-        std::hint::black_box(rotormix_tool::diagnose::predict::lag_run(&p, &s));
+        std::hint::black_box(rotormix_tool::diagnose::predict::RotorRun::new(&p, &s));
     }
-    println!("one lag run: {:.1} ms", t.elapsed().as_secs_f64() * 200.0);
+    println!("one rotor run (lag states and drag torques): {:.1} ms", t.elapsed().as_secs_f64() * 200.0);
 }
