@@ -48,14 +48,14 @@ pub fn plot_files(airframe: Preset) -> Vec<&'static str> {
 /// Runs every experiment (`quick`: CI-sized) on `airframe`, prints the tables and writes the plots
 /// into `out`. Returns the printed report.
 pub fn run(out: &Path, quick: bool, airframe: Preset) -> Result<String, Box<dyn Error>> {
-    experiment_vehicle_on(airframe)?;
+    let vehicle = experiment_vehicle_on(airframe)?;
     let files: Vec<std::path::PathBuf> = plot_files(airframe).iter().map(|f| out.join(f)).collect();
     let file_refs: Vec<&Path> = files.iter().map(|f| f.as_path()).collect();
     crate::io::check_outputs(&[], &file_refs, &[out])?;
     let scale = if quick { Scale::quick() } else { Scale::full() };
-    let bar = ProgressBar::new(scale.flights());
+    let bar = ProgressBar::new(scale.flights(vehicle.rotor_count()));
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} flights {msg}")?);
-    let results = run_all(&scale, airframe, &mut |label| {
+    let results = run_all(&scale, airframe, vehicle, &mut |label| {
         bar.set_message(label.to_string());
         bar.inc(1);
     })?;

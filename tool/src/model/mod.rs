@@ -91,6 +91,15 @@ impl VehicleModel {
         }
     }
 
+    /// The largest distance of a rotor from the centre of mass, m (the arm length of a symmetric
+    /// frame; `arm_length` itself for a quadrotor given by it).
+    pub fn arm_length(&self) -> f64 {
+        match &self.geometry {
+            Geometry::ArmLength(l) => *l,
+            Geometry::Rotors(r) => r.iter().map(|r| r.position[0].hypot(r.position[1])).fold(0.0, f64::max),
+        }
+    }
+
     /// The model without its effect tables.
     pub fn nominal(&self) -> VehicleModel {
         VehicleModel { effects: Vec::new(), ..self.clone() }

@@ -89,10 +89,11 @@ impl Scale {
         Self { back_and_forth: 2, hits: 4, hover_seconds: 30.0, step_runs: 3 }
     }
 
-    /// Number of simulated flights (progress units) on a quadrotor (two fewer on more rotors: no
-    /// Table II).
-    pub fn flights(&self) -> u64 {
-        (3 * (3 + 3 * self.hits) + 2 + 4 * self.step_runs) as u64
+    /// Number of simulated flights (progress units) on a vehicle of `rotors` rotors: Table II's
+    /// two flights only on a quadrotor (the one-shot mixer it compares with is the quadrotor's).
+    pub fn flights(&self, rotors: usize) -> u64 {
+        let table_two = if rotors == 4 { 2 } else { 0 };
+        (3 * (3 + 3 * self.hits) + table_two + 4 * self.step_runs) as u64
     }
 }
 
@@ -169,7 +170,7 @@ pub fn experiment_vehicle() -> VehicleModel {
 }
 
 /// The experiment vehicle on another airframe: the reference vehicle's mass, inertia, arm length
-/// (0.17 m) and motor time constants on the preset's rotor positions and spin directions, each
+/// and motor time constants on the preset's rotor positions and spin directions, each
 /// rotor's thrust and drag-torque polynomials (eqs. 3–4) scaled by 4/N so that the N rotors have
 /// the quadrotor's total thrust range and the same κ(f) at the same share of it. The quad X is the
 /// reference vehicle itself.
@@ -179,7 +180,7 @@ pub fn experiment_vehicle_on(airframe: Preset) -> Result<VehicleModel, SimError>
         return Ok(m);
     }
     let rotor = m.rotor_model()?;
-    let frame = Multirotor::preset(airframe, 0.17, rotor)?;
+    let frame = Multirotor::preset(airframe, m.arm_length(), rotor)?;
     let share = 4.0 / frame.len() as f64;
     m.geometry = Geometry::Rotors(
         (0..frame.len())
@@ -583,10 +584,14 @@ pub struct Results {
     pub figure_nine_asymmetric: FigureNine,
 }
 
-/// Runs every experiment at `scale` on `airframe` ([`experiment_vehicle_on`]), calling `progress`
-/// after each simulated flight.
-pub fn run_all(scale: &Scale, airframe: Preset, progress: &mut dyn FnMut(&str)) -> Result<Results, SimError> {
-    let vehicle = experiment_vehicle_on(airframe)?;
+/// Every experiment at `scale` on `vehicle`, the experiment vehicle on `airframe`
+/// ([`experiment_vehicle_on`]); `progress` is called once per simulated flight.
+pub fn run_all(
+    scale: &Scale,
+    airframe: Preset,
+    vehicle: VehicleModel,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Results, SimError> {
     let sensitivity = sensitivity_vehicles_on(&vehicle)
         .into_iter()
         .map(|(name, v)| table_one_with(&v, scale, progress).map(|t| (name, t)))

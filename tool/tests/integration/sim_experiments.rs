@@ -86,6 +86,7 @@ fn the_presets_have_the_quadrotors_thrust_range_and_fly_fig_nine() {
         let (want, got) = (total(&quad, 4.0), total(&m, preset.rotors() as f64));
         assert!((got - want).abs() < 1e-9 * want, "{preset:?}: {got} N against {want} N");
         assert_eq!((m.mass, m.inertia), (quad.mass, quad.inertia));
+        assert!((m.arm_length() - quad.arm_length()).abs() < 1e-12, "{preset:?}: arm {} m", m.arm_length());
     }
     // The hexa flies the Fig. 9 step: prioritizing keeps x and y closer than clipping, no crash.
     let one = Scale { step_runs: 1, ..scale() };
