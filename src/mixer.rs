@@ -226,13 +226,12 @@ impl IterativeMixer {
             let sfp = frame.yaw_weights(&fp);
             while done < self.iterations {
                 let f = frame.along_null(&fp, lambda);
-                kappa = if self.stop_when_saturated {
-                    if !rotors.within_limits(&f) {
-                        break;
-                    }
+                // One limit test: thrusts within their limits go straight on to κ, and only a
+                // saturated solution asks whether to stop.
+                kappa = if rotors.within_limits(&f) {
                     kappa_of.within(&f)
-                } else if rotors.within_limits(&f) {
-                    kappa_of.within(&f)
+                } else if self.stop_when_saturated {
+                    break;
                 } else {
                     kappa_of.at(&f)
                 };

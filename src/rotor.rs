@@ -546,6 +546,11 @@ pub struct RotorSet<T> {
     /// Every γ_i is 1 and `kappa_floor <= f_min`: κ is not held anywhere within the thrust limits
     /// ([`Kappa4::within`]).
     hold_free_within: bool,
+    /// Per rotor, for [`RotorSet::within_limits`] on 32-bit representations ([`Real::bits32`]):
+    /// that of the lower limit (of +0 for a zero limit), its distance to that of the upper limit,
+    /// and the one representation outside that range that is within the limits (that of −0 for a
+    /// zero lower limit, else that of the lower limit itself).
+    limit_bits: [[u32; ROTORS]; 3],
 }
 
 /// Thrust-limit violations up to this fraction of a rotor's upper limit count as rounding, not
@@ -575,17 +580,26 @@ impl<T: Real> RotorSet<T> {
         let a = model.kappa_fit.polynomial_coeffs();
         // a_k (f / γ)^k = (a_k / γ^k) f^k.
         let kappa_lanes = core::array::from_fn(|k| inv_fitness.map(|inv| (0..k).fold(a[k], |c, _| c * inv)));
+        let lower = fitness.map(|g| g * model.thrust_min());
+        // Limits satisfy 0 <= lower < upper < ∞; −0 + 0 is +0.
+        let lo_bits = lower.map(|l| (l + T::zero()).bits32());
+        let limit_bits = [
+            lo_bits,
+            core::array::from_fn(|i| upper[i].bits32().wrapping_sub(lo_bits[i])),
+            core::array::from_fn(|i| if lower[i] == T::zero() { (-T::zero()).bits32() } else { lo_bits[i] }),
+        ];
         Self {
             model,
             fitness,
             inv_fitness,
-            lower: fitness.map(|g| g * model.thrust_min()),
+            lower,
             upper,
             tolerance: upper.map(|hi| hi * T::lit(LIMIT_TOLERANCE)),
             kappa_lower: fitness.map(|g| g * model.kappa_floor),
             kappa_lanes,
             unit_fitness,
             hold_free_within: unit_fitness && model.kappa_floor <= model.thrust_min(),
+            limit_bits,
         }
     }
 
@@ -749,11 +763,43 @@ impl<T: Real> RotorSet<T> {
     }
 
     /// `true` when every thrust lies in its rotor's `[γ_i f_min, γ_i f_max]` (a NaN thrust does not).
+    ///
+    /// On scalar lanes in `f32`, each rotor is one unsigned comparison of representations,
+    /// `bits(f) − bits(lo) <= bits(hi) − bits(lo)` (wrapping), in place of two floating-point
+    /// comparisons with their flag transfers: non-negative values order as their representations,
+    /// and a negative value, a NaN or +∞ lands outside. Only −0 with a zero lower limit (within,
+    /// but outside that range) takes a second comparison. The outcome is that of the
+    /// floating-point comparisons for every thrust.
     #[inline(always)]
     pub fn within_limits(&self, thrusts: &[T; ROTORS]) -> bool {
+        if T::X4::SCALAR && T::BITS32 {
+            return self.within_limits_bits(thrusts);
+        }
         T::X4::load(thrusts).all_within(T::X4::load(&self.lower), T::X4::load(&self.upper))
     }
+
+    /// [`RotorSet::within_limits`] on 32-bit representations (for `T` with [`Real::BITS32`]).
+    #[inline(always)]
+    pub(crate) fn within_limits_bits(&self, thrusts: &[T; ROTORS]) -> bool {
+        let [lo, span, alias] = &self.limit_bits;
+        let inside = |i: usize| {
+            let b = thrusts[i].bits32();
+            if b.wrapping_sub(lo[i]) <= span[i] {
+                return true;
+            }
+            unlikely(); // outside, or −0
+            b == alias[i]
+        };
+        // Short-circuit: the first rotor outside ends the test.
+        inside(0) && inside(1) && inside(2) && inside(3)
+    }
 }
+
+/// Marks the path that calls it as the unlikely one, so that the likely one is laid out straight
+/// through (`core::hint::cold_path`, stable only from Rust 1.95).
+#[cold]
+#[inline(always)]
+fn unlikely() {}
 
 /// One thrust-stand measurement: a command and the thrust and drag torque it produced.
 ///
@@ -1006,6 +1052,47 @@ mod tests {
             let saturated = (0..4).any(|i| f[i] > hi[i] || f[i] < lo[i]);
             proptest::prop_assert_eq!(set.within_limits(&f), within);
             proptest::prop_assert_eq!(set.saturated(&f), saturated);
+        }
+    }
+
+    /// The test on 32-bit representations is the floating-point one for every kind of thrust:
+    /// limits with a zero or a positive lower end, fitness factors, ±0, subnormals, ±∞, NaN.
+    #[test]
+    fn limit_test_on_representations_is_the_float_test() {
+        let q = |a: f32, b: f32, c: f32| Quadratic::new(a, b, c);
+        let zero_min = RotorModel::new(q(0.0, 1.0, 0.0), DragTorqueMap::ConstantKappa(0.05), 0.0, 1.0).unwrap();
+        let paper = RotorModel::new(q(0.5, 1.1, 1.2), DragTorqueMap::ConstantKappa(0.016), -1.0, 1.0).unwrap();
+        let specials =
+            [0.0, -0.0, f32::MIN_POSITIVE, 1e-40, -1e-40, f32::INFINITY, f32::NEG_INFINITY, f32::NAN, -f32::NAN];
+        for set in [
+            RotorSet::uniform(zero_min),
+            RotorSet::new(zero_min, [1.0, 0.9, 0.8, 0.7]).unwrap(),
+            RotorSet::uniform(paper),
+            RotorSet::new(paper, [1.0, 0.9, 0.8, 1.1]).unwrap(),
+            RotorSet::uniform(paper.with_thrust_limits(0.8, 1.6).unwrap()),
+            RotorSet::uniform(zero_min.with_thrust_limits(-0.0, 0.5).unwrap()),
+        ] {
+            let (lo, hi) = (*set.lower(), *set.upper());
+            let mut values: std::vec::Vec<f32> = specials.to_vec();
+            for i in 0..4 {
+                for x in [lo[i], hi[i]] {
+                    values.extend([
+                        x,
+                        -x,
+                        f32::from_bits(x.to_bits() + 1),
+                        f32::from_bits(x.to_bits().wrapping_sub(1)),
+                    ]);
+                }
+                values.extend((0..=20).map(|k| lo[i] + (hi[i] - lo[i]) * (k as f32 / 10.0 - 0.5)));
+            }
+            for &a in &values {
+                for k in 0..4 {
+                    let mut f: [f32; 4] = core::array::from_fn(|i| 0.5 * (lo[i] + hi[i]));
+                    f[k] = a;
+                    let float = (0..4).all(|i| f[i] >= lo[i] && f[i] <= hi[i]);
+                    assert_eq!(set.within_limits_bits(&f), float, "{f:?} in [{lo:?}, {hi:?}]");
+                }
+            }
         }
     }
 

@@ -158,6 +158,64 @@ fn violations<T: Real>(rotors: &RotorSet<T>, f: T::X4) -> Violations<T> {
     }
 }
 
+/// [`Violations`] rotor by rotor, with a branch per comparison (for [`Lanes::SCALAR`] lanes, where
+/// the selects and masks of [`violations`] cost a compare, a flag transfer and a conditional move
+/// each): the same worst rotor, limit and flags. `at(i, limit)` is evaluated for each rotor that
+/// becomes the worst so far (with its limit), and its value for the worst rotor is returned.
+#[derive(Clone, Copy, Debug)]
+struct Scan<T> {
+    /// The worst rotor (0 when none violates).
+    worst: usize,
+    /// Its violation beyond rounding (0 when none).
+    most: T,
+    /// The limit it violates.
+    limit: T,
+    /// `at(worst, limit)`.
+    value: T,
+    /// Some rotor lies above its upper limit beyond rounding.
+    upper: bool,
+    /// Some rotor lies below its lower limit beyond rounding.
+    lower: bool,
+}
+
+/// The [`Scan`] of the thrusts `f`: each rotor's two limit tests with a branch, in rotor order.
+#[inline(always)]
+fn scan<T: Real>(rotors: &RotorSet<T>, f: &[T; ROTORS], at: impl Fn(usize, T) -> T) -> Scan<T> {
+    let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
+    let zero = T::zero();
+    let mut s = Scan { worst: 0, most: zero, limit: zero, value: zero, upper: false, lower: false };
+    // As in `violations`: a rotor above its upper limit cannot be below its lower one (the lower
+    // limit is the smaller), a violation within the tolerance counts as none, a NaN thrust
+    // violates nothing, and of equal violations the first rotor's is taken.
+    let mut rotor = |i: usize| {
+        let above = f[i] - hi[i];
+        let (violation, limit) = if above > tol[i] {
+            s.upper = true;
+            (above, hi[i])
+        } else {
+            let below = lo[i] - f[i];
+            if below > tol[i] {
+                s.lower = true;
+                (below, lo[i])
+            } else {
+                return;
+            }
+        };
+        if violation > s.most {
+            s.worst = i;
+            s.most = violation;
+            s.limit = limit;
+            s.value = at(i, limit);
+        }
+    };
+    // Called with constant indices (not a loop), so that the arrays stay in registers.
+    rotor(0);
+    rotor(1);
+    rotor(2);
+    rotor(3);
+    s
+}
+
 /// The rotor that violates its thrust limits the most, and the limit it violates (N); `None` when
 /// every thrust is inside its limits (up to rounding).
 #[inline(always)]
@@ -181,21 +239,47 @@ pub fn yaw_torque_saturation<T: Real>(
         return None;
     }
     let l = T::X4::load;
-    let v = violations(rotors, l(&mix.thrusts));
-    if !v.any {
-        return None;
-    }
     let fp = &mix.particular;
-    // f_j = f_p,j + λ n_j = γ_j f_limit fixes λ (computed for every rotor side by side, then rotor
-    // j's taken); the yaw row then gives η_z.
-    let lambda = ((v.limit - l(fp)) * l(frame.inv_null())).store()[v.worst];
+    // f_j = f_p,j + λ n_j = γ_j f_limit fixes λ; the yaw row then gives η_z.
+    let (worst, limit, lambda) = if T::X4::SCALAR {
+        let inv_null = frame.inv_null();
+        let v = scan(rotors, &mix.thrusts, |i, limit| (limit - fp[i]) * inv_null[i]);
+        if v.most <= T::zero() {
+            return None;
+        }
+        (v.worst, v.limit, v.value)
+    } else {
+        let v = violations(rotors, l(&mix.thrusts));
+        if !v.any {
+            return None;
+        }
+        // λ computed for every rotor side by side, then rotor j's taken.
+        let lambda = ((v.limit - l(fp)) * l(frame.inv_null())).store()[v.worst];
+        return Some(yaw_given_way(frame, desired_yaw_torque, assured_yaw_torque, mix, lambda, v.worst, v.limit));
+    };
+    Some(yaw_given_way(frame, desired_yaw_torque, assured_yaw_torque, mix, lambda, worst, T::X4::splat(limit)))
+}
+
+/// The end of stage 1: the thrusts at the λ that puts rotor `worst` at its limit (lane `worst` of
+/// `limit`), or at the assured yaw torque if that λ falls short of it.
+#[inline(always)]
+fn yaw_given_way<T: Real>(
+    frame: &Airframe<T>,
+    desired_yaw_torque: T,
+    assured_yaw_torque: T,
+    mix: &Mix<T>,
+    lambda: T,
+    worst: usize,
+    limit: T::X4,
+) -> ([T; ROTORS], bool) {
+    let fp = &mix.particular;
     let (c0, d) = frame.yaw_line(fp, &mix.kappa);
     let s = sign(desired_yaw_torque);
     if s * (c0 + lambda * d) < assured_yaw_torque {
-        Some((frame.along_null(fp, (s * assured_yaw_torque - c0) / d), true))
+        (frame.along_null(fp, (s * assured_yaw_torque - c0) / d), true)
     } else {
         // f_j = the limit exactly, not up to rounding (set as a lane, not stored into memory).
-        Some((l(&frame.along_null(fp, lambda)).replace_lane(v.worst, v.limit).store(), false))
+        (T::X4::load(&frame.along_null(fp, lambda)).replace_lane(worst, limit).store(), false)
     }
 }
 
@@ -208,15 +292,26 @@ pub fn collective_thrust_saturation<T: Real>(
     thrusts: &[T; ROTORS],
 ) -> Option<[T; ROTORS]> {
     let l = T::X4::load;
-    let f = l(thrusts);
-    let v = violations(rotors, f);
-    if !v.any || (v.upper && v.lower) {
-        return None;
-    }
-    // The shift that puts rotor j at its limit, computed for every rotor side by side.
-    let shift = ((v.limit - f) * l(frame.inv_thrust_direction())).store()[v.worst];
-    Some(l(&frame.along_thrust(thrusts, shift)).replace_lane(v.worst, v.limit).store())
-    // f_j exactly
+    // The shift that puts rotor j at its limit.
+    let (worst, limit, shift) = if T::X4::SCALAR {
+        let inv_direction = frame.inv_thrust_direction();
+        let v = scan(rotors, thrusts, |i, limit| (limit - thrusts[i]) * inv_direction[i]);
+        if v.most <= T::zero() || (v.upper && v.lower) {
+            return None;
+        }
+        (v.worst, v.limit, v.value)
+    } else {
+        let f = l(thrusts);
+        let v = violations(rotors, f);
+        if !v.any || (v.upper && v.lower) {
+            return None;
+        }
+        // Computed for every rotor side by side, then rotor j's taken.
+        let shift = ((v.limit - f) * l(frame.inv_thrust_direction())).store()[v.worst];
+        return Some(l(&frame.along_thrust(thrusts, shift)).replace_lane(v.worst, v.limit).store());
+    };
+    // f_j exactly.
+    Some(l(&frame.along_thrust(thrusts, shift)).replace_lane(worst, T::X4::splat(limit)).store())
 }
 
 /// Stage 3, thrust clipping (section V-C). Returns the clipped thrusts and whether the clipping
@@ -224,6 +319,9 @@ pub fn collective_thrust_saturation<T: Real>(
 /// to the rotor's lower limit.
 #[inline]
 pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> ([T; ROTORS], bool) {
+    if T::X4::SCALAR {
+        return clip_rotor_by_rotor(rotors, thrusts);
+    }
     let l = T::X4::load;
     let f = l(thrusts);
     let clipped = f.clamp(l(rotors.lower()), l(rotors.upper()));
@@ -231,6 +329,34 @@ pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> 
     // tolerance either: no separate finiteness test.
     let acted = (clipped - f).abs().le_bits(l(rotors.limit_tolerance())) != 0b1111;
     (clipped.store(), acted)
+}
+
+/// [`thrust_clipping`] with a branch per comparison (for [`Lanes::SCALAR`] lanes): the same
+/// thrusts, bit for bit, and the same flag. [`crate::scalar::clamp`] gives `lo` unless `x > lo`,
+/// then `hi` unless `x < hi`; a thrust clipped to a limit differs from it by `limit − f` or
+/// `f − limit` exactly.
+#[inline(always)]
+fn clip_rotor_by_rotor<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> ([T; ROTORS], bool) {
+    let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
+    let mut acted = false;
+    // Within rounding: not for a NaN difference (a NaN thrust).
+    let rounding = |difference: T, tol: T| difference <= tol;
+    let mut rotor = |i: usize| {
+        let f = thrusts[i];
+        if f > lo[i] {
+            if f < hi[i] {
+                return f;
+            }
+            acted |= !rounding(f - hi[i], tol[i]);
+            hi[i]
+        } else {
+            acted |= !rounding(lo[i] - f, tol[i]);
+            lo[i]
+        }
+    };
+    // Constant indices (not a loop), so that the arrays stay in registers.
+    let out = [rotor(0), rotor(1), rotor(2), rotor(3)];
+    (out, acted)
 }
 
 #[cfg(test)]

@@ -35,6 +35,12 @@ pub trait Real: RealField + Copy {
     /// The value whose top 32 representation bits are `key` and whose other bits are 0: the lower
     /// end of the interval [`Real::octave_key`] numbers.
     fn from_octave_key(key: i32) -> Self;
+    /// [`Real::bits32`] is the whole IEEE representation (`f32`).
+    const BITS32: bool;
+    /// The top 32 bits of the IEEE representation: all of it for `f32` ([`Real::BITS32`]).
+    /// Non-negative values order as their representations, so a range test with non-negative ends
+    /// can be one unsigned integer comparison ([`crate::rotor::RotorSet::within_limits`]).
+    fn bits32(self) -> u32;
 }
 
 impl Real for f32 {
@@ -89,6 +95,11 @@ impl Real for f32 {
     fn from_octave_key(key: i32) -> Self {
         f32::from_bits(key as u32)
     }
+    const BITS32: bool = true;
+    #[inline(always)]
+    fn bits32(self) -> u32 {
+        self.to_bits()
+    }
 }
 
 impl Real for f64 {
@@ -109,6 +120,11 @@ impl Real for f64 {
     #[inline(always)]
     fn from_octave_key(key: i32) -> Self {
         f64::from_bits(((key as u32) as u64) << 32)
+    }
+    const BITS32: bool = false;
+    #[inline(always)]
+    fn bits32(self) -> u32 {
+        (self.to_bits() >> 32) as u32
     }
 }
 

@@ -216,3 +216,56 @@ proptest! {
         }
     }
 }
+
+/// On scalar lanes the violation scan, its λ and shift, and the clipping run rotor by rotor with
+/// branches; they give the lane forms' results bit for bit (here in f32, where the lane forms
+/// are SSE on x86-64): every combination of thrusts inside, within rounding of, beyond and far
+/// beyond each limit, equal violations, ±∞ and NaN, for fitness factors that differ per rotor.
+#[test]
+fn rotor_by_rotor_paths_are_the_lane_paths() {
+    let model = reference::paper_rotor_model::<f32>().unwrap();
+    let frame = Airframe::quad_x(0.17_f32).unwrap();
+    for rotors in [
+        RotorSet::uniform(model.with_thrust_limits(0.8, 1.6).unwrap()),
+        RotorSet::new(model, [1.0, 0.9, 0.8, 1.1]).unwrap(),
+    ] {
+        let (lo, hi, tol) = (*rotors.lower(), *rotors.upper(), *rotors.limit_tolerance());
+        let candidates = |i: usize| {
+            [
+                0.5 * (lo[i] + hi[i]),
+                lo[i],
+                hi[i],
+                lo[i] - 0.5 * tol[i],
+                hi[i] + 3.0 * tol[i],
+                lo[i] - 0.25,
+                hi[i] + 0.25,
+                hi[i] + 0.5,
+                f32::NAN,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+            ]
+        };
+        let fp = [1.1_f32, 1.3, 0.9, 1.2];
+        let n = candidates(0).len();
+        for code in 0..n.pow(4) {
+            let f: [f32; 4] = core::array::from_fn(|i| candidates(i)[code / n.pow(i as u32) % n]);
+            let l = <f32 as Real>::X4::load;
+            let lanes = violations(&rotors, l(&f));
+            let inv_null = *frame.inv_null();
+            let s = scan(&rotors, &f, |i, limit| (limit - fp[i]) * inv_null[i]);
+            assert_eq!(s.most > 0.0, lanes.any, "{f:?}");
+            assert_eq!((s.upper, s.lower), (lanes.upper, lanes.lower), "{f:?}");
+            if lanes.any {
+                assert_eq!(s.worst, lanes.worst, "{f:?}");
+                assert_eq!(s.limit.to_bits(), lanes.limit.store()[lanes.worst].to_bits(), "{f:?}");
+                let lambda = ((lanes.limit - l(&fp)) * l(frame.inv_null())).store()[lanes.worst];
+                assert_eq!(s.value.to_bits(), lambda.to_bits(), "{f:?}");
+            }
+            let (clipped, acted) = clip_rotor_by_rotor(&rotors, &f);
+            let clipped_lanes = l(&f).clamp(l(&lo), l(&hi)).store();
+            let acted_lanes = (l(&clipped_lanes) - l(&f)).abs().le_bits(l(&tol)) != 0b1111;
+            assert_eq!(clipped.map(f32::to_bits), clipped_lanes.map(f32::to_bits), "{f:?}");
+            assert_eq!(acted, acted_lanes, "{f:?}");
+        }
+    }
+}

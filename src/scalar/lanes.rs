@@ -15,6 +15,10 @@ use core::ops::{Add, Div, Mul, Neg, Sub};
 pub trait Lanes<T: Copy>:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
 {
+    /// The lanes are four separate scalars ([`Arr4`]): on a scalar FPU every select or mask of a
+    /// lane is a compare, a flag transfer and a conditional move, so code that needs one lane
+    /// (which rotor violates its limits the most) is cheaper as a branch per rotor there.
+    const SCALAR: bool;
     /// All four lanes `x`.
     fn splat(x: T) -> Self;
     /// The lanes of an array.
@@ -104,6 +108,7 @@ impl<T: Real> Neg for Arr4<T> {
 }
 
 impl<T: Real> Lanes<T> for Arr4<T> {
+    const SCALAR: bool = true;
     #[inline(always)]
     fn splat(x: T) -> Self {
         Self([x; 4])
@@ -157,9 +162,9 @@ impl<T: Real> Lanes<T> for Arr4<T> {
         core::array::from_fn(|k| Self(rows.map(|r| r[k])))
     }
     #[inline(always)]
-    fn replace_lane(mut self, j: usize, other: Self) -> Self {
-        self.0[j & 3] = other.0[j & 3];
-        self
+    fn replace_lane(self, j: usize, other: Self) -> Self {
+        // A select per lane: a store into the element numbered `j` would put the array in memory.
+        Self(core::array::from_fn(|i| if i == j & 3 { other.0[i] } else { self.0[i] }))
     }
     #[inline(always)]
     fn from_bits(bits: u32) -> Self {
@@ -255,6 +260,7 @@ mod sse {
     }
 
     impl Lanes<f32> for F32x4 {
+        const SCALAR: bool = false;
         #[inline(always)]
         fn splat(x: f32) -> Self {
             Self(unsafe { _mm_set1_ps(x) })
