@@ -266,6 +266,30 @@ enum Objective {
     MinimumNorm,
 }
 
+/// How a level ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Outcome {
+    /// Optimal (KKT conditions up to the tolerances).
+    Optimal,
+    /// Optimal, and the current point is the level's only optimum: every rotor at a bound has a
+    /// Lagrange multiplier clearly above zero (so every optimum has it at that bound) and the kept
+    /// and objective rows determine the free rotors. The levels below it cannot move it.
+    Unique,
+    /// The iteration budget ran out.
+    OutOfBudget,
+}
+
+/// What the KKT test at a face's optimum found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Release {
+    /// A rotor left its bound along a descent direction.
+    Released,
+    /// The face's optimum is the level's. `clear`: the rotors at a bound whose multiplier is above
+    /// the rank tolerance times the objective's scale, which are at that bound in every optimum of
+    /// the level (empty unless every rotor at a bound was tested).
+    Optimal { clear: u16 },
+}
+
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
 pub(super) struct Levels<'a, T: Real, const G: usize> {
@@ -291,8 +315,11 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     authority: [T; AXES],
     /// Each row's largest entry in magnitude.
     width: [T; AXES],
-    /// `rank[k]`: how many of rows `0..k` are independent on all working rotors.
+    /// `rank[k]`: how many of rows `0..k` are independent on all working rotors, when `ranked`
+    /// (rotors fixed for the levels below leave the working ones and make it stale: it can then
+    /// only be too high, and is taken again when needed).
     rank: [usize; AXES + 1],
+    ranked: bool,
 }
 
 /// Tolerances of the active-set method in units of rounding: a step below `PRECISION` ε times the
@@ -309,22 +336,14 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         independent: [bool; AXES],
         budget: u8,
     ) -> Self {
-        let mut f = [T::zero(); MAX_ROTORS];
-        let (mut working, mut free, mut at_upper) = (0, 0, 0);
-        let mut largest = T::zero();
-        for i in 0..frame.n() {
-            if !frame.working[i] {
-                continue;
-            }
-            let (lo, hi) = (frame.lower[i], frame.upper[i]);
-            largest = max(largest, hi);
-            // A NaN thrust (never expected) starts at the lower bound.
-            f[i] = crate::scalar::clamp(thrusts[i], lo, hi);
-            let above = thrusts[i] > hi;
-            working |= 1 << i;
-            free |= ((!above && thrusts[i] >= lo) as u16) << i;
-            at_upper |= (above as u16) << i;
-        }
+        let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
+        let thrusts = V::load(thrusts);
+        let working = V::<T, G>::load(&frame.on).gt_bits(T::zero());
+        // A NaN thrust (never expected) starts at the lower bound; free are the rotors within
+        // their limits.
+        let f = thrusts.clamp(lower, upper);
+        let (free, at_upper) = (f.eq(thrusts) & working, thrusts.gt(upper) & working);
+        let largest = upper.max_entry();
         let mut rank = [0; AXES + 1];
         for k in 0..AXES {
             rank[k + 1] = rank[k] + independent[k] as usize;
@@ -332,9 +351,9 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let eps = T::default_epsilon() * T::lit(PRECISION);
         Self {
             rows,
-            f: V::load(&f),
-            lower: V::load(&frame.lower),
-            upper: V::load(&frame.upper),
+            f,
+            lower,
+            upper,
             working,
             free,
             at_upper,
@@ -347,15 +366,35 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             authority: frame.authority(&rows.kappa),
             width: rows.r.map(|r| r.max_abs()),
             rank,
+            ranked: true,
         }
     }
 
     /// Runs levels 1–4 for `target` (row order: η_x, η_y, F, η_z); `false` when the budget ran out.
+    /// (Out of line: the allocation without saturation stays small enough to be inlined.)
+    #[inline(never)]
     pub(super) fn run(&mut self, target: &[T; AXES]) -> bool {
-        self.level(0, Objective::Rows { first: 0, count: 2 }, target)
-            && self.level(2, Objective::Rows { first: 2, count: 1 }, target)
-            && self.level(3, Objective::Rows { first: 3, count: 1 }, target)
-            && self.level(4, Objective::MinimumNorm, target)
+        let levels = [
+            (0, Objective::Rows { first: 0, count: 2 }),
+            (2, Objective::Rows { first: 2, count: 1 }),
+            (3, Objective::Rows { first: 3, count: 1 }),
+            (4, Objective::MinimumNorm),
+        ];
+        let mut first = 0;
+        match self.outside_roll_pitch(target) {
+            Some(Outcome::Unique) => return true,
+            Some(_) => first = 1,
+            None => {}
+        }
+        for (kept, objective) in levels.into_iter().skip(first) {
+            match self.level(kept, objective, target) {
+                Outcome::Optimal => {}
+                // The levels below can only return this point.
+                Outcome::Unique => return true,
+                Outcome::OutOfBudget => return false,
+            }
+        }
+        true
     }
 
     /// The thrusts, N.
@@ -408,6 +447,18 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// left in the working set and the kept rows are then independent and imply the freed ones.
     /// `false` when no rotor can restore the rank.
     fn restore_rank(&mut self, kept: usize, objective_rows: core::ops::Range<usize>) -> bool {
+        // The kept rows have their rank on the free rotors when those are all the working ones
+        // (or when their rank there is that of all working rotors, which it cannot exceed).
+        if self.working & !self.free == 0 || self.kept == self.rank[kept % (AXES + 1)] {
+            return true;
+        }
+        if !self.ranked {
+            self.ranked = true;
+            let b = orthonormalize(self.rows, AXES, V::from_bits(self.working));
+            for k in 0..AXES {
+                self.rank[k + 1] = self.rank[k] + b.independent[k] as usize;
+            }
+        }
         let want = self.rank[kept % (AXES + 1)];
         let limit_scale = super::rank_tolerance::<T>() * super::rank_tolerance::<T>();
         for _ in 0..AXES {
@@ -433,8 +484,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         self.kept == want
     }
 
-    /// One level: the objective with rows `0..kept` held at their current values. `true` once the
-    /// level is optimal (KKT conditions up to the tolerances), `false` when the budget ran out.
+    /// One level: the objective with rows `0..kept` held at their current values, until it is
+    /// optimal (KKT conditions up to the tolerances) or the budget runs out ([`Outcome`]).
     ///
     /// The level starts on the previous level's face (the rotors it left at a bound stay there),
     /// with the kept rows made independent on the free rotors ([`Levels::restore_rank`]), so that
@@ -443,7 +494,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// take them out). Either way the constraints stay independent during the level (a blocking
     /// bound's normal is never in their span), which makes the one-rotor-at-a-time test of
     /// `release` the exact KKT test.
-    fn level(&mut self, kept: usize, objective: Objective, target: &[T; AXES]) -> bool {
+    fn level(&mut self, kept: usize, objective: Objective, target: &[T; AXES]) -> Outcome {
         let objective_rows = match objective {
             Objective::Rows { first, count } => first..first + count,
             Objective::MinimumNorm => kept..kept,
@@ -457,7 +508,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         } else {
             self.refresh(kept, objective_rows.clone());
         }
-        if !self.restore_rank(kept, objective_rows.clone()) {
+        if !self.restore_rank(kept, objective_rows.clone()) && self.free != self.working {
             self.free = self.working;
             self.refresh(kept, objective_rows.clone());
         }
@@ -466,13 +517,14 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let mut face_optimum = false;
         loop {
             if self.used >= self.budget {
-                return false;
+                return Outcome::OutOfBudget;
             }
             self.used += 1;
             if !face_optimum {
                 let step = self.step(objective, objective_rows.clone(), target);
                 if step.max_abs() > self.step_tolerance {
                     let blocked = self.advance(step, T::one());
+
                     if blocked {
                         self.refresh(kept, objective_rows.clone());
                     }
@@ -480,9 +532,27 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
                     continue;
                 }
             }
-            // At the optimum of this face: leave the bound along which the objective falls most.
-            if !self.release(kept, objective, objective_rows.clone(), target) {
-                return true;
+            // At the optimum of this face. An objective met exactly is the level's optimum (every
+            // multiplier is zero), without the KKT test.
+            if self.met(objective, objective_rows.clone(), target) {
+                return Outcome::Optimal;
+            }
+            // Else leave the bound along which the objective falls most.
+            match self.release(kept, objective, objective_rows.clone(), target) {
+                Release::Released => {}
+                Release::Optimal { clear } => {
+                    if !matches!(objective, Objective::Rows { .. }) {
+                        return Outcome::Optimal;
+                    }
+                    let bound = self.working & !self.free;
+                    if clear == bound && self.basis.count == self.free.count_ones() as usize {
+                        return Outcome::Unique;
+                    }
+                    if clear != 0 {
+                        self.fix(clear);
+                    }
+                    return Outcome::Optimal;
+                }
             }
             self.refresh(kept, objective_rows.clone());
             face_optimum = false;
@@ -549,10 +619,11 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         objective: Objective,
         objective_rows: core::ops::Range<usize>,
         target: &[T; AXES],
-    ) -> bool {
-        let mut candidates = self.working & !self.free;
+    ) -> Release {
+        let bound = self.working & !self.free;
+        let mut candidates = bound;
         if candidates == 0 {
-            return false;
+            return Release::Optimal { clear: 0 };
         }
         let (gradient, scale) = self.gradient(objective, objective_rows.clone(), target);
         let share = self.share();
@@ -572,9 +643,11 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let steepest = slopes.min_entry();
         let descends = steepest < -(T::default_epsilon() * T::lit(PRECISION) * scale);
         if !descends {
-            return false;
+            // The multipliers are the level's only when every rotor at a bound was a candidate.
+            let clear = if candidates == bound { slopes.gt_bits(tolerance * scale) & bound } else { 0 };
+            return Release::Optimal { clear };
         }
-        let Some(i) = slopes.first_eq(steepest) else { return false };
+        let Some(i) = slopes.first_eq(steepest) else { return Release::Optimal { clear: 0 } };
         let i = i % MAX_ROTORS;
         let mut w = V::zero();
         let mut norm = T::one();
@@ -596,7 +669,177 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         self.free |= 1 << i;
         self.current = false;
         self.advance(d, alpha);
-        true
+        Release::Released
+    }
+
+    /// Level 1 in closed form when the desired roll and pitch torques lie clearly outside the set
+    /// the thrust box can produce. That set is a zonotope: the centre c = Σ_i A_i m_i plus the
+    /// segments A_i [−h_i, h_i] (A_i = (y_i, −x_i) rotor i's roll/pitch column, m_i and h_i the
+    /// middle and half-width of its range). Its edges are normal to the columns: for the unit
+    /// normal n of column j, the edge on side σ = ±1 is where n·(p − c) = σ Σ_i |n·A_i| h_i. The
+    /// rotors whose column is not parallel to A_j are at the bound of sign σ n·A_i there, and those
+    /// parallel to it (the edge's group) sweep the edge. The closest point of the zonotope to the
+    /// desired torques is on the nearest edge whose side they violate.
+    ///
+    /// On that edge every rotor outside the group is at its bound in every optimum of level 1 (its
+    /// multiplier is |d − p| |n·A_i| > 0), so it is fixed for the levels below. The group rotors
+    /// take the point at the same fraction of their ranges. At an end of the edge (a vertex of the
+    /// zonotope) or for a group of one rotor, that point is the only optimum ([`Outcome::Unique`]).
+    ///
+    /// `None` (the active-set method runs level 1) unless roll and pitch are independent and the
+    /// desired torques are outside every edge's line by more than the rank tolerance times the
+    /// roll and pitch authority.
+    fn outside_roll_pitch(&mut self, target: &[T; AXES]) -> Option<Outcome> {
+        if self.rank[2] < 2 {
+            return None;
+        }
+        let tolerance = super::rank_tolerance::<T>();
+        let (roll, pitch) = (self.rows.r[0], self.rows.r[1]);
+        let zero = V::zero();
+        let half = self.upper.sub(self.lower).scale(T::lit(0.5));
+        let middle = self.lower.add(half);
+        let d = [target[0] - roll.dot(middle), target[1] - pitch.dot(middle)];
+        // For every column j at once: |A_j| times the support Σ_i |n_j·A_i| h_i of its normal
+        // n_j = A_j⊥ / |A_j|, and |A_j| n_j·d (2-D cross products).
+        let (rolls, pitches, halves) = (roll.store(), pitch.store(), half.store());
+        let mut support = zero;
+        for i in 0..MAX_ROTORS.min(4 * G) {
+            let cross = roll.scale(pitches[i]).sub(pitch.scale(rolls[i]));
+            support = support.axpy(halves[i], cross.abs());
+        }
+        let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
+        let norms = roll.mul(roll).add(pitch.mul(pitch));
+        let margin = tolerance * (self.authority[0] + self.authority[1]);
+        // (A NaN offset violates nothing.)
+        let mut violated = offset.abs().gt(support.add(norms.sqrt().scale(margin))) & self.working;
+        if violated == 0 {
+            return None;
+        }
+        let offsets = offset.store();
+        // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
+        // is parallel to A_j.
+        let edge = |j: usize| {
+            let (a0, a1) = (rolls[j], pitches[j]);
+            let w = pitch.scale(a0).sub(roll.scale(a1));
+            let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
+            let length = (a0 * a0 + a1 * a1).sqrt_hw();
+            (a0 / length, a1 / length, w, parallel & self.working)
+        };
+        // The nearest violated edge: squared distance, side σ, position t along the edge from its
+        // middle, its half-length, and what `edge` gives for it.
+        let mut best: Option<(T, T, T, T, T, T, V<T, G>, u16)> = None;
+        while violated != 0 {
+            let j = violated.trailing_zeros() as usize % MAX_ROTORS;
+            violated &= violated - 1;
+            let (u0, u1, w, parallel) = edge(j);
+            // The columns parallel to A_j give the same edge line.
+            violated &= !parallel;
+            let sigma = if offsets[j % MAX_ROTORS] > T::zero() { T::one() } else { -T::one() };
+            // The middle of the edge relative to c: Σ_{i outside the group} sign(σ n·A_i) h_i A_i.
+            let signs = w.scale(sigma).select_gt(zero, V::splat(T::one()), V::splat(-T::one()));
+            let sh = signs.mul(half).mul(V::from_bits(self.working & !parallel));
+            let e = [d[0] - roll.dot(sh), d[1] - pitch.dot(sh)];
+            let along = roll.scale(u0).add(pitch.scale(u1)).mul(V::from_bits(parallel));
+            let reach = along.abs().dot(half);
+            let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
+            let (r0, r1) = (e[0] - t * u0, e[1] - t * u1);
+            let squared = r0 * r0 + r1 * r1;
+            if best.is_none_or(|(b, ..)| squared < b) {
+                best = Some((squared, sigma, t, reach, u0, u1, w, parallel));
+            }
+        }
+        let (_, sigma, t, reach, u0, u1, w, parallel) = best?;
+        // The group at the same fraction τ of their ranges, from the end of the edge where
+        // a·A_i f_i is least.
+        let tau = if reach > T::zero() {
+            crate::scalar::clamp((t + reach) / (reach + reach), T::zero(), T::one())
+        } else {
+            T::lit(0.5)
+        };
+        let along = roll.scale(u0).add(pitch.scale(u1));
+        let width = self.upper.sub(self.lower).scale(tau);
+        let group = along.select_gt(zero, self.lower.add(width), self.upper.sub(width));
+        let others = self.working & !parallel;
+        let at_upper = w.scale(sigma).gt_bits(T::zero()) & others;
+        let fixed = V::from_bits(at_upper).select_gt(zero, self.upper, self.lower);
+        self.f = V::from_bits(others).select_gt(zero, fixed, group).clamp(self.lower, self.upper);
+        self.at_upper = at_upper;
+        self.current = false;
+        let end = tau <= T::zero() || tau >= T::one();
+        if end || parallel.count_ones() == 1 {
+            return Some(Outcome::Unique);
+        }
+        if parallel.count_ones() == 2 {
+            self.segment(target, parallel, along);
+            return Some(Outcome::Unique);
+        }
+        self.free = parallel;
+        self.fix(others);
+        Some(Outcome::Optimal)
+    }
+
+    /// Levels 2–4 when level 1 left two rotors a, b free on an edge of the roll/pitch zonotope
+    /// ([`Levels::outside_roll_pitch`]) and fixed the others: the optimum of level 1 is then the
+    /// segment f + t v, v = (β_b, −β_a) / |β| on rotors a and b (β_i = `along` at rotor i, their
+    /// columns being β_i times the edge's direction), with t in the range the two rotors' limits
+    /// allow. Each level is one-dimensional along it: the collective thrust, if its row is
+    /// independent of the roll and pitch rows on a and b (its slope along v above the rank
+    /// tolerance times the row's reference norm), decides t; else the yaw torque, if its row is;
+    /// else the least thrust spread. Either way t is the level's optimum clamped to its range, a
+    /// single point.
+    fn segment(&mut self, target: &[T; AXES], pair: u16, along: V<T, G>) {
+        let a = pair.trailing_zeros() as usize % MAX_ROTORS;
+        let b = (pair & pair.wrapping_sub(1)).trailing_zeros() as usize % MAX_ROTORS;
+        let (beta_a, beta_b) = (along.get(a), along.get(b));
+        let length = (beta_a * beta_a + beta_b * beta_b).sqrt_hw();
+        let v = [beta_b / length, -beta_a / length];
+        let mut f = self.f.store();
+        let (lower, upper) = (self.lower.store(), self.upper.store());
+        let (mut first, mut last) = (-T::max_value().unwrap_or(T::one()), T::max_value().unwrap_or(T::one()));
+        for (k, i) in [a, b].into_iter().enumerate() {
+            if v[k] != T::zero() {
+                let (p, q) = ((lower[i] - f[i]) / v[k], (upper[i] - f[i]) / v[k]);
+                let (p, q) = if v[k] > T::zero() { (p, q) } else { (q, p) };
+                first = max(first, p);
+                last = crate::scalar::min(last, q);
+            }
+        }
+        let tolerance = super::rank_tolerance::<T>();
+        let slope = |k: usize| self.rows.row(k).get(a) * v[0] + self.rows.row(k).get(b) * v[1];
+        let independent = |k: usize, s: T| s.abs() > tolerance * self.rows.reference[k % AXES].sqrt_hw();
+        let (thrust, yaw) = (slope(2), slope(3));
+        let t = if independent(2, thrust) {
+            (target[2] - self.rows.dot(2, self.f)) / thrust
+        } else if independent(3, yaw) {
+            (target[3] - self.rows.dot(3, self.f)) / yaw
+        } else {
+            -(f[a] * v[0] + f[b] * v[1])
+        };
+        let t = crate::scalar::clamp(t, first, last);
+        for (k, i) in [a, b].into_iter().enumerate() {
+            f[i] = crate::scalar::clamp(f[i] + t * v[k], lower[i], upper[i]);
+        }
+        self.f = V::load(&f);
+    }
+
+    /// Keeps the rotors of `clear` (at a bound) where they are for the levels below: they leave the
+    /// working rotors, and the ranks of the rows are taken again on the rotors left.
+    fn fix(&mut self, clear: u16) {
+        self.working &= !clear;
+        self.ranked = false;
+    }
+
+    /// `true` when every objective row is met up to a residual at which [`Levels::release`]
+    /// could find no descent (a quarter of its tolerance, relative to the axis' authority).
+    fn met(&self, objective: Objective, objective_rows: core::ops::Range<usize>, target: &[T; AXES]) -> bool {
+        if matches!(objective, Objective::MinimumNorm) {
+            return false;
+        }
+        let tolerance = T::default_epsilon() * T::lit(PRECISION * 0.25);
+        objective_rows.map(|k| k % AXES).all(|k| {
+            let r = self.rows.dot(k, self.f) - target[k];
+            r.abs() <= tolerance * self.authority[k]
+        })
     }
 
     /// The objective's gradient (at every rotor) and the scale of its entries for the tolerance.

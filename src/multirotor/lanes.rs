@@ -128,6 +128,24 @@ impl<T: Real, const G: usize> V<T, G> {
         Self(core::array::from_fn(|k| self.0[k].select_gt(other.0[k], a.0[k], b.0[k])))
     }
 
+    /// Entry-wise square root ([`Real::sqrt_hw`]).
+    #[inline(always)]
+    pub(super) fn sqrt(self) -> Self {
+        self.map(|x| x.sqrt())
+    }
+
+    /// Bit i set where entry i is greater than that of `o` (not where unordered).
+    #[inline(always)]
+    pub(super) fn gt(self, o: Self) -> u16 {
+        (0..G).fold(0, |bits, k| bits | (self.0[k].gt_bits(o.0[k]) as u16) << (4 * k))
+    }
+
+    /// Bit i set where entry i equals that of `o` (not where unordered).
+    #[inline(always)]
+    pub(super) fn eq(self, o: Self) -> u16 {
+        (0..G).fold(0, |bits, k| bits | (self.0[k].eq_bits(o.0[k]) as u16) << (4 * k))
+    }
+
     /// Entry-wise absolute value.
     #[inline(always)]
     pub(super) fn abs(self) -> Self {
