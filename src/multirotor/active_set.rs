@@ -290,6 +290,23 @@ enum Release {
     Optimal { clear: u16 },
 }
 
+/// An edge of the roll/pitch zonotope ([`Levels::outside_roll_pitch`]) and the nearest point on it.
+struct Edge<T: Real, const G: usize> {
+    /// The squared distance from the desired roll and pitch torques.
+    squared: T,
+    /// The side σ = ±1 of the edge's normal n.
+    sigma: T,
+    /// The nearest point's position along the edge from its middle, and the edge's half-length.
+    t: T,
+    reach: T,
+    /// The edge's unit direction a.
+    u: [T; 2],
+    /// |A_j| n·A_i for every rotor.
+    w: V<T, G>,
+    /// The rotors whose column is parallel to the edge.
+    parallel: u16,
+}
+
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
 pub(super) struct Levels<'a, T: Real, const G: usize> {
@@ -320,6 +337,10 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     /// only be too high, and is taken again when needed).
     rank: [usize; AXES + 1],
     ranked: bool,
+    /// Level 1 (and levels 2–4 on a segment) in closed form outside the roll/pitch zonotope
+    /// ([`Levels::outside_roll_pitch`]); off only in the tests that compare it with the
+    /// active-set method.
+    closed_form: bool,
 }
 
 /// Tolerances of the active-set method in units of rounding: a step below `PRECISION` ε times the
@@ -367,6 +388,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             width: rows.r.map(|r| r.max_abs()),
             rank,
             ranked: true,
+            closed_form: true,
         }
     }
 
@@ -374,27 +396,25 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// (Out of line: the allocation without saturation stays small enough to be inlined.)
     #[inline(never)]
     pub(super) fn run(&mut self, target: &[T; AXES]) -> bool {
-        let levels = [
-            (0, Objective::Rows { first: 0, count: 2 }),
-            (2, Objective::Rows { first: 2, count: 1 }),
-            (3, Objective::Rows { first: 3, count: 1 }),
-            (4, Objective::MinimumNorm),
-        ];
-        let mut first = 0;
-        match self.outside_roll_pitch(target) {
+        // Each level with its row indices as constants (no index check survives).
+        let closed = if self.closed_form { self.outside_roll_pitch(target) } else { None };
+        let first = match closed {
             Some(Outcome::Unique) => return true,
-            Some(_) => first = 1,
-            None => {}
+            Some(_) => Outcome::Optimal,
+            None => self.level(0, Objective::Rows { first: 0, count: 2 }, target),
+        };
+        let mut outcome = first;
+        if outcome == Outcome::Optimal {
+            outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
         }
-        for (kept, objective) in levels.into_iter().skip(first) {
-            match self.level(kept, objective, target) {
-                Outcome::Optimal => {}
-                // The levels below can only return this point.
-                Outcome::Unique => return true,
-                Outcome::OutOfBudget => return false,
-            }
+        if outcome == Outcome::Optimal {
+            outcome = self.level(3, Objective::Rows { first: 3, count: 1 }, target);
         }
-        true
+        if outcome == Outcome::Optimal {
+            outcome = self.level(4, Objective::MinimumNorm, target);
+        }
+        // A unique optimum of a level is what the levels below would return.
+        outcome != Outcome::OutOfBudget
     }
 
     /// The thrusts, N.
@@ -524,7 +544,6 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
                 let step = self.step(objective, objective_rows.clone(), target);
                 if step.max_abs() > self.step_tolerance {
                     let blocked = self.advance(step, T::one());
-
                     if blocked {
                         self.refresh(kept, objective_rows.clone());
                     }
@@ -719,15 +738,14 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
         // is parallel to A_j.
         let edge = |j: usize| {
-            let (a0, a1) = (rolls[j], pitches[j]);
+            let (a0, a1) = (rolls[j % MAX_ROTORS], pitches[j % MAX_ROTORS]);
             let w = pitch.scale(a0).sub(roll.scale(a1));
             let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
             let length = (a0 * a0 + a1 * a1).sqrt_hw();
             (a0 / length, a1 / length, w, parallel & self.working)
         };
-        // The nearest violated edge: squared distance, side σ, position t along the edge from its
-        // middle, its half-length, and what `edge` gives for it.
-        let mut best: Option<(T, T, T, T, T, T, V<T, G>, u16)> = None;
+        // The nearest violated edge.
+        let mut best: Option<Edge<T, G>> = None;
         while violated != 0 {
             let j = violated.trailing_zeros() as usize % MAX_ROTORS;
             violated &= violated - 1;
@@ -744,11 +762,11 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
             let (r0, r1) = (e[0] - t * u0, e[1] - t * u1);
             let squared = r0 * r0 + r1 * r1;
-            if best.is_none_or(|(b, ..)| squared < b) {
-                best = Some((squared, sigma, t, reach, u0, u1, w, parallel));
+            if best.as_ref().is_none_or(|b| squared < b.squared) {
+                best = Some(Edge { squared, sigma, t, reach, u: [u0, u1], w, parallel });
             }
         }
-        let (_, sigma, t, reach, u0, u1, w, parallel) = best?;
+        let Edge { sigma, t, reach, u: [u0, u1], w, parallel, .. } = best?;
         // The group at the same fraction τ of their ranges, from the end of the edge where
         // a·A_i f_i is least.
         let tau = if reach > T::zero() {
@@ -796,10 +814,11 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let mut f = self.f.store();
         let (lower, upper) = (self.lower.store(), self.upper.store());
         let (mut first, mut last) = (-T::max_value().unwrap_or(T::one()), T::max_value().unwrap_or(T::one()));
-        for (k, i) in [a, b].into_iter().enumerate() {
-            if v[k] != T::zero() {
-                let (p, q) = ((lower[i] - f[i]) / v[k], (upper[i] - f[i]) / v[k]);
-                let (p, q) = if v[k] > T::zero() { (p, q) } else { (q, p) };
+        for (vk, i) in v.into_iter().zip([a, b]) {
+            let i = i % MAX_ROTORS;
+            if vk != T::zero() {
+                let (p, q) = ((lower[i] - f[i]) / vk, (upper[i] - f[i]) / vk);
+                let (p, q) = if vk > T::zero() { (p, q) } else { (q, p) };
                 first = max(first, p);
                 last = crate::scalar::min(last, q);
             }
@@ -816,8 +835,9 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             -(f[a] * v[0] + f[b] * v[1])
         };
         let t = crate::scalar::clamp(t, first, last);
-        for (k, i) in [a, b].into_iter().enumerate() {
-            f[i] = crate::scalar::clamp(f[i] + t * v[k], lower[i], upper[i]);
+        for (vk, i) in v.into_iter().zip([a, b]) {
+            let i = i % MAX_ROTORS;
+            f[i] = crate::scalar::clamp(f[i] + t * vk, lower[i], upper[i]);
         }
         self.f = V::load(&f);
     }
@@ -886,5 +906,74 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         self.at_upper = (self.at_upper & !(1 << i)) | ((upper as u16) << i);
         self.current = false;
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::multirotor::Preset;
+    use proptest::prelude::*;
+
+    /// Every preset with every single failure and every opposite pair failed, reference rotor.
+    fn frames() -> std::vec::Vec<Multirotor<f64>> {
+        let model = crate::reference::paper_rotor_model::<f64>().unwrap();
+        let mut out = std::vec![];
+        for preset in Preset::ALL {
+            let healthy = Multirotor::preset(preset, 0.17, model).unwrap();
+            let n = healthy.len();
+            out.push(healthy);
+            for i in 0..n {
+                let mut f = healthy;
+                f.set_failed(i, true).unwrap();
+                out.push(f);
+                for j in i + 1..n {
+                    let (a, b) = (healthy.position(i).unwrap(), healthy.position(j).unwrap());
+                    if (a[0] + b[0]).hypot(a[1] + b[1]) < 1e-9 {
+                        let mut f = f;
+                        f.set_failed(j, true).unwrap();
+                        out.push(f);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Levels 1–4 from `start` (clipped), with or without the closed forms.
+    fn levels(frame: &Multirotor<f64>, target: &[f64; AXES], start: &PerRotor<f64>, closed: bool) -> PerRotor<f64> {
+        let rows: Rows<f64> = Rows::new(frame, &frame.kappa(&[1.5; MAX_ROTORS]));
+        let basis = orthonormalize(&rows, AXES, V::indicator(&frame.working));
+        let mut l = Levels::new(frame, &rows, start, basis.independent, 255);
+        l.closed_form = closed;
+        assert!(l.run(target));
+        l.thrusts()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// The closed forms give the active-set method's thrusts (levels 1–4 have one optimum,
+        /// level 4's least thrust spread being strictly convex), from any start.
+        #[test]
+        fn closed_forms_agree_with_the_active_set_method(
+            roll in -1.5f64..1.5, pitch in -1.5f64..1.5, yaw in -1.0f64..1.0, thrust in 0.0f64..1.2,
+            start in proptest::collection::vec(0.0f64..3.0, MAX_ROTORS),
+        ) {
+            for frame in frames() {
+                let n = frame.len() as f64;
+                let torque = 0.17 * 2.8 * n / 4.0;
+                let target = [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0];
+                let start: PerRotor<f64> = core::array::from_fn(|i| start[i]);
+                let (closed, active) = (levels(&frame, &target, &start, true), levels(&frame, &target, &start, false));
+                for i in 0..MAX_ROTORS {
+                    prop_assert!(
+                        (closed[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
+                        "rotor {i}: {closed:?} vs {active:?}, target {target:?}, working {:?}",
+                        frame.working
+                    );
+                }
+            }
+        }
     }
 }
