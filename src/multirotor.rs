@@ -38,6 +38,9 @@
 //!
 //!    Each level is a convex quadratic program over the box with equality constraints, solved by a
 //!    primal active-set method from the previous level's solution (the first from the clipped mix).
+//!    Where the desired roll and pitch lie outside what the box can produce, level 1 is solved in
+//!    closed form instead (the nearest edge of the roll/pitch zonotope), and a level whose optimum
+//!    is a single point ends the saturation there.
 //!    Every iterate is within the limits, so even when the iteration budget
 //!    ([`MultirotorAllocator::with_budget`]) runs out the thrusts are feasible; the allocation then
 //!    says it did not converge.
@@ -456,7 +459,7 @@ pub struct MultirotorAllocator {
 }
 
 /// Default active-set iteration budget per allocation (all levels together). The benchmark tables
-/// (`benches/multirotor.rs`) need at most 15 for six rotors and 19 for twelve.
+/// (`benches/multirotor.rs`) need at most 13 for six rotors and 14 for twelve.
 pub const DEFAULT_BUDGET: u8 = 96;
 
 impl Default for MultirotorAllocator {
@@ -485,7 +488,8 @@ pub struct MultirotorAllocation<T: Real> {
     pub unreachable: Axes,
     /// Mixer iterations run.
     pub mixer_iterations: u8,
-    /// Active-set iterations run by the prioritized saturation (0 when the mix was within limits).
+    /// Active-set iterations run by the prioritized saturation, level 1 in closed form counting as
+    /// one (0 when the mix was within limits).
     pub saturation_iterations: u8,
     /// `false` when the active-set budget ran out before every level was optimal (the thrusts are
     /// still within their limits).

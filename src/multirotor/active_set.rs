@@ -398,6 +398,9 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     pub(super) fn run(&mut self, target: &[T; AXES]) -> bool {
         // Each level with its row indices as constants (no index check survives).
         let closed = if self.closed_form { self.outside_roll_pitch(target) } else { None };
+        // The closed form counts as one iteration (so that an allocation that ran the prioritized
+        // saturation reports at least one).
+        self.used += closed.is_some() as u8;
         let first = match closed {
             Some(Outcome::Unique) => return true,
             Some(_) => Outcome::Optimal,
