@@ -171,18 +171,13 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
 
 /// As [`predict`]; without `with_dw` the filtered angular acceleration `dw` is left empty (apply
 /// the sample's derivative to `integral` at the rows needed).
-pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
-    predict_on(plant, s, &RotorRun::new(plant, s), with_dw)
-}
-
-/// As [`predict_with`], with the rotors `run` of this plant along `s` ([`RotorRun::new`]).
 ///
-/// The plant evaluations of every row are independent (the rotor states are in `run`), so they
-/// run on two row ranges at once when a core is free; the Simpson integral then sums them in
+/// The plant evaluations of every row are independent once the rotors' [`RotorRun`] is known, so
+/// they run on two row ranges at once when a core is free; the Simpson integral then sums them in
 /// row order.
-pub fn predict_on(plant: &Plant, s: &Samples, run: &RotorRun, with_dw: bool) -> Prediction {
-    let n = s.len();
-    let mut parts = super::engine::par_ranges(n, |range| evaluate_rows(plant, s, run, range)).into_iter();
+pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
+    let (n, run) = (s.len(), RotorRun::new(plant, s));
+    let mut parts = super::engine::par_ranges(n, |range| evaluate_rows(plant, s, &run, range)).into_iter();
     let mut at = parts.next().unwrap_or_else(|| RowOutputs::zeros(0));
     for part in parts {
         at.append(part);

@@ -91,13 +91,19 @@ impl VehicleModel {
         }
     }
 
-    /// The largest distance of a rotor from the centre of mass, m (the arm length of a symmetric
-    /// frame; `arm_length` itself for a quadrotor given by it).
-    pub fn arm_length(&self) -> f64 {
+    /// The rotors' distances from the centre of mass, m (one, `arm_length`, for a quadrotor given
+    /// by it).
+    pub fn rotor_distances(&self) -> Vec<f64> {
         match &self.geometry {
-            Geometry::ArmLength(l) => *l,
-            Geometry::Rotors(r) => r.iter().map(|r| r.position[0].hypot(r.position[1])).fold(0.0, f64::max),
+            Geometry::ArmLength(l) => vec![*l],
+            Geometry::Rotors(r) => r.iter().map(|r| r.position[0].hypot(r.position[1])).collect(),
         }
+    }
+
+    /// The largest distance of a rotor from the centre of mass, m (the arm length of a symmetric
+    /// frame).
+    pub fn arm_length(&self) -> f64 {
+        self.rotor_distances().into_iter().fold(0.0, f64::max)
     }
 
     /// The model without its effect tables.

@@ -48,14 +48,6 @@ fn within(key: &'static str, x: f64, (lo, hi): (f64, f64), unit: &str) -> Result
     }
 }
 
-/// Rotor distances from the centre of mass, m.
-fn arm_lengths(m: &VehicleModel) -> Vec<f64> {
-    match &m.geometry {
-        Geometry::ArmLength(l) => vec![*l],
-        Geometry::Rotors(r) => r.iter().map(|r| r.position[0].hypot(r.position[1])).collect(),
-    }
-}
-
 fn geometry_key(m: &VehicleModel) -> &'static str {
     match m.geometry {
         Geometry::ArmLength(_) => "arm_length",
@@ -69,7 +61,7 @@ pub fn check_ranges(m: &VehicleModel) -> Result<(), Implausible> {
     for i in m.inertia {
         within("inertia", i, INERTIA_RANGE, "kg m²")?;
     }
-    for l in arm_lengths(m) {
+    for l in m.rotor_distances() {
         within(geometry_key(m), l, LENGTH_RANGE, "m")?;
     }
     within("motor.alpha_up", m.motor.alpha_up, TIME_CONSTANT_RANGE, "s")?;
@@ -119,7 +111,8 @@ pub fn plausibility(m: &VehicleModel) -> Vec<Implausible> {
     } else if ratio > 30.0 {
         w.push(out("motor.thrust", format!("thrust-to-weight {ratio:.1} > 30: thrust in newtons and mass in kg?")));
     }
-    let l = arm_lengths(m).iter().sum::<f64>() / arm_lengths(m).len().max(1) as f64;
+    let distances = m.rotor_distances();
+    let l = distances.iter().sum::<f64>() / distances.len().max(1) as f64;
     let scale = m.mass * l * l;
     let (lo, hi) = m.inertia.iter().fold((f64::MAX, 0.0_f64), |(a, b), &i| (a.min(i / scale), b.max(i / scale)));
     if hi > 20.0 {
