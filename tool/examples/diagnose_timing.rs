@@ -63,5 +63,5 @@ fn time_predict(rec: &rotormix_tool::recording::Recording) {
     for _ in 0..5 {
         std::hint::black_box(rotormix_tool::diagnose::predict::RotorRun::new(&p, &s));
     }
-    println!("one rotor run (lag states and drag torques): {:.1} ms", t.elapsed().as_secs_f64() * 200.0);
+    println!("one rotor run (lag states): {:.1} ms", t.elapsed().as_secs_f64() * 200.0);
 }

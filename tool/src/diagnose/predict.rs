@@ -55,26 +55,20 @@ pub fn lag_run(plant: &Plant, s: &Samples) -> (Vec<f64>, Vec<f64>) {
     (rows, mid)
 }
 
-/// The rotors along a recording: the lag states of [`lag_run`] and their free-air drag torques
-/// ([`crate::physics::vehicle::Vehicle::drag_torque`]), at every row and midpoint (`[row * N + i]`),
-/// computed before the plant evaluations (which then need no square root per rotor).
+/// The rotors' lag states along a recording ([`lag_run`]), at every row and midpoint
+/// (`[row * N + i]`): the one sequential part of a prediction, computed before the plant
+/// evaluations (which are independent of each other once it is known).
 #[derive(Clone, Debug)]
 pub struct RotorRun {
     rows: Vec<f64>,
     mid: Vec<f64>,
-    drag_rows: Vec<f64>,
-    drag_mid: Vec<f64>,
 }
 
 impl RotorRun {
     /// The rotors of `plant` along `s`.
     pub fn new(plant: &Plant, s: &Samples) -> RotorRun {
         let (rows, mid) = lag_run(plant, s);
-        let nr = plant.rotors();
-        let drag = |lag: &[f64]| -> Vec<f64> {
-            lag.iter().enumerate().map(|(k, &f)| plant.vehicle().drag_torque(k % nr, f)).collect()
-        };
-        RotorRun { drag_rows: drag(&rows), drag_mid: drag(&mid), rows, mid }
+        RotorRun { rows, mid }
     }
 }
 
@@ -245,7 +239,7 @@ fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, range: std::ops::Ra
             let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
             let st = state_at(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
             let at = k * nr..(k + 1) * nr;
-            let o = plant.evaluate_with_drag(&st, &rows[at.clone()], &run.drag_rows[at], &none, &mut thrusts);
+            let o = plant.evaluate(&st, &rows[at], &none, &mut thrusts);
             let a = o.specific_force + plant.acc_offset();
             for c in 0..3 {
                 out.acc[c][i] = a[c];
@@ -258,7 +252,7 @@ fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, range: std::ops::Ra
                 let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
                 let st = state_mid(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
                 let at = k * nr..(k + 1) * nr;
-                let dw = plant.evaluate_with_drag(&st, &mid[at.clone()], &run.drag_mid[at], &none, &mut thrusts);
+                let dw = plant.evaluate(&st, &mid[at], &none, &mut thrusts);
                 for c in 0..3 {
                     out.mid[c][i] = dw.angular_acceleration[c];
                 }

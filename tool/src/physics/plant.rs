@@ -163,32 +163,6 @@ impl Plant {
         disturbance: &Disturbance,
         thrusts: &mut [f64],
     ) -> PlantOutput {
-        self.evaluate_rotors(s, lag, |i| self.vehicle.drag_torque(i, lag[i]), disturbance, thrusts)
-    }
-
-    /// [`Plant::evaluate`] with the rotors' free-air drag torques `drag` (N m, one per rotor,
-    /// [`Vehicle::drag_torque`] of the lag states) already computed: what a prediction along a
-    /// recording reuses between models that share the rotors.
-    pub fn evaluate_with_drag(
-        &self,
-        s: &PlantState<'_>,
-        lag: &[f64],
-        drag: &[f64],
-        disturbance: &Disturbance,
-        thrusts: &mut [f64],
-    ) -> PlantOutput {
-        self.evaluate_rotors(s, lag, |i| drag[i], disturbance, thrusts)
-    }
-
-    #[inline(always)]
-    fn evaluate_rotors(
-        &self,
-        s: &PlantState<'_>,
-        lag: &[f64],
-        drag_torque: impl Fn(usize) -> f64,
-        disturbance: &Disturbance,
-        thrusts: &mut [f64],
-    ) -> PlantOutput {
         let v = &self.vehicle;
         let pre = self.effect_state(s, lag);
         let mut torque = Vector3::zeros();
@@ -199,7 +173,7 @@ impl Plant {
             });
             *thrust = lag[i] * scale.thrust;
             let [x, y] = v.positions()[i];
-            let drag = v.directions()[i] * drag_torque(i) * scale.torque;
+            let drag = v.directions()[i] * v.drag_torque(i, lag[i]) * scale.torque;
             torque += Vector3::new(y * *thrust, -x * *thrust, drag);
         }
         let collective: f64 = thrusts.iter().sum();
