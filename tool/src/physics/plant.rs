@@ -166,14 +166,20 @@ impl Plant {
         let v = &self.vehicle;
         let pre = self.effect_state(s, lag);
         let mut torque = Vector3::zeros();
+        // The free-air drag torques first, in `thrusts` (each rotor's is read before its thrust
+        // is written): independent square roots and divisions, which then overlap.
+        for (i, (d, &f)) in thrusts.iter_mut().zip(lag).enumerate() {
+            *d = v.drag_torque(i, f);
+        }
         for (i, thrust) in thrusts.iter_mut().enumerate() {
+            let drag_torque = *thrust;
             let scale = self.effects.iter().fold(RotorScale::ONE, |a, e| {
                 let k = e.rotor_scale(&pre, i);
                 RotorScale { thrust: a.thrust * k.thrust, torque: a.torque * k.torque }
             });
             *thrust = lag[i] * scale.thrust;
             let [x, y] = v.positions()[i];
-            let drag = v.directions()[i] * v.drag_torque(i, lag[i]) * scale.torque;
+            let drag = v.directions()[i] * drag_torque * scale.torque;
             torque += Vector3::new(y * *thrust, -x * *thrust, drag);
         }
         let collective: f64 = thrusts.iter().sum();

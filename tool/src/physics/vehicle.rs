@@ -158,6 +158,7 @@ impl Vehicle {
     /// The drag-torque magnitude γ_i τ(u(f_i / γ_i)) of rotor `i` producing thrust `f_i` N in free
     /// air, N m: the torque map at the command that produces that thrust (eqs. 4–5; κ f_i for the
     /// constant-κ model).
+    #[inline]
     pub fn drag_torque(&self, i: usize, f_i: f64) -> f64 {
         let g = self.fitness[i];
         let f = f_i / g;
