@@ -51,7 +51,7 @@ fn cpu_seconds() -> Option<f64> {
 
 #[allow(dead_code)]
 fn time_predict(rec: &rotormix_tool::recording::Recording) {
-    use rotormix_tool::diagnose::predict::predict;
+    use rotormix_tool::diagnose::predict::{predict, RotorRun, Runs};
     let s = rotormix_tool::diagnose::samples::Samples::new(rec, 4, &Options::default()).unwrap();
     let p = support::nominal().plant().unwrap();
     let t = Instant::now();
@@ -61,7 +61,7 @@ fn time_predict(rec: &rotormix_tool::recording::Recording) {
     println!("one prediction: {:.1} ms", t.elapsed().as_secs_f64() * 200.0);
     let t = Instant::now();
     for _ in 0..5 {
-        std::hint::black_box(rotormix_tool::diagnose::predict::RotorRun::new(&p, &s));
+        std::hint::black_box(RotorRun::new(&p, &s, &Runs::every_row(&s)));
     }
     println!("one rotor run (lag states): {:.1} ms", t.elapsed().as_secs_f64() * 200.0);
 }

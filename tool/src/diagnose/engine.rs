@@ -4,7 +4,7 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::predict_with;
+use super::predict::{predict_rows, Runs};
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
@@ -20,6 +20,8 @@ pub struct Engine<'a> {
     pub measured: [Vec<f64>; CH],
     /// Fit rows, folds, weights.
     pub design: Design,
+    /// The rows a prediction at the fit rows evaluates ([`Runs::windows`]).
+    pub runs: Runs,
     /// Number of full predictions run (for timing and progress).
     pub predictions: AtomicUsize,
 }
@@ -54,7 +56,8 @@ impl<'a> Engine<'a> {
         measured: [Vec<f64>; CH],
         design: Design,
     ) -> Engine<'a> {
-        Engine { samples, nominal, measured, design, predictions: AtomicUsize::new(0) }
+        let runs = Runs::windows(samples, &design.rows);
+        Engine { samples, nominal, measured, design, runs, predictions: AtomicUsize::new(0) }
     }
 }
 
@@ -71,18 +74,7 @@ impl Engine<'_> {
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
         self.predictions.fetch_add(1, Ordering::Relaxed);
-        let p = predict_with(&plant, self.samples, false);
-        let d = &self.samples.derivative;
-        let mut out = Vec::with_capacity(self.design.len() * CH);
-        for &k in &self.design.rows {
-            for c in 0..3 {
-                out.push(p.acc[c][k]);
-            }
-            for c in 0..3 {
-                out.push(d.apply_at(&p.integral[c], k));
-            }
-        }
-        Some(out)
+        Some(predict_rows(&plant, self.samples, &self.runs, &self.design.rows))
     }
 
     /// Measured minus predicted at the fit rows.

@@ -12,52 +12,171 @@
 use super::samples::Samples;
 use crate::physics::plant::{Disturbance, Plant, PlantState};
 use nalgebra::{UnitQuaternion, Vector3};
+use std::ops::Range;
 
-/// Rotor lag states (N) of every rotor at every row and at the midpoint after every row:
-/// `(at_rows[row * N + i], at_mid[row * N + i])` (N = rotors; the last midpoint repeats the last row).
+/// Row ranges that a prediction evaluates, each within one segment of the recording, in row order.
+/// Their rows are stored one after another: row `k` of range `r` sits at position
+/// `start(r) + k − r.start`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Runs {
+    ranges: Vec<Range<usize>>,
+    /// The position of each range's first row.
+    starts: Vec<usize>,
+    /// Rows in all ranges.
+    len: usize,
+}
+
+impl Runs {
+    fn new(ranges: Vec<Range<usize>>) -> Runs {
+        let mut starts = Vec::with_capacity(ranges.len());
+        let mut len = 0;
+        for r in &ranges {
+            starts.push(len);
+            len += r.len();
+        }
+        Runs { ranges, starts, len }
+    }
+
+    /// Every row of the recording: its segments.
+    pub fn every_row(s: &Samples) -> Runs {
+        Runs::new(s.segments.iter().map(|g| g.start..g.end).collect())
+    }
+
+    /// The rows that the predicted channels at `rows` need: each row, its derivative window, and
+    /// the row before the window (whose midpoint state gives the window's first lag-state rate),
+    /// merged where they touch within a segment.
+    pub fn windows(s: &Samples, rows: &[usize]) -> Runs {
+        let seg_of = |k: usize| s.segments.partition_point(|g| g.end <= k);
+        let mut wanted: Vec<(usize, Range<usize>)> = rows
+            .iter()
+            .map(|&k| {
+                let (g, w) = (seg_of(k), s.derivative.window(k));
+                (g, w.start.min(k).saturating_sub(1).max(s.segments[g].start)..w.end.max(k + 1))
+            })
+            .collect();
+        wanted.sort_by_key(|(g, r)| (*g, r.start));
+        let mut ranges: Vec<(usize, Range<usize>)> = Vec::new();
+        for (g, r) in wanted {
+            match ranges.last_mut() {
+                Some((lg, last)) if *lg == g && last.end >= r.start => last.end = last.end.max(r.end),
+                _ => ranges.push((g, r)),
+            }
+        }
+        Runs::new(ranges.into_iter().map(|(_, r)| r).collect())
+    }
+
+    /// Rows in all ranges.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// `true` when there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The range holding row `k` and the position of its first row, if any holds it.
+    fn holding(&self, k: usize) -> Option<(&Range<usize>, usize)> {
+        let i = self.ranges.partition_point(|r| r.end <= k);
+        self.ranges.get(i).filter(|r| r.contains(&k)).map(|r| (r, self.starts[i]))
+    }
+
+    /// The ranges with the position of their first row.
+    fn iter(&self) -> impl Iterator<Item = (&Range<usize>, usize)> {
+        self.ranges.iter().zip(self.starts.iter().copied())
+    }
+}
+
+/// The rotors' lag states at the rows of `runs` and at the midpoint after each of those rows:
+/// `(at_rows[p * N + i], at_mid[p * N + i])`, p the row's position in `runs` (N = rotors; the
+/// last row's midpoint is the row itself).
 ///
 /// The fast path of [`crate::physics::motors::MotorLag::advance`] for a whole recording: the
 /// command of row j acts from t_j + delay until t_{j+1} + delay; between consecutive event and
 /// query times every rotor takes the exact step of eq. (7) ([`rotormix::rate_control::LagDecay`]),
-/// its decay factors computed once per interval for all rotors.
-pub fn lag_run(plant: &Plant, s: &Samples) -> (Vec<f64>, Vec<f64>) {
+/// its decay factors computed once per interval for all rotors. Rows outside `runs` are not
+/// queried, but every command still acts.
+pub fn lag_run(plant: &Plant, s: &Samples, runs: &Runs) -> (Vec<f64>, Vec<f64>) {
     let (n, nr) = (s.len(), plant.rotors());
-    let (motor, delay) = (plant.vehicle().motor(), plant.delay());
-    let mut rows = vec![0.0; n * nr];
-    let mut mid = vec![0.0; n * nr];
-    let f_des: Vec<f64> = (0..n * nr).map(|k| plant.vehicle().steady_thrust(k % nr, s.u[k % nr][k / nr])).collect();
-    let mut f: Vec<f64> = f_des[..nr].to_vec();
-    let (mut cur, mut time) = (0usize, s.t[0] + delay);
-    let advance = |tq: f64, f: &mut [f64], cur: &mut usize, time: &mut f64| loop {
-        let next_event = if *cur + 1 < n { s.t[*cur + 1] + delay } else { f64::INFINITY };
-        let until = next_event.min(tq);
-        let dt = until - *time;
-        if dt > 0.0 {
-            let decay = motor.decay(dt);
-            for (f, &f_des) in f.iter_mut().zip(&f_des[*cur * nr..(*cur + 1) * nr]) {
-                *f = decay.relax(*f, f_des);
-            }
-            *time = until;
+    let mut rows = vec![0.0; runs.len() * nr];
+    let mut mid = vec![0.0; runs.len() * nr];
+    let mut lag = LagRunner::new(plant, s);
+    for (r, p0) in runs.iter() {
+        for k in r.clone() {
+            let at = (p0 + k - r.start) * nr..(p0 + k - r.start + 1) * nr;
+            lag.advance(s.t[k]);
+            rows[at.clone()].copy_from_slice(&lag.f);
+            lag.advance(if k + 1 < n { 0.5 * (s.t[k] + s.t[k + 1]) } else { s.t[k] });
+            mid[at].copy_from_slice(&lag.f);
         }
-        if next_event <= tq {
-            *cur += 1;
-        } else {
-            break;
-        }
-    };
-    for k in 0..n {
-        advance(s.t[k], &mut f, &mut cur, &mut time);
-        rows[k * nr..(k + 1) * nr].copy_from_slice(&f);
-        let tm = if k + 1 < n { 0.5 * (s.t[k] + s.t[k + 1]) } else { s.t[k] };
-        advance(tm, &mut f, &mut cur, &mut time);
-        mid[k * nr..(k + 1) * nr].copy_from_slice(&f);
     }
     (rows, mid)
 }
 
-/// The rotors' lag states along a recording ([`lag_run`]), at every row and midpoint
-/// (`[row * N + i]`): the one sequential part of a prediction, computed before the plant
-/// evaluations (which are independent of each other once it is known).
+/// The lag states of [`lag_run`] as they advance through the recorded commands.
+struct LagRunner<'a> {
+    plant: &'a Plant,
+    s: &'a Samples,
+    /// The row whose command is acting.
+    cur: usize,
+    /// The time the states are at, s.
+    time: f64,
+    /// Lag states, N.
+    f: Vec<f64>,
+    /// The steady thrusts γ_i f(u_i) of row `cur`'s commands, N.
+    desired: Vec<f64>,
+}
+
+impl<'a> LagRunner<'a> {
+    /// At the first command's onset, in its steady state.
+    fn new(plant: &'a Plant, s: &'a Samples) -> LagRunner<'a> {
+        let mut r = LagRunner {
+            plant,
+            s,
+            cur: 0,
+            time: s.t[0] + plant.delay(),
+            f: Vec::new(),
+            desired: vec![0.0; plant.rotors()],
+        };
+        r.command(0);
+        r.f = r.desired.clone();
+        r
+    }
+
+    fn command(&mut self, k: usize) {
+        let v = self.plant.vehicle();
+        for (i, d) in self.desired.iter_mut().enumerate() {
+            *d = v.steady_thrust(i, self.s.u[i][k]);
+        }
+        self.cur = k;
+    }
+
+    /// Advances the states to time `tq` (s), taking every command that acts before it.
+    fn advance(&mut self, tq: f64) {
+        let (n, delay, motor) = (self.s.len(), self.plant.delay(), self.plant.vehicle().motor());
+        loop {
+            let next_event = if self.cur + 1 < n { self.s.t[self.cur + 1] + delay } else { f64::INFINITY };
+            let until = next_event.min(tq);
+            let dt = until - self.time;
+            if dt > 0.0 {
+                let decay = motor.decay(dt);
+                for (f, &f_des) in self.f.iter_mut().zip(&self.desired) {
+                    *f = decay.relax(*f, f_des);
+                }
+                self.time = until;
+            }
+            if next_event <= tq {
+                self.command(self.cur + 1);
+            } else {
+                break;
+            }
+        }
+    }
+}
+
+/// The rotors' lag states at the rows of a [`Runs`] and at their midpoints ([`lag_run`]): the
+/// one sequential part of a prediction, computed before the plant evaluations (which are
+/// independent of each other once it is known).
 #[derive(Clone, Debug)]
 pub struct RotorRun {
     rows: Vec<f64>,
@@ -65,9 +184,9 @@ pub struct RotorRun {
 }
 
 impl RotorRun {
-    /// The rotors of `plant` along `s`.
-    pub fn new(plant: &Plant, s: &Samples) -> RotorRun {
-        let (rows, mid) = lag_run(plant, s);
+    /// The rotors of `plant` along `s`, at the rows of `runs`.
+    pub fn new(plant: &Plant, s: &Samples, runs: &Runs) -> RotorRun {
+        let (rows, mid) = lag_run(plant, s, runs);
         RotorRun { rows, mid }
     }
 }
@@ -131,20 +250,21 @@ fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, rotors: RotorState<'a>) -
     }
 }
 
-/// Lag-state rates df_i/dt (N/s) at row `k` (`mid` false: the central difference of the
-/// midpoint states around it) or halfway to row `k + 1` (`mid` true: the difference of the row
-/// states), written to `out`; zero at a segment's first row.
-fn thrust_rates_at(s: &Samples, rows: &[f64], mid: &[f64], k: usize, at_mid: bool, first: bool, out: &mut [f64]) {
+/// Lag-state rates df_i/dt (N/s) at row `k` (`at_mid` false: the central difference of the
+/// midpoint states around it) or halfway to row `k + 1` (`at_mid` true: the difference of the row
+/// states), written to `out`; zero at the first row of a range (`first`). `p` is row `k`'s
+/// position in the [`RotorRun`].
+fn thrust_rates_at(s: &Samples, run: &RotorRun, p: usize, k: usize, at_mid: bool, first: bool, out: &mut [f64]) {
     let nr = out.len();
     let (a, b, dt) = if at_mid {
-        (&rows[k * nr..(k + 1) * nr], &rows[(k + 1) * nr..(k + 2) * nr], s.t[k + 1] - s.t[k])
+        (&run.rows[p * nr..(p + 1) * nr], &run.rows[(p + 1) * nr..(p + 2) * nr], s.t[k + 1] - s.t[k])
     } else if first {
         out.fill(0.0);
         return;
     } else {
         // The midpoint state after row j is at (t_j + t_{j+1}) / 2 (the last row's at t_j).
         let t_mid = |j: usize| if j + 1 < s.len() { 0.5 * (s.t[j] + s.t[j + 1]) } else { s.t[j] };
-        (&mid[(k - 1) * nr..k * nr], &mid[k * nr..(k + 1) * nr], t_mid(k) - t_mid(k - 1))
+        (&run.mid[(p - 1) * nr..p * nr], &run.mid[p * nr..(p + 1) * nr], t_mid(k) - t_mid(k - 1))
     };
     for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
         *o = if dt > 0.0 { (b - a) / dt } else { 0.0 };
@@ -165,94 +285,119 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
 
 /// As [`predict`]; without `with_dw` the filtered angular acceleration `dw` is left empty (apply
 /// the sample's derivative to `integral` at the rows needed).
-///
-/// The plant evaluations of every row are independent once the rotors' [`RotorRun`] is known, so
-/// they run on two row ranges at once when a core is free; the Simpson integral then sums them in
-/// row order.
 pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
-    let (n, run) = (s.len(), RotorRun::new(plant, s));
-    let mut parts = super::engine::par_ranges(n, |range| evaluate_rows(plant, s, &run, range)).into_iter();
+    // The segments cover every row in order, so positions are rows.
+    let at = evaluate(plant, s, &Runs::every_row(s));
+    let dw = if with_dw { at.integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
+    Prediction { acc: at.acc, dw, dw_raw: at.raw, collective: at.collective, integral: at.integral }
+}
+
+/// The predicted channels at `rows` (increasing), flattened `[i * 6 + c]` for the i-th row:
+/// acc_x..z, then dw_x..z. `runs` must hold the rows' windows ([`Runs::windows`]); the plant is
+/// evaluated on those rows only, and each range's Simpson integral starts at its first row (the
+/// zero-phase derivative does not see the constant).
+pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, rows: &[usize]) -> Vec<f64> {
+    let at = evaluate(plant, s, runs);
+    let mut out = Vec::with_capacity(rows.len() * 6);
+    for &k in rows {
+        let Some((r, p0)) = runs.holding(k) else {
+            out.extend([f64::NAN; 6]);
+            continue;
+        };
+        let p = p0 + k - r.start;
+        out.extend(at.acc.iter().map(|a| a[p]));
+        out.extend(at.integral.iter().map(|i| s.derivative.apply_in(&i[p0..p0 + r.len()], r.start, k)));
+    }
+    out
+}
+
+/// The plant's outputs at the rows of `runs` (by position), and the Simpson integral of the
+/// angular acceleration within each range.
+///
+/// The plant evaluations are independent once the rotors' [`RotorRun`] is known, so they run on
+/// two halves of the positions at once when a core is free; the integral then sums them in row
+/// order.
+fn evaluate(plant: &Plant, s: &Samples, runs: &Runs) -> RowOutputs {
+    let run = RotorRun::new(plant, s, runs);
+    let mut parts =
+        super::engine::par_ranges(runs.len(), |range| evaluate_rows(plant, s, &run, runs, range)).into_iter();
     let mut at = parts.next().unwrap_or_else(|| RowOutputs::zeros(0));
     for part in parts {
         at.append(part);
     }
-    let mut integral: [Vec<f64>; 3] = Default::default();
-    for i in &mut integral {
-        *i = vec![0.0; n];
-    }
-    let (raw, mid) = (&at.raw, &at.mid);
-    for seg in &s.segments {
-        for k in seg.start + 1..seg.end {
-            let dt = s.t[k] - s.t[k - 1];
+    for (r, p0) in runs.iter() {
+        for p in p0 + 1..p0 + r.len() {
+            let dt = s.t[r.start + p - p0] - s.t[r.start + p - p0 - 1];
             for c in 0..3 {
-                integral[c][k] = integral[c][k - 1] + dt / 6.0 * (raw[c][k - 1] + 4.0 * mid[c][k - 1] + raw[c][k]);
+                at.integral[c][p] =
+                    at.integral[c][p - 1] + dt / 6.0 * (at.raw[c][p - 1] + 4.0 * at.mid[c][p - 1] + at.raw[c][p]);
             }
         }
     }
-    let dw = if with_dw { integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
-    Prediction { acc: at.acc, dw, dw_raw: at.raw, collective: at.collective, integral }
+    at
 }
 
-/// The plant's outputs at a range of rows (zero outside the recording's segments).
+/// The plant's outputs at a range of positions of a [`Runs`].
 struct RowOutputs {
     /// Predicted accelerometer reading, m/s², body.
     acc: [Vec<f64>; 3],
     /// Angular acceleration at each row, rad/s², body.
     raw: [Vec<f64>; 3],
-    /// Angular acceleration halfway to the next row of the segment, rad/s² (zero at its last row).
+    /// Angular acceleration halfway to the next row of the range, rad/s² (zero at its last row).
     mid: [Vec<f64>; 3],
     /// Collective thrust over mass, m/s².
     collective: Vec<f64>,
+    /// Simpson integral of `raw` within each range from its first row, rad/s (filled by
+    /// [`evaluate`]).
+    integral: [Vec<f64>; 3],
 }
 
 impl RowOutputs {
     fn zeros(len: usize) -> RowOutputs {
         let z = || [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
-        RowOutputs { acc: z(), raw: z(), mid: z(), collective: vec![0.0; len] }
+        RowOutputs { acc: z(), raw: z(), mid: z(), collective: vec![0.0; len], integral: z() }
     }
 
-    /// The rows of `next` after these.
+    /// The positions of `next` after these.
     fn append(&mut self, mut next: RowOutputs) {
         for c in 0..3 {
             self.acc[c].append(&mut next.acc[c]);
             self.raw[c].append(&mut next.raw[c]);
             self.mid[c].append(&mut next.mid[c]);
+            self.integral[c].append(&mut next.integral[c]);
         }
         self.collective.append(&mut next.collective);
     }
 }
 
-/// The plant at the rows `range` of the recording and halfway to the next row of each segment.
-fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, range: std::ops::Range<usize>) -> RowOutputs {
+/// The plant at the positions `range` of `runs`, and halfway to the next row of each range.
+fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, runs: &Runs, range: Range<usize>) -> RowOutputs {
     let nr = plant.rotors();
-    let (rows, mid) = (&run.rows, &run.mid);
     let mut out = RowOutputs::zeros(range.len());
     let mut thrusts = vec![0.0; nr];
     let none = Disturbance::default();
     let (mut speeds, mut accels, mut rates) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
     let has_w = s.w.is_some();
-    for seg in &s.segments {
-        for k in seg.start.max(range.start)..seg.end.min(range.end) {
-            let i = k - range.start;
+    for (r, p0) in runs.iter() {
+        for p in p0.max(range.start)..(p0 + r.len()).min(range.end) {
+            let (k, i, at) = (r.start + p - p0, p - range.start, p * nr..(p + 1) * nr);
             rotor_speeds_at(s, k, None, &mut speeds, &mut accels);
-            thrust_rates_at(s, rows, mid, k, false, k == seg.start, &mut rates);
+            thrust_rates_at(s, run, p, k, false, k == r.start, &mut rates);
             let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
             let st = state_at(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-            let at = k * nr..(k + 1) * nr;
-            let o = plant.evaluate(&st, &rows[at], &none, &mut thrusts);
+            let o = plant.evaluate(&st, &run.rows[at.clone()], &none, &mut thrusts);
             let a = o.specific_force + plant.acc_offset();
             for c in 0..3 {
                 out.acc[c][i] = a[c];
                 out.raw[c][i] = o.angular_acceleration[c];
             }
             out.collective[i] = o.collective_thrust / plant.vehicle().mass();
-            if k + 1 < seg.end {
+            if k + 1 < r.end {
                 rotor_speeds_at(s, k, Some(k + 1), &mut speeds, &mut accels);
-                thrust_rates_at(s, rows, mid, k, true, false, &mut rates);
+                thrust_rates_at(s, run, p, k, true, false, &mut rates);
                 let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
                 let st = state_mid(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-                let at = k * nr..(k + 1) * nr;
-                let dw = plant.evaluate(&st, &mid[at], &none, &mut thrusts);
+                let dw = plant.evaluate(&st, &run.mid[at], &none, &mut thrusts);
                 for c in 0..3 {
                     out.mid[c][i] = dw.angular_acceleration[c];
                 }
@@ -285,6 +430,7 @@ mod tests {
     use crate::diagnose::Options;
     use crate::model::VehicleModel;
     use crate::physics::effects::Effect;
+    use crate::physics::features::{Channel, Feature, Term};
     use crate::recording::Recording;
 
     fn recording(n: usize) -> Recording {
@@ -316,7 +462,7 @@ mod tests {
         let plant = m.plant().unwrap();
         let rec = recording(300);
         let s = Samples::new(&rec, 4, &Options::default()).unwrap();
-        let (rows, _) = lag_run(&plant, &s);
+        let (rows, _) = lag_run(&plant, &s, &Runs::every_row(&s));
         let u = |k: usize| (0..4).map(|i| rec.u[i][k]).collect::<Vec<f64>>();
         let mut f = plant.steady_thrusts(&u(0));
         let mut lag = plant.motor_lag(f.clone());
@@ -338,13 +484,48 @@ mod tests {
         m.effects.push(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 });
         let plant = m.plant().unwrap();
         let s = Samples::new(&recording(300), 4, &Options::default()).unwrap();
-        let run = RotorRun::new(&plant, &s);
-        let whole = evaluate_rows(&plant, &s, &run, 0..s.len());
-        let mut split = evaluate_rows(&plant, &s, &run, 0..137);
-        split.append(evaluate_rows(&plant, &s, &run, 137..s.len()));
+        let runs = Runs::every_row(&s);
+        let run = RotorRun::new(&plant, &s, &runs);
+        let whole = evaluate_rows(&plant, &s, &run, &runs, 0..s.len());
+        let mut split = evaluate_rows(&plant, &s, &run, &runs, 0..137);
+        split.append(evaluate_rows(&plant, &s, &run, &runs, 137..s.len()));
         assert_eq!((&whole.acc, &whole.raw, &whole.mid), (&split.acc, &split.raw, &split.mid));
         assert_eq!(whole.collective, split.collective);
         assert!(whole.mid[0].iter().any(|&x| x != 0.0), "the midpoints were evaluated");
+    }
+
+    #[test]
+    fn rows_predicted_from_their_windows_are_those_of_the_whole_prediction() {
+        let mut m = VehicleModel::paper_reference();
+        m.effects.push(Effect::MotorDelay { delay: 0.006 });
+        m.effects.push(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 });
+        // A term of the lag-state rate, which needs the midpoint state before a window.
+        let term = |channel| Term { channel, feature: Feature::CDot, coefficient: 0.05 };
+        m.effects.push(Effect::Discovered { terms: vec![term(Channel::DwX), term(Channel::AccZ)] });
+        let plant = m.plant().unwrap();
+        let mut rec = recording(600);
+        // A logging gap, so that windows meet a segment boundary.
+        for t in &mut rec.t[300..] {
+            *t += 0.1;
+        }
+        let s = Samples::new(&rec, 4, &Options::default()).unwrap();
+        assert_eq!(s.segments.len(), 2);
+        let full = predict(&plant, &s);
+        // Sparse rows (separate windows), dense rows (merged windows), both segments' edges.
+        let rows: Vec<usize> = (20..580).filter(|k| k % 37 == 0 || (250..320).contains(k)).collect();
+        let runs = Runs::windows(&s, &rows);
+        assert!(runs.len() < s.len() && runs.ranges.len() > 3, "{runs:?}");
+        let got = predict_rows(&plant, &s, &runs, &rows);
+        for (i, &k) in rows.iter().enumerate() {
+            // Equal to rounding: the lag run takes other steps between queried rows, and each
+            // range's integral has its own origin.
+            for c in 0..3 {
+                let (a, b) = (got[i * 6 + c], full.acc[c][k]);
+                assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "acc {c} row {k}: {a} against {b}");
+                let (a, b) = (got[i * 6 + 3 + c], full.dw[c][k]);
+                assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "dw {c} row {k}: {a} against {b}");
+            }
+        }
     }
 
     #[test]

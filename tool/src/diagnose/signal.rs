@@ -107,8 +107,21 @@ impl RowFilter {
     /// The filtered value at row `k`.
     #[inline]
     pub fn apply_at(&self, x: &[f64], k: usize) -> f64 {
+        self.apply_in(x, 0, k)
+    }
+
+    /// The rows `[a, b)` the filtered value at row `k` reads.
+    #[inline]
+    pub fn window(&self, k: usize) -> std::ops::Range<usize> {
+        self.first[k]..self.first[k] + (self.offset[k + 1] - self.offset[k])
+    }
+
+    /// The filtered value at row `k` of a signal known on the rows `base..base + x.len()` only
+    /// (`x[j - base]` is row j; they must include [`RowFilter::window`] of `k`).
+    #[inline]
+    pub fn apply_in(&self, x: &[f64], base: usize, k: usize) -> f64 {
         let w = &self.weights[self.offset[k]..self.offset[k + 1]];
-        let a = self.first[k];
+        let a = self.first[k] - base;
         w.iter().zip(&x[a..a + w.len()]).map(|(w, x)| w * x).sum()
     }
 
