@@ -389,7 +389,7 @@ fn signature_windows(eng: &Engine<'_>, ctx: &Context<'_>, contribution: &[f64]) 
     let segs = ctx.samples.segments_of(&d.rows);
     let smooth = super::signal::moving_average(&times, &mag, &segs, 0.3);
     let flags: Vec<bool> = smooth.iter().map(|&m| m > 0.5).collect();
-    let w = locate::runs(&times, &flags, 1.0, 0.2);
+    let w = locate::runs(&times, &flags, d.merge_gap(1.0), 0.2);
     let covered: f64 = w.iter().map(|w| w[1] - w[0]).sum();
     (covered < 0.8 * ctx.samples.duration()).then_some(w)
 }

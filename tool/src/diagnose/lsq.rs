@@ -23,6 +23,13 @@ pub struct Design {
     pub weight: [f64; CH],
     /// Correlation time of each channel's noise, in fit rows (≥ 1).
     pub tau: [f64; CH],
+    /// The share of the covered time in which the fit rows lie (1 when they span the whole
+    /// recording; blocks of fit rows on a long one, `residuals::design`).
+    pub share: f64,
+    /// The length of a block of fit rows, s (when `block_gap` > 0).
+    pub block: f64,
+    /// The covered time between two blocks of fit rows, s (0 without blocks).
+    pub block_gap: f64,
 }
 
 impl Design {
@@ -34,6 +41,17 @@ impl Design {
     /// `true` without fit rows.
     pub fn is_empty(&self) -> bool {
         self.rows.is_empty()
+    }
+
+    /// The gap between flagged fit rows that corresponds to a gap of `gap` s on every row: with
+    /// blocks of fit rows, one block with nothing flagged between two with something is within
+    /// the design's resolution, so `gap` plus the block and the covered time on each side of it.
+    pub fn merge_gap(&self, gap: f64) -> f64 {
+        if self.block_gap > 0.0 {
+            gap + self.block + 2.0 * self.block_gap
+        } else {
+            gap
+        }
     }
 
     /// Effective number of independent whitened observations, Σ_c n / τ_c.
@@ -326,6 +344,9 @@ mod tests {
             folds: 3,
             weight: [1.0, 2.0, 0.5, 1.5, 3.0, 0.25],
             tau: [1.0; CH],
+            share: 1.0,
+            block: 0.0,
+            block_gap: 0.0,
         };
         let wave = |i: usize, k: f64| ((i as f64) * k).sin();
         let mut cols = vec![vec![0.0; n * CH]; 3];

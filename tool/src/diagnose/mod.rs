@@ -61,6 +61,12 @@ pub struct Options {
     pub noise_window_s: f64,
     /// At most this many rows enter the fits (valid rows are thinned evenly).
     pub max_fit_rows: usize,
+    /// A prediction at the fit rows evaluates the plant on about this many rows at most: on a
+    /// longer recording the fit rows lie in blocks of [`Options::fit_block_s`] spread evenly over
+    /// its covered time, so that a fit costs what it costs on a recording of this length.
+    pub max_predicted_rows: usize,
+    /// Length of those blocks, s.
+    pub fit_block_s: f64,
     /// Number of contiguous time folds of the cross-validation (fewer on a short flight, see
     /// `min_fold_s`).
     pub folds: usize,
@@ -113,6 +119,8 @@ impl Default for Options {
             settle_extra_s: 0.05,
             noise_window_s: 0.2,
             max_fit_rows: 24_000,
+            max_predicted_rows: 32_000,
+            fit_block_s: 0.25,
             folds: 5,
             min_fold_s: 1.0,
             min_duration_s: 2.0,

@@ -179,15 +179,88 @@ fn blocks(s: &Samples, width: f64) -> Vec<(usize, usize)> {
     out
 }
 
-/// Fit rows (valid rows thinned to at most `max_fit_rows`), contiguous time folds, weights 1/σ_c.
+/// Fit rows (valid rows thinned to at most `max_fit_rows`, in blocks on a recording longer than
+/// `max_predicted_rows`: [`fit_blocks`]), contiguous time folds, weights 1/σ_c.
 pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
-    let valid: Vec<usize> = (0..s.len()).filter(|&k| res.valid[k]).collect();
+    let clock = s.covered_time();
+    let (in_block, share, block_gap) = fit_blocks(s, &clock, opts);
+    let valid: Vec<usize> = (0..s.len()).filter(|&k| res.valid[k] && in_block(k)).collect();
     let stride = valid.len().div_ceil(opts.max_fit_rows.max(1)).max(1);
     let rows: Vec<usize> = valid.iter().step_by(stride).copied().collect();
     // Folds are contiguous blocks of recorded time (logging gaps cut out).
-    let clock = s.covered_time();
     let span = s.duration().max(1e-9);
     let folds = opts.folds.max(2);
     let fold = rows.iter().map(|&k| (((clock[k] / span) * folds as f64) as usize).min(folds - 1)).collect();
-    Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), tau: res.tau.map(|t| (t / stride as f64).max(1.0)) }
+    let tau = res.tau.map(|t| (t / stride as f64).max(1.0));
+    Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), tau, share, block: opts.fit_block_s, block_gap }
+}
+
+/// Whether row `k` may be a fit row: every row of a recording of at most `max_predicted_rows`
+/// rows; on a longer one, the rows in blocks of `fit_block_s` of covered time, one per period of
+/// `fit_block_s` × rows / `max_predicted_rows`, so that they cover that share of the flight
+/// evenly. Within a block every row may be a fit row, so a prediction evaluates each block and
+/// the derivative windows at its ends; thinning every row instead would need every row
+/// evaluated, because those windows overlap. Also returns that share and the covered time between
+/// two blocks, s.
+fn fit_blocks<'a>(s: &Samples, clock: &'a [f64], opts: &Options) -> (impl Fn(usize) -> bool + 'a, f64, f64) {
+    let share = (opts.max_predicted_rows as f64 / s.len().max(1) as f64).min(1.0);
+    let (block, period) = (opts.fit_block_s, opts.fit_block_s / share);
+    (move |k: usize| share >= 1.0 || clock[k] % period < block, share, period - block)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnose::predict::Runs;
+    use crate::model::VehicleModel;
+    use crate::recording::Recording;
+
+    /// A hover at 250 Hz, `n` rows.
+    fn hover(n: usize) -> Recording {
+        let m = VehicleModel::paper_reference();
+        let u = m.plant().unwrap().vehicle().rotor().command(m.mass * rotormix::GRAVITY / 4.0);
+        let mut r = Recording { u: vec![vec![u; n]; 4], ..Default::default() };
+        for k in 0..n {
+            r.t.push(k as f64 * 0.004);
+            for c in 0..3 {
+                r.gyro[c].push(1e-3 * ((k * (c + 3)) as f64).sin());
+                r.acc[c].push(if c == 2 { rotormix::GRAVITY } else { 0.0 } + 0.05 * ((k * (c + 7)) as f64).sin());
+            }
+            r.q[0].push(1.0);
+            for c in 1..4 {
+                r.q[c].push(0.0);
+            }
+        }
+        r
+    }
+
+    #[test]
+    fn a_long_recording_is_fitted_on_even_blocks_and_only_their_windows_are_predicted() {
+        let opts = Options { max_predicted_rows: 2_000, ..Options::default() };
+        let model = VehicleModel::paper_reference();
+        let plant = model.plant().unwrap();
+        let s = Samples::new(&hover(10_000), 4, &opts).unwrap();
+        let valid = valid_rows(&s, &plant, &opts);
+        let res = residuals(&s, &plant, &measured(&s), &valid, &opts);
+        let d = design(&s, &res, &opts);
+        // A fifth of the flight, in 0.25 s blocks one per 1.25 s: 1 s between blocks.
+        assert!((d.share - 0.2).abs() < 1e-12 && (d.block_gap - 1.0).abs() < 1e-9, "{} {}", d.share, d.block_gap);
+        assert!((1_900..=2_000).contains(&d.len()), "{} fit rows", d.len());
+        let clock = s.covered_time();
+        assert!(d.rows.iter().all(|&k| clock[k] % 1.25 < 0.25));
+        // Every fold holds its share of them.
+        for f in 0..d.folds {
+            let n = d.fold.iter().filter(|&&x| x == f).count() as f64;
+            assert!((n / d.len() as f64 - 1.0 / d.folds as f64).abs() < 0.03, "fold {f}: {n}");
+        }
+        // A prediction evaluates the blocks and their derivative windows' margins only.
+        let runs = Runs::windows(&s, &d.rows);
+        assert!(runs.len() > d.len() && runs.len() < 2_700, "{} rows predicted", runs.len());
+        // The same recording within the budget: every valid row, no blocks.
+        let whole = design(&s, &res, &Options::default());
+        assert_eq!((whole.share, whole.block_gap), (1.0, 0.0));
+        assert_eq!(whole.len(), valid.iter().filter(|&&v| v).count());
+        assert_eq!(whole.merge_gap(1.0), 1.0);
+        assert!((d.merge_gap(1.0) - 3.25).abs() < 1e-9);
+    }
 }

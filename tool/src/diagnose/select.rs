@@ -823,14 +823,19 @@ fn force_windows(times: &[f64], world: &[[f64; 3]], eng: &Engine<'_>, ctx: &Cont
         .collect();
     let mag: Vec<f64> =
         (0..times.len()).map(|k| (avg[0][k].powi(2) + avg[1][k].powi(2) + avg[2][k].powi(2)).sqrt()).collect();
-    // Rows per 0.5 s of covered time (logging gaps left out).
+    // Fit rows per 0.5 s of covered time (logging gaps and the time between blocks of fit rows
+    // left out).
     let covered_span: f64 = segs.iter().map(|g| times[g.end - 1] - times[g.start]).sum();
-    let per = times.len() as f64 / covered_span.max(1e-9) * 0.5;
+    let per = times.len() as f64 / (covered_span * eng.design.share).max(1e-9) * 0.5;
     let sigma = (0..3).map(|c| 1.0 / eng.design.weight[c]).fold(0.0, f64::max) * (eng.design.tau[0] / per).sqrt();
     let peak = mag.iter().copied().fold(0.0, f64::max);
     let thr = (6.0 * sigma).max(0.3 * peak);
-    let windows =
-        super::locate::runs(times, &mag.iter().map(|&m| m > thr).collect::<Vec<_>>(), 0.5, FORCE_WINDOW_MIN_S);
+    let windows = super::locate::runs(
+        times,
+        &mag.iter().map(|&m| m > thr).collect::<Vec<_>>(),
+        eng.design.merge_gap(0.5),
+        FORCE_WINDOW_MIN_S,
+    );
     let covered: f64 = windows.iter().map(|w| w[1] - w[0]).sum();
     let span = ctx.samples.duration();
     (!windows.is_empty() && covered < 0.85 * span).then_some(windows)
