@@ -104,15 +104,12 @@ pub fn best_term(
     // best channel (the first of equal gains), as one loop over both would choose.
     let best_in = |&c: &Channel| -> Option<(f64, Channel, usize)> {
         let ci = c as usize;
-        let mut target = vec![f64::NAN; r.len()];
-        for i in 0..d.len() {
-            target[i * CH + ci] = r[i * CH + ci];
-        }
-        let none = FoldStats::new(d, &[], &target);
+        let target: Vec<f64> = (0..d.len()).map(|i| r[i * CH + ci]).collect();
+        let none = FoldStats::in_channel(d, &[], &target, ci);
         let start: f64 = (0..d.folds).map(|f| none.sse(f, &[])[ci]).sum();
         let mut best: Option<(f64, Channel, usize)> = None;
         for j in (0..table.features.len()).filter(|&j| !taken.contains(&(c, table.features[j]))) {
-            let (sse, _) = held_out(eng, &[column(eng, table, j, c)], &target, c);
+            let (sse, _) = held_out(eng, &[table.values_for(j, c)], &target, c);
             let gain = (start - sse.iter().sum::<f64>()) / d.tau[ci];
             if best.is_none_or(|b| gain > b.0) {
                 best = Some((gain, c, j));
@@ -202,16 +199,28 @@ fn integrate(s: &Samples, x: &[f64]) -> Vec<f64> {
 fn column(eng: &Engine<'_>, table: &FeatureTable, j: usize, c: Channel) -> Vec<f64> {
     let n = eng.design.len();
     let mut col = vec![0.0; n * CH];
-    for i in 0..n {
-        col[i * CH + c as usize] = if c.is_acc() { table.values[j][i] } else { table.filtered[j][i] };
+    for (i, &v) in table.values_for(j, c).iter().enumerate() {
+        col[i * CH + c as usize] = v;
     }
     col
 }
 
-/// Held-out whitened SSE per fold in channel `c` with columns `cols`, and the statistics.
-fn held_out(eng: &Engine<'_>, cols: &[Vec<f64>], target: &[f64], c: Channel) -> (Vec<f64>, FoldStats) {
-    let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
-    let stats = FoldStats::new(&eng.design, &refs, target);
+impl FeatureTable {
+    /// Feature `j` at the fit rows as it enters channel `c`: through the gyro's derivative for the
+    /// `dw_*` channels.
+    fn values_for(&self, j: usize, c: Channel) -> &[f64] {
+        if c.is_acc() {
+            &self.values[j]
+        } else {
+            &self.filtered[j]
+        }
+    }
+}
+
+/// Held-out whitened SSE per fold in channel `c` with columns `cols` and target `target` (both per
+/// fit row, channel `c` only), and the statistics.
+fn held_out(eng: &Engine<'_>, cols: &[&[f64]], target: &[f64], c: Channel) -> (Vec<f64>, FoldStats) {
+    let stats = FoldStats::in_channel(&eng.design, cols, target, c as usize);
     let (sse, _) = stats.cross_validate(&Bounds::free(cols.len()));
     (sse.iter().map(|s| s[c as usize]).collect(), stats)
 }
@@ -225,23 +234,20 @@ fn discover_channel(
 ) -> Option<Discovery> {
     let d = &eng.design;
     let ci = c as usize;
-    // The channel's residual alone (NaN elsewhere: the other channels are not fitted here).
-    let mut target = vec![f64::NAN; d.len() * CH];
-    for (i, &k) in d.rows.iter().enumerate() {
-        target[i * CH + ci] = after.residual[ci][k];
-    }
-    let none = FoldStats::new(d, &[], &target);
+    // The channel's residual alone (the other channels are not fitted here).
+    let target: Vec<f64> = d.rows.iter().map(|&k| after.residual[ci][k]).collect();
+    let none = FoldStats::in_channel(d, &[], &target, ci);
     let start: Vec<f64> = (0..d.folds).map(|f| none.sse(f, &[])[ci]).collect();
     let threshold = opts.significance * d.effective_samples().max(2.0).ln();
     let mut chosen: Vec<usize> = Vec::new();
-    let mut cols: Vec<Vec<f64>> = Vec::new();
+    let mut cols: Vec<&[f64]> = Vec::new();
     let mut current = start.clone();
     while chosen.len() < MAX_TERMS {
         let best = (0..table.features.len())
             .filter(|j| !chosen.contains(j))
             .map(|j| {
                 let mut trial = cols.clone();
-                trial.push(column(eng, table, j, c));
+                trial.push(table.values_for(j, c));
                 let (sse, _) = held_out(eng, &trial, &target, c);
                 (j, trial, sse)
             })

@@ -109,54 +109,81 @@ impl FoldStats {
     /// Channel by channel, over the columns that are not zero throughout the channel (an effect
     /// acts in some channels only, a discovered term in one): the others add nothing to its sums.
     pub fn new(d: &Design, cols: &[&[f64]], r: &[f64]) -> FoldStats {
-        let p = cols.len();
-        let mut g: Vec<[DMatrix<f64>; CH]> =
-            (0..d.folds).map(|_| core::array::from_fn(|_| DMatrix::zeros(p, p))).collect();
-        let mut b: Vec<[DVector<f64>; CH]> =
-            (0..d.folds).map(|_| core::array::from_fn(|_| DVector::zeros(p))).collect();
-        let mut rr = vec![[0.0; CH]; d.folds];
-        let mut n = vec![[0; CH]; d.folds];
+        let mut stats = FoldStats::zeros(d.folds, cols.len());
         // A channel without a finite target (a one-channel fit) adds nothing.
         for c in (0..CH).filter(|&c| r.iter().skip(c).step_by(CH).any(|y| y.is_finite())) {
-            let index: Vec<usize> = (0..p).filter(|&j| cols[j].iter().skip(c).step_by(CH).any(|&v| v != 0.0)).collect();
+            let index: Vec<usize> =
+                (0..cols.len()).filter(|&j| cols[j].iter().skip(c).step_by(CH).any(|&v| v != 0.0)).collect();
             let active: Vec<&[f64]> = index.iter().map(|&j| cols[j]).collect();
-            let q = active.len();
-            // Per fold: the upper triangle of G (row-major q × q), then b.
-            let mut sums = vec![0.0; d.folds * (q * q + q)];
-            let mut x = vec![0.0; q];
-            let w2 = d.weight[c] * d.weight[c];
-            for (row, &f) in d.fold.iter().enumerate() {
-                let idx = row * CH + c;
-                let y = r[idx];
-                if !y.is_finite() {
-                    continue;
-                }
-                rr[f][c] += w2 * y * y;
-                n[f][c] += 1;
-                for (x, col) in x.iter_mut().zip(&active) {
-                    *x = col[idx];
-                }
-                let (gs, bs) = sums[f * (q * q + q)..][..q * q + q].split_at_mut(q * q);
-                for a in (0..q).filter(|&a| x[a] != 0.0) {
-                    let wx = w2 * x[a];
-                    bs[a] += wx * y;
-                    for (g, xb) in gs[a * q + a..(a + 1) * q].iter_mut().zip(&x[a..]) {
-                        *g += wx * xb;
-                    }
-                }
+            stats.accumulate(d, c, &index, |row| r[row * CH + c], |row, a| active[a][row * CH + c]);
+        }
+        stats
+    }
+
+    /// [`FoldStats::new`] for a fit in channel `c` alone, with the columns and the target given
+    /// per fit row (`cols[j][row]`, `r[row]`): the same sums, without the other channels' zeros.
+    pub fn in_channel(d: &Design, cols: &[&[f64]], r: &[f64], c: usize) -> FoldStats {
+        let mut stats = FoldStats::zeros(d.folds, cols.len());
+        let index: Vec<usize> = (0..cols.len()).filter(|&j| cols[j].iter().any(|&v| v != 0.0)).collect();
+        let active: Vec<&[f64]> = index.iter().map(|&j| cols[j]).collect();
+        stats.accumulate(d, c, &index, |row| r[row], |row, a| active[a][row]);
+        stats
+    }
+
+    fn zeros(folds: usize, p: usize) -> FoldStats {
+        FoldStats {
+            p,
+            g: (0..folds).map(|_| core::array::from_fn(|_| DMatrix::zeros(p, p))).collect(),
+            b: (0..folds).map(|_| core::array::from_fn(|_| DVector::zeros(p))).collect(),
+            rr: vec![[0.0; CH]; folds],
+            n: vec![[0; CH]; folds],
+        }
+    }
+
+    /// Adds channel `c`'s sums over the fit rows in row order: target `y(row)`, and the columns
+    /// `index` (those not zero throughout the channel) through `x(row, a)` for the a-th of them.
+    fn accumulate(
+        &mut self,
+        d: &Design,
+        c: usize,
+        index: &[usize],
+        y: impl Fn(usize) -> f64,
+        x_of: impl Fn(usize, usize) -> f64,
+    ) {
+        let q = index.len();
+        // Per fold: the upper triangle of G (row-major q × q), then b.
+        let mut sums = vec![0.0; d.folds * (q * q + q)];
+        let mut x = vec![0.0; q];
+        let w2 = d.weight[c] * d.weight[c];
+        for (row, &f) in d.fold.iter().enumerate() {
+            let y = y(row);
+            if !y.is_finite() {
+                continue;
             }
-            for f in 0..d.folds {
-                let (gs, bs) = sums[f * (q * q + q)..][..q * q + q].split_at(q * q);
-                for (a, &ja) in index.iter().enumerate() {
-                    b[f][c][ja] = bs[a];
-                    for (bb, &jb) in index.iter().enumerate().skip(a) {
-                        g[f][c][(ja, jb)] = gs[a * q + bb];
-                        g[f][c][(jb, ja)] = gs[a * q + bb];
-                    }
+            self.rr[f][c] += w2 * y * y;
+            self.n[f][c] += 1;
+            for (a, x) in x.iter_mut().enumerate() {
+                *x = x_of(row, a);
+            }
+            let (gs, bs) = sums[f * (q * q + q)..][..q * q + q].split_at_mut(q * q);
+            for a in (0..q).filter(|&a| x[a] != 0.0) {
+                let wx = w2 * x[a];
+                bs[a] += wx * y;
+                for (g, xb) in gs[a * q + a..(a + 1) * q].iter_mut().zip(&x[a..]) {
+                    *g += wx * xb;
                 }
             }
         }
-        FoldStats { p, g, b, rr, n }
+        for f in 0..d.folds {
+            let (gs, bs) = sums[f * (q * q + q)..][..q * q + q].split_at(q * q);
+            for (a, &ja) in index.iter().enumerate() {
+                self.b[f][c][ja] = bs[a];
+                for (bb, &jb) in index.iter().enumerate().skip(a) {
+                    self.g[f][c][(ja, jb)] = gs[a * q + bb];
+                    self.g[f][c][(jb, ja)] = gs[a * q + bb];
+                }
+            }
+        }
     }
 
     /// G and b summed over the folds where `use_fold` is true and all channels, each channel's
