@@ -402,6 +402,19 @@ mod tests {
             assert!((&g - &g0).abs().max() < 1e-12 && (&b - &b0).abs().max() < 1e-12, "fold {f}");
             assert_eq!(g[(1, 2)], 0.0, "columns in different channels do not meet");
         }
+        // One channel alone, from values per fit row: the same statistics as its six-channel
+        // columns and target with the other channels left out, to the bit.
+        for c in [1, 5] {
+            let per_row = |v: &[f64]| (0..n).map(|i| v[i * CH + c]).collect::<Vec<f64>>();
+            let compact: Vec<Vec<f64>> = cols.iter().map(|v| per_row(v)).collect();
+            let crefs: Vec<&[f64]> = compact.iter().map(Vec::as_slice).collect();
+            let one = FoldStats::in_channel(&d, &crefs, &per_row(&r), c);
+            let only_c: Vec<f64> = (0..n * CH).map(|k| if k % CH == c { r[k] } else { f64::NAN }).collect();
+            let all = FoldStats::new(&d, &refs, &only_c);
+            let bounds = Bounds::free(3);
+            assert_eq!(one.cross_validate(&bounds).0, all.cross_validate(&bounds).0, "channel {c}");
+            assert_eq!((one.g, one.b, one.rr, one.n), (all.g, all.b, all.rr, all.n), "channel {c}");
+        }
     }
 
     #[test]
