@@ -36,7 +36,7 @@ pub fn diagnose_samples(
     let regs = regressors(s, &before.collective, rotor_radius(model, &nominal_plant));
     let located = locate(s, &before.residual, noise_model(&before), &regs, opts, 0.0);
     progress.update(Stage::Locate, 1.0);
-    let eng = Engine::new(s, model, meas, design(s, &before, opts));
+    let eng = Engine::new(s, model, &meas, design(s, &before, opts));
     let effective = model.effective();
     let ctx = Context::new(&effective, s, arm_length(&nominal_plant));
     let (mut hyps, mut notes) = catalogue(&ctx);
@@ -141,7 +141,7 @@ fn conclude(
     type Remaining = (Residuals, Located, Vec<(&'static str, Vec<f64>)>);
     let remaining = |model: &VehicleModel| -> Result<Remaining, DiagnoseError> {
         let plant = model.plant().map_err(DiagnoseError::InvalidModel)?;
-        let after = residuals(ctx.samples, &plant, &eng.measured, &before.valid, opts);
+        let after = residuals(ctx.samples, &plant, eng.measured, &before.valid, opts);
         let regs = regressors(ctx.samples, &before.collective, rotor_radius(eng.nominal, &plant));
         let left = locate(ctx.samples, &after.residual, noise_model(before), &regs, &strict, opts.unexplained_excess);
         Ok((after, left, regs))

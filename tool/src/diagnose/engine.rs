@@ -17,7 +17,7 @@ pub struct Engine<'a> {
     /// The nominal model (its own effect tables, if any, are kept: they are part of the nominal).
     pub nominal: &'a VehicleModel,
     /// Measured channels per row: acc_x..z, then the derivative of the gyro.
-    pub measured: [Vec<f64>; CH],
+    pub measured: &'a [Vec<f64>; CH],
     /// Fit rows, folds, weights.
     pub design: Design,
     /// The rows a prediction at the fit rows evaluates ([`Runs::windows`]).
@@ -53,7 +53,7 @@ impl<'a> Engine<'a> {
     pub fn new(
         samples: &'a Samples,
         nominal: &'a VehicleModel,
-        measured: [Vec<f64>; CH],
+        measured: &'a [Vec<f64>; CH],
         design: Design,
     ) -> Engine<'a> {
         let runs = Runs::windows(samples, &design.rows);

@@ -11,12 +11,8 @@ use crate::physics::plant::Plant;
 /// Residuals of one model along a recording.
 #[derive(Clone, Debug)]
 pub struct Residuals {
-    /// Measured channels per row: accelerometer (m/s², body), zero-phase derivative of the gyro
-    /// (rad/s², body).
-    pub measured: [Vec<f64>; CH],
-    /// Predicted channels per row.
-    pub predicted: [Vec<f64>; CH],
-    /// Measured minus predicted; NaN on rows not trusted.
+    /// Measured minus predicted per row ([`measured`]; accelerometer, m/s², and zero-phase
+    /// derivative of the gyro, rad/s², body); NaN on rows not trusted.
     pub residual: [Vec<f64>; CH],
     /// Rows the residual is trusted on (away from gaps and recording ends).
     pub valid: Vec<bool>,
@@ -100,10 +96,9 @@ pub fn ground_contact(s: &Samples) -> Option<Vec<bool>> {
 /// Residuals of `plant` along the recording.
 pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[bool], opts: &Options) -> Residuals {
     let p: Prediction = predict(plant, s);
-    let predicted =
-        [p.acc[0].clone(), p.acc[1].clone(), p.acc[2].clone(), p.dw[0].clone(), p.dw[1].clone(), p.dw[2].clone()];
+    let predicted = |c: usize, k: usize| if c < 3 { p.acc[c][k] } else { p.dw[c - 3][k] };
     let residual: [Vec<f64>; CH] = core::array::from_fn(|c| {
-        (0..s.len()).map(|k| if valid[k] { meas[c][k] - predicted[c][k] } else { f64::NAN }).collect()
+        (0..s.len()).map(|k| if valid[k] { meas[c][k] - predicted(c, k) } else { f64::NAN }).collect()
     });
     let mut noise = [0.0; CH];
     let mut tau = [1.0; CH];
@@ -111,16 +106,7 @@ pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[boo
     for c in 0..CH {
         (noise[c], tau[c], tau_power[c]) = noise_floor(s, &residual[c], opts);
     }
-    Residuals {
-        measured: meas.clone(),
-        predicted,
-        residual,
-        valid: valid.to_vec(),
-        noise,
-        tau,
-        tau_power,
-        collective: p.collective,
-    }
+    Residuals { residual, valid: valid.to_vec(), noise, tau, tau_power, collective: p.collective }
 }
 
 /// Noise floor and correlation times (rows; of the residual and of its square) of a residual. The residual minus its centred moving

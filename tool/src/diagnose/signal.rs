@@ -96,6 +96,8 @@ impl RowFilter {
                 f.offset[k + 1] = f.weights.len();
             }
         }
+        // Grown by doubling (a window of weights per row): give back what the growth left over.
+        f.weights.shrink_to_fit();
         f
     }
 

@@ -267,6 +267,7 @@ pub fn parse(text: &str, name: &str, rotors: usize, command_range: (f64, f64)) -
         let col = header.names.iter().position(|n| n == column).unwrap_or_default();
         header.column_error(name, cols.lines[row], col, r.to_string())
     })?;
+    rec.shrink_to_fit();
     Ok(rec)
 }
 

@@ -46,6 +46,18 @@ impl Recording {
         self.t.is_empty()
     }
 
+    /// Gives back the capacity that building the columns row by row left over (up to as much
+    /// again as the rows take).
+    pub fn shrink_to_fit(&mut self) {
+        let optional = self.pos.iter_mut().chain(self.vel.iter_mut()).flat_map(|c| c.iter_mut());
+        let per_rotor = self.u.iter_mut().chain(self.w.iter_mut().flatten());
+        let fixed = self.gyro.iter_mut().chain(&mut self.acc).chain(&mut self.q);
+        for c in std::iter::once(&mut self.t).chain(self.vbat.iter_mut()).chain(optional).chain(per_rotor).chain(fixed)
+        {
+            c.shrink_to_fit();
+        }
+    }
+
     /// Duration, s.
     pub fn duration(&self) -> f64 {
         match (self.t.first(), self.t.last()) {

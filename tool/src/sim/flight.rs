@@ -530,5 +530,6 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
         }
     }
     let (detections, health_gamma) = (low_level.detections().to_vec(), low_level.health_gamma());
+    recorder.rec.shrink_to_fit();
     Ok(Flight { recording: recorder.rec, log, crash: plant.crash(), saturated_ticks, faults, detections, health_gamma })
 }

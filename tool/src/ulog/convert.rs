@@ -238,6 +238,7 @@ pub fn convert(data: &ULogData, opts: &ConvertOptions) -> Result<Converted, ULog
         let (row, column) = r.place();
         ULogError::new(format!("{column} at t = {:.3} s: {r}", rec.t.get(row).copied().unwrap_or(0.0)))
     })?;
+    rec.shrink_to_fit();
     if !rec.glitches.is_empty() {
         notes.push(format!(
             "{} single-sample glitch{} repaired (listed in the diagnosis notes)",

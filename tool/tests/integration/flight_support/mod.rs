@@ -261,10 +261,12 @@ fn vbat(f: &Flight, t: f64) -> f64 {
 pub fn fly(truth: &[Effect], f: &Flight) -> Recording {
     let mut model = f.nominal();
     model.effects = truth.to_vec();
-    match f.closed_loop {
+    let mut rec = match f.closed_loop {
         Loop::SysId => fly_sysid(&model, f),
         Loop::Pipeline { laps } => fly_pipeline(model, f, laps),
-    }
+    };
+    rec.shrink_to_fit();
+    rec
 }
 
 fn fly_sysid(truth: &VehicleModel, f: &Flight) -> Recording {
