@@ -280,6 +280,21 @@ impl<T: Real> RotorModel<T> {
         clamp(u, self.u_min, self.u_max)
     }
 
+    /// [`RotorModel::command`] of every thrust in `x` (N), written over it: the same values, with
+    /// the form of the root chosen once for all, so that the loop has no branch (its square roots
+    /// and divisions overlap, and vectorise).
+    #[inline]
+    pub fn commands_in_place(&self, x: &mut [T]) {
+        let (t, lo, hi) = (&self.thrust, self.u_min, self.u_max);
+        if t.k2 == T::zero() {
+            x.iter_mut().for_each(|f| *f = clamp((*f - t.k0) * (T::one() / t.k1), lo, hi));
+        } else if t.conjugate_form() {
+            x.iter_mut().for_each(|f| *f = clamp(root_of(t.conjugate_root_fraction(*f)), lo, hi));
+        } else {
+            x.iter_mut().for_each(|f| *f = clamp(root_of(t.direct_root_fraction(*f)), lo, hi));
+        }
+    }
+
     /// The drag-torque coefficient κ(f) of eq. (5), in m: τ(u(f)) / f.
     ///
     /// Below `kappa_floor` = max(f_min, 2 % of f_max) eq. (5) divides by a vanishing thrust, so κ is

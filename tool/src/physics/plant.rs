@@ -168,9 +168,7 @@ impl Plant {
         let mut torque = Vector3::zeros();
         // The free-air drag torques first, in `thrusts` (each rotor's is read before its thrust
         // is written): independent square roots and divisions, which then overlap.
-        for (i, (d, &f)) in thrusts.iter_mut().zip(lag).enumerate() {
-            *d = v.drag_torque(i, f);
-        }
+        v.drag_torques(lag, thrusts);
         for (i, thrust) in thrusts.iter_mut().enumerate() {
             let drag_torque = *thrust;
             let scale = self.effects.iter().fold(RotorScale::ONE, |a, e| {

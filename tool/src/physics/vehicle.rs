@@ -158,13 +158,31 @@ impl Vehicle {
     /// The drag-torque magnitude γ_i τ(u(f_i / γ_i)) of rotor `i` producing thrust `f_i` N in free
     /// air, N m: the torque map at the command that produces that thrust (eqs. 4–5; κ f_i for the
     /// constant-κ model).
-    #[inline]
     pub fn drag_torque(&self, i: usize, f_i: f64) -> f64 {
-        let g = self.fitness[i];
-        let f = f_i / g;
-        g * match self.rotor.drag_torque_map() {
-            rotormix::rotor::DragTorqueMap::ConstantKappa(k) => k * f,
-            rotormix::rotor::DragTorqueMap::Polynomial(p) => p.eval(self.rotor.command(f)),
+        let mut out = [0.0];
+        self.drag_torques_of(&self.fitness[i..i + 1], &[f_i], &mut out);
+        out[0]
+    }
+
+    /// [`Vehicle::drag_torque`] of every rotor, thrusts `lag` (N) in, torques (N m) to `out`.
+    #[inline]
+    pub fn drag_torques(&self, lag: &[f64], out: &mut [f64]) {
+        self.drag_torques_of(&self.fitness, lag, out)
+    }
+
+    #[inline(always)]
+    fn drag_torques_of(&self, fitness: &[f64], lag: &[f64], out: &mut [f64]) {
+        for ((o, &f), &g) in out.iter_mut().zip(lag).zip(fitness) {
+            *o = f / g;
+        }
+        match self.rotor.drag_torque_map() {
+            rotormix::rotor::DragTorqueMap::ConstantKappa(k) => {
+                out.iter_mut().zip(fitness).for_each(|(o, &g)| *o = g * (k * *o));
+            }
+            rotormix::rotor::DragTorqueMap::Polynomial(p) => {
+                self.rotor.commands_in_place(out);
+                out.iter_mut().zip(fitness).for_each(|(o, &g)| *o = g * p.eval(*o));
+            }
         }
     }
 }
