@@ -1002,6 +1002,24 @@ mod tests {
     }
 
     #[test]
+    fn commands_in_place_are_the_commands_of_each_thrust() {
+        let maps = [
+            (Quadratic::new(0.4, 1.0, 1.0), -1.0),             // conjugate form
+            (Quadratic::new(0.22725, -0.08345, 0.03429), 0.3), // direct form (k1 < 0)
+            (Quadratic::new(0.0, 2.0, 0.5), 0.0),              // linear
+        ];
+        for (t, u_min) in maps {
+            let m = RotorModel::new(t, DragTorqueMap::ConstantKappa(0.01), u_min, 1.0).unwrap();
+            let f = [-1.0, 0.0, 0.02, 0.1, 0.7, 1.3, 2.0, 50.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+            let mut x = f;
+            m.commands_in_place(&mut x);
+            for (f, u) in f.iter().zip(x) {
+                assert_eq!(u.to_bits(), m.command(*f).to_bits(), "{t:?} at f = {f}");
+            }
+        }
+    }
+
+    #[test]
     fn kappa_is_torque_over_thrust_as_in_eq_5() {
         let m = ardrone();
         for u in [-0.8, -0.2, 0.0, 0.5, 1.0] {
