@@ -60,7 +60,7 @@ pub fn diagnose_samples(
         !present
     });
     let mut explain_progress = |f: f64| progress.update(Stage::Explain, f);
-    let sel = explain(&eng, &ctx, &hyps, opts, &mut explain_progress)
+    let sel = explain(&eng, &ctx, &hyps, &before.collective, opts, &mut explain_progress)
         .ok_or_else(|| DiagnoseError::InvalidRecording("the nominal model cannot be evaluated on it".into()))?;
     let mut out = conclude(&eng, &ctx, &before, &sel, located, opts)?;
     out.notes.extend(notes);

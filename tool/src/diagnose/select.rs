@@ -7,7 +7,6 @@ use super::discover::FeatureTable;
 use super::engine::{apply_step, delta_bounds, effects_of, par_map, Engine, Selected};
 use super::hypotheses::{aero, rotors, Context, Hypothesis};
 use super::lsq::{Bounds, FoldStats, CH};
-use super::predict::predict_with;
 use super::Options;
 use crate::physics::effects::{Effect, EffectKind, Window};
 use crate::physics::features::{Channel, Feature};
@@ -256,11 +255,13 @@ impl Engine<'_> {
     }
 }
 
-/// Runs the explain stage.
+/// Runs the explain stage; `collective` is the nominal model's collective thrust over mass per row
+/// (m/s², [`super::residuals::Residuals::collective`]), the input of the feature terms.
 pub fn explain(
     eng: &Engine<'_>,
     ctx: &Context<'_>,
     hyps: &[Hypothesis],
+    collective: &[f64],
     opts: &Options,
     progress: &mut dyn FnMut(f64),
 ) -> Option<Selection> {
@@ -270,7 +271,7 @@ pub fn explain(
     let r0_sse = eng.wsse(&r0);
     let cands = screen_all(eng, hyps, &base_pred, r0_sse);
     let nominal = eng.nominal.plant().ok()?;
-    let features = FeatureTable::new(eng, &nominal, &predict_with(&nominal, eng.samples, false).collective);
+    let features = FeatureTable::new(eng, &nominal, collective);
     progress(0.6);
     let start = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
     let greedy = grow(eng, ctx, &cands, &features, start.clone(), None, opts, progress);
