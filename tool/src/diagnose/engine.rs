@@ -222,11 +222,29 @@ impl Drop for Helper {
     }
 }
 
+/// A thread's own core lent to [`spare_threads`] while it only waits for a helper to finish (the
+/// helper's sections may then run on it); taken back when dropped, after the helper has joined.
+struct Lent;
+
+impl Lent {
+    fn lend() -> Lent {
+        spare_threads().fetch_add(1, Ordering::AcqRel);
+        Lent
+    }
+}
+
+impl Drop for Lent {
+    fn drop(&mut self) {
+        spare_threads().fetch_sub(1, Ordering::AcqRel);
+    }
+}
+
 /// `f` over `items`, on a helper thread as well when one is free ([`spare_threads`]; the items are
-/// independent predictions or fits), results in the order of `items`.
+/// independent predictions or fits), results in the order of `items`. The thread that runs out of
+/// items first frees its core for the sections inside the other's last item.
 pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let helper = if items.len() < 2 { None } else { Helper::take() };
-    let Some(_helper) = helper else {
+    let Some(helper) = helper else {
         return items.iter().map(f).collect();
     };
     let next = AtomicUsize::new(0);
@@ -240,8 +258,13 @@ pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec
         out
     };
     let mut all = std::thread::scope(|scope| {
-        let other = scope.spawn(work);
+        let other = scope.spawn(|| {
+            let out = work();
+            drop(helper);
+            out
+        });
         let mut all = work();
+        let _lent = Lent::lend();
         all.extend(other.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
         all
     });

@@ -533,7 +533,15 @@ fn discovered_instead(
 /// Screens every hypothesis against the nominal model (in parallel: the screens are
 /// independent, each runs its own predictions); candidates in the order of `hyps`.
 fn screen_all(eng: &Engine<'_>, hyps: &[Hypothesis], base_pred: &[f64], r0_sse: f64) -> Vec<Candidate> {
-    par_map(hyps, |h| eng.screen(h, base_pred, r0_sse)).into_iter().flatten().collect()
+    // The costliest first (a nonlinear one refines from several starts), so that the two threads
+    // of `par_map` end together; the candidates keep the catalogue's order.
+    let cost = |h: &Hypothesis| if h.nonlinear { 4 * h.starts.len().max(1) + 8 } else { 1 } * (h.theta0.len() + 1);
+    let mut order: Vec<usize> = (0..hyps.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(cost(&hyps[i])));
+    let mut screened: Vec<(usize, Option<Candidate>)> =
+        order.iter().copied().zip(par_map(&order, |&i| eng.screen(&hyps[i], base_pred, r0_sse))).collect();
+    screened.sort_by_key(|(i, _)| *i);
+    screened.into_iter().filter_map(|(_, c)| c).collect()
 }
 
 /// Plausibility of a candidate at its surrogate (linearised, all-fold) solution, checked before
