@@ -331,3 +331,21 @@ pub fn apply_step(sel: &[Selected], delta: &[f64]) -> Vec<Selected> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nested_parallel_sections_give_their_results_in_order() {
+        // Items of uneven cost, each with a section inside it, so that one thread runs out of
+        // items while the other's sections may take the freed core.
+        let busy = |k: u64| (0..k * 20_000).fold(k, |a, i| a.wrapping_mul(6364136223846793005).wrapping_add(i));
+        let items: Vec<u64> = vec![9, 1, 1, 1, 7, 1, 3, 1];
+        let out = par_map(&items, |&k| par_ranges(4, |r| r.map(|j| busy(k + j as u64)).collect::<Vec<u64>>()));
+        for (o, &k) in out.iter().zip(&items) {
+            let flat: Vec<u64> = o.iter().flatten().copied().collect();
+            assert_eq!(flat, (0..4).map(|j| busy(k + j)).collect::<Vec<u64>>(), "item {k}");
+        }
+    }
+}
