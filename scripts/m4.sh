@@ -4,6 +4,7 @@
 #
 #   scripts/m4.sh            # instruction counts (a few seconds)
 #   CYCLES=1 scripts/m4.sh   # plus the cycle estimate (single-stepped trace, several minutes)
+#   QUICK=1 CYCLES=1 scripts/m4.sh   # only Algorithm 1 with its mix, hover and fig9 (shorter)
 #
 # Skips with a notice (exit 0) when the thumbv7em-none-eabihf target or qemu-system-arm is missing.
 set -euo pipefail
@@ -20,7 +21,17 @@ qemu-system-arm -machine help | grep -q '^netduinoplus2' || skip "this QEMU has 
 QEMU=(qemu-system-arm -M netduinoplus2 -nographic -monitor none -serial none
       -semihosting-config enable=on,target=native)
 
-cargo build --release --quiet
+FEATURES=()
+TRACE_FEATURES=trace
+QUICKARG=()
+DEFAULT_MIX=pipeline/step/hover
+if [ "${QUICK:-0}" = 1 ]; then
+    FEATURES=(--features quick)
+    TRACE_FEATURES="trace quick"
+    QUICKARG=(--quick)
+    DEFAULT_MIX=algorithm1/mix3_and_saturation/hover
+fi
+cargo build --release --quiet "${FEATURES[@]}"
 ELF=target/$TARGET/release/rotormix-m4
 # -icount shift=0: every guest instruction advances the virtual clock by exactly 1 ns; SysTick
 # runs on that clock, so its ticks are instructions times a constant the firmware calibrates.
@@ -28,14 +39,14 @@ timeout 300 "${QEMU[@]}" -icount shift=0 -kernel "$ELF"
 
 if [ "${CYCLES:-0}" = 1 ]; then
     command -v llvm-objdump >/dev/null 2>&1 && command -v llvm-nm >/dev/null 2>&1 || skip "llvm-objdump or llvm-nm not found (needed for the cycle estimate)"
-    cargo build --release --quiet --features trace --target-dir target/trace
+    cargo build --release --quiet --features "$TRACE_FEATURES" --target-dir target/trace
     TELF=target/trace/$TARGET/release/rotormix-m4
     FIFO=$(mktemp -u /tmp/rotormix-m4-trace.XXXXXX)
     mkfifo "$FIFO"
     trap 'rm -f "$FIFO"' EXIT
     # One instruction per translation block and no block chaining: the exec log lists every
     # executed instruction's address. It is streamed through a FIFO (about 30 million lines).
-    python3 ../scripts/m4_cycles.py "$TELF" "$FIFO" "${MIX:-pipeline/step/hover}" &
+    python3 ../scripts/m4_cycles.py "${QUICKARG[@]}" "$TELF" "$FIFO" "${MIX:-$DEFAULT_MIX}" &
     PARSER=$!
     # Only code a kernel can run is logged: the f64 model building of the setup (software floating
     # point, most of the executed instructions) is left out of the log (-dfilter address ranges).

@@ -19,6 +19,7 @@ Both assume zero wait states (STM32F405 at 168 MHz runs its flash with 5 wait st
 ART accelerator's prefetch and instruction cache, which hides them for loops that fit) and no
 interrupts. The no-op region (the same loop without a kernel) is subtracted from each region.
 """
+import os
 import re
 import subprocess
 import sys
@@ -129,6 +130,10 @@ def cost(mnemonic, ops, taken):
     return None
 
 
+def m_is_branch(mnemonic):
+    return base(mnemonic) in BRANCH
+
+
 def disassemble(elf):
     out = subprocess.run(["llvm-objdump", "-d", "--triple=thumbv7em-none-eabihf", elf],
                          check=True, capture_output=True, text=True).stdout
@@ -174,6 +179,11 @@ def main():
     if sys.argv[1] == "--dfilter":
         print(dfilter(sys.argv[2]))
         return
+    global KERNELS
+    if sys.argv[1] == "--quick":
+        # The firmware built with feature `quick`: the Algorithm 1 kernels of hover and fig9 only.
+        KERNELS = ["noop", "algorithm1/mix3_and_saturation/hover", "algorithm1/mix3_and_saturation/fig9"]
+        del sys.argv[1]
     elf, trace = sys.argv[1], sys.argv[2]
     insns, symbols = disassemble(elf)
     begin, end = symbols["trace_begin"], symbols["trace_end"]
@@ -183,6 +193,10 @@ def main():
     count = lo = hi = 0
     mix = {}
     unknown = {}
+    # M4_PROFILE=<file>: per-address executions and cycles of the MIX kernel's region, in address order.
+    profile_file = os.environ.get("M4_PROFILE")
+    profile_region = KERNELS.index(sys.argv[3]) if profile_file and len(sys.argv) > 3 else None
+    profile = {}
 
     def charge(p, next_pc):
         nonlocal lo, hi, count
@@ -197,6 +211,12 @@ def main():
         count += 1
         key = base(mn)
         mix[key] = mix.get(key, 0) + 1
+        if profile_region is not None and len(regions) == profile_region:
+            e = profile.setdefault(pc, [0, 0, 0, 0])
+            e[0] += 1
+            e[1] += c[0]
+            e[2] += c[1]
+            e[3] += taken and m_is_branch(mn)
 
     with open(trace, "r", errors="replace") as f:
         for line in f:
@@ -230,6 +250,16 @@ def main():
         print(f"{name:44} {n:7.0f} {l:11.0f} {h:12.0f} {l / MHZ:5.2f}–{h / MHZ:.2f}")
     if unknown:
         print("m4_cycles: charged 1 cycle to unclassified instructions:", unknown, file=sys.stderr)
+    if profile_region is not None:
+        names = {a: n for n, a in symbols.items()}
+        with open(profile_file, "w") as out:
+            out.write(f"# {KERNELS[profile_region]}: per call, executions, cycles low, high, taken; instruction\n")
+            for pc in sorted(profile):
+                n, l, h, t = profile[pc]
+                if pc in names:
+                    out.write(f"<{names[pc]}>\n")
+                mn, ops, _ = insns.get(pc, ("?", "", 2))
+                out.write(f"{pc:08x} {n / CALLS:6.2f} {l / CALLS:7.2f} {h / CALLS:7.2f} {t / CALLS:5.2f}  {mn} {ops}\n")
     if len(sys.argv) > 3:
         name = sys.argv[3]
         idx = KERNELS.index(name)

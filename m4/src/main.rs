@@ -103,27 +103,39 @@ pub extern "C" fn m4_main() -> ! {
     let loop_ticks = run(&dummy, |&x| x);
     let meter = Meter { ticks_per_insn, loop_ticks };
     meter.report("noop", loop_ticks + loop_ticks);
+    // Feature `quick`: only the Algorithm 1 kernels of hover and fig9 (a shorter trace while
+    // working on them; scripts/m4_cycles.py --quick knows the order).
+    let quick = cfg!(feature = "quick");
     for s in Scenario::ALL {
+        if quick && s == Scenario::Aggressive {
+            continue;
+        }
         let table = inputs::<f32>(s);
         let wrenches = desired_wrenches(s, &table);
         let cfg = common::config::<f32>(s);
         let fit = cfg.rotors.model().kappa_fit();
         println!("m4 scenario={} kappa_fit={:?} max_error={:e}", s.name(), fit.form(), fit.max_error());
-        let mut p = rotormix::pipeline::Pipeline::new(cfg).expect("pipeline");
-        let t = run(&table, |i| p.step(i));
-        meter.report(&format_name("pipeline/step/", s), t);
+        if !quick {
+            let mut p = rotormix::pipeline::Pipeline::new(cfg).expect("pipeline");
+            let t = run(&table, |i| p.step(i));
+            meter.report(&format_name("pipeline/step/", s), t);
+        }
         let t = run(&wrenches, |w| {
             let mix = cfg.mixer.solve(&cfg.airframe, &cfg.rotors, w);
             cfg.saturation.apply(&cfg.airframe, &cfg.rotors, w, &mix)
         });
         meter.report(&format_name("algorithm1/mix3_and_saturation/", s), t);
-        if s == Scenario::Aggressive {
+        if s == Scenario::Aggressive && !quick {
             let hover = 0.503 * rotormix::GRAVITY as f32 / 4.0;
             let one_shot = rotormix::mixer::OneShotMixer::new(&cfg.airframe, cfg.rotors.model().kappa(hover))
                 .expect("one-shot mixer");
             let t = run(&wrenches, |w| one_shot.thrusts(w));
             meter.report("mixer/one_shot", t);
         }
+    }
+    if quick {
+        println!("m4 done");
+        rt::exit(true)
     }
     // The PX4-comparison setup (the first 256 demands of each set of benches/common, module hotpath).
     let sets = common::hotpath::first_demands::<TABLE>();
