@@ -184,18 +184,21 @@ fn scan<T: Real>(rotors: &RotorSet<T>, f: &[T; ROTORS], at: impl Fn(usize, T) ->
     let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
     let zero = T::zero();
     let mut s = Scan { worst: 0, most: zero, limit: zero, value: zero, upper: false, lower: false };
+    // Which limits are violated, as bits (1 upper, 2 lower) in one register rather than two flags
+    // in memory.
+    let mut sides = 0u32;
     // As in `violations`: a rotor above its upper limit cannot be below its lower one (the lower
     // limit is the smaller), a violation within the tolerance counts as none, a NaN thrust
     // violates nothing, and of equal violations the first rotor's is taken.
     let mut rotor = |i: usize| {
         let above = f[i] - hi[i];
         let (violation, limit) = if above > tol[i] {
-            s.upper = true;
+            sides |= 1;
             (above, hi[i])
         } else {
             let below = lo[i] - f[i];
             if below > tol[i] {
-                s.lower = true;
+                sides |= 2;
                 (below, lo[i])
             } else {
                 return;
@@ -213,6 +216,8 @@ fn scan<T: Real>(rotors: &RotorSet<T>, f: &[T; ROTORS], at: impl Fn(usize, T) ->
     rotor(1);
     rotor(2);
     rotor(3);
+    s.upper = sides & 1 != 0;
+    s.lower = sides & 2 != 0;
     s
 }
 
