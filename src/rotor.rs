@@ -580,7 +580,9 @@ impl<T: Real> RotorSet<T> {
         let a = model.kappa_fit.polynomial_coeffs();
         // a_k (f / γ)^k = (a_k / γ^k) f^k.
         let kappa_lanes = core::array::from_fn(|k| inv_fitness.map(|inv| (0..k).fold(a[k], |c, _| c * inv)));
-        let lower = fitness.map(|g| g * model.thrust_min());
+        // +0 for a zero limit (−0 + 0 is +0): the limit tests and clipping then agree on the sign of
+        // zero.
+        let lower = fitness.map(|g| g * model.thrust_min() + T::zero());
         // Limits satisfy 0 <= lower < upper < ∞; −0 + 0 is +0.
         let lo_bits = lower.map(|l| (l + T::zero()).bits32());
         let limit_bits = [
@@ -776,6 +778,20 @@ impl<T: Real> RotorSet<T> {
             return self.within_limits_bits(thrusts);
         }
         T::X4::load(thrusts).all_within(T::X4::load(&self.lower), T::X4::load(&self.upper))
+    }
+
+    /// [`RotorSet::within_limits_bits`] without −0 at a zero lower limit: every representation
+    /// lies in `[bits(lo), bits(hi)]`, so the thrusts are their own clamps to the limits, bit for bit.
+    #[inline(always)]
+    pub(crate) fn within_limits_bits_strict(&self, thrusts: &[T; ROTORS]) -> bool {
+        (0..ROTORS).all(|i| self.within_limits_bits_one(thrusts, i))
+    }
+
+    /// Rotor `i` of [`RotorSet::within_limits_bits_strict`].
+    #[inline(always)]
+    pub(crate) fn within_limits_bits_one(&self, thrusts: &[T; ROTORS], i: usize) -> bool {
+        let [lo, span, _] = &self.limit_bits;
+        thrusts[i].bits32().wrapping_sub(lo[i]) <= span[i]
     }
 
     /// [`RotorSet::within_limits`] on 32-bit representations (for `T` with [`Real::BITS32`]).

@@ -191,6 +191,11 @@ fn scan<T: Real>(rotors: &RotorSet<T>, f: &[T; ROTORS], at: impl Fn(usize, T) ->
     // limit is the smaller), a violation within the tolerance counts as none, a NaN thrust
     // violates nothing, and of equal violations the first rotor's is taken.
     let mut rotor = |i: usize| {
+        if T::BITS32 && rotors.within_limits_bits_one(f, i) {
+            // Inside [lo, hi]: no violation at all. One integer comparison instead of two
+            // floating-point ones (the usual case for most rotors of a saturated mix).
+            return;
+        }
         let above = f[i] - hi[i];
         let (violation, limit) = if above > tol[i] {
             sides |= 1;
@@ -342,6 +347,12 @@ pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> 
 /// `f − limit` exactly.
 #[inline(always)]
 fn clip_rotor_by_rotor<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> ([T; ROTORS], bool) {
+    if T::BITS32 && rotors.within_limits_bits_strict(thrusts) {
+        // Every thrust in [lo, hi] (−0 excepted, which clipping turns into a +0 limit): clipping
+        // would return each one as it is, and nothing acted. One integer test per rotor instead
+        // of two floating-point comparisons (usual after the collective-thrust shift).
+        return (*thrusts, false);
+    }
     let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
     let mut acted = false;
     // Within rounding: not for a NaN difference (a NaN thrust).

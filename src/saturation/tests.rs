@@ -220,14 +220,19 @@ proptest! {
 /// On scalar lanes the violation scan, its λ and shift, and the clipping run rotor by rotor with
 /// branches; they give the lane forms' results bit for bit (here in f32, where the lane forms
 /// are SSE on x86-64): every combination of thrusts inside, within rounding of, beyond and far
-/// beyond each limit, equal violations, ±∞ and NaN, for fitness factors that differ per rotor.
+/// beyond each limit, equal violations, ±∞, NaN and ±0, for fitness factors that differ per rotor
+/// and a zero lower limit.
 #[test]
 fn rotor_by_rotor_paths_are_the_lane_paths() {
     let model = reference::paper_rotor_model::<f32>().unwrap();
     let frame = Airframe::quad_x(0.17_f32).unwrap();
+    // A zero lower limit too (the comparison's linear rotor): −0 and +0 thrusts at it.
+    let from_zero =
+        RotorModel::new(Quadratic::new(0.0_f32, 1.0, 0.0), DragTorqueMap::ConstantKappa(0.05), 0.0, 1.0).unwrap();
     for rotors in [
         RotorSet::uniform(model.with_thrust_limits(0.8, 1.6).unwrap()),
         RotorSet::new(model, [1.0, 0.9, 0.8, 1.1]).unwrap(),
+        RotorSet::new(from_zero, [1.0, 0.9, 0.8, 1.1]).unwrap(),
     ] {
         let (lo, hi, tol) = (*rotors.lower(), *rotors.upper(), *rotors.limit_tolerance());
         let candidates = |i: usize| {
@@ -243,6 +248,8 @@ fn rotor_by_rotor_paths_are_the_lane_paths() {
                 f32::NAN,
                 f32::INFINITY,
                 f32::NEG_INFINITY,
+                0.0,
+                -0.0,
             ]
         };
         let fp = [1.1_f32, 1.3, 0.9, 1.2];
