@@ -184,18 +184,26 @@ fn scan<T: Real>(rotors: &RotorSet<T>, f: &[T; ROTORS], at: impl Fn(usize, T) ->
     let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
     let zero = T::zero();
     let mut s = Scan { worst: 0, most: zero, limit: zero, value: zero, upper: false, lower: false };
+    // Which limits are violated, as bits (1 upper, 2 lower) in one register rather than two flags
+    // in memory.
+    let mut sides = 0u32;
     // As in `violations`: a rotor above its upper limit cannot be below its lower one (the lower
     // limit is the smaller), a violation within the tolerance counts as none, a NaN thrust
     // violates nothing, and of equal violations the first rotor's is taken.
     let mut rotor = |i: usize| {
+        if T::BITS32 && rotors.within_limits_bits_one(f, i) {
+            // Inside [lo, hi]: no violation at all. One integer comparison instead of two
+            // floating-point ones (the usual case for most rotors of a saturated mix).
+            return;
+        }
         let above = f[i] - hi[i];
         let (violation, limit) = if above > tol[i] {
-            s.upper = true;
+            sides |= 1;
             (above, hi[i])
         } else {
             let below = lo[i] - f[i];
             if below > tol[i] {
-                s.lower = true;
+                sides |= 2;
                 (below, lo[i])
             } else {
                 return;
@@ -213,6 +221,8 @@ fn scan<T: Real>(rotors: &RotorSet<T>, f: &[T; ROTORS], at: impl Fn(usize, T) ->
     rotor(1);
     rotor(2);
     rotor(3);
+    s.upper = sides & 1 != 0;
+    s.lower = sides & 2 != 0;
     s
 }
 
@@ -337,6 +347,12 @@ pub fn thrust_clipping<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> 
 /// `f − limit` exactly.
 #[inline(always)]
 fn clip_rotor_by_rotor<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> ([T; ROTORS], bool) {
+    if T::BITS32 && rotors.within_limits_bits_strict(thrusts) {
+        // Every thrust in [lo, hi] (−0 excepted, which clipping turns into a +0 limit): clipping
+        // would return each one as it is, and nothing acted. One integer test per rotor instead
+        // of two floating-point comparisons (usual after the collective-thrust shift).
+        return (*thrusts, false);
+    }
     let (lo, hi, tol) = (rotors.lower(), rotors.upper(), rotors.limit_tolerance());
     let mut acted = false;
     // Within rounding: not for a NaN difference (a NaN thrust).
