@@ -575,7 +575,8 @@ impl MultirotorAllocator {
 
     /// Steps 1–3 on G groups of four lanes (G = ⌈N / 4⌉).
     fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
-        let (thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix::<T, G>(frame, target);
+        let Mix { thrusts, rows, partial, unreachable, iterations: mixer_iterations } = self.mix::<T, G>(frame, target);
+        let kappa = rows.kappa();
         let mut solved =
             Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations: 0, converged: true };
         // Roll and pitch are one level (least squares together): when one of them is dependent on
@@ -584,6 +585,13 @@ impl MultirotorAllocator {
         if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
             let mut levels = Levels::new(frame, &rows, &thrusts, independent, self.budget);
+            // When the minimum-norm thrusts of roll, pitch and collective thrust alone (the mix
+            // without its yaw part) are within the limits, they are an optimum of levels 1 and 2
+            // (both objectives met): the saturation starts at level 3 there.
+            let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
+            if unreachable.0 & !Axes::YAW == 0 && partial.all_within(lower, upper) {
+                levels.start_at_yaw(partial);
+            }
             solved.converged = levels.run(target);
             solved.thrusts = levels.thrusts();
             solved.saturation_iterations = levels.iterations();
@@ -591,14 +599,8 @@ impl MultirotorAllocator {
         solved
     }
 
-    /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve). Returns the thrusts, the κ of
-    /// the last solve, its rows, the unreachable axes and the iterations run.
-    #[allow(clippy::type_complexity)]
-    fn mix<T: Real, const G: usize>(
-        &self,
-        frame: &Multirotor<T>,
-        target: &[T; 4],
-    ) -> (PerRotor<T>, PerRotor<T>, Rows<T, G>, Axes, u8) {
+    /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve).
+    fn mix<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Mix<T, G> {
         let n = frame.n();
         let working = frame.working.iter().take(n).filter(|&&w| w).count();
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
@@ -625,8 +627,20 @@ impl MultirotorAllocator {
             }
             rows.set_yaw(frame, &frame.kappa(&thrusts));
         }
-        (thrusts, rows.kappa(), rows, Axes(unreachable), done)
+        Mix { thrusts, rows, partial, unreachable: Axes(unreachable), iterations: done }
     }
+}
+
+/// What the iterative mixer produced.
+struct Mix<T: Real, const G: usize> {
+    /// The thrusts of the last solve, N.
+    thrusts: PerRotor<T>,
+    /// The rows of (1N) at the κ of the last solve.
+    rows: Rows<T, G>,
+    /// The minimum-norm thrusts of the roll, pitch and collective thrust rows alone, N.
+    partial: V<T, G>,
+    unreachable: Axes,
+    iterations: u8,
 }
 
 /// What steps 1–3 produced.

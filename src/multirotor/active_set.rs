@@ -337,6 +337,8 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     /// only be too high, and is taken again when needed).
     rank: [usize; AXES + 1],
     ranked: bool,
+    /// The first level to run: 0, or 3 after [`Levels::start_at_yaw`].
+    first: usize,
     /// Level 1 (and levels 2–4 on a segment) in closed form outside the roll/pitch zonotope
     /// ([`Levels::outside_roll_pitch`]); off only in the tests that compare it with the
     /// active-set method.
@@ -388,8 +390,24 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             width: rows.r.map(|r| r.max_abs()),
             rank,
             ranked: true,
+            first: 0,
             closed_form: true,
         }
+    }
+
+    /// Starts at level 3 from `kept`, thrusts within the limits that meet the roll, pitch and
+    /// collective thrust rows exactly (an optimum of levels 1 and 2, whose objectives are zero
+    /// there), with every working rotor free. Nothing changes unless those rows are independent
+    /// on the working rotors.
+    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>) {
+        if self.rank[3] < 3 {
+            return;
+        }
+        self.f = kept;
+        self.free = self.working;
+        self.at_upper = 0;
+        self.current = false;
+        self.first = 3;
     }
 
     /// Runs levels 1–4 for `target` (row order: η_x, η_y, F, η_z); `false` when the budget ran out.
@@ -397,18 +415,20 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     #[inline(never)]
     pub(super) fn run(&mut self, target: &[T; AXES]) -> bool {
         // Each level with its row indices as constants (no index check survives).
-        let closed = if self.closed_form { self.outside_roll_pitch(target) } else { None };
-        // The closed form counts as one iteration (so that an allocation that ran the prioritized
-        // saturation reports at least one).
-        self.used += closed.is_some() as u8;
-        let first = match closed {
-            Some(Outcome::Unique) => return true,
-            Some(_) => Outcome::Optimal,
-            None => self.level(0, Objective::Rows { first: 0, count: 2 }, target),
-        };
-        let mut outcome = first;
-        if outcome == Outcome::Optimal {
-            outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
+        let mut outcome = Outcome::Optimal;
+        if self.first == 0 {
+            let closed = if self.closed_form { self.outside_roll_pitch(target) } else { None };
+            // The closed form counts as one iteration (so that an allocation that ran the
+            // prioritized saturation reports at least one).
+            self.used += closed.is_some() as u8;
+            outcome = match closed {
+                Some(Outcome::Unique) => return true,
+                Some(_) => Outcome::Optimal,
+                None => self.level(0, Objective::Rows { first: 0, count: 2 }, target),
+            };
+            if outcome == Outcome::Optimal {
+                outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
+            }
         }
         if outcome == Outcome::Optimal {
             outcome = self.level(3, Objective::Rows { first: 3, count: 1 }, target);
@@ -943,21 +963,39 @@ mod tests {
         out
     }
 
-    /// Levels 1–4 from `start` (clipped), with or without the closed forms.
-    fn levels(frame: &Multirotor<f64>, target: &[f64; AXES], start: &PerRotor<f64>, closed: bool) -> PerRotor<f64> {
+    /// Levels 1–4 from `start` (clipped), with or without the closed forms; with `at_yaw`, from
+    /// level 3 at the minimum-norm thrusts of the roll, pitch and collective thrust rows when those
+    /// are within the limits (`None` when they are not).
+    fn levels(
+        frame: &Multirotor<f64>,
+        target: &[f64; AXES],
+        start: &PerRotor<f64>,
+        closed: bool,
+        at_yaw: bool,
+    ) -> Option<PerRotor<f64>> {
         let rows: Rows<f64> = Rows::new(frame, &frame.kappa(&[1.5; MAX_ROTORS]));
-        let basis = orthonormalize(&rows, AXES, V::indicator(&frame.working));
+        let working = V::indicator(&frame.working);
+        let basis = orthonormalize(&rows, AXES, working);
         let mut l = Levels::new(frame, &rows, start, basis.independent, 255);
         l.closed_form = closed;
+        if at_yaw {
+            let kept = orthonormalize(&rows, 3, working).solve(target);
+            if !kept.all_within(V::load(&frame.lower), V::load(&frame.upper)) || l.rank[3] < 3 {
+                return None;
+            }
+            l.start_at_yaw(kept);
+            assert_eq!(l.first, 3);
+        }
         assert!(l.run(target));
-        l.thrusts()
+        Some(l.thrusts())
     }
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
-        /// The closed forms give the active-set method's thrusts (levels 1–4 have one optimum,
-        /// level 4's least thrust spread being strictly convex), from any start.
+        /// The closed forms, and the start at level 3 where roll, pitch and thrust are met within
+        /// the limits, give the active-set method's thrusts (levels 1–4 have one optimum, level
+        /// 4's least thrust spread being strictly convex), from any start.
         #[test]
         fn closed_forms_agree_with_the_active_set_method(
             roll in -1.5f64..1.5, pitch in -1.5f64..1.5, yaw in -1.0f64..1.0, thrust in 0.0f64..1.2,
@@ -968,13 +1006,18 @@ mod tests {
                 let torque = 0.17 * 2.8 * n / 4.0;
                 let target = [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0];
                 let start: PerRotor<f64> = core::array::from_fn(|i| start[i]);
-                let (closed, active) = (levels(&frame, &target, &start, true), levels(&frame, &target, &start, false));
-                for i in 0..MAX_ROTORS {
-                    prop_assert!(
-                        (closed[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
-                        "rotor {i}: {closed:?} vs {active:?}, target {target:?}, working {:?}",
-                        frame.working
-                    );
+                let active = levels(&frame, &target, &start, false, false).unwrap();
+                let closed = levels(&frame, &target, &start, true, false).unwrap();
+                // Started at level 3 where roll, pitch and thrust can be met within the limits.
+                let at_yaw = levels(&frame, &target, &start, false, true);
+                for other in core::iter::once(closed).chain(at_yaw) {
+                    for i in 0..MAX_ROTORS {
+                        prop_assert!(
+                            (other[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
+                            "rotor {i}: {other:?} vs {active:?}, target {target:?}, working {:?}",
+                            frame.working
+                        );
+                    }
                 }
             }
         }
