@@ -202,8 +202,12 @@ pub struct Multirotor<T: Real> {
     /// first three entries of [`Multirotor::authority`].
     reach: PerRotor<T>,
     authority: [T; 3],
-    /// Derived: 1 for the working rotors, 0 for the others.
-    on: PerRotor<T>,
+    /// Derived: for each working rotor j, how far the desired roll and pitch torques must lie on
+    /// either side of the roll/pitch zonotope's edges normal to rotor j's column to be clearly
+    /// outside them, in units of that column's length (see `Levels::outside_roll_pitch`).
+    edge_reach: PerRotor<T>,
+    /// Derived: bit i set for a working rotor i.
+    on: u16,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -261,7 +265,8 @@ impl<T: Real> Multirotor<T> {
             divisor: [T::one(); MAX_ROTORS],
             reach: [T::zero(); MAX_ROTORS],
             authority: [T::zero(); 3],
-            on: [T::zero(); MAX_ROTORS],
+            edge_reach: [T::zero(); MAX_ROTORS],
+            on: 0,
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -290,7 +295,7 @@ impl<T: Real> Multirotor<T> {
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
             self.divisor[i] = if self.working[i] { g } else { T::one() };
-            self.on[i] = if self.working[i] { T::one() } else { T::zero() };
+            self.on = (self.on & !(1 << i)) | ((self.working[i] as u16) << i);
         }
 
         let mut authority = [T::zero(); 3];
@@ -304,6 +309,7 @@ impl<T: Real> Multirotor<T> {
         self.authority = authority;
         let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
         self.fixed = FixedBasis::new(&rows, W::indicator(&self.working));
+        self.edge_reach = active_set::edge_reach(&rows, W::load(&self.lower), W::load(&self.upper), &authority).store();
     }
 
     /// N, provably at most [`MAX_ROTORS`] (so that loops up to it index the arrays without checks).
@@ -410,7 +416,7 @@ impl<T: Real> Multirotor<T> {
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let f = W::load(thrusts).div(W::load(&self.divisor));
         let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
-        k.mul(W::load(&self.on)).store()
+        k.mul(W::from_bits(self.on)).store()
     }
 
     /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
@@ -418,9 +424,9 @@ impl<T: Real> Multirotor<T> {
     fn kappa_equal(&self, f: T) -> PerRotor<T> {
         let gamma = self.divisor[0];
         if (0..self.n()).all(|i| self.divisor[i] == gamma) {
-            W::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
+            W::from_bits(self.on).scale(self.model.fitted_kappa(f / gamma)).store()
         } else {
-            self.kappa(&W::load(&self.on).scale(f).store())
+            self.kappa(&W::from_bits(self.on).scale(f).store())
         }
     }
 
@@ -438,7 +444,7 @@ impl<T: Real> Multirotor<T> {
         let u_min = self.model.command_range().0;
         let f = W::load(thrusts).div(W::load(&self.divisor));
         let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
-        W::load(&self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
+        W::from_bits(self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
@@ -608,7 +614,7 @@ impl MultirotorAllocator {
         let mut thrusts = [T::zero(); MAX_ROTORS];
         let mut rows = Rows::new(frame, &frame.kappa_equal(equal));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
-        let mut basis = frame.fixed.basis(V::<T, G>::load(&frame.on));
+        let mut basis = frame.fixed.basis(V::<T, G>::from_bits(frame.on));
         let fixed = basis.len();
         // The part of the minimum-norm solution along the roll, pitch and thrust basis vectors
         // does not depend on κ either.

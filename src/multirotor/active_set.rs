@@ -33,7 +33,7 @@ impl<T: Real, const G: usize> Rows<T, G> {
     /// The rows for coefficients κ_i (m).
     pub(super) fn new(frame: &Multirotor<T>, kappa: &PerRotor<T>) -> Self {
         let (x, y) = (V::load(&frame.x), V::load(&frame.y));
-        let working = V::indicator(&frame.working);
+        let working = V::from_bits(frame.on);
         let r = [y.mul(working), V::zero().sub(x).mul(working), working, V::zero()];
         let reference = [y.dot(y), x.dot(x), T::lit(frame.n() as f64), T::zero()];
         let mut rows = Self { r, kappa: [T::zero(); MAX_ROTORS], reference };
@@ -48,7 +48,7 @@ impl<T: Real, const G: usize> Rows<T, G> {
 
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
-        let k = V::load(kappa).mul(V::indicator(&frame.working));
+        let k = V::load(kappa).mul(V::from_bits(frame.on));
         self.kappa = k.store();
         self.r[3] = V::load(&frame.directions).mul(k);
         let largest = max(k.max_entry(), T::zero());
@@ -307,9 +307,29 @@ struct Edge<T: Real, const G: usize> {
     parallel: u16,
 }
 
+/// For every column j of the roll and pitch rows (A_j = (y_j, −x_j) on the working rotors, 0
+/// elsewhere): |A_j| times the support Σ_i |n_j·A_i| h_i of the roll/pitch zonotope along the unit
+/// normal n_j = A_j⊥ / |A_j| (h_i the half-width of rotor i's thrust range), plus |A_j| times the
+/// margin beyond which [`Levels::outside_roll_pitch`] takes the desired torques as clearly outside
+/// (the rank tolerance times the roll and pitch authority). It depends on the airframe only, which
+/// keeps it.
+pub(super) fn edge_reach<T: Real>(rows: &Rows<T>, lower: V<T>, upper: V<T>, authority: &[T; 3]) -> V<T> {
+    let (roll, pitch) = (rows.r[0], rows.r[1]);
+    let (rolls, pitches, halves) = (roll.store(), pitch.store(), upper.sub(lower).scale(T::lit(0.5)).store());
+    let mut support = V::zero();
+    for i in 0..MAX_ROTORS {
+        let cross = roll.scale(pitches[i]).sub(pitch.scale(rolls[i]));
+        support = support.axpy(halves[i], cross.abs());
+    }
+    let norms = roll.mul(roll).add(pitch.mul(pitch));
+    let margin = super::rank_tolerance::<T>() * (authority[0] + authority[1]);
+    support.add(norms.sqrt().scale(margin))
+}
+
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
 pub(super) struct Levels<'a, T: Real, const G: usize> {
+    frame: &'a Multirotor<T>,
     rows: &'a Rows<T, G>,
     f: V<T, G>,
     lower: V<T, G>,
@@ -361,7 +381,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     ) -> Self {
         let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
         let thrusts = V::load(thrusts);
-        let working = V::<T, G>::load(&frame.on).gt_bits(T::zero());
+        let working = frame.on;
         // A NaN thrust (never expected) starts at the lower bound; free are the rotors within
         // their limits.
         let f = thrusts.clamp(lower, upper);
@@ -373,6 +393,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         }
         let eps = T::default_epsilon() * T::lit(PRECISION);
         Self {
+            frame,
             rows,
             f,
             lower,
@@ -741,23 +762,16 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let half = self.upper.sub(self.lower).scale(T::lit(0.5));
         let middle = self.lower.add(half);
         let d = [target[0] - roll.dot(middle), target[1] - pitch.dot(middle)];
-        // For every column j at once: |A_j| times the support Σ_i |n_j·A_i| h_i of its normal
-        // n_j = A_j⊥ / |A_j|, and |A_j| n_j·d (2-D cross products).
-        let (rolls, pitches, halves) = (roll.store(), pitch.store(), half.store());
-        let mut support = zero;
-        for i in 0..MAX_ROTORS.min(4 * G) {
-            let cross = roll.scale(pitches[i]).sub(pitch.scale(rolls[i]));
-            support = support.axpy(halves[i], cross.abs());
-        }
+        // For every column j at once: |A_j| n_j·d (2-D cross products), against the airframe's
+        // |A_j| times the support of n_j plus the margin ([`edge_reach`]).
         let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
-        let norms = roll.mul(roll).add(pitch.mul(pitch));
-        let margin = tolerance * (self.authority[0] + self.authority[1]);
         // (A NaN offset violates nothing.)
-        let mut violated = offset.abs().gt(support.add(norms.sqrt().scale(margin))) & self.working;
+        let mut violated = offset.abs().gt(V::load(&self.frame.edge_reach)) & self.working;
         if violated == 0 {
             return None;
         }
-        let offsets = offset.store();
+        let norms = roll.mul(roll).add(pitch.mul(pitch));
+        let (rolls, pitches, offsets) = (roll.store(), pitch.store(), offset.store());
         // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
         // is parallel to A_j.
         let edge = |j: usize| {
