@@ -596,7 +596,7 @@ impl MultirotorAllocator {
             // (both objectives met): the saturation starts at level 3 there.
             let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
             if unreachable.0 & !Axes::YAW == 0 && partial.all_within(lower, upper) {
-                levels.start_at_yaw(partial);
+                levels.start_at_yaw(partial, V::load(&thrusts));
             }
             solved.converged = levels.run(target);
             solved.thrusts = levels.thrusts();

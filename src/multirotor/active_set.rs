@@ -41,11 +41,6 @@ impl<T: Real, const G: usize> Rows<T, G> {
         rows
     }
 
-    /// No rows (every entry 0).
-    fn zero() -> Self {
-        Self { r: [V::zero(); AXES], kappa: [T::zero(); MAX_ROTORS], reference: [T::zero(); AXES] }
-    }
-
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
         let k = V::load(kappa).mul(V::from_bits(frame.on));
@@ -121,34 +116,27 @@ impl<T: Real> FixedBasis<T> {
     /// As a [`Basis`] on the rotors where `mask` is 1 (the mask it was built on), ready for the
     /// yaw row.
     pub(super) fn basis<const G: usize>(&self, mask: V<T, G>) -> Basis<T, G> {
-        let mut b = orthonormalize(&Rows::zero(), 0, mask);
-        for k in 0..3 {
-            let q = V::load(&self.q[k]);
-            b.q[k] = q;
-            b.qm[k] = q.mul(mask);
-            b.l[k] = [self.l[k][0], self.l[k][1], self.l[k][2], T::zero()];
-            // Row k's own basis vector is the next one when it is independent.
-            b.own[k] = b.count;
-            b.independent[k] = self.independent[k];
-            b.count += self.independent[k] as usize;
+        let q = [V::load(&self.q[0]), V::load(&self.q[1]), V::load(&self.q[2]), V::zero()];
+        let [i0, i1, i2] = self.independent;
+        // Row k's own basis vector is the next one when it is independent.
+        let (c1, c2) = (i0 as usize, i0 as usize + i1 as usize);
+        let row = |k: usize| [self.l[k][0], self.l[k][1], self.l[k][2], T::zero()];
+        Basis {
+            q,
+            qm: q.map(|q| q.mul(mask)),
+            mask,
+            l: [row(0), row(1), row(2), [T::zero(); AXES]],
+            own: [0, c1, c2, 0],
+            independent: [i0, i1, i2, false],
+            count: c2 + i2 as usize,
+            rows: 3,
         }
-        b.rows = 3;
-        b
     }
 }
 
 /// The basis of rows `0..count` on the rotors where `mask` is 1.
 pub(super) fn orthonormalize<T: Real, const G: usize>(rows: &Rows<T, G>, count: usize, mask: V<T, G>) -> Basis<T, G> {
-    let mut b = Basis {
-        q: [V::zero(); AXES],
-        qm: [V::zero(); AXES],
-        mask,
-        l: [[T::zero(); AXES]; AXES],
-        own: [0; AXES],
-        independent: [false; AXES],
-        count: 0,
-        rows: 0,
-    };
+    let mut b = Basis::empty(mask);
     for k in 0..count {
         b.push(rows, k);
     }
@@ -156,6 +144,20 @@ pub(super) fn orthonormalize<T: Real, const G: usize>(rows: &Rows<T, G>, count: 
 }
 
 impl<T: Real, const G: usize> Basis<T, G> {
+    /// No basis vectors yet, on the rotors where `mask` is 1.
+    fn empty(mask: V<T, G>) -> Self {
+        Basis {
+            q: [V::zero(); AXES],
+            qm: [V::zero(); AXES],
+            mask,
+            l: [[T::zero(); AXES]; AXES],
+            own: [0; AXES],
+            independent: [false; AXES],
+            count: 0,
+            rows: 0,
+        }
+    }
+
     /// Empties the basis and sets its mask.
     fn reset(&mut self, mask: V<T, G>) {
         self.mask = mask;
@@ -401,7 +403,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             working,
             free,
             at_upper,
-            basis: orthonormalize(rows, 0, V::zero()),
+            basis: Basis::empty(V::zero()),
             kept: 0,
             current: false,
             budget,
@@ -420,7 +422,11 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// collective thrust rows exactly (an optimum of levels 1 and 2, whose objectives are zero
     /// there), with every working rotor free. Nothing changes unless those rows are independent
     /// on the working rotors.
-    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>) {
+    ///
+    /// `mix` is the minimum-norm solution of all four rows on the working rotors: `mix − kept` is
+    /// level 3's first step (the least-squares step of the yaw row with the other three kept, on
+    /// every working rotor), taken here as one iteration without building that face's basis.
+    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>, mix: V<T, G>) {
         if self.rank[3] < 3 {
             return;
         }
@@ -429,6 +435,11 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         self.at_upper = 0;
         self.current = false;
         self.first = 3;
+        let step = mix.sub(kept).mul(V::from_bits(self.working));
+        if step.max_abs() > self.step_tolerance {
+            self.used += 1;
+            self.advance(step, T::one());
+        }
     }
 
     /// Runs levels 1–4 for `target` (row order: η_x, η_y, F, η_z); `false` when the budget ran out.
@@ -997,7 +1008,7 @@ mod tests {
             if !kept.all_within(V::load(&frame.lower), V::load(&frame.upper)) || l.rank[3] < 3 {
                 return None;
             }
-            l.start_at_yaw(kept);
+            l.start_at_yaw(kept, orthonormalize(&rows, AXES, working).solve(target));
             assert_eq!(l.first, 3);
         }
         assert!(l.run(target));
@@ -1025,15 +1036,46 @@ mod tests {
                 // Started at level 3 where roll, pitch and thrust can be met within the limits.
                 let at_yaw = levels(&frame, &target, &start, false, true);
                 for other in core::iter::once(closed).chain(at_yaw) {
-                    for i in 0..MAX_ROTORS {
-                        prop_assert!(
-                            (other[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
-                            "rotor {i}: {other:?} vs {active:?}, target {target:?}, working {:?}",
-                            frame.working
-                        );
-                    }
+                    agree(&other, &active, &target, &frame)?;
                 }
             }
         }
+
+        /// The start at level 3 where roll, pitch and thrust are met within the limits gives the
+        /// active-set method's thrusts from the clipped mix, on demands of small roll and pitch
+        /// and large yaw torques (the saturating hexa's typical case), where that start applies.
+        #[test]
+        fn starting_at_level_3_agrees_with_the_active_set_method(
+            roll in -0.3f64..0.3, pitch in -0.3f64..0.3, yaw in -3.0f64..3.0, thrust in 0.2f64..0.8,
+            start in proptest::collection::vec(0.0f64..3.0, MAX_ROTORS),
+        ) {
+            for frame in frames() {
+                let n = frame.len() as f64;
+                let torque = 0.17 * 2.8 * n / 4.0;
+                let target = [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0];
+                let start: PerRotor<f64> = core::array::from_fn(|i| start[i]);
+                if let Some(at_yaw) = levels(&frame, &target, &start, false, true) {
+                    agree(&at_yaw, &levels(&frame, &target, &start, false, false).unwrap(), &target, &frame)?;
+                }
+            }
+        }
+    }
+
+    /// The thrusts agree with the active-set method's up to 10⁻⁷ of the frame's largest thrust.
+    fn agree(
+        other: &PerRotor<f64>,
+        active: &PerRotor<f64>,
+        target: &[f64; AXES],
+        frame: &Multirotor<f64>,
+    ) -> Result<(), TestCaseError> {
+        let n = frame.len() as f64;
+        for i in 0..MAX_ROTORS {
+            prop_assert!(
+                (other[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
+                "rotor {i}: {other:?} vs {active:?}, target {target:?}, working {:?}",
+                frame.working
+            );
+        }
+        Ok(())
     }
 }
