@@ -196,8 +196,6 @@ pub struct Multirotor<T: Real> {
     /// Derived: the orthonormal basis of the roll, pitch and collective thrust rows of (1N) on the
     /// working rotors (independent of κ).
     fixed: FixedBasis<T>,
-    /// Derived: γ_i for the working rotors, 1 for the others (f_i / γ_i is the load-cell thrust).
-    divisor: PerRotor<T>,
     /// Derived: γ_i f_max,i with γ_i taken as at least 1 (the healthy frame's reach), N, and the
     /// first three entries of [`Multirotor::authority`].
     reach: PerRotor<T>,
@@ -206,8 +204,9 @@ pub struct Multirotor<T: Real> {
     /// either side of the roll/pitch zonotope's edges normal to rotor j's column to be clearly
     /// outside them, in units of that column's length (see `Levels::outside_roll_pitch`).
     edge_reach: PerRotor<T>,
-    /// Derived: bit i set for a working rotor i.
-    on: u16,
+    /// Derived: 1 for the working rotors, 0 for the others, and the same as bits.
+    on: PerRotor<T>,
+    on_bits: u16,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -262,11 +261,11 @@ impl<T: Real> Multirotor<T> {
             lower: [T::zero(); MAX_ROTORS],
             upper: [T::zero(); MAX_ROTORS],
             fixed: FixedBasis::empty(),
-            divisor: [T::one(); MAX_ROTORS],
             reach: [T::zero(); MAX_ROTORS],
             authority: [T::zero(); 3],
             edge_reach: [T::zero(); MAX_ROTORS],
-            on: 0,
+            on: [T::zero(); MAX_ROTORS],
+            on_bits: 0,
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -294,8 +293,8 @@ impl<T: Real> Multirotor<T> {
             let on = if self.working[i] { g } else { T::zero() };
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
-            self.divisor[i] = if self.working[i] { g } else { T::one() };
-            self.on = (self.on & !(1 << i)) | ((self.working[i] as u16) << i);
+            self.on[i] = if self.working[i] { T::one() } else { T::zero() };
+            self.on_bits = (self.on_bits & !(1 << i)) | ((self.working[i] as u16) << i);
         }
 
         let mut authority = [T::zero(); 3];
@@ -414,19 +413,20 @@ impl<T: Real> Multirotor<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) (the model's hot-path κ fit, eq. 5) for the working rotors, 0 for the
     /// others, m.
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
-        let f = W::load(thrusts).div(W::load(&self.divisor));
+        // (A rotor of fitness 0 does not work: its quotient, 0 / 0, is not used.)
+        let f = W::load(thrusts).div(W::load(&self.fitness));
         let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
-        k.mul(W::from_bits(self.on)).store()
+        W::load(&self.on).select_gt(W::zero(), k, W::zero()).store()
     }
 
     /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
     /// working rotors share their fitness).
     fn kappa_equal(&self, f: T) -> PerRotor<T> {
-        let gamma = self.divisor[0];
-        if (0..self.n()).all(|i| self.divisor[i] == gamma) {
-            W::from_bits(self.on).scale(self.model.fitted_kappa(f / gamma)).store()
+        let gamma = self.fitness[0];
+        if gamma > T::zero() && (0..self.n()).all(|i| self.fitness[i] == gamma) {
+            W::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
         } else {
-            self.kappa(&W::from_bits(self.on).scale(f).store())
+            self.kappa(&W::load(&self.on).scale(f).store())
         }
     }
 
@@ -442,9 +442,9 @@ impl<T: Real> Multirotor<T> {
     /// working rotors, `u_min` for the others (and entries ≥ N).
     pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
         let u_min = self.model.command_range().0;
-        let f = W::load(thrusts).div(W::load(&self.divisor));
+        let f = W::load(thrusts).div(W::load(&self.fitness));
         let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
-        W::from_bits(self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
+        W::load(&self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
@@ -614,7 +614,7 @@ impl MultirotorAllocator {
         let mut thrusts = [T::zero(); MAX_ROTORS];
         let mut rows = Rows::new(frame, &frame.kappa_equal(equal));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
-        let mut basis = frame.fixed.basis(V::<T, G>::from_bits(frame.on));
+        let mut basis = frame.fixed.basis(V::<T, G>::load(&frame.on));
         let fixed = basis.len();
         // The part of the minimum-norm solution along the roll, pitch and thrust basis vectors
         // does not depend on κ either.

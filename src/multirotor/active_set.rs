@@ -33,7 +33,7 @@ impl<T: Real, const G: usize> Rows<T, G> {
     /// The rows for coefficients κ_i (m).
     pub(super) fn new(frame: &Multirotor<T>, kappa: &PerRotor<T>) -> Self {
         let (x, y) = (V::load(&frame.x), V::load(&frame.y));
-        let working = V::from_bits(frame.on);
+        let working = V::load(&frame.on);
         let r = [y.mul(working), V::zero().sub(x).mul(working), working, V::zero()];
         let reference = [y.dot(y), x.dot(x), T::lit(frame.n() as f64), T::zero()];
         let mut rows = Self { r, kappa: [T::zero(); MAX_ROTORS], reference };
@@ -43,7 +43,7 @@ impl<T: Real, const G: usize> Rows<T, G> {
 
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
-        let k = V::load(kappa).mul(V::from_bits(frame.on));
+        let k = V::load(kappa).mul(V::load(&frame.on));
         self.kappa = k.store();
         self.r[3] = V::load(&frame.directions).mul(k);
         let largest = max(k.max_entry(), T::zero());
@@ -383,7 +383,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     ) -> Self {
         let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
         let thrusts = V::load(thrusts);
-        let working = frame.on;
+        let working = frame.on_bits;
         // A NaN thrust (never expected) starts at the lower bound; free are the rotors within
         // their limits.
         let f = thrusts.clamp(lower, upper);
