@@ -583,6 +583,7 @@ impl MultirotorAllocator {
     fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
         let Mix { thrusts, rows, partial, unreachable, iterations: mixer_iterations } = self.mix::<T, G>(frame, target);
         let kappa = rows.kappa();
+        let partial_thrusts = partial.store();
         let mut solved =
             Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations: 0, converged: true };
         // Roll and pitch are one level (least squares together): when one of them is dependent on
@@ -590,12 +591,17 @@ impl MultirotorAllocator {
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
         if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
-            let mut levels = Levels::new(frame, &rows, &thrusts, independent, self.budget);
-            // When the minimum-norm thrusts of roll, pitch and collective thrust alone (the mix
-            // without its yaw part) are within the limits, they are an optimum of levels 1 and 2
-            // (both objectives met): the saturation starts at level 3 there.
+            // The minimum-norm thrusts of roll, pitch and collective thrust alone (the mix without
+            // its yaw part), when those rows are independent. Within the limits, they are an
+            // optimum of levels 1 and 2 (both objectives met): the saturation starts at level 3
+            // there. Else level 1 starts from them clipped, which is nearer to its optimum than
+            // the clipped mix on the saturating hexa tables (not on every frame: see
+            // docs/performance.md).
+            let kept = unreachable.0 & !Axes::YAW == 0;
+            let mut levels =
+                Levels::new(frame, &rows, if kept { &partial_thrusts } else { &thrusts }, independent, self.budget);
             let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
-            if unreachable.0 & !Axes::YAW == 0 && partial.all_within(lower, upper) {
+            if kept && partial.all_within(lower, upper) {
                 levels.start_at_yaw(partial, V::load(&thrusts));
             }
             solved.converged = levels.run(target);
