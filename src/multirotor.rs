@@ -59,7 +59,7 @@ mod lanes;
 use crate::airframe::Wrench;
 use crate::error::{check_finite, Error};
 use crate::rotor::RotorModel;
-use crate::scalar::{all_finite, max};
+use crate::scalar::max;
 use crate::Real;
 use active_set::{orthonormalize, FixedBasis, Levels, Rows};
 use lanes::{GROUPS, V};
@@ -207,6 +207,8 @@ pub struct Multirotor<T: Real> {
     /// Derived: 1 for the working rotors, 0 for the others, and the same as bits.
     on: PerRotor<T>,
     on_bits: u16,
+    /// Derived: every rotor has the same fitness γ_0 > 0 (κ at equal thrusts is one evaluation).
+    shared_fitness: bool,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -266,6 +268,7 @@ impl<T: Real> Multirotor<T> {
             edge_reach: [T::zero(); MAX_ROTORS],
             on: [T::zero(); MAX_ROTORS],
             on_bits: 0,
+            shared_fitness: false,
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -297,6 +300,8 @@ impl<T: Real> Multirotor<T> {
             self.on_bits = (self.on_bits & !(1 << i)) | ((self.working[i] as u16) << i);
         }
 
+        let gamma = self.fitness[0];
+        self.shared_fitness = gamma > T::zero() && (0..self.n()).all(|i| self.fitness[i] == gamma);
         let mut authority = [T::zero(); 3];
         for i in 0..self.n() {
             let hi = self.limits[i][1] * max(self.fitness[i], T::one());
@@ -422,9 +427,8 @@ impl<T: Real> Multirotor<T> {
     /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
     /// working rotors share their fitness).
     fn kappa_equal(&self, f: T) -> PerRotor<T> {
-        let gamma = self.fitness[0];
-        if gamma > T::zero() && (0..self.n()).all(|i| self.fitness[i] == gamma) {
-            W::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
+        if self.shared_fitness {
+            W::load(&self.on).scale(self.model.fitted_kappa(f / self.fitness[0])).store()
         } else {
             self.kappa(&W::load(&self.on).scale(f).store())
         }
@@ -549,10 +553,11 @@ impl MultirotorAllocator {
             _ => self.solve::<T, 3>(frame, &target),
         };
         let Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations, converged } = solved;
-        let thrusts = W::load(&thrusts).clamp(W::load(&frame.lower), W::load(&frame.upper)).store();
+        let clamped = W::load(&thrusts).clamp(W::load(&frame.lower), W::load(&frame.upper));
+        let thrusts = clamped.store();
         let allocated = frame.wrench(&thrusts, &kappa);
         let commands = frame.commands(&thrusts);
-        if !all_finite(&thrusts) || !all_finite(&commands) || !allocated.is_finite() {
+        if !clamped.all_finite() || !W::load(&commands).all_finite() || !allocated.is_finite() {
             return Err(Error::NonFiniteInput);
         }
         let unallocated =
@@ -613,8 +618,7 @@ impl MultirotorAllocator {
 
     /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve).
     fn mix<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Mix<T, G> {
-        let n = frame.n();
-        let working = frame.working.iter().take(n).filter(|&&w| w).count();
+        let working = frame.on_bits.count_ones();
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
         let mut thrusts = [T::zero(); MAX_ROTORS];

@@ -192,6 +192,12 @@ impl<T: Real, const G: usize> V<T, G> {
         (0..G).fold(true, |all, k| all & self.0[k].all_within(lo.0[k], hi.0[k]))
     }
 
+    /// `true` when every entry is finite.
+    #[inline(always)]
+    pub(super) fn all_finite(self) -> bool {
+        (0..G).fold(true, |all, k| all & self.0[k].all_finite())
+    }
+
     /// Bit i set where entry i is greater than `x` (not where unordered).
     #[inline(always)]
     pub(super) fn gt_bits(self, x: T) -> u16 {
