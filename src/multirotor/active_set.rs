@@ -832,10 +832,12 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         self.at_upper = at_upper;
         self.current = false;
         let end = tau <= T::zero() || tau >= T::one();
-        if end || parallel.count_ones() == 1 {
+        // (Bit tricks rather than counts: x86-64 has no population count in its baseline.)
+        let beyond_first = parallel & parallel.wrapping_sub(1);
+        if end || beyond_first == 0 {
             return Some(Outcome::Unique);
         }
-        if parallel.count_ones() == 2 {
+        if beyond_first & beyond_first.wrapping_sub(1) == 0 {
             self.segment(target, parallel, along);
             return Some(Outcome::Unique);
         }
@@ -856,7 +858,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     fn segment(&mut self, target: &[T; AXES], pair: u16, along: V<T, G>) {
         let a = pair.trailing_zeros() as usize % MAX_ROTORS;
         let b = (pair & pair.wrapping_sub(1)).trailing_zeros() as usize % MAX_ROTORS;
-        let (beta_a, beta_b) = (along.get(a), along.get(b));
+        let betas = along.store();
+        let (beta_a, beta_b) = (betas[a], betas[b]);
         let length = (beta_a * beta_a + beta_b * beta_b).sqrt_hw();
         let v = [beta_b / length, -beta_a / length];
         let mut f = self.f.store();
@@ -872,7 +875,10 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             }
         }
         let tolerance = super::rank_tolerance::<T>();
-        let slope = |k: usize| self.rows.row(k).get(a) * v[0] + self.rows.row(k).get(b) * v[1];
+        let slope = |k: usize| {
+            let row = self.rows.row(k).store();
+            row[a] * v[0] + row[b] * v[1]
+        };
         let independent = |k: usize, s: T| s.abs() > tolerance * self.rows.reference[k % AXES].sqrt_hw();
         let (thrust, yaw) = (slope(2), slope(3));
         let t = if independent(2, thrust) {
