@@ -352,7 +352,8 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     /// Steps shorter than this (max norm, N) count as zero.
     step_tolerance: T,
     authority: [T; AXES],
-    /// Each row's largest entry in magnitude.
+    /// Each row's largest entry in magnitude (this and `authority` set when the active-set
+    /// method runs).
     width: [T; AXES],
     /// `rank[k]`: how many of rows `0..k` are independent on all working rotors, when `ranked`
     /// (rotors fixed for the levels below leave the working ones and make it stale: it can then
@@ -409,8 +410,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             budget,
             used: 0,
             step_tolerance: eps * largest,
-            authority: frame.authority(&rows.kappa),
-            width: rows.r.map(|r| r.max_abs()),
+            authority: [T::zero(); AXES],
+            width: [T::zero(); AXES],
             rank,
             ranked: true,
             first: 0,
@@ -448,16 +449,20 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     pub(super) fn run(&mut self, target: &[T; AXES]) -> bool {
         // Each level with its row indices as constants (no index check survives).
         let mut outcome = Outcome::Optimal;
+        let closed = if self.first == 0 && self.closed_form { self.outside_roll_pitch(target) } else { None };
+        // The closed form counts as one iteration (so that an allocation that ran the prioritized
+        // saturation reports at least one).
+        self.used += closed.is_some() as u8;
+        if closed == Some(Outcome::Unique) {
+            return true;
+        }
+        // The scales of the active-set method's tolerances (not needed by the closed forms).
+        self.authority = self.frame.authority(&self.rows.kappa);
+        self.width = self.rows.r.map(|r| r.max_abs());
         if self.first == 0 {
-            let closed = if self.closed_form { self.outside_roll_pitch(target) } else { None };
-            // The closed form counts as one iteration (so that an allocation that ran the
-            // prioritized saturation reports at least one).
-            self.used += closed.is_some() as u8;
-            outcome = match closed {
-                Some(Outcome::Unique) => return true,
-                Some(_) => Outcome::Optimal,
-                None => self.level(0, Objective::Rows { first: 0, count: 2 }, target),
-            };
+            if closed.is_none() {
+                outcome = self.level(0, Objective::Rows { first: 0, count: 2 }, target);
+            }
             if outcome == Outcome::Optimal {
                 outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
             }
