@@ -418,37 +418,52 @@ impl<T: Real> Multirotor<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) (the model's hot-path κ fit, eq. 5) for the working rotors, 0 for the
     /// others, m.
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
+        self.kappa_on(W::load(thrusts)).store()
+    }
+
+    /// [`Multirotor::kappa`] on the first G groups of four lanes (which hold every rotor).
+    fn kappa_on<const G: usize>(&self, thrusts: V<T, G>) -> V<T, G> {
         // (A rotor of fitness 0 does not work: its quotient, 0 / 0, is not used.)
-        let f = W::load(thrusts).div(W::load(&self.fitness));
+        let f = thrusts.div(V::load(&self.fitness));
         let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
-        W::load(&self.on).select_gt(W::zero(), k, W::zero()).store()
+        V::load(&self.on).select_gt(V::zero(), k, V::zero())
     }
 
     /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
     /// working rotors share their fitness).
-    fn kappa_equal(&self, f: T) -> PerRotor<T> {
+    fn kappa_equal<const G: usize>(&self, f: T) -> PerRotor<T> {
+        let on = V::<T, G>::load(&self.on);
         if self.shared_fitness {
-            W::load(&self.on).scale(self.model.fitted_kappa(f / self.fitness[0])).store()
+            on.scale(self.model.fitted_kappa(f / self.fitness[0])).store()
         } else {
-            self.kappa(&W::load(&self.on).scale(f).store())
+            self.kappa_on(on.scale(f)).store()
         }
     }
 
     /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
     pub fn wrench(&self, thrusts: &PerRotor<T>, kappa: &PerRotor<T>) -> Wrench<T> {
-        let f = W::load(thrusts);
-        let yaw = W::load(&self.directions).mul(W::load(kappa));
-        let torque = Vector3::new(W::load(&self.y).dot(f), -W::load(&self.x).dot(f), yaw.dot(f));
-        Wrench::new(torque, W::splat(T::one()).dot(f))
+        self.wrench_on(W::load(thrusts), W::load(kappa))
+    }
+
+    /// [`Multirotor::wrench`] on the first G groups of four lanes (which hold every rotor).
+    fn wrench_on<const G: usize>(&self, f: V<T, G>, kappa: V<T, G>) -> Wrench<T> {
+        let yaw = V::load(&self.directions).mul(kappa);
+        let torque = Vector3::new(V::load(&self.y).dot(f), -V::load(&self.x).dot(f), yaw.dot(f));
+        Wrench::new(torque, V::splat(T::one()).dot(f))
     }
 
     /// Motor commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range) for the
     /// working rotors, `u_min` for the others (and entries ≥ N).
     pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
+        self.commands_on(W::load(thrusts)).store()
+    }
+
+    /// [`Multirotor::commands`] on the first G groups of four lanes (which hold every rotor).
+    fn commands_on<const G: usize>(&self, thrusts: V<T, G>) -> V<T, G> {
         let u_min = self.model.command_range().0;
-        let f = W::load(thrusts).div(W::load(&self.fitness));
+        let f = thrusts.div(V::load(&self.fitness));
         let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
-        W::load(&self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
+        V::load(&self.on).select_gt(V::zero(), u, V::splat(u_min))
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
@@ -545,21 +560,31 @@ impl MultirotorAllocator {
         if !desired.is_finite() {
             return Err(Error::NonFiniteInput);
         }
-        let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
         // The vector work runs on the ⌈N / 4⌉ groups of four lanes that hold rotors.
-        let solved = match frame.groups() {
-            1 => self.solve::<T, 1>(frame, &target),
-            2 => self.solve::<T, 2>(frame, &target),
-            _ => self.solve::<T, 3>(frame, &target),
-        };
+        match frame.groups() {
+            1 => self.allocate_on::<T, 1>(frame, desired),
+            2 => self.allocate_on::<T, 2>(frame, desired),
+            _ => self.allocate_on::<T, 3>(frame, desired),
+        }
+    }
+
+    /// [`MultirotorAllocator::allocate`] on G groups of four lanes (G = ⌈N / 4⌉).
+    fn allocate_on<T: Real, const G: usize>(
+        &self,
+        frame: &Multirotor<T>,
+        desired: &Wrench<T>,
+    ) -> Result<MultirotorAllocation<T>, Error> {
+        let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
+        let solved = self.solve::<T, G>(frame, &target);
         let Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations, converged } = solved;
-        let clamped = W::load(&thrusts).clamp(W::load(&frame.lower), W::load(&frame.upper));
+        let clamped = V::<T, G>::load(&thrusts).clamp(V::load(&frame.lower), V::load(&frame.upper));
         let thrusts = clamped.store();
-        let allocated = frame.wrench(&thrusts, &kappa);
-        let commands = frame.commands(&thrusts);
-        if !clamped.all_finite() || !W::load(&commands).all_finite() || !allocated.is_finite() {
+        let allocated = frame.wrench_on(clamped, V::load(&kappa));
+        let commands = frame.commands_on(clamped);
+        if !clamped.all_finite() || !commands.all_finite() || !allocated.is_finite() {
             return Err(Error::NonFiniteInput);
         }
+        let commands = commands.store_filled(frame.model.command_range().0);
         let unallocated =
             Wrench::new(desired.torque - allocated.torque, desired.collective_thrust - allocated.collective_thrust);
         let missed = [unallocated.torque.x, unallocated.torque.y, unallocated.collective_thrust, unallocated.torque.z];
@@ -594,7 +619,7 @@ impl MultirotorAllocator {
         // Roll and pitch are one level (least squares together): when one of them is dependent on
         // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
-        if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
+        if self.prioritizing && (roll_pitch_dependent || !within_limits::<T, G>(frame, &thrusts)) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
             // The minimum-norm thrusts of roll, pitch and collective thrust alone (the mix without
             // its yaw part), when those rows are independent. Within the limits, they are an
@@ -622,7 +647,7 @@ impl MultirotorAllocator {
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
         let mut thrusts = [T::zero(); MAX_ROTORS];
-        let mut rows = Rows::new(frame, &frame.kappa_equal(equal));
+        let mut rows = Rows::new(frame, &frame.kappa_equal::<G>(equal));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
         let mut basis = frame.fixed.basis(V::<T, G>::load(&frame.on));
         let fixed = basis.len();
@@ -638,10 +663,10 @@ impl MultirotorAllocator {
             thrusts = basis.complete(partial, &y, target).store();
             unreachable = basis.dropped_axes();
             done += 1;
-            if done == self.iterations || !within_limits(frame, &thrusts) {
+            if done == self.iterations || !within_limits::<T, G>(frame, &thrusts) {
                 break;
             }
-            rows.set_yaw(frame, &frame.kappa(&thrusts));
+            rows.set_yaw(frame, &frame.kappa_on(V::<T, G>::load(&thrusts)).store());
         }
         Mix { thrusts, rows, partial, unreachable: Axes(unreachable), iterations: done }
     }
@@ -674,10 +699,10 @@ const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, A
 
 /// `true` when every working rotor's thrust is within its limits up to rounding
 /// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
-fn within_limits<T: Real>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
-    let upper = W::load(&frame.upper);
+fn within_limits<T: Real, const G: usize>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
+    let upper = V::<T, G>::load(&frame.upper);
     let tol = upper.scale(T::lit(crate::rotor::LIMIT_TOLERANCE));
-    W::load(thrusts).all_within(W::load(&frame.lower).sub(tol), upper.add(tol))
+    V::<T, G>::load(thrusts).all_within(V::load(&frame.lower).sub(tol), upper.add(tol))
 }
 
 #[cfg(test)]

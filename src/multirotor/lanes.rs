@@ -49,6 +49,16 @@ impl<T: Real, const G: usize> V<T, G> {
         out
     }
 
+    /// The entries as an array, `fill` beyond the first 4 G.
+    #[inline(always)]
+    pub(super) fn store_filled(self, fill: T) -> PerRotor<T> {
+        let mut out = [fill; MAX_ROTORS];
+        for (chunk, lanes) in out.chunks_exact_mut(4).zip(self.0) {
+            chunk.copy_from_slice(&lanes.store());
+        }
+        out
+    }
+
     /// `f` applied to each group of four lanes.
     #[inline(always)]
     pub(super) fn map(self, f: impl Fn(T::X4) -> T::X4) -> Self {
