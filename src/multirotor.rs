@@ -37,7 +37,9 @@
 //!    * level 4 (the null-space criterion): minimize Σ f_i² (least thrust spread) with all four kept.
 //!
 //!    Each level is a convex quadratic program over the box with equality constraints, solved by a
-//!    primal active-set method from the previous level's solution (the first from the clipped mix).
+//!    primal active-set method from the previous level's solution (the first from the clipped
+//!    minimum-norm thrusts of the roll, pitch and thrust rows alone; when those are within the
+//!    limits, they meet levels 1 and 2 and the method starts at level 3 there).
 //!    Where the desired roll and pitch lie outside what the box can produce, level 1 is solved in
 //!    closed form instead (the nearest edge of the roll/pitch zonotope), and a level whose optimum
 //!    is a single point ends the saturation there.
@@ -484,7 +486,7 @@ pub struct MultirotorAllocator {
 }
 
 /// Default active-set iteration budget per allocation (all levels together). The benchmark tables
-/// (`benches/multirotor.rs`) need at most 13 for six rotors and 14 for twelve.
+/// (`benches/multirotor.rs`) need at most 9 for six rotors and 13 for twelve.
 pub const DEFAULT_BUDGET: u8 = 96;
 
 impl Default for MultirotorAllocator {
