@@ -37,7 +37,9 @@
 //!    * level 4 (the null-space criterion): minimize Σ f_i² (least thrust spread) with all four kept.
 //!
 //!    Each level is a convex quadratic program over the box with equality constraints, solved by a
-//!    primal active-set method from the previous level's solution (the first from the clipped mix).
+//!    primal active-set method from the previous level's solution (the first from the clipped
+//!    minimum-norm thrusts of the roll, pitch and thrust rows alone; when those are within the
+//!    limits, they meet levels 1 and 2 and the method starts at level 3 there).
 //!    Where the desired roll and pitch lie outside what the box can produce, level 1 is solved in
 //!    closed form instead (the nearest edge of the roll/pitch zonotope), and a level whose optimum
 //!    is a single point ends the saturation there.
@@ -59,7 +61,7 @@ mod lanes;
 use crate::airframe::Wrench;
 use crate::error::{check_finite, Error};
 use crate::rotor::RotorModel;
-use crate::scalar::{all_finite, max};
+use crate::scalar::max;
 use crate::Real;
 use active_set::{orthonormalize, FixedBasis, Levels, Rows};
 use lanes::{GROUPS, V};
@@ -196,14 +198,19 @@ pub struct Multirotor<T: Real> {
     /// Derived: the orthonormal basis of the roll, pitch and collective thrust rows of (1N) on the
     /// working rotors (independent of κ).
     fixed: FixedBasis<T>,
-    /// Derived: γ_i for the working rotors, 1 for the others (f_i / γ_i is the load-cell thrust).
-    divisor: PerRotor<T>,
     /// Derived: γ_i f_max,i with γ_i taken as at least 1 (the healthy frame's reach), N, and the
     /// first three entries of [`Multirotor::authority`].
     reach: PerRotor<T>,
     authority: [T; 3],
-    /// Derived: 1 for the working rotors, 0 for the others.
+    /// Derived: for each working rotor j, how far the desired roll and pitch torques must lie on
+    /// either side of the roll/pitch zonotope's edges normal to rotor j's column to be clearly
+    /// outside them, in units of that column's length (see `Levels::outside_roll_pitch`).
+    edge_reach: PerRotor<T>,
+    /// Derived: 1 for the working rotors, 0 for the others, and the same as bits.
     on: PerRotor<T>,
+    on_bits: u16,
+    /// Derived: every rotor has the same fitness γ_0 > 0 (κ at equal thrusts is one evaluation).
+    shared_fitness: bool,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -258,10 +265,12 @@ impl<T: Real> Multirotor<T> {
             lower: [T::zero(); MAX_ROTORS],
             upper: [T::zero(); MAX_ROTORS],
             fixed: FixedBasis::empty(),
-            divisor: [T::one(); MAX_ROTORS],
             reach: [T::zero(); MAX_ROTORS],
             authority: [T::zero(); 3],
+            edge_reach: [T::zero(); MAX_ROTORS],
             on: [T::zero(); MAX_ROTORS],
+            on_bits: 0,
+            shared_fitness: false,
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -289,10 +298,12 @@ impl<T: Real> Multirotor<T> {
             let on = if self.working[i] { g } else { T::zero() };
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
-            self.divisor[i] = if self.working[i] { g } else { T::one() };
             self.on[i] = if self.working[i] { T::one() } else { T::zero() };
+            self.on_bits = (self.on_bits & !(1 << i)) | ((self.working[i] as u16) << i);
         }
 
+        let gamma = self.fitness[0];
+        self.shared_fitness = gamma > T::zero() && (0..self.n()).all(|i| self.fitness[i] == gamma);
         let mut authority = [T::zero(); 3];
         for i in 0..self.n() {
             let hi = self.limits[i][1] * max(self.fitness[i], T::one());
@@ -304,6 +315,7 @@ impl<T: Real> Multirotor<T> {
         self.authority = authority;
         let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
         self.fixed = FixedBasis::new(&rows, W::indicator(&self.working));
+        self.edge_reach = active_set::edge_reach(&rows, W::load(&self.lower), W::load(&self.upper), &authority).store();
     }
 
     /// N, provably at most [`MAX_ROTORS`] (so that loops up to it index the arrays without checks).
@@ -408,37 +420,52 @@ impl<T: Real> Multirotor<T> {
     /// κ_i(f_i) = κ(f_i / γ_i) (the model's hot-path κ fit, eq. 5) for the working rotors, 0 for the
     /// others, m.
     pub fn kappa(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
-        let f = W::load(thrusts).div(W::load(&self.divisor));
+        self.kappa_on(W::load(thrusts)).store()
+    }
+
+    /// [`Multirotor::kappa`] on the first G groups of four lanes (which hold every rotor).
+    fn kappa_on<const G: usize>(&self, thrusts: V<T, G>) -> V<T, G> {
+        // (A rotor of fitness 0 does not work: its quotient, 0 / 0, is not used.)
+        let f = thrusts.div(V::load(&self.fitness));
         let k = f.map_groups(self.groups(), |x| self.model.fitted_kappa_lanes(x));
-        k.mul(W::load(&self.on)).store()
+        V::load(&self.on).select_gt(V::zero(), k, V::zero())
     }
 
     /// [`Multirotor::kappa`] for every working rotor at thrust `f`, N (one evaluation when the
     /// working rotors share their fitness).
-    fn kappa_equal(&self, f: T) -> PerRotor<T> {
-        let gamma = self.divisor[0];
-        if (0..self.n()).all(|i| self.divisor[i] == gamma) {
-            W::load(&self.on).scale(self.model.fitted_kappa(f / gamma)).store()
+    fn kappa_equal<const G: usize>(&self, f: T) -> PerRotor<T> {
+        let on = V::<T, G>::load(&self.on);
+        if self.shared_fitness {
+            on.scale(self.model.fitted_kappa(f / self.fitness[0])).store()
         } else {
-            self.kappa(&W::load(&self.on).scale(f).store())
+            self.kappa_on(on.scale(f)).store()
         }
     }
 
     /// The wrench of eq. (1N) for thrusts f_i (N) and coefficients κ_i (m).
     pub fn wrench(&self, thrusts: &PerRotor<T>, kappa: &PerRotor<T>) -> Wrench<T> {
-        let f = W::load(thrusts);
-        let yaw = W::load(&self.directions).mul(W::load(kappa));
-        let torque = Vector3::new(W::load(&self.y).dot(f), -W::load(&self.x).dot(f), yaw.dot(f));
-        Wrench::new(torque, W::splat(T::one()).dot(f))
+        self.wrench_on(W::load(thrusts), W::load(kappa))
+    }
+
+    /// [`Multirotor::wrench`] on the first G groups of four lanes (which hold every rotor).
+    fn wrench_on<const G: usize>(&self, f: V<T, G>, kappa: V<T, G>) -> Wrench<T> {
+        let yaw = V::load(&self.directions).mul(kappa);
+        let torque = Vector3::new(V::load(&self.y).dot(f), -V::load(&self.x).dot(f), yaw.dot(f));
+        Wrench::new(torque, V::splat(T::one()).dot(f))
     }
 
     /// Motor commands u_i = u(f_i / γ_i) (eq. 3 inverted, clamped to the command range) for the
     /// working rotors, `u_min` for the others (and entries ≥ N).
     pub fn commands(&self, thrusts: &PerRotor<T>) -> PerRotor<T> {
+        self.commands_on(W::load(thrusts)).store()
+    }
+
+    /// [`Multirotor::commands`] on the first G groups of four lanes (which hold every rotor).
+    fn commands_on<const G: usize>(&self, thrusts: V<T, G>) -> V<T, G> {
         let u_min = self.model.command_range().0;
-        let f = W::load(thrusts).div(W::load(&self.divisor));
+        let f = thrusts.div(V::load(&self.fitness));
         let u = f.map_groups(self.groups(), |x| self.model.command_lanes(x));
-        W::load(&self.on).select_gt(W::zero(), u, W::splat(u_min)).store()
+        V::load(&self.on).select_gt(V::zero(), u, V::splat(u_min))
     }
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
@@ -459,7 +486,7 @@ pub struct MultirotorAllocator {
 }
 
 /// Default active-set iteration budget per allocation (all levels together). The benchmark tables
-/// (`benches/multirotor.rs`) need at most 13 for six rotors and 14 for twelve.
+/// (`benches/multirotor.rs`) need at most 9 for six rotors and 13 for twelve.
 pub const DEFAULT_BUDGET: u8 = 96;
 
 impl Default for MultirotorAllocator {
@@ -535,20 +562,31 @@ impl MultirotorAllocator {
         if !desired.is_finite() {
             return Err(Error::NonFiniteInput);
         }
-        let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
         // The vector work runs on the ⌈N / 4⌉ groups of four lanes that hold rotors.
-        let solved = match frame.groups() {
-            1 => self.solve::<T, 1>(frame, &target),
-            2 => self.solve::<T, 2>(frame, &target),
-            _ => self.solve::<T, 3>(frame, &target),
-        };
+        match frame.groups() {
+            1 => self.allocate_on::<T, 1>(frame, desired),
+            2 => self.allocate_on::<T, 2>(frame, desired),
+            _ => self.allocate_on::<T, 3>(frame, desired),
+        }
+    }
+
+    /// [`MultirotorAllocator::allocate`] on G groups of four lanes (G = ⌈N / 4⌉).
+    fn allocate_on<T: Real, const G: usize>(
+        &self,
+        frame: &Multirotor<T>,
+        desired: &Wrench<T>,
+    ) -> Result<MultirotorAllocation<T>, Error> {
+        let target = [desired.torque.x, desired.torque.y, desired.collective_thrust, desired.torque.z];
+        let solved = self.solve::<T, G>(frame, &target);
         let Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations, converged } = solved;
-        let thrusts = W::load(&thrusts).clamp(W::load(&frame.lower), W::load(&frame.upper)).store();
-        let allocated = frame.wrench(&thrusts, &kappa);
-        let commands = frame.commands(&thrusts);
-        if !all_finite(&thrusts) || !all_finite(&commands) || !allocated.is_finite() {
+        let clamped = V::<T, G>::load(&thrusts).clamp(V::load(&frame.lower), V::load(&frame.upper));
+        let thrusts = clamped.store();
+        let allocated = frame.wrench_on(clamped, V::load(&kappa));
+        let commands = frame.commands_on(clamped);
+        if !clamped.all_finite() || !commands.all_finite() || !allocated.is_finite() {
             return Err(Error::NonFiniteInput);
         }
+        let commands = commands.store_filled(frame.model.command_range().0);
         let unallocated =
             Wrench::new(desired.torque - allocated.torque, desired.collective_thrust - allocated.collective_thrust);
         let missed = [unallocated.torque.x, unallocated.torque.y, unallocated.collective_thrust, unallocated.torque.z];
@@ -575,15 +613,29 @@ impl MultirotorAllocator {
 
     /// Steps 1–3 on G groups of four lanes (G = ⌈N / 4⌉).
     fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
-        let (thrusts, kappa, rows, unreachable, mixer_iterations) = self.mix::<T, G>(frame, target);
+        let Mix { thrusts, rows, partial, unreachable, iterations: mixer_iterations } = self.mix::<T, G>(frame, target);
+        let kappa = rows.kappa();
+        let partial_thrusts = partial.store();
         let mut solved =
             Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations: 0, converged: true };
         // Roll and pitch are one level (least squares together): when one of them is dependent on
         // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
-        if self.prioritizing && (roll_pitch_dependent || !within_limits(frame, &thrusts)) {
+        if self.prioritizing && (roll_pitch_dependent || !within_limits::<T, G>(frame, &thrusts)) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
-            let mut levels = Levels::new(frame, &rows, &thrusts, independent, self.budget);
+            // The minimum-norm thrusts of roll, pitch and collective thrust alone (the mix without
+            // its yaw part), when those rows are independent. Within the limits, they are an
+            // optimum of levels 1 and 2 (both objectives met): the saturation starts at level 3
+            // there. Else level 1 starts from them clipped, which is nearer to its optimum than
+            // the clipped mix on the saturating hexa tables (not on every frame: see
+            // docs/performance.md).
+            let kept = unreachable.0 & !Axes::YAW == 0;
+            let mut levels =
+                Levels::new(frame, &rows, if kept { &partial_thrusts } else { &thrusts }, independent, self.budget);
+            let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
+            if kept && partial.all_within(lower, upper) {
+                levels.start_at_yaw(partial, V::load(&thrusts));
+            }
             solved.converged = levels.run(target);
             solved.thrusts = levels.thrusts();
             solved.saturation_iterations = levels.iterations();
@@ -591,20 +643,13 @@ impl MultirotorAllocator {
         solved
     }
 
-    /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve). Returns the thrusts, the κ of
-    /// the last solve, its rows, the unreachable axes and the iterations run.
-    #[allow(clippy::type_complexity)]
-    fn mix<T: Real, const G: usize>(
-        &self,
-        frame: &Multirotor<T>,
-        target: &[T; 4],
-    ) -> (PerRotor<T>, PerRotor<T>, Rows<T, G>, Axes, u8) {
-        let n = frame.n();
-        let working = frame.working.iter().take(n).filter(|&&w| w).count();
+    /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve).
+    fn mix<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Mix<T, G> {
+        let working = frame.on_bits.count_ones();
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
         let mut thrusts = [T::zero(); MAX_ROTORS];
-        let mut rows = Rows::new(frame, &frame.kappa_equal(equal));
+        let mut rows = Rows::new(frame, &frame.kappa_equal::<G>(equal));
         // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
         let mut basis = frame.fixed.basis(V::<T, G>::load(&frame.on));
         let fixed = basis.len();
@@ -620,13 +665,25 @@ impl MultirotorAllocator {
             thrusts = basis.complete(partial, &y, target).store();
             unreachable = basis.dropped_axes();
             done += 1;
-            if done == self.iterations || !within_limits(frame, &thrusts) {
+            if done == self.iterations || !within_limits::<T, G>(frame, &thrusts) {
                 break;
             }
-            rows.set_yaw(frame, &frame.kappa(&thrusts));
+            rows.set_yaw(frame, &frame.kappa_on(V::<T, G>::load(&thrusts)).store());
         }
-        (thrusts, rows.kappa(), rows, Axes(unreachable), done)
+        Mix { thrusts, rows, partial, unreachable: Axes(unreachable), iterations: done }
     }
+}
+
+/// What the iterative mixer produced.
+struct Mix<T: Real, const G: usize> {
+    /// The thrusts of the last solve, N.
+    thrusts: PerRotor<T>,
+    /// The rows of (1N) at the κ of the last solve.
+    rows: Rows<T, G>,
+    /// The minimum-norm thrusts of the roll, pitch and collective thrust rows alone, N.
+    partial: V<T, G>,
+    unreachable: Axes,
+    iterations: u8,
 }
 
 /// What steps 1–3 produced.
@@ -644,10 +701,10 @@ const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, A
 
 /// `true` when every working rotor's thrust is within its limits up to rounding
 /// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
-fn within_limits<T: Real>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
-    let upper = W::load(&frame.upper);
+fn within_limits<T: Real, const G: usize>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
+    let upper = V::<T, G>::load(&frame.upper);
     let tol = upper.scale(T::lit(crate::rotor::LIMIT_TOLERANCE));
-    W::load(thrusts).all_within(W::load(&frame.lower).sub(tol), upper.add(tol))
+    V::<T, G>::load(thrusts).all_within(V::load(&frame.lower).sub(tol), upper.add(tol))
 }
 
 #[cfg(test)]

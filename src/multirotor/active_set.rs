@@ -33,7 +33,7 @@ impl<T: Real, const G: usize> Rows<T, G> {
     /// The rows for coefficients κ_i (m).
     pub(super) fn new(frame: &Multirotor<T>, kappa: &PerRotor<T>) -> Self {
         let (x, y) = (V::load(&frame.x), V::load(&frame.y));
-        let working = V::indicator(&frame.working);
+        let working = V::load(&frame.on);
         let r = [y.mul(working), V::zero().sub(x).mul(working), working, V::zero()];
         let reference = [y.dot(y), x.dot(x), T::lit(frame.n() as f64), T::zero()];
         let mut rows = Self { r, kappa: [T::zero(); MAX_ROTORS], reference };
@@ -41,14 +41,9 @@ impl<T: Real, const G: usize> Rows<T, G> {
         rows
     }
 
-    /// No rows (every entry 0).
-    fn zero() -> Self {
-        Self { r: [V::zero(); AXES], kappa: [T::zero(); MAX_ROTORS], reference: [T::zero(); AXES] }
-    }
-
     /// Replaces κ, and with it the yaw row s_i κ_i.
     pub(super) fn set_yaw(&mut self, frame: &Multirotor<T>, kappa: &PerRotor<T>) {
-        let k = V::load(kappa).mul(V::indicator(&frame.working));
+        let k = V::load(kappa).mul(V::load(&frame.on));
         self.kappa = k.store();
         self.r[3] = V::load(&frame.directions).mul(k);
         let largest = max(k.max_entry(), T::zero());
@@ -121,34 +116,27 @@ impl<T: Real> FixedBasis<T> {
     /// As a [`Basis`] on the rotors where `mask` is 1 (the mask it was built on), ready for the
     /// yaw row.
     pub(super) fn basis<const G: usize>(&self, mask: V<T, G>) -> Basis<T, G> {
-        let mut b = orthonormalize(&Rows::zero(), 0, mask);
-        for k in 0..3 {
-            let q = V::load(&self.q[k]);
-            b.q[k] = q;
-            b.qm[k] = q.mul(mask);
-            b.l[k] = [self.l[k][0], self.l[k][1], self.l[k][2], T::zero()];
-            // Row k's own basis vector is the next one when it is independent.
-            b.own[k] = b.count;
-            b.independent[k] = self.independent[k];
-            b.count += self.independent[k] as usize;
+        let q = [V::load(&self.q[0]), V::load(&self.q[1]), V::load(&self.q[2]), V::zero()];
+        let [i0, i1, i2] = self.independent;
+        // Row k's own basis vector is the next one when it is independent.
+        let (c1, c2) = (i0 as usize, i0 as usize + i1 as usize);
+        let row = |k: usize| [self.l[k][0], self.l[k][1], self.l[k][2], T::zero()];
+        Basis {
+            q,
+            qm: q.map(|q| q.mul(mask)),
+            mask,
+            l: [row(0), row(1), row(2), [T::zero(); AXES]],
+            own: [0, c1, c2, 0],
+            independent: [i0, i1, i2, false],
+            count: c2 + i2 as usize,
+            rows: 3,
         }
-        b.rows = 3;
-        b
     }
 }
 
 /// The basis of rows `0..count` on the rotors where `mask` is 1.
 pub(super) fn orthonormalize<T: Real, const G: usize>(rows: &Rows<T, G>, count: usize, mask: V<T, G>) -> Basis<T, G> {
-    let mut b = Basis {
-        q: [V::zero(); AXES],
-        qm: [V::zero(); AXES],
-        mask,
-        l: [[T::zero(); AXES]; AXES],
-        own: [0; AXES],
-        independent: [false; AXES],
-        count: 0,
-        rows: 0,
-    };
+    let mut b = Basis::empty(mask);
     for k in 0..count {
         b.push(rows, k);
     }
@@ -156,6 +144,20 @@ pub(super) fn orthonormalize<T: Real, const G: usize>(rows: &Rows<T, G>, count: 
 }
 
 impl<T: Real, const G: usize> Basis<T, G> {
+    /// No basis vectors yet, on the rotors where `mask` is 1.
+    fn empty(mask: V<T, G>) -> Self {
+        Basis {
+            q: [V::zero(); AXES],
+            qm: [V::zero(); AXES],
+            mask,
+            l: [[T::zero(); AXES]; AXES],
+            own: [0; AXES],
+            independent: [false; AXES],
+            count: 0,
+            rows: 0,
+        }
+    }
+
     /// Empties the basis and sets its mask.
     fn reset(&mut self, mask: V<T, G>) {
         self.mask = mask;
@@ -307,9 +309,29 @@ struct Edge<T: Real, const G: usize> {
     parallel: u16,
 }
 
+/// For every column j of the roll and pitch rows (A_j = (y_j, −x_j) on the working rotors, 0
+/// elsewhere): |A_j| times the support Σ_i |n_j·A_i| h_i of the roll/pitch zonotope along the unit
+/// normal n_j = A_j⊥ / |A_j| (h_i the half-width of rotor i's thrust range), plus |A_j| times the
+/// margin beyond which [`Levels::outside_roll_pitch`] takes the desired torques as clearly outside
+/// (the rank tolerance times the roll and pitch authority). It depends on the airframe only, which
+/// keeps it.
+pub(super) fn edge_reach<T: Real>(rows: &Rows<T>, lower: V<T>, upper: V<T>, authority: &[T; 3]) -> V<T> {
+    let (roll, pitch) = (rows.r[0], rows.r[1]);
+    let (rolls, pitches, halves) = (roll.store(), pitch.store(), upper.sub(lower).scale(T::lit(0.5)).store());
+    let mut support = V::zero();
+    for i in 0..MAX_ROTORS {
+        let cross = roll.scale(pitches[i]).sub(pitch.scale(rolls[i]));
+        support = support.axpy(halves[i], cross.abs());
+    }
+    let norms = roll.mul(roll).add(pitch.mul(pitch));
+    let margin = super::rank_tolerance::<T>() * (authority[0] + authority[1]);
+    support.add(norms.sqrt().scale(margin))
+}
+
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
 /// bound (`at_upper` says which); every iterate is within the limits.
 pub(super) struct Levels<'a, T: Real, const G: usize> {
+    frame: &'a Multirotor<T>,
     rows: &'a Rows<T, G>,
     f: V<T, G>,
     lower: V<T, G>,
@@ -330,13 +352,16 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     /// Steps shorter than this (max norm, N) count as zero.
     step_tolerance: T,
     authority: [T; AXES],
-    /// Each row's largest entry in magnitude.
+    /// Each row's largest entry in magnitude (this and `authority` set when the active-set
+    /// method runs).
     width: [T; AXES],
     /// `rank[k]`: how many of rows `0..k` are independent on all working rotors, when `ranked`
     /// (rotors fixed for the levels below leave the working ones and make it stale: it can then
     /// only be too high, and is taken again when needed).
     rank: [usize; AXES + 1],
     ranked: bool,
+    /// The first level to run: 0, or 3 after [`Levels::start_at_yaw`].
+    first: usize,
     /// Level 1 (and levels 2–4 on a segment) in closed form outside the roll/pitch zonotope
     /// ([`Levels::outside_roll_pitch`]); off only in the tests that compare it with the
     /// active-set method.
@@ -359,7 +384,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     ) -> Self {
         let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
         let thrusts = V::load(thrusts);
-        let working = V::<T, G>::load(&frame.on).gt_bits(T::zero());
+        let working = frame.on_bits;
         // A NaN thrust (never expected) starts at the lower bound; free are the rotors within
         // their limits.
         let f = thrusts.clamp(lower, upper);
@@ -371,6 +396,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         }
         let eps = T::default_epsilon() * T::lit(PRECISION);
         Self {
+            frame,
             rows,
             f,
             lower,
@@ -378,17 +404,42 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             working,
             free,
             at_upper,
-            basis: orthonormalize(rows, 0, V::zero()),
+            basis: Basis::empty(V::zero()),
             kept: 0,
             current: false,
             budget,
             used: 0,
             step_tolerance: eps * largest,
-            authority: frame.authority(&rows.kappa),
-            width: rows.r.map(|r| r.max_abs()),
+            authority: [T::zero(); AXES],
+            width: [T::zero(); AXES],
             rank,
             ranked: true,
+            first: 0,
             closed_form: true,
+        }
+    }
+
+    /// Starts at level 3 from `kept`, thrusts within the limits that meet the roll, pitch and
+    /// collective thrust rows exactly (an optimum of levels 1 and 2, whose objectives are zero
+    /// there), with every working rotor free. Nothing changes unless those rows are independent
+    /// on the working rotors.
+    ///
+    /// `mix` is the minimum-norm solution of all four rows on the working rotors: `mix − kept` is
+    /// level 3's first step (the least-squares step of the yaw row with the other three kept, on
+    /// every working rotor), taken here as one iteration without building that face's basis.
+    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>, mix: V<T, G>) {
+        if self.rank[3] < 3 {
+            return;
+        }
+        self.f = kept;
+        self.free = self.working;
+        self.at_upper = 0;
+        self.current = false;
+        self.first = 3;
+        let step = mix.sub(kept).mul(V::from_bits(self.working));
+        if step.max_abs() > self.step_tolerance {
+            self.used += 1;
+            self.advance(step, T::one());
         }
     }
 
@@ -397,18 +448,24 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     #[inline(never)]
     pub(super) fn run(&mut self, target: &[T; AXES]) -> bool {
         // Each level with its row indices as constants (no index check survives).
-        let closed = if self.closed_form { self.outside_roll_pitch(target) } else { None };
+        let mut outcome = Outcome::Optimal;
+        let closed = if self.first == 0 && self.closed_form { self.outside_roll_pitch(target) } else { None };
         // The closed form counts as one iteration (so that an allocation that ran the prioritized
         // saturation reports at least one).
         self.used += closed.is_some() as u8;
-        let first = match closed {
-            Some(Outcome::Unique) => return true,
-            Some(_) => Outcome::Optimal,
-            None => self.level(0, Objective::Rows { first: 0, count: 2 }, target),
-        };
-        let mut outcome = first;
-        if outcome == Outcome::Optimal {
-            outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
+        if closed == Some(Outcome::Unique) {
+            return true;
+        }
+        // The scales of the active-set method's tolerances (not needed by the closed forms).
+        self.authority = self.frame.authority(&self.rows.kappa);
+        self.width = self.rows.r.map(|r| r.max_abs());
+        if self.first == 0 {
+            if closed.is_none() {
+                outcome = self.level(0, Objective::Rows { first: 0, count: 2 }, target);
+            }
+            if outcome == Outcome::Optimal {
+                outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
+            }
         }
         if outcome == Outcome::Optimal {
             outcome = self.level(3, Objective::Rows { first: 3, count: 1 }, target);
@@ -721,23 +778,16 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let half = self.upper.sub(self.lower).scale(T::lit(0.5));
         let middle = self.lower.add(half);
         let d = [target[0] - roll.dot(middle), target[1] - pitch.dot(middle)];
-        // For every column j at once: |A_j| times the support Σ_i |n_j·A_i| h_i of its normal
-        // n_j = A_j⊥ / |A_j|, and |A_j| n_j·d (2-D cross products).
-        let (rolls, pitches, halves) = (roll.store(), pitch.store(), half.store());
-        let mut support = zero;
-        for i in 0..MAX_ROTORS.min(4 * G) {
-            let cross = roll.scale(pitches[i]).sub(pitch.scale(rolls[i]));
-            support = support.axpy(halves[i], cross.abs());
-        }
+        // For every column j at once: |A_j| n_j·d (2-D cross products), against the airframe's
+        // |A_j| times the support of n_j plus the margin ([`edge_reach`]).
         let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
-        let norms = roll.mul(roll).add(pitch.mul(pitch));
-        let margin = tolerance * (self.authority[0] + self.authority[1]);
         // (A NaN offset violates nothing.)
-        let mut violated = offset.abs().gt(support.add(norms.sqrt().scale(margin))) & self.working;
+        let mut violated = offset.abs().gt(V::load(&self.frame.edge_reach)) & self.working;
         if violated == 0 {
             return None;
         }
-        let offsets = offset.store();
+        let norms = roll.mul(roll).add(pitch.mul(pitch));
+        let (rolls, pitches, offsets) = (roll.store(), pitch.store(), offset.store());
         // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
         // is parallel to A_j.
         let edge = |j: usize| {
@@ -787,10 +837,12 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         self.at_upper = at_upper;
         self.current = false;
         let end = tau <= T::zero() || tau >= T::one();
-        if end || parallel.count_ones() == 1 {
+        // (Bit tricks rather than counts: x86-64 has no population count in its baseline.)
+        let beyond_first = parallel & parallel.wrapping_sub(1);
+        if end || beyond_first == 0 {
             return Some(Outcome::Unique);
         }
-        if parallel.count_ones() == 2 {
+        if beyond_first & beyond_first.wrapping_sub(1) == 0 {
             self.segment(target, parallel, along);
             return Some(Outcome::Unique);
         }
@@ -811,7 +863,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     fn segment(&mut self, target: &[T; AXES], pair: u16, along: V<T, G>) {
         let a = pair.trailing_zeros() as usize % MAX_ROTORS;
         let b = (pair & pair.wrapping_sub(1)).trailing_zeros() as usize % MAX_ROTORS;
-        let (beta_a, beta_b) = (along.get(a), along.get(b));
+        let betas = along.store();
+        let (beta_a, beta_b) = (betas[a], betas[b]);
         let length = (beta_a * beta_a + beta_b * beta_b).sqrt_hw();
         let v = [beta_b / length, -beta_a / length];
         let mut f = self.f.store();
@@ -827,7 +880,10 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             }
         }
         let tolerance = super::rank_tolerance::<T>();
-        let slope = |k: usize| self.rows.row(k).get(a) * v[0] + self.rows.row(k).get(b) * v[1];
+        let slope = |k: usize| {
+            let row = self.rows.row(k).store();
+            row[a] * v[0] + row[b] * v[1]
+        };
         let independent = |k: usize, s: T| s.abs() > tolerance * self.rows.reference[k % AXES].sqrt_hw();
         let (thrust, yaw) = (slope(2), slope(3));
         let t = if independent(2, thrust) {
@@ -943,21 +999,39 @@ mod tests {
         out
     }
 
-    /// Levels 1–4 from `start` (clipped), with or without the closed forms.
-    fn levels(frame: &Multirotor<f64>, target: &[f64; AXES], start: &PerRotor<f64>, closed: bool) -> PerRotor<f64> {
+    /// Levels 1–4 from `start` (clipped), with or without the closed forms; with `at_yaw`, from
+    /// level 3 at the minimum-norm thrusts of the roll, pitch and collective thrust rows when those
+    /// are within the limits (`None` when they are not).
+    fn levels(
+        frame: &Multirotor<f64>,
+        target: &[f64; AXES],
+        start: &PerRotor<f64>,
+        closed: bool,
+        at_yaw: bool,
+    ) -> Option<PerRotor<f64>> {
         let rows: Rows<f64> = Rows::new(frame, &frame.kappa(&[1.5; MAX_ROTORS]));
-        let basis = orthonormalize(&rows, AXES, V::indicator(&frame.working));
+        let working = V::indicator(&frame.working);
+        let basis = orthonormalize(&rows, AXES, working);
         let mut l = Levels::new(frame, &rows, start, basis.independent, 255);
         l.closed_form = closed;
+        if at_yaw {
+            let kept = orthonormalize(&rows, 3, working).solve(target);
+            if !kept.all_within(V::load(&frame.lower), V::load(&frame.upper)) || l.rank[3] < 3 {
+                return None;
+            }
+            l.start_at_yaw(kept, orthonormalize(&rows, AXES, working).solve(target));
+            assert_eq!(l.first, 3);
+        }
         assert!(l.run(target));
-        l.thrusts()
+        Some(l.thrusts())
     }
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
-        /// The closed forms give the active-set method's thrusts (levels 1–4 have one optimum,
-        /// level 4's least thrust spread being strictly convex), from any start.
+        /// The closed forms, and the start at level 3 where roll, pitch and thrust are met within
+        /// the limits, give the active-set method's thrusts (levels 1–4 have one optimum, level
+        /// 4's least thrust spread being strictly convex), from any start.
         #[test]
         fn closed_forms_agree_with_the_active_set_method(
             roll in -1.5f64..1.5, pitch in -1.5f64..1.5, yaw in -1.0f64..1.0, thrust in 0.0f64..1.2,
@@ -968,15 +1042,51 @@ mod tests {
                 let torque = 0.17 * 2.8 * n / 4.0;
                 let target = [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0];
                 let start: PerRotor<f64> = core::array::from_fn(|i| start[i]);
-                let (closed, active) = (levels(&frame, &target, &start, true), levels(&frame, &target, &start, false));
-                for i in 0..MAX_ROTORS {
-                    prop_assert!(
-                        (closed[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
-                        "rotor {i}: {closed:?} vs {active:?}, target {target:?}, working {:?}",
-                        frame.working
-                    );
+                let active = levels(&frame, &target, &start, false, false).unwrap();
+                let closed = levels(&frame, &target, &start, true, false).unwrap();
+                // Started at level 3 where roll, pitch and thrust can be met within the limits.
+                let at_yaw = levels(&frame, &target, &start, false, true);
+                for other in core::iter::once(closed).chain(at_yaw) {
+                    agree(&other, &active, &target, &frame)?;
                 }
             }
         }
+
+        /// The start at level 3 where roll, pitch and thrust are met within the limits gives the
+        /// active-set method's thrusts from the clipped mix, on demands of small roll and pitch
+        /// and large yaw torques (the saturating hexa's typical case), where that start applies.
+        #[test]
+        fn starting_at_level_3_agrees_with_the_active_set_method(
+            roll in -0.3f64..0.3, pitch in -0.3f64..0.3, yaw in -3.0f64..3.0, thrust in 0.2f64..0.8,
+            start in proptest::collection::vec(0.0f64..3.0, MAX_ROTORS),
+        ) {
+            for frame in frames() {
+                let n = frame.len() as f64;
+                let torque = 0.17 * 2.8 * n / 4.0;
+                let target = [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0];
+                let start: PerRotor<f64> = core::array::from_fn(|i| start[i]);
+                if let Some(at_yaw) = levels(&frame, &target, &start, false, true) {
+                    agree(&at_yaw, &levels(&frame, &target, &start, false, false).unwrap(), &target, &frame)?;
+                }
+            }
+        }
+    }
+
+    /// The thrusts agree with the active-set method's up to 10⁻⁷ of the frame's largest thrust.
+    fn agree(
+        other: &PerRotor<f64>,
+        active: &PerRotor<f64>,
+        target: &[f64; AXES],
+        frame: &Multirotor<f64>,
+    ) -> Result<(), TestCaseError> {
+        let n = frame.len() as f64;
+        for i in 0..MAX_ROTORS {
+            prop_assert!(
+                (other[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
+                "rotor {i}: {other:?} vs {active:?}, target {target:?}, working {:?}",
+                frame.working
+            );
+        }
+        Ok(())
     }
 }
