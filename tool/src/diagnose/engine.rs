@@ -4,7 +4,7 @@
 
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
-use super::predict::{predict_rows, Runs};
+use super::predict::{predict_rows, DecayCache, Runs};
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
@@ -22,6 +22,8 @@ pub struct Engine<'a> {
     pub design: Design,
     /// The rows a prediction at the fit rows evaluates ([`Runs::windows`]).
     pub runs: Runs,
+    /// The lag run's decay factors of the last predictions along those rows.
+    decays: DecayCache,
     /// Number of full predictions run (for timing and progress).
     pub predictions: AtomicUsize,
 }
@@ -57,7 +59,15 @@ impl<'a> Engine<'a> {
         design: Design,
     ) -> Engine<'a> {
         let runs = Runs::windows(samples, &design.rows);
-        Engine { samples, nominal, measured, design, runs, predictions: AtomicUsize::new(0) }
+        Engine {
+            samples,
+            nominal,
+            measured,
+            design,
+            runs,
+            decays: DecayCache::default(),
+            predictions: AtomicUsize::new(0),
+        }
     }
 }
 
@@ -74,7 +84,7 @@ impl Engine<'_> {
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
         self.predictions.fetch_add(1, Ordering::Relaxed);
-        Some(predict_rows(&plant, self.samples, &self.runs, &self.design.rows))
+        Some(predict_rows(&plant, self.samples, &self.runs, &self.design.rows, &self.decays))
     }
 
     /// Measured minus predicted at the fit rows.

@@ -12,6 +12,7 @@
 use super::samples::Samples;
 use crate::physics::plant::{Disturbance, Plant, PlantState};
 use nalgebra::{UnitQuaternion, Vector3};
+use rotormix::rate_control::LagDecay;
 use std::ops::Range;
 
 /// Row ranges that a prediction evaluates, each within one segment of the recording, in row order.
@@ -97,10 +98,23 @@ impl Runs {
 /// its decay factors computed once per interval for all rotors. Rows outside `runs` are not
 /// queried, but every command still acts.
 pub fn lag_run(plant: &Plant, s: &Samples, runs: &Runs) -> (Vec<f64>, Vec<f64>) {
+    let (rows, mid, _) = lag_run_with(plant, s, runs, None);
+    (rows, mid)
+}
+
+/// [`lag_run`] with the decay factors of its steps taken from `decays` (those of a run of the same
+/// recording and `runs` with the same time constants and delay, [`Decays::fits`]), or computed
+/// and returned.
+fn lag_run_with(
+    plant: &Plant,
+    s: &Samples,
+    runs: &Runs,
+    decays: Option<&Decays>,
+) -> (Vec<f64>, Vec<f64>, Option<Decays>) {
     let (n, nr) = (s.len(), plant.rotors());
     let mut rows = vec![0.0; runs.len() * nr];
     let mut mid = vec![0.0; runs.len() * nr];
-    let mut lag = LagRunner::new(plant, s);
+    let mut lag = LagRunner::new(plant, s, decays.map(|d| d.steps.as_slice()), runs.len());
     for (r, p0) in runs.iter() {
         for k in r.clone() {
             let at = (p0 + k - r.start) * nr..(p0 + k - r.start + 1) * nr;
@@ -110,7 +124,60 @@ pub fn lag_run(plant: &Plant, s: &Samples, runs: &Runs) -> (Vec<f64>, Vec<f64>) 
             mid[at].copy_from_slice(&lag.f);
         }
     }
-    (rows, mid)
+    let computed = decays.is_none().then(|| Decays { key: Decays::key(plant), steps: lag.computed });
+    (rows, mid, computed)
+}
+
+/// The decay factors of eq. (7) of every step a lag run takes, in order. They depend on the
+/// step lengths only (the rows queried and the command events), so on the motor's time
+/// constants and delay and not on the thrusts: predictions along the same rows that share those
+/// reuse them ([`DecayCache`]) instead of taking two exponentials per step.
+#[derive(Debug)]
+pub struct Decays {
+    /// α_up, α_down and the delay, as bits.
+    key: [u64; 3],
+    steps: Vec<LagDecay<f64>>,
+}
+
+impl Decays {
+    fn key(plant: &Plant) -> [u64; 3] {
+        let m = plant.vehicle().motor();
+        // + 0.0 makes a −0 delay +0: the same steps.
+        [m.alpha_up.to_bits(), m.alpha_down.to_bits(), (plant.delay() + 0.0).to_bits()]
+    }
+
+    /// `true` when these are the decays of `plant`'s lag run (along the rows they were made on).
+    fn fits(&self, plant: &Plant) -> bool {
+        self.key == Decays::key(plant)
+    }
+}
+
+/// The [`Decays`] of the last few time constants and delays that the predictions along one set of
+/// rows used (the nominal ones, and those of a fitted delay), shared between threads.
+#[derive(Debug, Default)]
+pub struct DecayCache(std::sync::Mutex<Vec<std::sync::Arc<Decays>>>);
+
+/// How many [`Decays`] a [`DecayCache`] keeps (each 16 B per step, a step per command event and
+/// per row queried).
+const CACHED_DECAYS: usize = 4;
+
+impl DecayCache {
+    /// The rotors of `plant` along `runs`, with cached decays when some fit, else computed and
+    /// cached (the least recently used ones leave).
+    fn rotor_run(&self, plant: &Plant, s: &Samples, runs: &Runs) -> RotorRun {
+        let cached = self.0.lock().ok().and_then(|mut c| {
+            let i = c.iter().position(|d| d.fits(plant))?;
+            let d = c.remove(i);
+            c.insert(0, d.clone());
+            Some(d)
+        });
+        let (rows, mid, computed) = lag_run_with(plant, s, runs, cached.as_deref());
+        if let (Some(d), Ok(mut c)) = (computed, self.0.lock()) {
+            c.insert(0, std::sync::Arc::new(d));
+            c.truncate(CACHED_DECAYS);
+        }
+        RotorRun { rows, mid }
+    }
 }
 
 /// The lag states of [`lag_run`] as they advance through the recorded commands.
@@ -125,19 +192,21 @@ struct LagRunner<'a> {
     f: Vec<f64>,
     /// The steady thrusts γ_i f(u_i) of row `cur`'s commands, N.
     desired: Vec<f64>,
+    /// The decay factors of the steps, when known ([`Decays`]), and the next step's index.
+    known: Option<&'a [LagDecay<f64>]>,
+    next: usize,
+    /// The decay factors computed, in step order (without `known`).
+    computed: Vec<LagDecay<f64>>,
 }
 
 impl<'a> LagRunner<'a> {
     /// At the first command's onset, in its steady state.
-    fn new(plant: &'a Plant, s: &'a Samples) -> LagRunner<'a> {
-        let mut r = LagRunner {
-            plant,
-            s,
-            cur: 0,
-            time: s.t[0] + plant.delay(),
-            f: Vec::new(),
-            desired: vec![0.0; plant.rotors()],
-        };
+    fn new(plant: &'a Plant, s: &'a Samples, known: Option<&'a [LagDecay<f64>]>, queries: usize) -> LagRunner<'a> {
+        let desired = vec![0.0; plant.rotors()];
+        // At most a step per command event and per query.
+        let steps = if known.is_some() { 0 } else { s.len() + 2 * queries };
+        let (time, computed) = (s.t[0] + plant.delay(), Vec::with_capacity(steps));
+        let mut r = LagRunner { plant, s, cur: 0, time, f: Vec::new(), desired, known, next: 0, computed };
         r.command(0);
         r.f = r.desired.clone();
         r
@@ -159,7 +228,17 @@ impl<'a> LagRunner<'a> {
             let until = next_event.min(tq);
             let dt = until - self.time;
             if dt > 0.0 {
-                let decay = motor.decay(dt);
+                let decay = match self.known.and_then(|k| k.get(self.next)) {
+                    Some(&d) => d,
+                    None => {
+                        let d = motor.decay(dt);
+                        if self.known.is_none() {
+                            self.computed.push(d);
+                        }
+                        d
+                    }
+                };
+                self.next += 1;
                 for (f, &f_des) in self.f.iter_mut().zip(&self.desired) {
                     *f = decay.relax(*f, f_des);
                 }
@@ -287,7 +366,7 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
 /// the sample's derivative to `integral` at the rows needed).
 pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     // The segments cover every row in order, so positions are rows.
-    let at = evaluate(plant, s, &Runs::every_row(s));
+    let at = evaluate(plant, s, &Runs::every_row(s), None);
     let dw = if with_dw { at.integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
     Prediction { acc: at.acc, dw, dw_raw: at.raw, collective: at.collective, integral: at.integral }
 }
@@ -296,8 +375,8 @@ pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
 /// acc_x..z, then dw_x..z. `runs` must hold the rows' windows ([`Runs::windows`]); the plant is
 /// evaluated on those rows only, and each range's Simpson integral starts at its first row (the
 /// zero-phase derivative does not see the constant).
-pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, rows: &[usize]) -> Vec<f64> {
-    let at = evaluate(plant, s, runs);
+pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, rows: &[usize], decays: &DecayCache) -> Vec<f64> {
+    let at = evaluate(plant, s, runs, Some(decays));
     let mut out = Vec::with_capacity(rows.len() * 6);
     for &k in rows {
         let Some((r, p0)) = runs.holding(k) else {
@@ -317,8 +396,11 @@ pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, rows: &[usize]) -> 
 /// The plant evaluations are independent once the rotors' [`RotorRun`] is known, so they run on
 /// two halves of the positions at once when a core is free; the integral then sums them in row
 /// order.
-fn evaluate(plant: &Plant, s: &Samples, runs: &Runs) -> RowOutputs {
-    let run = RotorRun::new(plant, s, runs);
+fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>) -> RowOutputs {
+    let run = match decays {
+        Some(cache) => cache.rotor_run(plant, s, runs),
+        None => RotorRun::new(plant, s, runs),
+    };
     let mut parts =
         super::engine::par_ranges(runs.len(), |range| evaluate_rows(plant, s, &run, runs, range)).into_iter();
     let mut at = parts.next().unwrap_or_else(|| RowOutputs::zeros(0));
@@ -515,7 +597,16 @@ mod tests {
         let rows: Vec<usize> = (20..580).filter(|k| k % 37 == 0 || (250..320).contains(k)).collect();
         let runs = Runs::windows(&s, &rows);
         assert!(runs.len() < s.len() && runs.ranges.len() > 3, "{runs:?}");
-        let got = predict_rows(&plant, &s, &runs, &rows);
+        let cache = DecayCache::default();
+        let got = predict_rows(&plant, &s, &runs, &rows, &cache);
+        // Again with the decays cached, and another delay (which must not take them): the same
+        // as without a cache, to the bit.
+        assert_eq!(predict_rows(&plant, &s, &runs, &rows, &cache), got);
+        m.effects[0] = Effect::MotorDelay { delay: 0.009 };
+        let other = m.plant().unwrap();
+        let fresh = predict_rows(&other, &s, &runs, &rows, &DecayCache::default());
+        assert_eq!(predict_rows(&other, &s, &runs, &rows, &cache), fresh);
+        assert_ne!(fresh, got);
         for (i, &k) in rows.iter().enumerate() {
             // Equal to rounding: the lag run takes other steps between queried rows, and each
             // range's integral has its own origin.
