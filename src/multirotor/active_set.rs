@@ -1038,9 +1038,7 @@ mod tests {
             start in proptest::collection::vec(0.0f64..3.0, MAX_ROTORS),
         ) {
             for frame in frames() {
-                let n = frame.len() as f64;
-                let torque = 0.17 * 2.8 * n / 4.0;
-                let target = [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0];
+                let target = demand(&frame, [roll, pitch, thrust, yaw]);
                 let start: PerRotor<f64> = core::array::from_fn(|i| start[i]);
                 let active = levels(&frame, &target, &start, false, false).unwrap();
                 let closed = levels(&frame, &target, &start, true, false).unwrap();
@@ -1061,15 +1059,21 @@ mod tests {
             start in proptest::collection::vec(0.0f64..3.0, MAX_ROTORS),
         ) {
             for frame in frames() {
-                let n = frame.len() as f64;
-                let torque = 0.17 * 2.8 * n / 4.0;
-                let target = [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0];
+                let target = demand(&frame, [roll, pitch, thrust, yaw]);
                 let start: PerRotor<f64> = core::array::from_fn(|i| start[i]);
                 if let Some(at_yaw) = levels(&frame, &target, &start, false, true) {
                     agree(&at_yaw, &levels(&frame, &target, &start, false, false).unwrap(), &target, &frame)?;
                 }
             }
         }
+    }
+
+    /// The demanded wrench (roll, pitch N m; thrust N; yaw N m) of scaled roll, pitch, thrust and
+    /// yaw for a frame of N reference rotors (2.8 N full thrust, arm 0.17 m, κ 0.017 m).
+    fn demand(frame: &Multirotor<f64>, [roll, pitch, thrust, yaw]: [f64; 4]) -> [f64; 4] {
+        let n = frame.len() as f64;
+        let torque = 0.17 * 2.8 * n / 4.0;
+        [roll * torque, pitch * torque, thrust * 2.8 * n, yaw * 0.017 * 2.8 * n / 4.0]
     }
 
     /// The thrusts agree with the active-set method's up to 10⁻⁷ of the frame's largest thrust.
