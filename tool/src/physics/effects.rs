@@ -433,6 +433,13 @@ impl Effect {
         }
     }
 
+    /// Whether [`Effect::rotor_scale`] can be anything but [`RotorScale::ONE`]: the effects whose
+    /// registry entry acts through the rotor scale (test
+    /// `every_effect_acts_through_the_hook_the_registry_names`).
+    pub fn scales_rotors(&self) -> bool {
+        self.kind().spec().acts.contains(&super::registry::Acts::RotorScale)
+    }
+
     /// Multipliers on rotor `i`'s (0-based) thrust and drag torque at a fixed command.
     pub fn rotor_scale(&self, s: &EffectState<'_>, i: usize) -> RotorScale {
         match self {

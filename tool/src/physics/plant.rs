@@ -77,6 +77,9 @@ pub struct PlantOutput {
 pub struct Plant {
     vehicle: Vehicle,
     effects: Vec<Effect>,
+    /// The effects that may scale a rotor's thrust or drag torque ([`Effect::scales_rotors`]):
+    /// the others' scale is one, which the evaluation need not multiply by.
+    scaling: Vec<Effect>,
     delay: f64,
     v_ref: Option<f64>,
     gyro_offset: Vector3<f64>,
@@ -94,6 +97,7 @@ impl Plant {
             v_ref: None,
             gyro_offset: sum(Effect::gyro_offset),
             acc_offset: sum(Effect::acc_offset),
+            scaling: effects.iter().filter(|e| e.scales_rotors()).cloned().collect(),
             effects,
         }
     }
@@ -171,7 +175,7 @@ impl Plant {
         v.drag_torques(lag, thrusts);
         for (i, thrust) in thrusts.iter_mut().enumerate() {
             let drag_torque = *thrust;
-            let scale = self.effects.iter().fold(RotorScale::ONE, |a, e| {
+            let scale = self.scaling.iter().fold(RotorScale::ONE, |a, e| {
                 let k = e.rotor_scale(&pre, i);
                 RotorScale { thrust: a.thrust * k.thrust, torque: a.torque * k.torque }
             });
