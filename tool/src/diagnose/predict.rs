@@ -98,23 +98,27 @@ impl Runs {
 /// its decay factors computed once per interval for all rotors. Rows outside `runs` are not
 /// queried, but every command still acts.
 pub fn lag_run(plant: &Plant, s: &Samples, runs: &Runs) -> (Vec<f64>, Vec<f64>) {
-    let (rows, mid, _) = lag_run_with(plant, s, runs, None);
+    let (rows, mid, _) = lag_run_with(plant, s, runs, Steps::Computed);
     (rows, mid)
 }
 
-/// [`lag_run`] with the decay factors of its steps taken from `decays` (those of a run of the same
-/// recording and `runs` with the same time constants and delay, [`Decays::fits`]), or computed
-/// and returned.
-fn lag_run_with(
-    plant: &Plant,
-    s: &Samples,
-    runs: &Runs,
-    decays: Option<&Decays>,
-) -> (Vec<f64>, Vec<f64>, Option<Decays>) {
+/// Where the decay factors of a lag run's steps come from.
+enum Steps<'a> {
+    /// Computed, not kept.
+    Computed,
+    /// Computed and kept, in step order (for a [`DecayCache`]).
+    Recorded(Vec<LagDecay<f64>>),
+    /// Those of a run of the same recording and rows with the same time constants and delay
+    /// ([`Decays::fits`]), and the next step's index.
+    Known(&'a [LagDecay<f64>], usize),
+}
+
+/// [`lag_run`] with the decay factors of its steps from `steps`; the recorded ones are returned.
+fn lag_run_with(plant: &Plant, s: &Samples, runs: &Runs, steps: Steps<'_>) -> (Vec<f64>, Vec<f64>, Option<Decays>) {
     let (n, nr) = (s.len(), plant.rotors());
     let mut rows = vec![0.0; runs.len() * nr];
     let mut mid = vec![0.0; runs.len() * nr];
-    let mut lag = LagRunner::new(plant, s, decays.map(|d| d.steps.as_slice()), runs.len());
+    let mut lag = LagRunner::new(plant, s, steps);
     for (r, p0) in runs.iter() {
         for k in r.clone() {
             let at = (p0 + k - r.start) * nr..(p0 + k - r.start + 1) * nr;
@@ -124,8 +128,11 @@ fn lag_run_with(
             mid[at].copy_from_slice(&lag.f);
         }
     }
-    let computed = decays.is_none().then(|| Decays { key: Decays::key(plant), steps: lag.computed });
-    (rows, mid, computed)
+    let recorded = match lag.steps {
+        Steps::Recorded(steps) => Some(Decays { key: Decays::key(plant), steps }),
+        _ => None,
+    };
+    (rows, mid, recorded)
 }
 
 /// The decay factors of eq. (7) of every step a lag run takes, in order. They depend on the
@@ -171,8 +178,13 @@ impl DecayCache {
             c.insert(0, d.clone());
             Some(d)
         });
-        let (rows, mid, computed) = lag_run_with(plant, s, runs, cached.as_deref());
-        if let (Some(d), Ok(mut c)) = (computed, self.0.lock()) {
+        // At most a step per command event and per row queried (twice: the row and its midpoint).
+        let steps = match &cached {
+            Some(d) => Steps::Known(&d.steps, 0),
+            None => Steps::Recorded(Vec::with_capacity(s.len() + 2 * runs.len())),
+        };
+        let (rows, mid, recorded) = lag_run_with(plant, s, runs, steps);
+        if let (Some(d), Ok(mut c)) = (recorded, self.0.lock()) {
             c.insert(0, std::sync::Arc::new(d));
             c.truncate(CACHED_DECAYS);
         }
@@ -192,21 +204,15 @@ struct LagRunner<'a> {
     f: Vec<f64>,
     /// The steady thrusts γ_i f(u_i) of row `cur`'s commands, N.
     desired: Vec<f64>,
-    /// The decay factors of the steps, when known ([`Decays`]), and the next step's index.
-    known: Option<&'a [LagDecay<f64>]>,
-    next: usize,
-    /// The decay factors computed, in step order (without `known`).
-    computed: Vec<LagDecay<f64>>,
+    /// Where the steps' decay factors come from.
+    steps: Steps<'a>,
 }
 
 impl<'a> LagRunner<'a> {
     /// At the first command's onset, in its steady state.
-    fn new(plant: &'a Plant, s: &'a Samples, known: Option<&'a [LagDecay<f64>]>, queries: usize) -> LagRunner<'a> {
+    fn new(plant: &'a Plant, s: &'a Samples, steps: Steps<'a>) -> LagRunner<'a> {
         let desired = vec![0.0; plant.rotors()];
-        // At most a step per command event and per query.
-        let steps = if known.is_some() { 0 } else { s.len() + 2 * queries };
-        let (time, computed) = (s.t[0] + plant.delay(), Vec::with_capacity(steps));
-        let mut r = LagRunner { plant, s, cur: 0, time, f: Vec::new(), desired, known, next: 0, computed };
+        let mut r = LagRunner { plant, s, cur: 0, time: s.t[0] + plant.delay(), f: Vec::new(), desired, steps };
         r.command(0);
         r.f = r.desired.clone();
         r
@@ -228,17 +234,18 @@ impl<'a> LagRunner<'a> {
             let until = next_event.min(tq);
             let dt = until - self.time;
             if dt > 0.0 {
-                let decay = match self.known.and_then(|k| k.get(self.next)) {
-                    Some(&d) => d,
-                    None => {
+                let decay = match &mut self.steps {
+                    Steps::Computed => motor.decay(dt),
+                    Steps::Recorded(kept) => {
                         let d = motor.decay(dt);
-                        if self.known.is_none() {
-                            self.computed.push(d);
-                        }
+                        kept.push(d);
                         d
                     }
+                    Steps::Known(known, next) => {
+                        *next += 1;
+                        known.get(*next - 1).copied().unwrap_or_else(|| motor.decay(dt))
+                    }
                 };
-                self.next += 1;
                 for (f, &f_des) in self.f.iter_mut().zip(&self.desired) {
                     *f = decay.relax(*f, f_des);
                 }
