@@ -26,10 +26,8 @@ pub struct Design {
     /// The share of the covered time in which the fit rows lie (1 when they span the whole
     /// recording; blocks of fit rows on a long one, `residuals::design`).
     pub share: f64,
-    /// The length of a block of fit rows, s (when `block_gap` > 0).
+    /// The length of a block of fit rows, s (when `share` < 1).
     pub block: f64,
-    /// The covered time between two blocks of fit rows, s (0 without blocks).
-    pub block_gap: f64,
 }
 
 impl Design {
@@ -47,10 +45,20 @@ impl Design {
     /// blocks of fit rows, one block with nothing flagged between two with something is within
     /// the design's resolution, so `gap` plus the block and the covered time on each side of it.
     pub fn merge_gap(&self, gap: f64) -> f64 {
-        if self.block_gap > 0.0 {
-            gap + self.block + 2.0 * self.block_gap
+        if self.share < 1.0 {
+            gap + self.block + 2.0 * self.block_gap()
         } else {
             gap
+        }
+    }
+
+    /// The covered time between two blocks of fit rows, s (0 without blocks): each block of
+    /// `block` s stands for `block / share` s of the recording.
+    pub fn block_gap(&self) -> f64 {
+        if self.share < 1.0 {
+            self.block / self.share - self.block
+        } else {
+            0.0
         }
     }
 
@@ -373,7 +381,6 @@ mod tests {
             tau: [1.0; CH],
             share: 1.0,
             block: 0.0,
-            block_gap: 0.0,
         };
         let wave = |i: usize, k: f64| ((i as f64) * k).sin();
         let mut cols = vec![vec![0.0; n * CH]; 3];

@@ -169,7 +169,7 @@ fn blocks(s: &Samples, width: f64) -> Vec<(usize, usize)> {
 /// `max_predicted_rows`: [`fit_blocks`]), contiguous time folds, weights 1/σ_c.
 pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
     let clock = s.covered_time();
-    let (in_block, share, block_gap) = fit_blocks(s, &clock, opts);
+    let (in_block, share) = fit_blocks(s, &clock, opts);
     let valid: Vec<usize> = (0..s.len()).filter(|&k| res.valid[k] && in_block(k)).collect();
     let stride = valid.len().div_ceil(opts.max_fit_rows.max(1)).max(1);
     let rows: Vec<usize> = valid.iter().step_by(stride).copied().collect();
@@ -178,7 +178,7 @@ pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
     let folds = opts.folds.max(2);
     let fold = rows.iter().map(|&k| (((clock[k] / span) * folds as f64) as usize).min(folds - 1)).collect();
     let tau = res.tau.map(|t| (t / stride as f64).max(1.0));
-    Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), tau, share, block: opts.fit_block_s, block_gap }
+    Design { rows, fold, folds, weight: res.noise.map(|n| 1.0 / n), tau, share, block: opts.fit_block_s }
 }
 
 /// Whether row `k` may be a fit row: every row of a recording of at most `max_predicted_rows`
@@ -186,12 +186,11 @@ pub fn design(s: &Samples, res: &Residuals, opts: &Options) -> Design {
 /// `fit_block_s` × rows / `max_predicted_rows`, so that they cover that share of the flight
 /// evenly. Within a block every row may be a fit row, so a prediction evaluates each block and
 /// the derivative windows at its ends; thinning every row instead would need every row
-/// evaluated, because those windows overlap. Also returns that share and the covered time between
-/// two blocks, s.
-fn fit_blocks<'a>(s: &Samples, clock: &'a [f64], opts: &Options) -> (impl Fn(usize) -> bool + 'a, f64, f64) {
+/// evaluated, because those windows overlap. Also returns that share.
+fn fit_blocks<'a>(s: &Samples, clock: &'a [f64], opts: &Options) -> (impl Fn(usize) -> bool + 'a, f64) {
     let share = (opts.max_predicted_rows as f64 / s.len().max(1) as f64).min(1.0);
     let (block, period) = (opts.fit_block_s, opts.fit_block_s / share);
-    (move |k: usize| share >= 1.0 || clock[k] % period < block, share, period - block)
+    (move |k: usize| share >= 1.0 || clock[k] % period < block, share)
 }
 
 #[cfg(test)]
@@ -230,7 +229,7 @@ mod tests {
         let res = residuals(&s, &plant, &measured(&s), &valid, &opts);
         let d = design(&s, &res, &opts);
         // A fifth of the flight, in 0.25 s blocks one per 1.25 s: 1 s between blocks.
-        assert!((d.share - 0.2).abs() < 1e-12 && (d.block_gap - 1.0).abs() < 1e-9, "{} {}", d.share, d.block_gap);
+        assert!((d.share - 0.2).abs() < 1e-12 && (d.block_gap() - 1.0).abs() < 1e-9, "{} {}", d.share, d.block_gap());
         assert!((1_900..=2_000).contains(&d.len()), "{} fit rows", d.len());
         let clock = s.covered_time();
         assert!(d.rows.iter().all(|&k| clock[k] % 1.25 < 0.25));
@@ -244,7 +243,7 @@ mod tests {
         assert!(runs.len() > d.len() && runs.len() < 2_700, "{} rows predicted", runs.len());
         // The same recording within the budget: every valid row, no blocks.
         let whole = design(&s, &res, &Options::default());
-        assert_eq!((whole.share, whole.block_gap), (1.0, 0.0));
+        assert_eq!((whole.share, whole.block_gap()), (1.0, 0.0));
         assert_eq!(whole.len(), valid.iter().filter(|&&v| v).count());
         assert_eq!(whole.merge_gap(1.0), 1.0);
         assert!((d.merge_gap(1.0) - 3.25).abs() < 1e-9);
