@@ -109,6 +109,13 @@ impl Plant {
         self
     }
 
+    /// The same plant with its commands acting `delay` s after they are recorded (negative:
+    /// before), instead of its `motor_delay`.
+    pub fn with_delay(mut self, delay: f64) -> Plant {
+        self.delay = delay;
+        self
+    }
+
     /// The (effect-corrected) vehicle.
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle

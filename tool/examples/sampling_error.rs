@@ -1,0 +1,85 @@
+//! How much of a concealed case's residual the recording's own command sampling makes.
+//!
+//! ```text
+//! cargo run --release -p rotormix-tool --example sampling_error -- CASE_DIR
+//! ```
+//!
+//! `CASE_DIR` holds a case written by `rotormix conceal` (its `answer.json` fixes the seed). The
+//! case is flown again and its recording predicted with the true model, so that what remains is
+//! sensor noise and what the recording cannot know: a row keeps one command per rotor while the
+//! controller ran faster (`RECORD_EVERY` ticks per row), and the prediction holds each recorded
+//! command until the next row. D is the difference between that prediction and the one with
+//! every command acting one median row interval earlier (the other extreme). Per channel:
+//!
+//! * φ, the least-squares coefficient of the high-passed residual on the high-passed D (0 for
+//!   commands really held between rows; a fraction of the interval when the change came earlier),
+//!   with its standard error;
+//! * the residual's mean square, in units of the noise floor σ², in bins of D² / σ² (the lower
+//!   half of the rows, then the 50–90 %, 90–99 % and top 1 %), as recorded and after φ D is
+//!   taken out: what is left after that is the part of the sampling error that changes from row
+//!   to row.
+use rotormix_tool::conceal::{generate, read_answer, ConcealSpec, Selection};
+use rotormix_tool::diagnose::predict::{predict, Prediction};
+use rotormix_tool::diagnose::residuals::{measured, residuals, valid_rows};
+use rotormix_tool::diagnose::samples::Samples;
+use rotormix_tool::diagnose::signal::{median_interval, moving_average};
+use rotormix_tool::diagnose::{Channel, Options};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let dir = std::path::PathBuf::from(std::env::args().nth(1).ok_or("usage: sampling_error CASE_DIR")?);
+    let answer = read_answer(&dir.join("answer.json"))?;
+    let kinds: Vec<_> = answer.effects.iter().map(|e| e.effect).collect();
+    let effects = if kinds.is_empty() { Selection::Null } else { Selection::Effects(kinds) };
+    let unmodelled = answer.unmodelled.iter().map(|u| u.effect).collect();
+    let case = generate(&ConcealSpec { effects, seed: answer.seed, noise: answer.noise, unmodelled })?;
+    let opts = Options::default();
+    let s = Samples::new(&case.recording, case.truth.rotor_count(), &opts)?;
+    let plant = case.truth.plant()?;
+    let valid = valid_rows(&s, &plant, &opts);
+    let res = residuals(&s, &plant, &measured(&s), &valid, &opts);
+    let dt = median_interval(&s.t);
+    let (held, early) = (predict(&plant, &s), predict(&plant.clone().with_delay(plant.delay() - dt), &s));
+    let channel = |p: &Prediction, c: usize| -> Vec<f64> {
+        if c < 3 {
+            p.acc[c].clone()
+        } else {
+            p.dw[c - 3].clone()
+        }
+    };
+    let high_pass = |x: &[f64]| -> Vec<f64> {
+        let ma = moving_average(&s.t, x, &s.segments, opts.noise_window_s);
+        x.iter().zip(&ma).map(|(a, b)| a - b).collect()
+    };
+    println!("{}: {} rows, row interval {:.2} ms", dir.display(), s.len(), 1e3 * dt);
+    println!(
+        "channel   phi ± se        mean r²/σ² by D²/σ² bin: <50 %, 50-90 %, 90-99 %, top 1 % (recorded -> phi D out)"
+    );
+    for c in 0..6 {
+        let d: Vec<f64> = channel(&early, c).iter().zip(channel(&held, c)).map(|(e, h)| e - h).collect();
+        let (r, dh) = (high_pass(&res.residual[c]), high_pass(&d));
+        let rows: Vec<usize> = (0..s.len()).filter(|&k| valid[k] && r[k].is_finite() && dh[k].is_finite()).collect();
+        let (rd, dd) = rows.iter().fold((0.0, 0.0), |(a, b), &k| (a + r[k] * dh[k], b + dh[k] * dh[k]));
+        let s2 = res.noise[c].powi(2);
+        let phi = if dd > 0.0 { rd / dd } else { 0.0 };
+        let mut by_d: Vec<(f64, f64, f64)> =
+            rows.iter().map(|&k| (d[k] * d[k] / s2, r[k] * r[k] / s2, (r[k] - phi * dh[k]).powi(2) / s2)).collect();
+        by_d.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let m = by_d.len();
+        let bins = [(0, m / 2), (m / 2, m * 9 / 10), (m * 9 / 10, m * 99 / 100), (m * 99 / 100, m)];
+        let cells: Vec<String> = bins
+            .iter()
+            .map(|&(a, b)| {
+                let n = (b - a).max(1) as f64;
+                let mean = |f: fn(&(f64, f64, f64)) -> f64| by_d[a..b].iter().map(f).sum::<f64>() / n;
+                format!("D² {:7.2}: {:6.2} -> {:5.2}", mean(|x| x.0), mean(|x| x.1), mean(|x| x.2))
+            })
+            .collect();
+        let phi = if dd > 0.0 {
+            format!("{phi:6.3} ± {:5.3}", res.noise[c] / dd.sqrt())
+        } else {
+            format!("{:>14}", "(no D)")
+        };
+        println!("{:8} {phi}   {}", Channel::ALL[c].name(), cells.join(" | "));
+    }
+    Ok(())
+}
