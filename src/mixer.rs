@@ -173,7 +173,7 @@ impl IterativeMixer {
         // unit fitness factors their κ_i are equal: one evaluation, and the yaw line is that κ
         // times sums that do not wait for it.
         let equal = w.collective_thrust * T::lit(0.25);
-        let (mut kappa, (c0, d)) = if rotors.unit_fitness() {
+        let (mut kappa, (c0, d)) = if kappa_of.unit_fitness(rotors) {
             let k = kappa_of.one(equal);
             ([k; ROTORS], frame.yaw_line_equal(&fp, k))
         } else {
@@ -228,7 +228,7 @@ impl IterativeMixer {
                 let f = frame.along_null(&fp, lambda);
                 // One limit test: thrusts within their limits go straight on to κ, and only a
                 // saturated solution asks whether to stop.
-                kappa = if rotors.within_limits(&f) {
+                kappa = if kappa_of.within_limits(rotors, &f) {
                     kappa_of.within(&f)
                 } else if self.stop_when_saturated {
                     break;
@@ -460,6 +460,30 @@ pub(crate) mod tests {
                         "{:?}: {:?} vs {:?}", m.kappa_fit().form(), mix.thrusts, literal);
                 }
             }
+        }
+    }
+
+    proptest::proptest! {
+        /// The eq. (5s) job for rotors that share their limits with κ not held within them (the one
+        /// the Cortex-M4F runs for the reference vehicle, f32 on scalar lanes) gives the general
+        /// eq. (5s) job's mix bit for bit, saturated or not, in any number of iterations.
+        #[test]
+        fn uniform_segmented_job_is_the_segmented_job(
+            tx in -0.3f32..0.3, ty in -0.3f32..0.3, tz in -0.05f32..0.05, thrust in 1.0f32..12.0,
+            n in 1u8..6, fig9 in proptest::bool::ANY, always in proptest::bool::ANY,
+        ) {
+            use crate::rotor::{SegmentedKappa, UniformSegmentedKappa};
+            let v = reference::paper_quadrotor::<f32>().unwrap();
+            let model = if fig9 { v.rotors.model().with_thrust_limits(0.8, 1.6).unwrap() } else { *v.rotors.model() };
+            let rotors = RotorSet::uniform(model);
+            let segmented = matches!(model.kappa_fit().form(), KappaForm::Segmented { .. });
+            proptest::prop_assert!(segmented);
+            let w = Wrench::new(Vector3::new(tx, ty, tz), thrust);
+            let mixer = if always { IterativeMixer::new(n).unwrap().always_iterate() } else { IterativeMixer::new(n).unwrap() };
+            let general = mixer.iterate::<f32, 1, false>(&v.airframe, &rotors, &w, SegmentedKappa(&rotors));
+            let uniform = mixer.iterate::<f32, 1, false>(&v.airframe, &rotors, &w, UniformSegmentedKappa(&rotors));
+            let bits = |m: &Mix<f32>| (m.thrusts.map(f32::to_bits), m.kappa.map(f32::to_bits), m.iterations);
+            proptest::prop_assert_eq!(bits(&general), bits(&uniform));
         }
     }
 

@@ -457,6 +457,22 @@ pub(crate) trait Kappa4<T>: Copy {
     fn within(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
         self.at(thrusts)
     }
+    /// [`RotorSet::unit_fitness`] of `rotors` (the set this κ belongs to).
+    #[inline(always)]
+    fn unit_fitness(&self, rotors: &RotorSet<T>) -> bool
+    where
+        T: Real,
+    {
+        rotors.unit_fitness()
+    }
+    /// [`RotorSet::within_limits`] of `rotors` (the set this κ belongs to).
+    #[inline(always)]
+    fn within_limits(&self, rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> bool
+    where
+        T: Real,
+    {
+        rotors.within_limits(thrusts)
+    }
 }
 
 /// A constant κ for every rotor.
@@ -476,7 +492,7 @@ impl<T: Real> Kappa4<T> for ConstantKappa<T> {
 
 /// Eq. (5s) for every rotor ([`RotorSet::segmented_kappa`]).
 #[derive(Clone, Copy)]
-pub(crate) struct SegmentedKappa<'a, T>(&'a RotorSet<T>);
+pub(crate) struct SegmentedKappa<'a, T>(pub(crate) &'a RotorSet<T>);
 
 impl<T: Real> Kappa4<T> for SegmentedKappa<'_, T> {
     #[inline(always)]
@@ -496,6 +512,35 @@ impl<T: Real> Kappa4<T> for SegmentedKappa<'_, T> {
         } else {
             self.0.segmented_kappa(thrusts)
         }
+    }
+}
+
+/// Eq. (5s) for a set whose rotors share their limits and whose κ is not held within them
+/// (`hold_free_within`): the hold and the per-rotor limits are known to be no-ops
+/// when the job is compiled, so that its iteration reads neither the flag nor four limit pairs.
+#[derive(Clone, Copy)]
+pub(crate) struct UniformSegmentedKappa<'a, T>(pub(crate) &'a RotorSet<T>);
+
+impl<T: Real> Kappa4<T> for UniformSegmentedKappa<'_, T> {
+    #[inline(always)]
+    fn at(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        self.0.segmented_kappa(thrusts)
+    }
+    #[inline(always)]
+    fn one(&self, f: T) -> T {
+        self.0.model.fitted_kappa(f)
+    }
+    #[inline(always)]
+    fn within(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
+        self.0.segmented_kappa_unheld(T::X4::load(thrusts))
+    }
+    #[inline(always)]
+    fn unit_fitness(&self, _: &RotorSet<T>) -> bool {
+        true
+    }
+    #[inline(always)]
+    fn within_limits(&self, rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> bool {
+        rotors.within_uniform_limits(thrusts)
     }
 }
 
@@ -677,6 +722,23 @@ impl<T: Real> RotorSet<T> {
     #[inline(always)]
     pub(crate) fn with_kappa<J: KappaJob<T>>(&self, job: J) -> J::Output {
         let m = &self.model;
+        if T::X4::SCALAR {
+            // On scalar lanes (the Cortex-M4F) dispatched on the form alone, eq. (5s) first: a
+            // constant-κ model has the constant form and only it (`RotorModel::new` fits every
+            // polynomial τ), so the fitted forms are reached without testing the torque map.
+            // (With SIMD lanes the order below gives fewer instructions.)
+            return match m.kappa_fit.form() {
+                KappaForm::Segmented { .. } if self.hold_free_within && T::BITS32 => {
+                    job.run(UniformSegmentedKappa(self))
+                }
+                KappaForm::Segmented { .. } => job.run(SegmentedKappa(self)),
+                KappaForm::Polynomial { degree: 1 } => job.run_polynomial::<1>(),
+                KappaForm::Polynomial { degree: 2 } => job.run_polynomial::<2>(),
+                KappaForm::Polynomial { degree: 3 } => job.run_polynomial::<3>(),
+                KappaForm::Polynomial { .. } => job.run_polynomial::<4>(),
+                KappaForm::Constant | KappaForm::Exact => self.with_exact_or_constant_kappa(job),
+            };
+        }
         match (m.kappa_fit.form(), m.torque) {
             (_, DragTorqueMap::ConstantKappa(k)) => job.run(ConstantKappa(k)),
             (KappaForm::Polynomial { degree: 1 }, _) => job.run_polynomial::<1>(),
@@ -686,6 +748,18 @@ impl<T: Real> RotorSet<T> {
             (KappaForm::Segmented { .. }, _) => job.run(SegmentedKappa(self)),
             (_, DragTorqueMap::Polynomial(p)) if m.thrust.conjugate_form() => job.run(ExactKappa::<T, true>(self, p)),
             (_, DragTorqueMap::Polynomial(p)) => job.run(ExactKappa::<T, false>(self, p)),
+        }
+    }
+
+    /// [`RotorSet::with_kappa`] on scalar lanes for a model without a fit: a constant κ, or eq. (5)
+    /// in the root form of its thrust map.
+    #[inline(always)]
+    fn with_exact_or_constant_kappa<J: KappaJob<T>>(&self, job: J) -> J::Output {
+        let m = &self.model;
+        match m.torque {
+            DragTorqueMap::ConstantKappa(k) => job.run(ConstantKappa(k)),
+            DragTorqueMap::Polynomial(p) if m.thrust.conjugate_form() => job.run(ExactKappa::<T, true>(self, p)),
+            DragTorqueMap::Polynomial(p) => job.run(ExactKappa::<T, false>(self, p)),
         }
     }
 
@@ -790,6 +864,9 @@ impl<T: Real> RotorSet<T> {
     #[inline(always)]
     pub fn within_limits(&self, thrusts: &[T; ROTORS]) -> bool {
         if T::X4::SCALAR && T::BITS32 {
+            if self.unit_fitness {
+                return self.within_uniform_limits(thrusts);
+            }
             return self.within_limits_bits(thrusts);
         }
         T::X4::load(thrusts).all_within(T::X4::load(&self.lower), T::X4::load(&self.upper))
@@ -807,6 +884,23 @@ impl<T: Real> RotorSet<T> {
     pub(crate) fn within_limits_bits_one(&self, thrusts: &[T; ROTORS], i: usize) -> bool {
         let [lo, span, _] = &self.limit_bits;
         thrusts[i].bits32().wrapping_sub(lo[i]) <= span[i]
+    }
+
+    /// [`RotorSet::within_limits`] for a set with unit fitness (every rotor has rotor 0's limits),
+    /// on 32-bit representations (for `T` with [`Real::BITS32`]).
+    #[inline(always)]
+    pub(crate) fn within_uniform_limits(&self, thrusts: &[T; ROTORS]) -> bool {
+        debug_assert!(self.unit_fitness && T::BITS32);
+        let [lo, span, alias] = self.limit_bits.map(|b| b[0]);
+        let inside = |i: usize| {
+            let b = thrusts[i].bits32();
+            if b.wrapping_sub(lo) <= span {
+                return true;
+            }
+            unlikely(); // outside, or −0
+            b == alias
+        };
+        inside(0) && inside(1) && inside(2) && inside(3)
     }
 
     /// [`RotorSet::within_limits`] on 32-bit representations (for `T` with [`Real::BITS32`]).
@@ -1140,6 +1234,9 @@ mod tests {
                     f[k] = a;
                     let float = (0..4).all(|i| f[i] >= lo[i] && f[i] <= hi[i]);
                     assert_eq!(set.within_limits_bits(&f), float, "{f:?} in [{lo:?}, {hi:?}]");
+                    if set.unit_fitness() {
+                        assert_eq!(set.within_uniform_limits(&f), float, "{f:?} in [{lo:?}, {hi:?}]");
+                    }
                 }
             }
         }
