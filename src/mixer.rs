@@ -481,7 +481,7 @@ pub(crate) mod tests {
             let w = Wrench::new(Vector3::new(tx, ty, tz), thrust);
             let mixer = if always { IterativeMixer::new(n).unwrap().always_iterate() } else { IterativeMixer::new(n).unwrap() };
             let general = mixer.iterate::<f32, 1, false>(&v.airframe, &rotors, &w, SegmentedKappa(&rotors));
-            let uniform = mixer.iterate::<f32, 1, false>(&v.airframe, &rotors, &w, UniformSegmentedKappa(&rotors));
+            let uniform = mixer.iterate::<f32, 1, false>(&v.airframe, &rotors, &w, UniformSegmentedKappa::new(&rotors));
             let bits = |m: &Mix<f32>| (m.thrusts.map(f32::to_bits), m.kappa.map(f32::to_bits), m.iterations);
             proptest::prop_assert_eq!(bits(&general), bits(&uniform));
         }

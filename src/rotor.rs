@@ -519,7 +519,16 @@ impl<T: Real> Kappa4<T> for SegmentedKappa<'_, T> {
 /// (`hold_free_within`): the hold and the per-rotor limits are known to be no-ops
 /// when the job is compiled, so that its iteration reads neither the flag nor four limit pairs.
 #[derive(Clone, Copy)]
-pub(crate) struct UniformSegmentedKappa<'a, T>(pub(crate) &'a RotorSet<T>);
+pub(crate) struct UniformSegmentedKappa<'a, T>(&'a RotorSet<T>, kappa::SegmentIndex<T>);
+
+impl<'a, T: Real> UniformSegmentedKappa<'a, T> {
+    /// The job's κ for `rotors`, with the row lookup's parameters copied once per call (values
+    /// the iteration can keep in registers rather than read from the fit each time).
+    #[inline(always)]
+    pub(crate) fn new(rotors: &'a RotorSet<T>) -> Self {
+        Self(rotors, rotors.model.kappa_fit.index())
+    }
+}
 
 impl<T: Real> Kappa4<T> for UniformSegmentedKappa<'_, T> {
     #[inline(always)]
@@ -532,7 +541,11 @@ impl<T: Real> Kappa4<T> for UniformSegmentedKappa<'_, T> {
     }
     #[inline(always)]
     fn within(&self, thrusts: &[T; ROTORS]) -> [T; ROTORS] {
-        self.0.segmented_kappa_unheld(T::X4::load(thrusts))
+        let fit = &self.0.model.kappa_fit;
+        let f = T::X4::load(thrusts);
+        let r = T::X4::rows6(f.store().map(|x| fit.row_by(self.1, x)));
+        let t = f - r[0];
+        ((((r[5] * t + r[4]) * t + r[3]) * t + r[2]) * t + r[1]).store()
     }
     #[inline(always)]
     fn unit_fitness(&self, _: &RotorSet<T>) -> bool {
@@ -729,7 +742,7 @@ impl<T: Real> RotorSet<T> {
             // (With SIMD lanes the order below gives fewer instructions.)
             return match m.kappa_fit.form() {
                 KappaForm::Segmented { .. } if self.hold_free_within && T::BITS32 => {
-                    job.run(UniformSegmentedKappa(self))
+                    job.run(UniformSegmentedKappa::new(self))
                 }
                 KappaForm::Segmented { .. } => job.run(SegmentedKappa(self)),
                 KappaForm::Polynomial { degree: 1 } => job.run_polynomial::<1>(),

@@ -57,6 +57,14 @@ const CHECKS: usize = 64;
 /// Chebyshev nodes per fit.
 const NODES: usize = 16;
 
+/// [`KappaFit::index`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SegmentIndex<T> {
+    base: T,
+    shift: u32,
+    first: i32,
+}
+
 /// How the hot path evaluates κ(f).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum KappaForm {
@@ -146,11 +154,24 @@ impl<T: Real> KappaFit<T> {
     /// The row of eq. (5s) for a load-cell thrust `f` already clamped to the fitted range.
     #[inline(always)]
     pub(crate) fn row(&self, f: T) -> &[T; ROW] {
+        self.row_by(self.index(), f)
+    }
+
+    /// What [`KappaFit::row`] reads besides the rows: the singular point, the key shift and the
+    /// interval number of row 0 (copied once per call where rows are looked up repeatedly).
+    #[inline(always)]
+    pub(crate) fn index(&self) -> SegmentIndex<T> {
+        SegmentIndex { base: self.base, shift: self.shift, first: self.first }
+    }
+
+    /// [`KappaFit::row`] with this fit's [`KappaFit::index`] `ix`.
+    #[inline(always)]
+    pub(crate) fn row_by(&self, ix: SegmentIndex<T>, f: T) -> &[T; ROW] {
         // Within the fitted range the key is at most the last row's (the key grows with f); below
         // the first row it is clamped to it, and the upper clamp keeps any index in bounds (one
         // saturating instruction on ARM).
-        let key = (f - self.base).octave_key().wrapping_shr(self.shift);
-        &self.rows[key.wrapping_sub(self.first).clamp(0, KAPPA_FIT_MAX_SEGMENTS as i32 - 1) as usize]
+        let key = (f - ix.base).octave_key().wrapping_shr(ix.shift);
+        &self.rows[key.wrapping_sub(ix.first).clamp(0, KAPPA_FIT_MAX_SEGMENTS as i32 - 1) as usize]
     }
 
     fn empty(form: KappaForm, max_error: T) -> Self {
