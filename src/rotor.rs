@@ -537,6 +537,14 @@ impl<T: Real> Kappa4<T> for UniformSegmentedKappa<'_, T> {
     }
     #[inline(always)]
     fn one(&self, f: T) -> T {
+        let [lo, span] = [self.0.limit_bits[0][0], self.0.limit_bits[1][0]];
+        if f.bits32().wrapping_sub(lo) <= span {
+            // f in [f_min, f_max] ⊂ [kappa_floor, f_max] (−0 excepted): its own clamp, so the hold
+            // and its two floating-point comparisons are skipped.
+            let fit = &self.0.model.kappa_fit;
+            let row = fit.row_by(self.1, f);
+            return kappa::horner_row::<T, { kappa::KAPPA_FIT_MAX_DEGREE }>(row, f - row[0]);
+        }
         self.0.model.fitted_kappa(f)
     }
     #[inline(always)]
