@@ -613,7 +613,8 @@ impl MultirotorAllocator {
 
     /// Steps 1–3 on G groups of four lanes (G = ⌈N / 4⌉).
     fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
-        let Mix { thrusts, rows, partial, unreachable, iterations: mixer_iterations } = self.mix::<T, G>(frame, target);
+        let Mix { thrusts, rows, partial, unreachable, iterations: mixer_iterations, within } =
+            self.mix::<T, G>(frame, target);
         let kappa = rows.kappa();
         let partial_thrusts = partial.store();
         let mut solved =
@@ -621,7 +622,7 @@ impl MultirotorAllocator {
         // Roll and pitch are one level (least squares together): when one of them is dependent on
         // the other, the minimum-norm mix meets roll and drops pitch, which is not that optimum.
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
-        if self.prioritizing && (roll_pitch_dependent || !within_limits::<T, G>(frame, &thrusts)) {
+        if self.prioritizing && (roll_pitch_dependent || !within) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
             // The minimum-norm thrusts of roll, pitch and collective thrust alone (the mix without
             // its yaw part), when those rows are independent. Within the limits, they are an
@@ -648,29 +649,30 @@ impl MultirotorAllocator {
         let working = frame.on_bits.count_ones();
         // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
         let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
-        let mut thrusts = [T::zero(); MAX_ROTORS];
+        let mut thrusts = V::zero();
         let mut rows = Rows::new(frame, &frame.kappa_equal::<G>(equal));
-        // Roll, pitch and thrust rows do not depend on κ: orthonormalized once per call.
-        let mut basis = frame.fixed.basis(V::<T, G>::load(&frame.on));
-        let fixed = basis.len();
-        // The part of the minimum-norm solution along the roll, pitch and thrust basis vectors
-        // does not depend on κ either.
+        // Roll, pitch and thrust rows do not depend on κ: their basis is the airframe's, and the
+        // part of the minimum-norm solution along it is computed once per call.
+        let basis = &frame.fixed;
+        let mask = V::<T, G>::load(&frame.on);
         let y = basis.coordinates(target);
-        let partial = basis.combine(&y, 0);
+        let partial = basis.combine(&y);
         let mut done = 0;
         let mut unreachable = 0;
+        let mut within = false;
         while done < self.iterations {
-            basis.truncate(3, fixed);
-            basis.push(&rows, 3);
-            thrusts = basis.complete(partial, &y, target).store();
-            unreachable = basis.dropped_axes();
+            let (solution, yaw) = basis.complete(&rows, mask, partial, &y, target);
+            thrusts = solution;
+            unreachable = basis.dropped_axes(yaw);
             done += 1;
-            if done == self.iterations || !within_limits::<T, G>(frame, &thrusts) {
+            within = within_limits::<T, G>(frame, thrusts);
+            if done == self.iterations || !within {
                 break;
             }
-            rows.set_yaw(frame, &frame.kappa_on(V::<T, G>::load(&thrusts)).store());
+            rows.set_yaw(frame, &frame.kappa_on(thrusts).store());
         }
-        Mix { thrusts, rows, partial, unreachable: Axes(unreachable), iterations: done }
+        let thrusts = thrusts.store();
+        Mix { thrusts, rows, partial, unreachable: Axes(unreachable), iterations: done, within }
     }
 }
 
@@ -684,6 +686,8 @@ struct Mix<T: Real, const G: usize> {
     partial: V<T, G>,
     unreachable: Axes,
     iterations: u8,
+    /// The thrusts are within the limits ([`within_limits`]).
+    within: bool,
 }
 
 /// What steps 1–3 produced.
@@ -701,10 +705,10 @@ const AXIS_FLAGS: [u8; 4] = [Axes::ROLL, Axes::PITCH, Axes::COLLECTIVE_THRUST, A
 
 /// `true` when every working rotor's thrust is within its limits up to rounding
 /// ([`crate::rotor::LIMIT_TOLERANCE`] of its upper limit); a NaN thrust is not.
-fn within_limits<T: Real, const G: usize>(frame: &Multirotor<T>, thrusts: &PerRotor<T>) -> bool {
+fn within_limits<T: Real, const G: usize>(frame: &Multirotor<T>, thrusts: V<T, G>) -> bool {
     let upper = V::<T, G>::load(&frame.upper);
     let tol = upper.scale(T::lit(crate::rotor::LIMIT_TOLERANCE));
-    V::<T, G>::load(thrusts).all_within(V::load(&frame.lower).sub(tol), upper.add(tol))
+    thrusts.all_within(V::load(&frame.lower).sub(tol), upper.add(tol))
 }
 
 #[cfg(test)]

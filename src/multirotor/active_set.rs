@@ -112,25 +112,76 @@ impl<T: Real> FixedBasis<T> {
         }
         out
     }
+}
 
-    /// As a [`Basis`] on the rotors where `mask` is 1 (the mask it was built on), ready for the
-    /// yaw row.
-    pub(super) fn basis<const G: usize>(&self, mask: V<T, G>) -> Basis<T, G> {
-        let q = [V::load(&self.q[0]), V::load(&self.q[1]), V::load(&self.q[2]), V::zero()];
+/// The mixer's solve on the fixed basis of the roll, pitch and thrust rows on the working rotors,
+/// read in place rather than copied into a [`Basis`]: the operations of [`Basis::coordinates`],
+/// [`Basis::combine`] and [`Basis::push`] of the yaw row on that basis, in the same order.
+impl<T: Real> FixedBasis<T> {
+    /// The number of basis vectors (independent rows among roll, pitch and thrust).
+    fn count(&self) -> usize {
         let [i0, i1, i2] = self.independent;
-        // Row k's own basis vector is the next one when it is independent.
-        let (c1, c2) = (i0 as usize, i0 as usize + i1 as usize);
-        let row = |k: usize| [self.l[k][0], self.l[k][1], self.l[k][2], T::zero()];
-        Basis {
-            q,
-            qm: q.map(|q| q.mul(mask)),
-            mask,
-            l: [row(0), row(1), row(2), [T::zero(); AXES]],
-            own: [0, c1, c2, 0],
-            independent: [i0, i1, i2, false],
-            count: c2 + i2 as usize,
-            rows: 3,
+        i0 as usize + i1 as usize + i2 as usize
+    }
+
+    /// The coordinates y_j of the minimum-norm solution of the roll, pitch and thrust rows along
+    /// the basis vectors (forward substitution of the triangular `l`).
+    pub(super) fn coordinates(&self, target: &[T; AXES]) -> [T; AXES] {
+        let mut y = [T::zero(); AXES];
+        let mut j = 0;
+        for k in 0..3 {
+            if self.independent[k] {
+                let known = self.l[k].iter().zip(&y).take(j).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
+                y[j % AXES] = (target[k] - known) / self.l[k][j % 3];
+                j += 1;
+            }
         }
+        y
+    }
+
+    /// Σ_j y_j q_j: the minimum-norm thrusts of the roll, pitch and thrust rows for coordinates `y`.
+    pub(super) fn combine<const G: usize>(&self, y: &[T; AXES]) -> V<T, G> {
+        let terms = self.q.iter().zip(y).take(self.count());
+        terms.fold(V::zero(), |f, (q, &yj)| f.axpy(yj, V::load(q)))
+    }
+
+    /// The minimum-norm solution of all four rows on the working rotors (`mask`), given the
+    /// solution `partial` of the first three and its coordinates `y`: the yaw row's part
+    /// orthogonal to the basis and its coordinate. Also `true` when the yaw row is independent.
+    pub(super) fn complete<const G: usize>(
+        &self,
+        rows: &Rows<T, G>,
+        mask: V<T, G>,
+        partial: V<T, G>,
+        y: &[T; AXES],
+        target: &[T; AXES],
+    ) -> (V<T, G>, bool) {
+        let count = self.count();
+        let mut v = rows.row(3);
+        let mut l = [T::zero(); 3];
+        for (q, l) in self.q.iter().zip(l.iter_mut()).take(count) {
+            let q = V::load(q);
+            let c = q.dot(v);
+            *l = c;
+            v = v.axpy(-c, q);
+        }
+        let reference = rows.reference[3].sqrt_hw();
+        let norm = v.mul(mask).dot(v).sqrt_hw();
+        let mut f = partial;
+        let independent = reference > T::zero() && norm > super::rank_tolerance::<T>() * reference;
+        if independent {
+            let q = v.scale(T::one() / norm);
+            let known = l.iter().zip(y).take(count).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
+            f = f.axpy((target[3] - known) / norm, q);
+        }
+        (f.mul(mask), independent)
+    }
+
+    /// The axes whose rows are dependent ([`super::Axes`] bits), the yaw row's as given.
+    pub(super) fn dropped_axes(&self, yaw_independent: bool) -> u8 {
+        let independent = [self.independent[0], self.independent[1], self.independent[2], yaw_independent];
+        let taken = independent.iter().zip(super::AXIS_FLAGS);
+        taken.filter(|(&independent, _)| !independent).fold(0, |acc, (_, flag)| acc | flag)
     }
 }
 
@@ -165,21 +216,6 @@ impl<T: Real, const G: usize> Basis<T, G> {
         self.independent = [false; AXES];
         self.count = 0;
         self.rows = 0;
-    }
-
-    /// Back to the basis of the first `rows` rows, which had `count` independent ones.
-    pub(super) fn truncate(&mut self, rows: usize, count: usize) {
-        for k in rows..AXES {
-            self.l[k] = [T::zero(); AXES];
-            self.independent[k] = false;
-        }
-        self.rows = rows;
-        self.count = count;
-    }
-
-    /// The number of basis vectors (independent rows).
-    pub(super) fn len(&self) -> usize {
-        self.count
     }
 
     /// Adds row `k` (the next row: `k` must equal the rows taken so far).
@@ -227,18 +263,6 @@ impl<T: Real, const G: usize> Basis<T, G> {
         y
     }
 
-    /// [`Basis::solve`] after the yaw row was pushed onto a basis of the first three rows whose
-    /// coordinates are `y` and whose solution Σ_j y_j q_j is `partial`.
-    pub(super) fn complete(&self, partial: V<T, G>, y: &[T; AXES], target: &[T; AXES]) -> V<T, G> {
-        let mut f = partial;
-        if self.rows == AXES && self.independent[3] {
-            let j = self.own[3] % AXES;
-            let known = self.l[3].iter().zip(y).take(j).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
-            f = f.axpy((target[3] - known) / self.l[3][j], self.q[j]);
-        }
-        f.mul(self.mask)
-    }
-
     /// Σ_{j ≥ first} y_j q_j.
     pub(super) fn combine(&self, y: &[T; AXES], first: usize) -> V<T, G> {
         let terms = self.q.iter().zip(y).take(self.count).skip(first);
@@ -250,12 +274,6 @@ impl<T: Real, const G: usize> Basis<T, G> {
     fn project(&self, v: V<T, G>, count: usize) -> V<T, G> {
         let terms = self.q.iter().zip(&self.qm).take(count.min(self.count));
         terms.fold(V::zero(), |p, (q, qm)| p.axpy(qm.dot(v), *q))
-    }
-
-    /// The axes whose rows were dependent ([`super::Axes`] bits).
-    pub(super) fn dropped_axes(&self) -> u8 {
-        let taken = self.independent.iter().zip(super::AXIS_FLAGS).take(self.rows);
-        taken.filter(|(&independent, _)| !independent).fold(0, |acc, (_, flag)| acc | flag)
     }
 }
 
@@ -290,23 +308,6 @@ enum Release {
     /// the rank tolerance times the objective's scale, which are at that bound in every optimum of
     /// the level (empty unless every rotor at a bound was tested).
     Optimal { clear: u16 },
-}
-
-/// An edge of the roll/pitch zonotope ([`Levels::outside_roll_pitch`]) and the nearest point on it.
-struct Edge<T: Real, const G: usize> {
-    /// The squared distance from the desired roll and pitch torques.
-    squared: T,
-    /// The side σ = ±1 of the edge's normal n.
-    sigma: T,
-    /// The nearest point's position along the edge from its middle, and the edge's half-length.
-    t: T,
-    reach: T,
-    /// The edge's unit direction a.
-    u: [T; 2],
-    /// |A_j| n·A_i for every rotor.
-    w: V<T, G>,
-    /// The rotors whose column is parallel to the edge.
-    parallel: u16,
 }
 
 /// For every column j of the roll and pitch rows (A_j = (y_j, −x_j) on the working rotors, 0
@@ -357,7 +358,8 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     width: [T; AXES],
     /// `rank[k]`: how many of rows `0..k` are independent on all working rotors, when `ranked`
     /// (rotors fixed for the levels below leave the working ones and make it stale: it can then
-    /// only be too high, and is taken again when needed).
+    /// only be too high, and [`Levels::restore_rank`] lowers it where a kept row turns out to be
+    /// dependent on every working rotor).
     rank: [usize; AXES + 1],
     ranked: bool,
     /// The first level to run: 0, or 3 after [`Levels::start_at_yaw`].
@@ -526,23 +528,19 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// rows have their rank on all working rotors. The freed rotors stay at their bound: the bounds
     /// left in the working set and the kept rows are then independent and imply the freed ones.
     /// `false` when no rotor can restore the rank.
+    ///
+    /// With stale ranks (not `ranked`), a dependent kept row whose residual vanishes (up to the
+    /// rank tolerance) at every bound working rotor as well is dependent on all working rotors:
+    /// its rank is lowered instead of orthonormalizing the rows on the working rotors again.
     fn restore_rank(&mut self, kept: usize, objective_rows: core::ops::Range<usize>) -> bool {
         // The kept rows have their rank on the free rotors when those are all the working ones
         // (or when their rank there is that of all working rotors, which it cannot exceed).
         if self.working & !self.free == 0 || self.kept == self.rank[kept % (AXES + 1)] {
             return true;
         }
-        if !self.ranked {
-            self.ranked = true;
-            let b = orthonormalize(self.rows, AXES, V::from_bits(self.working));
-            for k in 0..AXES {
-                self.rank[k + 1] = self.rank[k] + b.independent[k] as usize;
-            }
-        }
-        let want = self.rank[kept % (AXES + 1)];
         let limit_scale = super::rank_tolerance::<T>() * super::rank_tolerance::<T>();
         for _ in 0..AXES {
-            if self.kept == want {
+            if self.kept == self.rank[kept % (AXES + 1)] {
                 return true;
             }
             let Some(k) = (0..kept.min(AXES)).find(|&k| !self.basis.independent[k] && self.rank[k + 1] > self.rank[k])
@@ -555,13 +553,23 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             // (A NaN residual restores nothing.)
             let restores = largest > limit_scale * self.rows.reference[k];
             if !restores {
-                return false;
+                if self.ranked {
+                    return false;
+                }
+                // The ranks are stale (rotors were fixed since they were taken): row k is
+                // dependent on the free rotors, and its residual against the rows above it vanishes
+                // at every working rotor at a bound too, so it is dependent on all the working
+                // rotors. It counts as such from here on.
+                for r in self.rank.iter_mut().skip(k + 1) {
+                    *r = r.saturating_sub(1);
+                }
+                continue;
             }
             let Some(i) = squared.first_eq(largest) else { return false };
             self.free |= 1 << (i % MAX_ROTORS);
             self.refresh(kept, objective_rows.clone());
         }
-        self.kept == want
+        self.kept == self.rank[kept % (AXES + 1)]
     }
 
     /// One level: the objective with rows `0..kept` held at their current values, until it is
@@ -782,44 +790,34 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         // |A_j| times the support of n_j plus the margin ([`edge_reach`]).
         let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
         // (A NaN offset violates nothing.)
-        let mut violated = offset.abs().gt(V::load(&self.frame.edge_reach)) & self.working;
+        let violated = offset.abs().gt(V::load(&self.frame.edge_reach)) & self.working;
         if violated == 0 {
             return None;
         }
         let norms = roll.mul(roll).add(pitch.mul(pitch));
-        let (rolls, pitches, offsets) = (roll.store(), pitch.store(), offset.store());
+        // The nearest point is on the edge whose line the demand violates by the largest distance
+        // |n_j·d| − Σ_i |n_j·A_i| h_i: every edge's line bounds the distance from below, the
+        // nearest edge's attains it, and at a vertex of the zonotope the largest is that of one of
+        // its two edges (the directions from the vertex to the points it is nearest to lie between
+        // their normals). (The margin in the airframe's distances is the same for every column.)
+        let excess = offset.abs().sub(V::load(&self.frame.edge_reach)).div(norms.sqrt());
+        let excess = V::from_bits(violated).select_gt(zero, excess, V::splat(-T::max_value().unwrap_or(T::one())));
+        let j = excess.first_eq(excess.max_entry())? % MAX_ROTORS;
         // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
         // is parallel to A_j.
-        let edge = |j: usize| {
-            let (a0, a1) = (rolls[j % MAX_ROTORS], pitches[j % MAX_ROTORS]);
-            let w = pitch.scale(a0).sub(roll.scale(a1));
-            let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
-            let length = (a0 * a0 + a1 * a1).sqrt_hw();
-            (a0 / length, a1 / length, w, parallel & self.working)
-        };
-        // The nearest violated edge.
-        let mut best: Option<Edge<T, G>> = None;
-        while violated != 0 {
-            let j = violated.trailing_zeros() as usize % MAX_ROTORS;
-            violated &= violated - 1;
-            let (u0, u1, w, parallel) = edge(j);
-            // The columns parallel to A_j give the same edge line.
-            violated &= !parallel;
-            let sigma = if offsets[j % MAX_ROTORS] > T::zero() { T::one() } else { -T::one() };
-            // The middle of the edge relative to c: Σ_{i outside the group} sign(σ n·A_i) h_i A_i.
-            let signs = w.scale(sigma).select_gt(zero, V::splat(T::one()), V::splat(-T::one()));
-            let sh = signs.mul(half).mul(V::from_bits(self.working & !parallel));
-            let e = [d[0] - roll.dot(sh), d[1] - pitch.dot(sh)];
-            let along = roll.scale(u0).add(pitch.scale(u1)).mul(V::from_bits(parallel));
-            let reach = along.abs().dot(half);
-            let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
-            let (r0, r1) = (e[0] - t * u0, e[1] - t * u1);
-            let squared = r0 * r0 + r1 * r1;
-            if best.as_ref().is_none_or(|b| squared < b.squared) {
-                best = Some(Edge { squared, sigma, t, reach, u: [u0, u1], w, parallel });
-            }
-        }
-        let Edge { sigma, t, reach, u: [u0, u1], w, parallel, .. } = best?;
+        let (a0, a1) = (roll.get(j), pitch.get(j));
+        let w = pitch.scale(a0).sub(roll.scale(a1));
+        let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
+        let parallel = parallel & self.working;
+        let length = (a0 * a0 + a1 * a1).sqrt_hw();
+        let (u0, u1) = (a0 / length, a1 / length);
+        let sigma = if offset.get(j) > T::zero() { T::one() } else { -T::one() };
+        // The middle of the edge relative to c: Σ_{i outside the group} sign(σ n·A_i) h_i A_i.
+        let signs = w.scale(sigma).select_gt(zero, V::splat(T::one()), V::splat(-T::one()));
+        let sh = signs.mul(half).mul(V::from_bits(self.working & !parallel));
+        let e = [d[0] - roll.dot(sh), d[1] - pitch.dot(sh)];
+        let reach = roll.scale(u0).add(pitch.scale(u1)).mul(V::from_bits(parallel)).abs().dot(half);
+        let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
         // The group at the same fraction τ of their ranges, from the end of the edge where
         // a·A_i f_i is least.
         let tau = if reach > T::zero() {
