@@ -61,6 +61,7 @@ mod lanes;
 use crate::airframe::Wrench;
 use crate::error::{check_finite, Error};
 use crate::rotor::RotorModel;
+use crate::scalar::lanes::Lanes;
 use crate::scalar::max;
 use crate::Real;
 use active_set::{orthonormalize, FixedBasis, Levels, Rows};
@@ -590,13 +591,10 @@ impl MultirotorAllocator {
         let unallocated =
             Wrench::new(desired.torque - allocated.torque, desired.collective_thrust - allocated.collective_thrust);
         let missed = [unallocated.torque.x, unallocated.torque.y, unallocated.collective_thrust, unallocated.torque.z];
-        let authority = frame.authority(&kappa);
-        let mut gave_way = 0;
-        for (k, flag) in AXIS_FLAGS.iter().enumerate() {
-            if missed[k].abs() > T::lit(GIVE_WAY_TOLERANCE) * authority[k] {
-                gave_way |= flag;
-            }
-        }
+        let authority = T::X4::load(&frame.authority(&kappa));
+        // One lane per axis in row order, whose flags are the bits 1, 2, 4, 8 ([`AXIS_FLAGS`]).
+        let limit = T::X4::splat(T::lit(GIVE_WAY_TOLERANCE)) * authority;
+        let gave_way = T::X4::load(&missed).abs().gt_bits(limit) as u8;
         Ok(MultirotorAllocation {
             thrusts,
             commands,
