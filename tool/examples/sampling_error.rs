@@ -19,10 +19,10 @@
 //!   taken out: what is left after that is the part of the sampling error that changes from row
 //!   to row.
 use rotormix_tool::conceal::{generate, read_answer, ConcealSpec, Selection};
-use rotormix_tool::diagnose::predict::{predict, Prediction};
+use rotormix_tool::diagnose::predict::predict;
 use rotormix_tool::diagnose::residuals::{measured, residuals, valid_rows};
 use rotormix_tool::diagnose::samples::Samples;
-use rotormix_tool::diagnose::signal::{median_interval, moving_average};
+use rotormix_tool::diagnose::signal::{high_pass, median_interval};
 use rotormix_tool::diagnose::{Channel, Options};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -39,24 +39,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let res = residuals(&s, &plant, &measured(&s), &valid, &opts);
     let dt = median_interval(&s.t);
     let (held, early) = (predict(&plant, &s), predict(&plant.clone().with_delay(plant.delay() - dt), &s));
-    let channel = |p: &Prediction, c: usize| -> Vec<f64> {
-        if c < 3 {
-            p.acc[c].clone()
-        } else {
-            p.dw[c - 3].clone()
-        }
-    };
-    let high_pass = |x: &[f64]| -> Vec<f64> {
-        let ma = moving_average(&s.t, x, &s.segments, opts.noise_window_s);
-        x.iter().zip(&ma).map(|(a, b)| a - b).collect()
-    };
+    let hp = |x: &[f64]| high_pass(&s.t, x, &s.segments, opts.noise_window_s);
     println!("{}: {} rows, row interval {:.2} ms", dir.display(), s.len(), 1e3 * dt);
     println!(
         "channel   phi ± se        mean r²/σ² by D²/σ² bin: <50 %, 50-90 %, 90-99 %, top 1 % (recorded -> phi D out)"
     );
     for c in 0..6 {
-        let d: Vec<f64> = channel(&early, c).iter().zip(channel(&held, c)).map(|(e, h)| e - h).collect();
-        let (r, dh) = (high_pass(&res.residual[c]), high_pass(&d));
+        let d: Vec<f64> = early.channel(c).iter().zip(held.channel(c)).map(|(e, h)| e - h).collect();
+        let (r, dh) = (hp(&res.residual[c]), hp(&d));
         let rows: Vec<usize> = (0..s.len()).filter(|&k| valid[k] && r[k].is_finite() && dh[k].is_finite()).collect();
         let (rd, dd) = rows.iter().fold((0.0, 0.0), |(a, b), &k| (a + r[k] * dh[k], b + dh[k] * dh[k]));
         let s2 = res.noise[c].powi(2);

@@ -293,6 +293,17 @@ pub struct Prediction {
     pub integral: [Vec<f64>; 3],
 }
 
+impl Prediction {
+    /// Residual channel `c` (acc_x..z, then dw_x..z: the order of [`super::lsq::CH`]) per row.
+    pub fn channel(&self, c: usize) -> &[f64] {
+        if c < 3 {
+            &self.acc[c]
+        } else {
+            &self.dw[c - 3]
+        }
+    }
+}
+
 /// Rotor speeds, accelerations and lag-state rates at one evaluation point.
 #[derive(Clone, Copy, Debug)]
 pub struct RotorState<'a> {

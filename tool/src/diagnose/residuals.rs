@@ -4,7 +4,7 @@
 use super::lsq::{Design, CH};
 use super::predict::{predict, Prediction};
 use super::samples::Samples;
-use super::signal::{correlation_time, moving_average, power_correlation_time, robust_sd};
+use super::signal::{correlation_time, high_pass, power_correlation_time, robust_sd};
 use super::Options;
 use crate::physics::plant::Plant;
 
@@ -96,9 +96,9 @@ pub fn ground_contact(s: &Samples) -> Option<Vec<bool>> {
 /// Residuals of `plant` along the recording.
 pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[bool], opts: &Options) -> Residuals {
     let p: Prediction = predict(plant, s);
-    let predicted = |c: usize, k: usize| if c < 3 { p.acc[c][k] } else { p.dw[c - 3][k] };
     let residual: [Vec<f64>; CH] = core::array::from_fn(|c| {
-        (0..s.len()).map(|k| if valid[k] { meas[c][k] - predicted(c, k) } else { f64::NAN }).collect()
+        let predicted = p.channel(c);
+        (0..s.len()).map(|k| if valid[k] { meas[c][k] - predicted[k] } else { f64::NAN }).collect()
     });
     let mut noise = [0.0; CH];
     let mut tau = [1.0; CH];
@@ -115,8 +115,7 @@ pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[boo
 /// structure confined to fewer than half of the blocks (transients, doublets) does not inflate it.
 /// The correlation time is measured on the quieter half of the blocks.
 pub fn noise_floor(s: &Samples, r: &[f64], opts: &Options) -> (f64, f64, f64) {
-    let ma = moving_average(&s.t, r, &s.segments, opts.noise_window_s);
-    let hp: Vec<f64> = r.iter().zip(&ma).map(|(a, b)| a - b).collect();
+    let hp = high_pass(&s.t, r, &s.segments, opts.noise_window_s);
     let blocks = blocks(s, 2.0 * opts.noise_window_s);
     let mut sds: Vec<(f64, usize)> = blocks
         .iter()

@@ -190,6 +190,12 @@ fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     Some(core::array::from_fn(|i| core::array::from_fn(|j| inv[(i, j)])))
 }
 
+/// `x` less its [`moving_average`] over `width` s: the structure faster than that.
+pub fn high_pass(t: &[f64], x: &[f64], segs: &[Segment], width: f64) -> Vec<f64> {
+    let ma = moving_average(t, x, segs, width);
+    x.iter().zip(&ma).map(|(a, b)| a - b).collect()
+}
+
 /// The centred moving average of `x` over `width` s within each segment (rows with a NaN value
 /// are skipped; a window with no value gives NaN).
 pub fn moving_average(t: &[f64], x: &[f64], segs: &[Segment], width: f64) -> Vec<f64> {
