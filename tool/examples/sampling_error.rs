@@ -18,7 +18,14 @@
 //!   half of the rows, then the 50–90 %, 90–99 % and top 1 %), as recorded and after φ D is
 //!   taken out: what is left after that is the part of the sampling error that changes from row
 //!   to row.
-use rotormix_tool::conceal::{generate, read_answer, ConcealSpec, Selection};
+//!
+//! Then, per body axis, the apparent relative change of the inertia that the residual holds: the
+//! least-squares ε of the angular-acceleration residual on −(predicted angular acceleration),
+//! J(1 + ε) being what a fit of the inertia alone would find. The same case is flown again with
+//! the controller computing a command every `RECORD_EVERY` ticks (the motors hold it), so that
+//! the recording holds every command the motors saw, and the same figures are printed for it:
+//! what differs between the two flights is what the commands between rows do.
+use rotormix_tool::conceal::{generate, read_answer, Case, ConcealSpec, Selection, RECORD_EVERY};
 use rotormix_tool::diagnose::predict::predict;
 use rotormix_tool::diagnose::residuals::{measured, residuals, valid_rows};
 use rotormix_tool::diagnose::samples::Samples;
@@ -31,7 +38,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let kinds: Vec<_> = answer.effects.iter().map(|e| e.effect).collect();
     let effects = if kinds.is_empty() { Selection::Null } else { Selection::Effects(kinds) };
     let unmodelled = answer.unmodelled.iter().map(|u| u.effect).collect();
-    let case = generate(&ConcealSpec { effects, seed: answer.seed, noise: answer.noise, unmodelled })?;
+    let spec = ConcealSpec { effects, seed: answer.seed, noise: answer.noise, unmodelled, command_every: 1 };
+    for (label, command_every) in [("as recorded", 1), ("commands held between rows", RECORD_EVERY)] {
+        println!("\n{}, {label}:", dir.display());
+        report(&generate(&ConcealSpec { command_every, ..spec.clone() })?)?;
+    }
+    Ok(())
+}
+
+/// Prints the timing fractions, the binned mean squares and the apparent inertia change of one
+/// flown case, predicted with its true model.
+fn report(case: &Case) -> Result<(), Box<dyn std::error::Error>> {
     let opts = Options::default();
     let s = Samples::new(&case.recording, case.truth.rotor_count(), &opts)?;
     let plant = case.truth.plant()?;
@@ -40,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dt = median_interval(&s.t);
     let (held, early) = (predict(&plant, &s), predict(&plant.clone().with_delay(plant.delay() - dt), &s));
     let hp = |x: &[f64]| high_pass(&s.t, x, &s.segments, opts.noise_window_s);
-    println!("{}: {} rows, row interval {:.2} ms", dir.display(), s.len(), 1e3 * dt);
+    println!("{} rows, row interval {:.2} ms", s.len(), 1e3 * dt);
     println!(
         "channel   phi ± se        mean r²/σ² by D²/σ² bin: <50 %, 50-90 %, 90-99 %, top 1 % (recorded -> phi D out)"
     );
@@ -71,5 +88,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         println!("{:8} {phi}   {}", Channel::ALL[c].name(), cells.join(" | "));
     }
+    // ε alone, and jointly with a timing fraction (the residual on −predicted and on D).
+    let eps: Vec<(f64, f64)> = (3..6)
+        .map(|c| {
+            let (p, e) = (held.channel(c), early.channel(c));
+            let (mut a, mut b, mut cc, mut rp, mut rd) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for k in (0..s.len()).filter(|&k| valid[k] && res.residual[c][k].is_finite()) {
+                let (x, d, r) = (-p[k], e[k] - p[k], res.residual[c][k]);
+                (a, b, cc, rp, rd) = (a + x * x, b + x * d, cc + d * d, rp + r * x, rd + r * d);
+            }
+            let det = a * cc - b * b;
+            let alone = if a > 0.0 { rp / a } else { 0.0 };
+            let joint = if det > 0.0 { (rp * cc - rd * b) / det } else { alone };
+            (100.0 * alone, 100.0 * joint)
+        })
+        .collect();
+    let show = |f: fn(&(f64, f64)) -> f64| eps.iter().map(|e| format!("{:+.2} %", f(e))).collect::<Vec<_>>().join(", ");
+    println!(
+        "apparent inertia change (x, y, z): {}; with a timing fraction fitted too: {}",
+        show(|e| e.0),
+        show(|e| e.1)
+    );
     Ok(())
 }

@@ -33,7 +33,7 @@ pub fn spec(args: &ConcealArgs) -> Result<ConcealSpec, String> {
         let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
         (now.as_nanos() as u64) % 1_000_000_000
     });
-    Ok(ConcealSpec { effects, seed, noise, unmodelled })
+    Ok(ConcealSpec { effects, seed, noise, unmodelled, command_every: 1 })
 }
 
 /// `rotormix conceal`.

@@ -14,8 +14,13 @@ pub const DEMO_SEED: u64 = 20_261_213;
 /// Runs the demo into `dir` (`dir/case/` holds the case, `dir/report/` the HTML report).
 pub fn run(dir: &Path) -> Result<(), String> {
     let case_dir = dir.join("case");
-    let spec =
-        ConcealSpec { effects: Selection::Random, seed: DEMO_SEED, noise: Noise::Vibrating, unmodelled: Vec::new() };
+    let spec = ConcealSpec {
+        effects: Selection::Random,
+        seed: DEMO_SEED,
+        noise: Noise::Vibrating,
+        unmodelled: Vec::new(),
+        command_every: 1,
+    };
     println!("rotormix demo: concealing one effect of the catalogue in a simulated flight (seed {DEMO_SEED}, vibrating airframe)...");
     let case = generate(&spec).map_err(|e| e.to_string())?;
     write_case(&case_dir, &case, true).map_err(|e| e.to_string())?;

@@ -57,7 +57,10 @@ pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
     let pairs = [[RotorDrag, MotorDelay], [Mass, ComOffset], [BatterySag, RotorFitness]];
     let mut cases = Vec::new();
     let mut push = |name: String, effects: Selection, seed: u64, noise: Noise| {
-        cases.push(SuiteCase { name, spec: ConcealSpec { effects, seed, noise, unmodelled: Vec::new() } });
+        cases.push(SuiteCase {
+            name,
+            spec: ConcealSpec { effects, seed, noise, unmodelled: Vec::new(), command_every: 1 },
+        });
     };
     if !full {
         push("rotor_drag-clean".into(), effects(&[RotorDrag]), SUITE_SEEDS[0], Noise::Clean);
@@ -84,7 +87,7 @@ pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
     for (k, kind) in UnmodelledKind::ALL.into_iter().enumerate() {
         for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
             let seed = SUITE_SEEDS[(k + n + 5) % SUITE_SEEDS.len()] ^ ((k as u64 + 1) * 0xEF00_0EF1);
-            let spec = ConcealSpec { effects: Selection::Null, seed, noise, unmodelled: vec![kind] };
+            let spec = ConcealSpec { effects: Selection::Null, seed, noise, unmodelled: vec![kind], command_every: 1 };
             cases.push(SuiteCase { name: format!("outside-{kind}-{}", noise.name()), spec });
         }
     }

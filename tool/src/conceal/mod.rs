@@ -167,6 +167,11 @@ pub struct ConcealSpec {
     /// Physics outside the catalogue flown besides the effects (the diagnosis has no hypothesis
     /// for them; see [`crate::sim::unmodelled`]).
     pub unmodelled: Vec<UnmodelledKind>,
+    /// Controller ticks per motor command ([`crate::sim::flight::FlightConfig::command_every`]):
+    /// 1 for every case `conceal` writes (a 1 kHz controller, every [`RECORD_EVERY`]-th command
+    /// recorded); [`RECORD_EVERY`] makes the recording hold every command the motors saw, the
+    /// reference for what the commands between rows do to a diagnosis.
+    pub command_every: usize,
 }
 
 /// Why a case could not be generated or written.
@@ -476,6 +481,7 @@ fn attempt_case(
     opts.low_hover_offset = (CRUISE_HEIGHT - mean_z).clamp(-0.5, 0.5);
     let reference = excitation::plan(&opts);
     cfg.record_every = RECORD_EVERY;
+    cfg.command_every = spec.command_every;
     let flight = fly(&cfg, &reference)?;
     let summary = summarize(&flight.log, &reference, &opts, attempt, flight.recording.vbat.as_deref());
     if let Some(c) = flight.crash {

@@ -279,6 +279,10 @@ pub struct FlightConfig {
     pub seed: u64,
     /// Record (and log) every this many low-level ticks; 0: neither.
     pub record_every: usize,
+    /// The low-level controller computes a new command every this many ticks and the motors hold
+    /// it in between (1, the default: every tick). With `record_every` equal to it, the recording
+    /// holds every command the motors saw.
+    pub command_every: usize,
     /// Arm hits.
     pub hits: Vec<Hit>,
     /// Turbulence, if any.
@@ -299,6 +303,7 @@ impl FlightConfig {
             plant: PlantOptions::default(),
             seed: 0,
             record_every: 1,
+            command_every: 1,
             hits: Vec::new(),
             turbulence: None,
             duration: None,
@@ -474,6 +479,8 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
     let initial = StateEstimate { position: r0.position, velocity: r0.velocity, attitude: plant.state().attitude };
     let (mut command, mut reference_now) = (high_level.update(&r0, &initial), r0);
     let (mut saturated_ticks, mut faults) = (0, 0);
+    // The motor command and the allocation stages that acted on it, held between controller ticks.
+    let (mut u, mut stages) = (Vec::new(), 0);
     for k in 0..=ticks {
         let t = k as f64 * period;
         let out = plant.outputs();
@@ -497,14 +504,16 @@ pub fn fly(cfg: &FlightConfig, reference: &dyn Reference) -> Result<Flight, SimE
             collective_thrust: hl.collective_thrust,
             rate: imu_seen.gyro,
         };
-        let (u, stages) = match low_level.step(&input, imu_seen.acc.z) {
-            Ok(o) => o,
-            Err(safe) => {
-                faults += 1;
-                (safe, 0)
-            }
-        };
-        saturated_ticks += usize::from(stages != 0);
+        if k % cfg.command_every.max(1) == 0 {
+            (u, stages) = match low_level.step(&input, imu_seen.acc.z) {
+                Ok(o) => o,
+                Err(safe) => {
+                    faults += 1;
+                    (safe, 0)
+                }
+            };
+            saturated_ticks += usize::from(stages != 0);
+        }
         plant.command(&u);
         if cfg.record_every > 0 && k % cfg.record_every == 0 {
             recorder.push(t, &u, &imu, &mocap, out.vbat, &out.rotor_speeds);

@@ -12,7 +12,7 @@ use rotormix_tool::physics::effects::{Effect, EffectKind};
 use std::path::PathBuf;
 
 fn case(effects: Selection, seed: u64, noise: Noise) -> Case {
-    generate(&ConcealSpec { effects, seed, noise, unmodelled: Vec::new() }).unwrap()
+    generate(&ConcealSpec { effects, seed, noise, unmodelled: Vec::new(), command_every: 1 }).unwrap()
 }
 
 fn one(kind: EffectKind, seed: u64) -> Case {
