@@ -161,7 +161,7 @@ fn feature_table(eng: &Engine<'_>, plant: &Plant, collective: &[f64]) -> Feature
             let v: Vec<f64> = inputs.iter().map(|x| f.value(x)).collect();
             let integral = integrate(s, &v);
             let at_rows = rows.iter().map(|&k| v[k]).collect();
-            (at_rows, rows.iter().map(|&k| s.derivative.apply_at(&integral, k)).collect())
+            (at_rows, eng.runs.derivative(&integral))
         })
         .unzip();
     FeatureTable { features, values, filtered }

@@ -84,7 +84,7 @@ impl Engine<'_> {
     pub fn predict_fit(&self, effects: &[Effect]) -> Option<Vec<f64>> {
         let plant = self.model_with(effects).plant().ok()?;
         self.predictions.fetch_add(1, Ordering::Relaxed);
-        Some(predict_rows(&plant, self.samples, &self.runs, &self.design.rows, &self.decays))
+        Some(predict_rows(&plant, self.samples, &self.runs, &self.decays))
     }
 
     /// Measured minus predicted at the fit rows.

@@ -10,6 +10,7 @@
 //! (`acc_bias`) added to the specific force.
 
 use super::samples::Samples;
+use super::signal::RowWeights;
 use crate::physics::plant::{Disturbance, Plant, PlantState};
 use nalgebra::{UnitQuaternion, Vector3};
 use rotormix::rate_control::LagDecay;
@@ -17,7 +18,8 @@ use std::ops::Range;
 
 /// Row ranges that a prediction evaluates, each within one segment of the recording, in row order.
 /// Their rows are stored one after another: row `k` of range `r` sits at position
-/// `start(r) + k − r.start`.
+/// `start(r) + k − r.start`. Made for the predicted channels at some rows ([`Runs::windows`]),
+/// they keep those rows and the derivative's weights there.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Runs {
     ranges: Vec<Range<usize>>,
@@ -25,6 +27,10 @@ pub struct Runs {
     starts: Vec<usize>,
     /// Rows in all ranges.
     len: usize,
+    /// The rows predicted at (none for [`Runs::every_row`]).
+    rows: Vec<usize>,
+    /// The derivative's weights at `rows`.
+    weights: RowWeights,
 }
 
 impl Runs {
@@ -35,7 +41,7 @@ impl Runs {
             starts.push(len);
             len += r.len();
         }
-        Runs { ranges, starts, len }
+        Runs { ranges, starts, len, rows: Vec::new(), weights: RowWeights::default() }
     }
 
     /// Every row of the recording: its segments.
@@ -43,9 +49,9 @@ impl Runs {
         Runs::new(s.segments.iter().map(|g| g.start..g.end).collect())
     }
 
-    /// The rows that the predicted channels at `rows` need: each row, its derivative window, and
-    /// the row before the window (whose midpoint state gives the window's first lag-state rate),
-    /// merged where they touch within a segment.
+    /// The rows that the predicted channels at `rows` (increasing) need: each row, its derivative
+    /// window, and the row before the window (whose midpoint state gives the window's first
+    /// lag-state rate), merged where they touch within a segment.
     pub fn windows(s: &Samples, rows: &[usize]) -> Runs {
         let seg_of = |k: usize| s.segments.partition_point(|g| g.end <= k);
         let mut wanted: Vec<(usize, Range<usize>)> = rows
@@ -63,7 +69,20 @@ impl Runs {
                 _ => ranges.push((g, r)),
             }
         }
-        Runs::new(ranges.into_iter().map(|(_, r)| r).collect())
+        let mut runs = Runs::new(ranges.into_iter().map(|(_, r)| r).collect());
+        runs.rows = rows.to_vec();
+        runs.weights = s.derivative.at_rows(rows);
+        runs
+    }
+
+    /// The rows predicted at.
+    pub fn rows(&self) -> &[usize] {
+        &self.rows
+    }
+
+    /// The derivative of `x` (a value per recording row) at [`Runs::rows`].
+    pub fn derivative(&self, x: &[f64]) -> Vec<f64> {
+        self.weights.apply(x)
     }
 
     /// Rows in all ranges.
@@ -385,25 +404,30 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
 pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     // The segments cover every row in order, so positions are rows.
     let at = evaluate(plant, s, &Runs::every_row(s), None);
-    let dw = if with_dw { at.integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
+    let dw = if with_dw {
+        let [x, y, z] = &at.integral;
+        s.derivative.apply_all([x, y, z])
+    } else {
+        Default::default()
+    };
     Prediction { acc: at.acc, dw, dw_raw: at.raw, collective: at.collective, integral: at.integral }
 }
 
-/// The predicted channels at `rows` (increasing), flattened `[i * 6 + c]` for the i-th row:
-/// acc_x..z, then dw_x..z. `runs` must hold the rows' windows ([`Runs::windows`]); the plant is
-/// evaluated on those rows only, and each range's Simpson integral starts at its first row (the
-/// zero-phase derivative does not see the constant).
-pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, rows: &[usize], decays: &DecayCache) -> Vec<f64> {
+/// The predicted channels at the rows of `runs` ([`Runs::windows`]), flattened `[i * 6 + c]` for
+/// the i-th row: acc_x..z, then dw_x..z. The plant is evaluated on the rows of `runs` only, and
+/// each range's Simpson integral starts at its first row (the zero-phase derivative does not see
+/// the constant).
+pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, decays: &DecayCache) -> Vec<f64> {
     let at = evaluate(plant, s, runs, Some(decays));
-    let mut out = Vec::with_capacity(rows.len() * 6);
-    for &k in rows {
+    let mut out = Vec::with_capacity(runs.rows.len() * 6);
+    for (i, &k) in runs.rows.iter().enumerate() {
         let Some((r, p0)) = runs.holding(k) else {
             out.extend([f64::NAN; 6]);
             continue;
         };
         let p = p0 + k - r.start;
         out.extend(at.acc.iter().map(|a| a[p]));
-        out.extend(at.integral.iter().map(|i| s.derivative.apply_in(&i[p0..p0 + r.len()], r.start, k)));
+        out.extend(at.integral.iter().map(|x| runs.weights.apply_in(&x[p0..p0 + r.len()], r.start, i)));
     }
     out
 }
@@ -616,14 +640,14 @@ mod tests {
         let runs = Runs::windows(&s, &rows);
         assert!(runs.len() < s.len() && runs.ranges.len() > 3, "{runs:?}");
         let cache = DecayCache::default();
-        let got = predict_rows(&plant, &s, &runs, &rows, &cache);
+        let got = predict_rows(&plant, &s, &runs, &cache);
         // Again with the decays cached, and another delay (which must not take them): the same
         // as without a cache, to the bit.
-        assert_eq!(predict_rows(&plant, &s, &runs, &rows, &cache), got);
+        assert_eq!(predict_rows(&plant, &s, &runs, &cache), got);
         m.effects[0] = Effect::MotorDelay { delay: 0.009 };
         let other = m.plant().unwrap();
-        let fresh = predict_rows(&other, &s, &runs, &rows, &DecayCache::default());
-        assert_eq!(predict_rows(&other, &s, &runs, &rows, &cache), fresh);
+        let fresh = predict_rows(&other, &s, &runs, &DecayCache::default());
+        assert_eq!(predict_rows(&other, &s, &runs, &cache), fresh);
         assert_ne!(fresh, got);
         for (i, &k) in rows.iter().enumerate() {
             // Equal to rounding: the lag run takes other steps between queried rows, and each

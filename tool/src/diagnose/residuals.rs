@@ -29,8 +29,9 @@ pub struct Residuals {
 /// Measured channels: accelerometer and the zero-phase derivative of the gyro.
 pub fn measured(s: &Samples) -> [Vec<f64>; CH] {
     let acc = |c: usize| s.acc.iter().map(|a| a[c]).collect::<Vec<f64>>();
-    let dw = |c: usize| s.derivative.apply(&s.gyro.iter().map(|g| g[c]).collect::<Vec<f64>>());
-    [acc(0), acc(1), acc(2), dw(0), dw(1), dw(2)]
+    let gyro = |c: usize| s.gyro.iter().map(|g| g[c]).collect::<Vec<f64>>();
+    let [x, y, z] = s.derivative.apply_all([&gyro(0), &gyro(1), &gyro(2)]);
+    [acc(0), acc(1), acc(2), x, y, z]
 }
 
 /// Rows away from segment ends by the derivative half-window, and after each segment start by the

@@ -67,69 +67,137 @@ pub fn subset_segments(segments: &[Segment], rows: &[usize]) -> Vec<Segment> {
     out
 }
 
-/// A linear operator on a signal given by per-row weights over a contiguous window of rows:
-/// `y[k] = Σ_j w[k][j] x[first[k] + j]`. Rows whose window could not be formed give NaN.
+/// The zero-phase derivative of a local quadratic fitted by least squares to the samples within
+/// a half-window on each side of a row (Savitzky–Golay on irregular samples), never across a
+/// segment boundary: `y[k] = Σ_j w_k[j] x[a_k + j]` over the row's window `[a_k, b_k)`. Rows whose
+/// weights could not be formed give NaN. Output unit: input unit per second.
+///
+/// The weights of a row are computed where the row is filtered and not kept (a window of them per
+/// row would be 15 f64 at 250 Hz); [`RowFilter::at_rows`] keeps those of rows filtered again and
+/// again (the fit rows).
 #[derive(Clone, Debug)]
 pub struct RowFilter {
+    /// Sample times, s.
+    t: Vec<f64>,
+    /// The segment of each row is looked up here.
+    segs: Vec<Segment>,
+    /// Half-width of the window, s.
+    half_window: f64,
+    /// At least this many samples on each side.
+    min_side: usize,
+}
+
+impl RowFilter {
+    /// The derivative over the samples within `half_window` s on each side, never across a
+    /// segment boundary. At least `min_side` samples on each side are used (more on the other
+    /// side near a segment edge, which keeps the estimate unbiased for quadratic signals).
+    pub fn derivative(t: &[f64], segs: &[Segment], half_window: f64, min_side: usize) -> RowFilter {
+        RowFilter { t: t.to_vec(), segs: segs.to_vec(), half_window, min_side }
+    }
+
+    /// Applies the filter to `x` (one value per row).
+    pub fn apply(&self, x: &[f64]) -> Vec<f64> {
+        let [y] = self.apply_all([x]);
+        y
+    }
+
+    /// Applies the filter to each of the signals `xs` (one value per row each), computing each
+    /// row's weights once for all of them; on two halves of the rows at once when a core is free.
+    pub fn apply_all<const N: usize>(&self, xs: [&[f64]; N]) -> [Vec<f64>; N] {
+        let parts = super::engine::par_ranges(self.t.len(), |rows| {
+            let mut out: [Vec<f64>; N] = core::array::from_fn(|_| Vec::with_capacity(rows.len()));
+            let mut w = Vec::new();
+            for k in rows {
+                let a = self.weights_into(k, &mut w).start;
+                for (o, x) in out.iter_mut().zip(&xs) {
+                    o.push(dot(&w, &x[a..a + w.len()]));
+                }
+            }
+            out
+        });
+        let mut all: [Vec<f64>; N] = core::array::from_fn(|_| Vec::with_capacity(self.t.len()));
+        for part in parts {
+            for (a, p) in all.iter_mut().zip(part) {
+                a.extend(p);
+            }
+        }
+        all
+    }
+
+    /// The filtered value at row `k`.
+    pub fn apply_at(&self, x: &[f64], k: usize) -> f64 {
+        let mut w = Vec::new();
+        let a = self.weights_into(k, &mut w).start;
+        dot(&w, &x[a..a + w.len()])
+    }
+
+    /// The rows `[a, b)` the filtered value at row `k` reads.
+    pub fn window(&self, k: usize) -> std::ops::Range<usize> {
+        let seg = &self.segs[self.segs.partition_point(|g| g.end <= k)];
+        let (a, b) = window(&self.t, seg, k, self.half_window, self.min_side);
+        a..b
+    }
+
+    /// Row `k`'s weights, written to `w` (NaN when they cannot be formed), and its window.
+    pub fn weights_into(&self, k: usize, w: &mut Vec<f64>) -> std::ops::Range<usize> {
+        let r = self.window(k);
+        w.clear();
+        if !quadratic_slope_weights(&self.t[r.clone()], self.t[k], w) {
+            w.clear();
+            w.resize(r.len(), f64::NAN);
+        }
+        r
+    }
+
+    /// The weights of `rows`, kept, to filter signals at those rows again and again.
+    pub fn at_rows(&self, rows: &[usize]) -> RowWeights {
+        let mut f = RowWeights { first: Vec::with_capacity(rows.len()), offset: vec![0], weights: Vec::new() };
+        let mut w = Vec::new();
+        for &k in rows {
+            f.first.push(self.weights_into(k, &mut w).start);
+            f.weights.extend_from_slice(&w);
+            f.offset.push(f.weights.len());
+        }
+        f.weights.shrink_to_fit();
+        f
+    }
+
+    /// Σ w² at row `k`: the factor by which white noise variance is multiplied.
+    pub fn noise_gain(&self, k: usize) -> f64 {
+        let mut w = Vec::new();
+        self.weights_into(k, &mut w);
+        w.iter().map(|w| w * w).sum()
+    }
+}
+
+/// Σ w_j x_j, in order.
+#[inline]
+fn dot(w: &[f64], x: &[f64]) -> f64 {
+    w.iter().zip(x).map(|(w, x)| w * x).sum()
+}
+
+/// The weights of a [`RowFilter`] at some rows, kept: `y_i = Σ_j w_i[j] x[first_i + j]` for the
+/// i-th of those rows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RowWeights {
     first: Vec<usize>,
     offset: Vec<usize>,
     weights: Vec<f64>,
 }
 
-impl RowFilter {
-    /// The zero-phase derivative of a local quadratic fitted by least squares to the samples within
-    /// `half_window` s on each side (Savitzky–Golay on irregular samples), never across a segment
-    /// boundary. At least `min_side` samples on each side are used (more on the other side near a
-    /// segment edge, which keeps the estimate unbiased for quadratic signals). Output unit: input
-    /// unit per second.
-    pub fn derivative(t: &[f64], segs: &[Segment], half_window: f64, min_side: usize) -> RowFilter {
-        let mut f = RowFilter { first: vec![0; t.len()], offset: vec![0; t.len() + 1], weights: Vec::new() };
-        for s in segs {
-            for k in s.start..s.end {
-                let (a, b) = window(t, s, k, half_window, min_side);
-                f.first[k] = a;
-                f.offset[k] = f.weights.len();
-                match quadratic_slope_weights(&t[a..b], t[k]) {
-                    Some(w) => f.weights.extend(w),
-                    None => f.weights.extend(std::iter::repeat_n(f64::NAN, b - a)),
-                }
-                f.offset[k + 1] = f.weights.len();
-            }
-        }
-        // Grown by doubling (a window of weights per row): give back what the growth left over.
-        f.weights.shrink_to_fit();
-        f
+impl RowWeights {
+    /// The filtered value at the i-th row of a signal known on the rows `base..base + x.len()`
+    /// only (`x[j - base]` is row j; they must include that row's window).
+    #[inline]
+    pub fn apply_in(&self, x: &[f64], base: usize, i: usize) -> f64 {
+        let w = &self.weights[self.offset[i]..self.offset[i + 1]];
+        let a = self.first[i] - base;
+        dot(w, &x[a..a + w.len()])
     }
 
-    /// Applies the filter to `x` (one value per row).
+    /// The filtered values at the rows of a signal known on every row.
     pub fn apply(&self, x: &[f64]) -> Vec<f64> {
-        (0..self.first.len()).map(|k| self.apply_at(x, k)).collect()
-    }
-
-    /// The filtered value at row `k`.
-    #[inline]
-    pub fn apply_at(&self, x: &[f64], k: usize) -> f64 {
-        self.apply_in(x, 0, k)
-    }
-
-    /// The rows `[a, b)` the filtered value at row `k` reads.
-    #[inline]
-    pub fn window(&self, k: usize) -> std::ops::Range<usize> {
-        self.first[k]..self.first[k] + (self.offset[k + 1] - self.offset[k])
-    }
-
-    /// The filtered value at row `k` of a signal known on the rows `base..base + x.len()` only
-    /// (`x[j - base]` is row j; they must include [`RowFilter::window`] of `k`).
-    #[inline]
-    pub fn apply_in(&self, x: &[f64], base: usize, k: usize) -> f64 {
-        let w = &self.weights[self.offset[k]..self.offset[k + 1]];
-        let a = self.first[k] - base;
-        w.iter().zip(&x[a..a + w.len()]).map(|(w, x)| w * x).sum()
-    }
-
-    /// Σ w² at row `k`: the factor by which white noise variance is multiplied.
-    pub fn noise_gain(&self, k: usize) -> f64 {
-        self.weights[self.offset[k]..self.offset[k + 1]].iter().map(|w| w * w).sum()
+        (0..self.first.len()).map(|i| self.apply_in(x, 0, i)).collect()
     }
 }
 
@@ -154,10 +222,11 @@ fn window(t: &[f64], s: &Segment, k: usize, half: f64, min_side: usize) -> (usiz
     (a, b)
 }
 
-/// Weights w_j with Σ w_j y_j = the slope at `tc` of the least-squares quadratic through (t_j, y_j).
-fn quadratic_slope_weights(t: &[f64], tc: f64) -> Option<Vec<f64>> {
+/// Weights w_j with Σ w_j y_j = the slope at `tc` of the least-squares quadratic through (t_j, y_j),
+/// appended to `w`; `false` when there are none (fewer than three samples, a singular fit).
+fn quadratic_slope_weights(t: &[f64], tc: f64, w: &mut Vec<f64>) -> bool {
     if t.len() < 3 {
-        return None;
+        return false;
     }
     let scale = t.iter().map(|&x| (x - tc).abs()).fold(0.0, f64::max).max(1e-9);
     let mut m = [[0.0f64; 3]; 3];
@@ -170,15 +239,12 @@ fn quadratic_slope_weights(t: &[f64], tc: f64) -> Option<Vec<f64>> {
             }
         }
     }
-    let inv = invert3(&m)?;
-    Some(
-        t.iter()
-            .map(|&x| {
-                let s = (x - tc) / scale;
-                (inv[1][0] + inv[1][1] * s + inv[1][2] * s * s) / scale
-            })
-            .collect(),
-    )
+    let Some(inv) = invert3(&m) else { return false };
+    w.extend(t.iter().map(|&x| {
+        let s = (x - tc) / scale;
+        (inv[1][0] + inv[1][1] * s + inv[1][2] * s * s) / scale
+    }));
+    true
 }
 
 fn invert3(m: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
