@@ -33,8 +33,10 @@ pub fn diagnose_samples(
     }
     let before = residuals(s, &nominal_plant, &meas, &valid, opts);
     progress.update(Stage::Residuals, 1.0);
+    // The regressors (a dozen series per row) only while they are correlated against.
     let regs = regressors(s, &before.collective, rotor_radius(model, &nominal_plant));
     let located = locate(s, &before.residual, noise_model(&before), &regs, opts, 0.0);
+    drop(regs);
     progress.update(Stage::Locate, 1.0);
     let eng = Engine::new(s, model, &meas, design(s, &before, opts));
     let effective = model.effective();
@@ -187,7 +189,7 @@ fn conclude(
         series: Series {
             t: ctx.samples.t.clone(),
             before: before.residual.clone(),
-            after: after.residual.clone(),
+            after: after.residual,
             regressors: regs,
         },
         notes: Vec::new(),

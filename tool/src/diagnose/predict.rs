@@ -533,13 +533,13 @@ fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, runs: &Runs, range:
 
 /// Rotor speeds and accelerations at row `k`, or halfway to row `next`.
 fn rotor_speeds_at(s: &Samples, k: usize, next: Option<usize>, speeds: &mut [f64], accels: &mut [f64]) {
-    let (Some(w), Some(wd)) = (&s.w, &s.w_dot) else { return };
+    let Some(w) = &s.w else { return };
+    if next.is_none() {
+        s.rotor_accelerations(k, accels);
+    }
     for i in 0..speeds.len().min(w.len()) {
         match next {
-            None => {
-                speeds[i] = w[i][k];
-                accels[i] = wd[i][k];
-            }
+            None => speeds[i] = w[i][k],
             Some(b) => {
                 speeds[i] = 0.5 * (w[i][k] + w[i][b]);
                 accels[i] = (w[i][b] - w[i][k]) / (s.t[b] - s.t[k]);

@@ -28,8 +28,6 @@ pub struct Samples {
     pub vbat: Option<Vec<f64>>,
     /// Rotor speeds `w[rotor][row]`, rad/s, if recorded.
     pub w: Option<Vec<Vec<f64>>>,
-    /// Rotor accelerations, rad/s² (central differences within segments), if speeds are recorded.
-    pub w_dot: Option<Vec<Vec<f64>>>,
     /// Runs of rows without logging gaps.
     pub segments: Vec<Segment>,
     /// The zero-phase derivative (local quadratic) operator.
@@ -78,6 +76,16 @@ impl Samples {
             offset += self.t[g.end - 1] - t0;
         }
         out
+    }
+
+    /// Row `k`'s rotor accelerations, rad/s² (the central differences of the recorded speeds
+    /// within its segment, [`central_difference`]), written to `out`; nothing without speeds.
+    pub fn rotor_accelerations(&self, k: usize, out: &mut [f64]) {
+        let Some(w) = &self.w else { return };
+        let seg = self.segments[self.segments.partition_point(|g| g.end <= k)];
+        for (o, x) in out.iter_mut().zip(w) {
+            *o = central_difference_at(&self.t, x, &seg, k);
+        }
     }
 
     /// Number of rotors.
@@ -147,7 +155,6 @@ impl Samples {
             .w
             .as_ref()
             .and_then(|w| w.iter().enumerate().map(|(i, c)| optional(&format!("w{}", i + 1), c)).collect());
-        let w_dot = w.as_ref().map(|w| w.iter().map(|c| central_difference(&rec.t, c, &segments)).collect());
         let min_side = opts.derivative_min_side;
         let derivative = RowFilter::derivative(&rec.t, &segments, opts.derivative_half_window_s, min_side);
         Ok(Samples {
@@ -160,7 +167,6 @@ impl Samples {
             height,
             vbat,
             w,
-            w_dot,
             segments,
             derivative,
             glitch_rows,
@@ -246,12 +252,21 @@ pub fn fill_missing(x: &[f64]) -> Option<Vec<f64>> {
 /// Central differences within segments (one-sided at segment ends), per second.
 pub fn central_difference(t: &[f64], x: &[f64], segs: &[Segment]) -> Vec<f64> {
     let mut out = vec![0.0; x.len()];
-    for s in segs.iter().filter(|s| s.len() > 1) {
+    for s in segs {
         for (k, o) in out.iter_mut().enumerate().take(s.end).skip(s.start) {
-            let a = if k > s.start { k - 1 } else { k };
-            let b = if k + 1 < s.end { k + 1 } else { k };
-            *o = (x[b] - x[a]) / (t[b] - t[a]);
+            *o = central_difference_at(t, x, s, k);
         }
     }
     out
+}
+
+/// The central difference of [`central_difference`] at row `k` of segment `s` (0 in a segment of
+/// one row).
+fn central_difference_at(t: &[f64], x: &[f64], s: &Segment, k: usize) -> f64 {
+    if s.len() < 2 {
+        return 0.0;
+    }
+    let a = if k > s.start { k - 1 } else { k };
+    let b = if k + 1 < s.end { k + 1 } else { k };
+    (x[b] - x[a]) / (t[b] - t[a])
 }
