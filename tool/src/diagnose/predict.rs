@@ -304,8 +304,6 @@ pub struct Prediction {
     /// Predicted angular acceleration passed through the same zero-phase derivative as the gyro
     /// (derivative of its Simpson integral), rad/s², body, per row.
     pub dw: [Vec<f64>; 3],
-    /// Predicted angular acceleration at each row, unfiltered, rad/s².
-    pub dw_raw: [Vec<f64>; 3],
     /// Collective thrust over mass, m/s², per row.
     pub collective: Vec<f64>,
     /// Simpson integral of the predicted angular acceleration within each segment, rad/s.
@@ -410,7 +408,7 @@ pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     } else {
         Default::default()
     };
-    Prediction { acc: at.acc, dw, dw_raw: at.raw, collective: at.collective, integral: at.integral }
+    Prediction { acc: at.acc, dw, collective: at.collective, integral: at.integral }
 }
 
 /// The predicted channels at the rows of `runs` ([`Runs::windows`]), flattened `[i * 6 + c]` for
@@ -436,8 +434,8 @@ pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, decays: &DecayCache
 /// angular acceleration within each range.
 ///
 /// The plant evaluations are independent once the rotors' [`RotorRun`] is known, so they run on
-/// two halves of the positions at once when a core is free; the integral then sums them in row
-/// order.
+/// two halves of the positions at once when a core is free, each giving the Simpson increments of
+/// its rows; the integral then sums them in row order.
 fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>) -> RowOutputs {
     let run = match decays {
         Some(cache) => cache.rotor_run(plant, s, runs),
@@ -451,10 +449,8 @@ fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>
     }
     for (r, p0) in runs.iter() {
         for p in p0 + 1..p0 + r.len() {
-            let dt = s.t[r.start + p - p0] - s.t[r.start + p - p0 - 1];
             for c in 0..3 {
-                at.integral[c][p] =
-                    at.integral[c][p - 1] + dt / 6.0 * (at.raw[c][p - 1] + 4.0 * at.mid[c][p - 1] + at.raw[c][p]);
+                at.integral[c][p] += at.integral[c][p - 1];
             }
         }
     }
@@ -465,70 +461,141 @@ fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>
 struct RowOutputs {
     /// Predicted accelerometer reading, m/s², body.
     acc: [Vec<f64>; 3],
-    /// Angular acceleration at each row, rad/s², body.
-    raw: [Vec<f64>; 3],
-    /// Angular acceleration halfway to the next row of the range, rad/s² (zero at its last row).
-    mid: [Vec<f64>; 3],
     /// Collective thrust over mass, m/s².
     collective: Vec<f64>,
-    /// Simpson integral of `raw` within each range from its first row, rad/s (filled by
-    /// [`evaluate`]).
+    /// The Simpson increment of the angular acceleration from the row before (zero at the first
+    /// row of a range), rad/s, body; summed into the integral within each range from its first
+    /// row by [`evaluate`].
     integral: [Vec<f64>; 3],
 }
 
 impl RowOutputs {
     fn zeros(len: usize) -> RowOutputs {
         let z = || [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
-        RowOutputs { acc: z(), raw: z(), mid: z(), collective: vec![0.0; len], integral: z() }
+        RowOutputs { acc: z(), collective: vec![0.0; len], integral: z() }
     }
 
     /// The positions of `next` after these.
     fn append(&mut self, mut next: RowOutputs) {
         for c in 0..3 {
             self.acc[c].append(&mut next.acc[c]);
-            self.raw[c].append(&mut next.raw[c]);
-            self.mid[c].append(&mut next.mid[c]);
             self.integral[c].append(&mut next.integral[c]);
         }
         self.collective.append(&mut next.collective);
     }
 }
 
-/// The plant at the positions `range` of `runs`, and halfway to the next row of each range.
+/// The plant at the positions `range` of `runs`, and halfway to the next row of each range; the
+/// Simpson increment of a row needs the row before, which is evaluated again when it lies before
+/// `range`.
 fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, runs: &Runs, range: Range<usize>) -> RowOutputs {
-    let nr = plant.rotors();
     let mut out = RowOutputs::zeros(range.len());
-    let mut thrusts = vec![0.0; nr];
-    let none = Disturbance::default();
-    let (mut speeds, mut accels, mut rates) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
-    let has_w = s.w.is_some();
+    let mut at = PlantAt::new(plant, s, run);
     for (r, p0) in runs.iter() {
-        for p in p0.max(range.start)..(p0 + r.len()).min(range.end) {
-            let (k, i, at) = (r.start + p - p0, p - range.start, p * nr..(p + 1) * nr);
-            rotor_speeds_at(s, k, None, &mut speeds, &mut accels);
-            thrust_rates_at(s, run, p, k, false, k == r.start, &mut rates);
-            let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
-            let st = state_at(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-            let o = plant.evaluate(&st, &run.rows[at.clone()], &none, &mut thrusts);
-            let a = o.specific_force + plant.acc_offset();
+        let (first, end) = (p0.max(range.start), (p0 + r.len()).min(range.end));
+        if first >= end {
+            continue;
+        }
+        // raw + 4 mid of the row before, the first part of the Simpson sum.
+        let mut before = (first > p0).then(|| at.simpson_part(r, p0, first - 1));
+        for p in first..end {
+            let (k, i) = (r.start + p - p0, p - range.start);
+            let o = at.row(r, p0, p);
             for c in 0..3 {
-                out.acc[c][i] = a[c];
-                out.raw[c][i] = o.angular_acceleration[c];
+                out.acc[c][i] = o.acc[c];
             }
-            out.collective[i] = o.collective_thrust / plant.vehicle().mass();
-            if k + 1 < r.end {
-                rotor_speeds_at(s, k, Some(k + 1), &mut speeds, &mut accels);
-                thrust_rates_at(s, run, p, k, true, false, &mut rates);
-                let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
-                let st = state_mid(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-                let dw = plant.evaluate(&st, &run.mid[at], &none, &mut thrusts);
+            out.collective[i] = o.collective;
+            if let Some(part) = before {
+                let dt = s.t[k] - s.t[k - 1];
                 for c in 0..3 {
-                    out.mid[c][i] = dw.angular_acceleration[c];
+                    out.integral[c][i] = dt / 6.0 * (part[c] + o.raw[c]);
                 }
             }
+            let mid = if k + 1 < r.end { at.mid(r, p0, p) } else { [0.0; 3] };
+            before = Some(core::array::from_fn(|c| o.raw[c] + 4.0 * mid[c]));
         }
     }
     out
+}
+
+/// The plant's outputs at one row.
+struct RowOutput {
+    /// Predicted accelerometer reading, m/s², body.
+    acc: [f64; 3],
+    /// Angular acceleration, rad/s², body.
+    raw: [f64; 3],
+    /// Collective thrust over mass, m/s².
+    collective: f64,
+}
+
+/// The plant evaluated at positions of a [`Runs`], with its buffers.
+struct PlantAt<'a> {
+    plant: &'a Plant,
+    s: &'a Samples,
+    run: &'a RotorRun,
+    /// The plant's thrust buffer, N.
+    thrusts: Vec<f64>,
+    rotor: RotorBuffers,
+}
+
+/// Rotor speeds (rad/s), accelerations (rad/s²) and lag-state rates (N/s) at one evaluation point.
+struct RotorBuffers {
+    speeds: Vec<f64>,
+    accels: Vec<f64>,
+    rates: Vec<f64>,
+}
+
+impl RotorBuffers {
+    /// The rotor state of the buffers (no speeds when none are recorded, `has_w` false).
+    fn state(&self, has_w: bool) -> RotorState<'_> {
+        let (speeds, accelerations) = if has_w { (&self.speeds[..], &self.accels[..]) } else { (&[][..], &[][..]) };
+        RotorState { speeds, accelerations, thrust_rates: &self.rates }
+    }
+}
+
+impl<'a> PlantAt<'a> {
+    fn new(plant: &'a Plant, s: &'a Samples, run: &'a RotorRun) -> PlantAt<'a> {
+        let z = vec![0.0; plant.rotors()];
+        let rotor = RotorBuffers { speeds: z.clone(), accels: z.clone(), rates: z.clone() };
+        PlantAt { plant, s, run, thrusts: z, rotor }
+    }
+
+    /// At position `p` of range `r` (its first row at position `p0`).
+    fn row(&mut self, r: &Range<usize>, p0: usize, p: usize) -> RowOutput {
+        let (plant, s, nr) = (self.plant, self.s, self.plant.rotors());
+        let k = r.start + p - p0;
+        let b = &mut self.rotor;
+        rotor_speeds_at(s, k, None, &mut b.speeds, &mut b.accels);
+        thrust_rates_at(s, self.run, p, k, false, k == r.start, &mut b.rates);
+        let st = state_at(plant, s, k, self.rotor.state(s.w.is_some()));
+        let o = plant.evaluate(&st, &self.run.rows[p * nr..(p + 1) * nr], &Disturbance::default(), &mut self.thrusts);
+        let a = o.specific_force + plant.acc_offset();
+        RowOutput {
+            acc: [a[0], a[1], a[2]],
+            raw: [o.angular_acceleration[0], o.angular_acceleration[1], o.angular_acceleration[2]],
+            collective: o.collective_thrust / plant.vehicle().mass(),
+        }
+    }
+
+    /// The angular acceleration halfway from position `p` of range `r` to the next row, rad/s².
+    fn mid(&mut self, r: &Range<usize>, p0: usize, p: usize) -> [f64; 3] {
+        let (plant, s, nr) = (self.plant, self.s, self.plant.rotors());
+        let k = r.start + p - p0;
+        let b = &mut self.rotor;
+        rotor_speeds_at(s, k, Some(k + 1), &mut b.speeds, &mut b.accels);
+        thrust_rates_at(s, self.run, p, k, true, false, &mut b.rates);
+        let st = state_mid(plant, s, k, self.rotor.state(s.w.is_some()));
+        let o = plant.evaluate(&st, &self.run.mid[p * nr..(p + 1) * nr], &Disturbance::default(), &mut self.thrusts);
+        [o.angular_acceleration[0], o.angular_acceleration[1], o.angular_acceleration[2]]
+    }
+
+    /// raw + 4 mid at position `p` (not the last of its range), the first part of the next row's
+    /// Simpson increment.
+    fn simpson_part(&mut self, r: &Range<usize>, p0: usize, p: usize) -> [f64; 3] {
+        let raw = self.row(r, p0, p).raw;
+        let mid = self.mid(r, p0, p);
+        core::array::from_fn(|c| raw[c] + 4.0 * mid[c])
+    }
 }
 
 /// Rotor speeds and accelerations at row `k`, or halfway to row `next`.
@@ -613,9 +680,10 @@ mod tests {
         let whole = evaluate_rows(&plant, &s, &run, &runs, 0..s.len());
         let mut split = evaluate_rows(&plant, &s, &run, &runs, 0..137);
         split.append(evaluate_rows(&plant, &s, &run, &runs, 137..s.len()));
-        assert_eq!((&whole.acc, &whole.raw, &whole.mid), (&split.acc, &split.raw, &split.mid));
+        // The second part evaluates the row before it again for its first Simpson increment.
+        assert_eq!((&whole.acc, &whole.integral), (&split.acc, &split.integral));
         assert_eq!(whole.collective, split.collective);
-        assert!(whole.mid[0].iter().any(|&x| x != 0.0), "the midpoints were evaluated");
+        assert!(whole.integral[0][1..].iter().all(|&x| x != 0.0), "every increment was evaluated");
     }
 
     #[test]
@@ -671,6 +739,6 @@ mod tests {
         let s = Samples::new(&rec, 4, &Options::default()).unwrap();
         let p = predict(&plant, &s);
         assert!((p.acc[2][100] - rotormix::GRAVITY).abs() < 1e-9);
-        assert!(p.dw_raw.iter().all(|c| c[100].abs() < 1e-9));
+        assert!(p.dw.iter().all(|c| c[100].abs() < 1e-9));
     }
 }
