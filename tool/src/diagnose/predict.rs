@@ -184,8 +184,10 @@ impl Decays {
 pub struct DecayCache(std::sync::Mutex<Vec<std::sync::Arc<Decays>>>);
 
 /// How many [`Decays`] a [`DecayCache`] keeps (each 16 B per step, a step per command event and
-/// per row queried).
-const CACHED_DECAYS: usize = 4;
+/// per row queried: 3 MB on a 10-minute flight at 250 Hz). Of the 120 lag runs of
+/// `diagnose_timing 10`, 44 find their decays with four kept, 38 with two, 33 with one; the
+/// misses cost no measurable time against the memory of the sets kept.
+const CACHED_DECAYS: usize = 2;
 
 impl DecayCache {
     /// The rotors of `plant` along `runs`, with cached decays when some fit, else computed and
