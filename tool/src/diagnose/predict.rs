@@ -509,8 +509,8 @@ fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, runs: &Runs, range:
             out.collective[i] = o.collective;
             if let Some(part) = before {
                 let dt = s.t[k] - s.t[k - 1];
-                for c in 0..3 {
-                    out.integral[c][i] = dt / 6.0 * (part[c] + o.raw[c]);
+                for (x, (part, raw)) in out.integral.iter_mut().zip(part.iter().zip(&o.raw)) {
+                    x[i] = dt / 6.0 * (part + raw);
                 }
             }
             let mid = if k + 1 < r.end { at.mid(r, p0, p) } else { [0.0; 3] };
