@@ -10,6 +10,7 @@
 //! (`acc_bias`) added to the specific force.
 
 use super::samples::Samples;
+use super::signal::RowWeights;
 use crate::physics::plant::{Disturbance, Plant, PlantState};
 use nalgebra::{UnitQuaternion, Vector3};
 use rotormix::rate_control::LagDecay;
@@ -17,7 +18,8 @@ use std::ops::Range;
 
 /// Row ranges that a prediction evaluates, each within one segment of the recording, in row order.
 /// Their rows are stored one after another: row `k` of range `r` sits at position
-/// `start(r) + k − r.start`.
+/// `start(r) + k − r.start`. Made for the predicted channels at some rows ([`Runs::windows`]),
+/// they keep those rows and the derivative's weights there.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Runs {
     ranges: Vec<Range<usize>>,
@@ -25,6 +27,10 @@ pub struct Runs {
     starts: Vec<usize>,
     /// Rows in all ranges.
     len: usize,
+    /// The rows predicted at (none for [`Runs::every_row`]).
+    rows: Vec<usize>,
+    /// The derivative's weights at `rows`.
+    weights: RowWeights,
 }
 
 impl Runs {
@@ -35,7 +41,7 @@ impl Runs {
             starts.push(len);
             len += r.len();
         }
-        Runs { ranges, starts, len }
+        Runs { ranges, starts, len, rows: Vec::new(), weights: RowWeights::default() }
     }
 
     /// Every row of the recording: its segments.
@@ -43,9 +49,9 @@ impl Runs {
         Runs::new(s.segments.iter().map(|g| g.start..g.end).collect())
     }
 
-    /// The rows that the predicted channels at `rows` need: each row, its derivative window, and
-    /// the row before the window (whose midpoint state gives the window's first lag-state rate),
-    /// merged where they touch within a segment.
+    /// The rows that the predicted channels at `rows` (increasing) need: each row, its derivative
+    /// window, and the row before the window (whose midpoint state gives the window's first
+    /// lag-state rate), merged where they touch within a segment.
     pub fn windows(s: &Samples, rows: &[usize]) -> Runs {
         let seg_of = |k: usize| s.segments.partition_point(|g| g.end <= k);
         let mut wanted: Vec<(usize, Range<usize>)> = rows
@@ -63,7 +69,20 @@ impl Runs {
                 _ => ranges.push((g, r)),
             }
         }
-        Runs::new(ranges.into_iter().map(|(_, r)| r).collect())
+        let mut runs = Runs::new(ranges.into_iter().map(|(_, r)| r).collect());
+        runs.rows = rows.to_vec();
+        runs.weights = s.derivative.at_rows(rows);
+        runs
+    }
+
+    /// The rows predicted at.
+    pub fn rows(&self) -> &[usize] {
+        &self.rows
+    }
+
+    /// The derivative of `x` (a value per recording row) at [`Runs::rows`].
+    pub fn derivative(&self, x: &[f64]) -> Vec<f64> {
+        self.weights.apply(x)
     }
 
     /// Rows in all ranges.
@@ -165,8 +184,10 @@ impl Decays {
 pub struct DecayCache(std::sync::Mutex<Vec<std::sync::Arc<Decays>>>);
 
 /// How many [`Decays`] a [`DecayCache`] keeps (each 16 B per step, a step per command event and
-/// per row queried).
-const CACHED_DECAYS: usize = 4;
+/// per row queried: 3 MB on a 10-minute flight at 250 Hz). Of the 120 lag runs of
+/// `diagnose_timing 10`, 44 find their decays with four kept, 38 with two, 33 with one; the
+/// misses cost no measurable time against the memory of the sets kept.
+const CACHED_DECAYS: usize = 2;
 
 impl DecayCache {
     /// The rotors of `plant` along `runs`, with cached decays when some fit, else computed and
@@ -285,8 +306,6 @@ pub struct Prediction {
     /// Predicted angular acceleration passed through the same zero-phase derivative as the gyro
     /// (derivative of its Simpson integral), rad/s², body, per row.
     pub dw: [Vec<f64>; 3],
-    /// Predicted angular acceleration at each row, unfiltered, rad/s².
-    pub dw_raw: [Vec<f64>; 3],
     /// Collective thrust over mass, m/s², per row.
     pub collective: Vec<f64>,
     /// Simpson integral of the predicted angular acceleration within each segment, rad/s.
@@ -385,25 +404,30 @@ pub fn predict(plant: &Plant, s: &Samples) -> Prediction {
 pub fn predict_with(plant: &Plant, s: &Samples, with_dw: bool) -> Prediction {
     // The segments cover every row in order, so positions are rows.
     let at = evaluate(plant, s, &Runs::every_row(s), None);
-    let dw = if with_dw { at.integral.clone().map(|i| s.derivative.apply(&i)) } else { Default::default() };
-    Prediction { acc: at.acc, dw, dw_raw: at.raw, collective: at.collective, integral: at.integral }
+    let dw = if with_dw {
+        let [x, y, z] = &at.integral;
+        s.derivative.apply_all([x, y, z])
+    } else {
+        Default::default()
+    };
+    Prediction { acc: at.acc, dw, collective: at.collective, integral: at.integral }
 }
 
-/// The predicted channels at `rows` (increasing), flattened `[i * 6 + c]` for the i-th row:
-/// acc_x..z, then dw_x..z. `runs` must hold the rows' windows ([`Runs::windows`]); the plant is
-/// evaluated on those rows only, and each range's Simpson integral starts at its first row (the
-/// zero-phase derivative does not see the constant).
-pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, rows: &[usize], decays: &DecayCache) -> Vec<f64> {
+/// The predicted channels at the rows of `runs` ([`Runs::windows`]), flattened `[i * 6 + c]` for
+/// the i-th row: acc_x..z, then dw_x..z. The plant is evaluated on the rows of `runs` only, and
+/// each range's Simpson integral starts at its first row (the zero-phase derivative does not see
+/// the constant).
+pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, decays: &DecayCache) -> Vec<f64> {
     let at = evaluate(plant, s, runs, Some(decays));
-    let mut out = Vec::with_capacity(rows.len() * 6);
-    for &k in rows {
+    let mut out = Vec::with_capacity(runs.rows.len() * 6);
+    for (i, &k) in runs.rows.iter().enumerate() {
         let Some((r, p0)) = runs.holding(k) else {
             out.extend([f64::NAN; 6]);
             continue;
         };
         let p = p0 + k - r.start;
         out.extend(at.acc.iter().map(|a| a[p]));
-        out.extend(at.integral.iter().map(|i| s.derivative.apply_in(&i[p0..p0 + r.len()], r.start, k)));
+        out.extend(at.integral.iter().map(|x| runs.weights.apply_in(&x[p0..p0 + r.len()], r.start, i)));
     }
     out
 }
@@ -412,8 +436,8 @@ pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, rows: &[usize], dec
 /// angular acceleration within each range.
 ///
 /// The plant evaluations are independent once the rotors' [`RotorRun`] is known, so they run on
-/// two halves of the positions at once when a core is free; the integral then sums them in row
-/// order.
+/// two halves of the positions at once when a core is free, each giving the Simpson increments of
+/// its rows; the integral then sums them in row order.
 fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>) -> RowOutputs {
     let run = match decays {
         Some(cache) => cache.rotor_run(plant, s, runs),
@@ -427,10 +451,8 @@ fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>
     }
     for (r, p0) in runs.iter() {
         for p in p0 + 1..p0 + r.len() {
-            let dt = s.t[r.start + p - p0] - s.t[r.start + p - p0 - 1];
             for c in 0..3 {
-                at.integral[c][p] =
-                    at.integral[c][p - 1] + dt / 6.0 * (at.raw[c][p - 1] + 4.0 * at.mid[c][p - 1] + at.raw[c][p]);
+                at.integral[c][p] += at.integral[c][p - 1];
             }
         }
     }
@@ -441,81 +463,152 @@ fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>
 struct RowOutputs {
     /// Predicted accelerometer reading, m/s², body.
     acc: [Vec<f64>; 3],
-    /// Angular acceleration at each row, rad/s², body.
-    raw: [Vec<f64>; 3],
-    /// Angular acceleration halfway to the next row of the range, rad/s² (zero at its last row).
-    mid: [Vec<f64>; 3],
     /// Collective thrust over mass, m/s².
     collective: Vec<f64>,
-    /// Simpson integral of `raw` within each range from its first row, rad/s (filled by
-    /// [`evaluate`]).
+    /// The Simpson increment of the angular acceleration from the row before (zero at the first
+    /// row of a range), rad/s, body; summed into the integral within each range from its first
+    /// row by [`evaluate`].
     integral: [Vec<f64>; 3],
 }
 
 impl RowOutputs {
     fn zeros(len: usize) -> RowOutputs {
         let z = || [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
-        RowOutputs { acc: z(), raw: z(), mid: z(), collective: vec![0.0; len], integral: z() }
+        RowOutputs { acc: z(), collective: vec![0.0; len], integral: z() }
     }
 
     /// The positions of `next` after these.
     fn append(&mut self, mut next: RowOutputs) {
         for c in 0..3 {
             self.acc[c].append(&mut next.acc[c]);
-            self.raw[c].append(&mut next.raw[c]);
-            self.mid[c].append(&mut next.mid[c]);
             self.integral[c].append(&mut next.integral[c]);
         }
         self.collective.append(&mut next.collective);
     }
 }
 
-/// The plant at the positions `range` of `runs`, and halfway to the next row of each range.
+/// The plant at the positions `range` of `runs`, and halfway to the next row of each range; the
+/// Simpson increment of a row needs the row before, which is evaluated again when it lies before
+/// `range`.
 fn evaluate_rows(plant: &Plant, s: &Samples, run: &RotorRun, runs: &Runs, range: Range<usize>) -> RowOutputs {
-    let nr = plant.rotors();
     let mut out = RowOutputs::zeros(range.len());
-    let mut thrusts = vec![0.0; nr];
-    let none = Disturbance::default();
-    let (mut speeds, mut accels, mut rates) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
-    let has_w = s.w.is_some();
+    let mut at = PlantAt::new(plant, s, run);
     for (r, p0) in runs.iter() {
-        for p in p0.max(range.start)..(p0 + r.len()).min(range.end) {
-            let (k, i, at) = (r.start + p - p0, p - range.start, p * nr..(p + 1) * nr);
-            rotor_speeds_at(s, k, None, &mut speeds, &mut accels);
-            thrust_rates_at(s, run, p, k, false, k == r.start, &mut rates);
-            let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
-            let st = state_at(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-            let o = plant.evaluate(&st, &run.rows[at.clone()], &none, &mut thrusts);
-            let a = o.specific_force + plant.acc_offset();
+        let (first, end) = (p0.max(range.start), (p0 + r.len()).min(range.end));
+        if first >= end {
+            continue;
+        }
+        // raw + 4 mid of the row before, the first part of the Simpson sum.
+        let mut before = (first > p0).then(|| at.simpson_part(r, p0, first - 1));
+        for p in first..end {
+            let (k, i) = (r.start + p - p0, p - range.start);
+            let o = at.row(r, p0, p);
             for c in 0..3 {
-                out.acc[c][i] = a[c];
-                out.raw[c][i] = o.angular_acceleration[c];
+                out.acc[c][i] = o.acc[c];
             }
-            out.collective[i] = o.collective_thrust / plant.vehicle().mass();
-            if k + 1 < r.end {
-                rotor_speeds_at(s, k, Some(k + 1), &mut speeds, &mut accels);
-                thrust_rates_at(s, run, p, k, true, false, &mut rates);
-                let (sp, ac) = if has_w { (&speeds[..], &accels[..]) } else { (&[][..], &[][..]) };
-                let st = state_mid(plant, s, k, RotorState { speeds: sp, accelerations: ac, thrust_rates: &rates });
-                let dw = plant.evaluate(&st, &run.mid[at], &none, &mut thrusts);
-                for c in 0..3 {
-                    out.mid[c][i] = dw.angular_acceleration[c];
+            out.collective[i] = o.collective;
+            if let Some(part) = before {
+                let dt = s.t[k] - s.t[k - 1];
+                for (x, (part, raw)) in out.integral.iter_mut().zip(part.iter().zip(&o.raw)) {
+                    x[i] = dt / 6.0 * (part + raw);
                 }
             }
+            let mid = if k + 1 < r.end { at.mid(r, p0, p) } else { [0.0; 3] };
+            before = Some(core::array::from_fn(|c| o.raw[c] + 4.0 * mid[c]));
         }
     }
     out
 }
 
+/// The plant's outputs at one row.
+struct RowOutput {
+    /// Predicted accelerometer reading, m/s², body.
+    acc: [f64; 3],
+    /// Angular acceleration, rad/s², body.
+    raw: [f64; 3],
+    /// Collective thrust over mass, m/s².
+    collective: f64,
+}
+
+/// The plant evaluated at positions of a [`Runs`], with its buffers.
+struct PlantAt<'a> {
+    plant: &'a Plant,
+    s: &'a Samples,
+    run: &'a RotorRun,
+    /// The plant's thrust buffer, N.
+    thrusts: Vec<f64>,
+    rotor: RotorBuffers,
+}
+
+/// Rotor speeds (rad/s), accelerations (rad/s²) and lag-state rates (N/s) at one evaluation point.
+struct RotorBuffers {
+    speeds: Vec<f64>,
+    accels: Vec<f64>,
+    rates: Vec<f64>,
+}
+
+impl RotorBuffers {
+    /// The rotor state of the buffers (no speeds when none are recorded, `has_w` false).
+    fn state(&self, has_w: bool) -> RotorState<'_> {
+        let (speeds, accelerations) = if has_w { (&self.speeds[..], &self.accels[..]) } else { (&[][..], &[][..]) };
+        RotorState { speeds, accelerations, thrust_rates: &self.rates }
+    }
+}
+
+impl<'a> PlantAt<'a> {
+    fn new(plant: &'a Plant, s: &'a Samples, run: &'a RotorRun) -> PlantAt<'a> {
+        let z = vec![0.0; plant.rotors()];
+        let rotor = RotorBuffers { speeds: z.clone(), accels: z.clone(), rates: z.clone() };
+        PlantAt { plant, s, run, thrusts: z, rotor }
+    }
+
+    /// At position `p` of range `r` (its first row at position `p0`).
+    fn row(&mut self, r: &Range<usize>, p0: usize, p: usize) -> RowOutput {
+        let (plant, s, nr) = (self.plant, self.s, self.plant.rotors());
+        let k = r.start + p - p0;
+        let b = &mut self.rotor;
+        rotor_speeds_at(s, k, None, &mut b.speeds, &mut b.accels);
+        thrust_rates_at(s, self.run, p, k, false, k == r.start, &mut b.rates);
+        let st = state_at(plant, s, k, self.rotor.state(s.w.is_some()));
+        let o = plant.evaluate(&st, &self.run.rows[p * nr..(p + 1) * nr], &Disturbance::default(), &mut self.thrusts);
+        let a = o.specific_force + plant.acc_offset();
+        RowOutput {
+            acc: [a[0], a[1], a[2]],
+            raw: [o.angular_acceleration[0], o.angular_acceleration[1], o.angular_acceleration[2]],
+            collective: o.collective_thrust / plant.vehicle().mass(),
+        }
+    }
+
+    /// The angular acceleration halfway from position `p` of range `r` to the next row, rad/s².
+    fn mid(&mut self, r: &Range<usize>, p0: usize, p: usize) -> [f64; 3] {
+        let (plant, s, nr) = (self.plant, self.s, self.plant.rotors());
+        let k = r.start + p - p0;
+        let b = &mut self.rotor;
+        rotor_speeds_at(s, k, Some(k + 1), &mut b.speeds, &mut b.accels);
+        thrust_rates_at(s, self.run, p, k, true, false, &mut b.rates);
+        let st = state_mid(plant, s, k, self.rotor.state(s.w.is_some()));
+        let o = plant.evaluate(&st, &self.run.mid[p * nr..(p + 1) * nr], &Disturbance::default(), &mut self.thrusts);
+        [o.angular_acceleration[0], o.angular_acceleration[1], o.angular_acceleration[2]]
+    }
+
+    /// raw + 4 mid at position `p` (not the last of its range), the first part of the next row's
+    /// Simpson increment.
+    fn simpson_part(&mut self, r: &Range<usize>, p0: usize, p: usize) -> [f64; 3] {
+        let raw = self.row(r, p0, p).raw;
+        let mid = self.mid(r, p0, p);
+        core::array::from_fn(|c| raw[c] + 4.0 * mid[c])
+    }
+}
+
 /// Rotor speeds and accelerations at row `k`, or halfway to row `next`.
 fn rotor_speeds_at(s: &Samples, k: usize, next: Option<usize>, speeds: &mut [f64], accels: &mut [f64]) {
-    let (Some(w), Some(wd)) = (&s.w, &s.w_dot) else { return };
+    let Some(w) = &s.w else { return };
+    if next.is_none() {
+        s.rotor_accelerations(k, accels);
+    }
     for i in 0..speeds.len().min(w.len()) {
         match next {
-            None => {
-                speeds[i] = w[i][k];
-                accels[i] = wd[i][k];
-            }
+            None => speeds[i] = w[i][k],
             Some(b) => {
                 speeds[i] = 0.5 * (w[i][k] + w[i][b]);
                 accels[i] = (w[i][b] - w[i][k]) / (s.t[b] - s.t[k]);
@@ -589,9 +682,10 @@ mod tests {
         let whole = evaluate_rows(&plant, &s, &run, &runs, 0..s.len());
         let mut split = evaluate_rows(&plant, &s, &run, &runs, 0..137);
         split.append(evaluate_rows(&plant, &s, &run, &runs, 137..s.len()));
-        assert_eq!((&whole.acc, &whole.raw, &whole.mid), (&split.acc, &split.raw, &split.mid));
+        // The second part evaluates the row before it again for its first Simpson increment.
+        assert_eq!((&whole.acc, &whole.integral), (&split.acc, &split.integral));
         assert_eq!(whole.collective, split.collective);
-        assert!(whole.mid[0].iter().any(|&x| x != 0.0), "the midpoints were evaluated");
+        assert!(whole.integral[0][1..].iter().all(|&x| x != 0.0), "every increment was evaluated");
     }
 
     #[test]
@@ -616,14 +710,14 @@ mod tests {
         let runs = Runs::windows(&s, &rows);
         assert!(runs.len() < s.len() && runs.ranges.len() > 3, "{runs:?}");
         let cache = DecayCache::default();
-        let got = predict_rows(&plant, &s, &runs, &rows, &cache);
+        let got = predict_rows(&plant, &s, &runs, &cache);
         // Again with the decays cached, and another delay (which must not take them): the same
         // as without a cache, to the bit.
-        assert_eq!(predict_rows(&plant, &s, &runs, &rows, &cache), got);
+        assert_eq!(predict_rows(&plant, &s, &runs, &cache), got);
         m.effects[0] = Effect::MotorDelay { delay: 0.009 };
         let other = m.plant().unwrap();
-        let fresh = predict_rows(&other, &s, &runs, &rows, &DecayCache::default());
-        assert_eq!(predict_rows(&other, &s, &runs, &rows, &cache), fresh);
+        let fresh = predict_rows(&other, &s, &runs, &DecayCache::default());
+        assert_eq!(predict_rows(&other, &s, &runs, &cache), fresh);
         assert_ne!(fresh, got);
         for (i, &k) in rows.iter().enumerate() {
             // Equal to rounding: the lag run takes other steps between queried rows, and each
@@ -647,6 +741,6 @@ mod tests {
         let s = Samples::new(&rec, 4, &Options::default()).unwrap();
         let p = predict(&plant, &s);
         assert!((p.acc[2][100] - rotormix::GRAVITY).abs() < 1e-9);
-        assert!(p.dw_raw.iter().all(|c| c[100].abs() < 1e-9));
+        assert!(p.dw.iter().all(|c| c[100].abs() < 1e-9));
     }
 }
