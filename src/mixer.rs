@@ -184,15 +184,17 @@ impl IterativeMixer {
         let mut done = 1;
         if POLY {
             // Along the line, whether a solution saturates is λ leaving the interval on which every
-            // rotor is within its limits. Both ends tested (no short circuit): one branch on the
-            // outcome, not one per end.
+            // rotor is within its limits. Both ends are tested together (`Lanes::in_range`): one
+            // branch on the outcome, not one per end, whose first would go either way from call
+            // to call when solutions saturate on both sides.
             let feasible = frame.null_interval(&fp, rotors.lower(), rotors.upper());
+            let feasible_at = |l: T| T::X4::in_range(l, feasible.0, feasible.1);
             let within = |l: T, (lo, hi): (T, T)| (lo <= l) & (l <= hi);
             // Eq. (13λ), built at the first iteration along the line that can use it; and the λ at
             // which the κ of the last solve is still to be evaluated (it used eq. 13λ).
             let mut line: Option<(LinePolynomial<T>, (T, T))> = None;
             let mut kappa_at = None;
-            while done < self.iterations && (!self.stop_when_saturated || within(lambda, feasible)) {
+            while done < self.iterations && (!self.stop_when_saturated || feasible_at(lambda)) {
                 let (p, unclamped) = *line.get_or_insert_with(|| LinePolynomial::new::<D>(frame, rotors, &fp));
                 let (c0, d) = if within(lambda, unclamped) {
                     if D == 1 && done + 1 < self.iterations {

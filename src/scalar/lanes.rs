@@ -64,6 +64,9 @@ pub trait Lanes<T: Copy>:
     fn all_within(self, lo: Self, hi: Self) -> bool;
     /// `true` when some lane lies outside `[lo, hi]` (a NaN lane does not).
     fn any_outside(self, lo: Self, hi: Self) -> bool;
+    /// `lo <= x && x <= hi` (`false` for a NaN). With SIMD lanes the two outcomes are combined
+    /// so that a branch on the result is one branch, not one per end.
+    fn in_range(x: T, lo: T, hi: T) -> bool;
 
     /// Lane-wise [`super::clamp`]: `lo` for a NaN lane.
     #[inline(always)]
@@ -208,6 +211,10 @@ impl<T: Real> Lanes<T> for Arr4<T> {
     #[inline(always)]
     fn any_outside(self, lo: Self, hi: Self) -> bool {
         (0..4).fold(false, |any, i| any | (self.0[i] < lo.0[i]) | (self.0[i] > hi.0[i]))
+    }
+    #[inline(always)]
+    fn in_range(x: T, lo: T, hi: T) -> bool {
+        (lo <= x) & (x <= hi)
     }
 }
 
@@ -393,6 +400,15 @@ mod sse {
         fn any_outside(self, lo: Self, hi: Self) -> bool {
             unsafe { _mm_movemask_ps(_mm_or_ps(_mm_cmplt_ps(self.0, lo.0), _mm_cmpgt_ps(self.0, hi.0))) != 0 }
         }
+        #[inline(always)]
+        fn in_range(x: f32, lo: f32, hi: f32) -> bool {
+            // Two scalar comparisons whose outcomes (0 or 1, 0 when unordered) are combined as
+            // integers: the optimizer does not split a test of that into a branch per end.
+            unsafe {
+                let (x, lo, hi) = (_mm_set1_ps(x), _mm_set1_ps(lo), _mm_set1_ps(hi));
+                _mm_ucomile_ss(lo, x) & _mm_ucomile_ss(x, hi) != 0
+            }
+        }
     }
 }
 
@@ -447,6 +463,11 @@ mod tests {
                 assert_eq!(x.all_finite(), p.all_finite());
                 assert_eq!(x.all_within(y, y + F32x4::splat(2.0)), p.all_within(q, q + Arr4::splat(2.0)));
                 assert_eq!(x.any_outside(y, y + F32x4::splat(2.0)), p.any_outside(q, q + Arr4::splat(2.0)));
+                for (u, v, w) in [(a[0], b[0], b[1]), (a[1], a[2], b[3]), (b[2], a[3], a[0])] {
+                    assert_eq!(F32x4::in_range(u, v, w), Arr4::in_range(u, v, w), "{u} in [{v}, {w}]");
+                    assert_eq!(F32x4::in_range(u, u, w), Arr4::in_range(u, u, w));
+                    assert_eq!(F32x4::in_range(u, v, u), Arr4::in_range(u, v, u));
+                }
             }
         }
         for b in [0u32, 1, 2, 5, 8, 15, 16, 0xffff_fff0, 0xffff_ffff] {
