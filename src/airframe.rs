@@ -158,7 +158,13 @@ impl<T: Real> Airframe<T> {
     /// f_p + λ n (N).
     #[inline(always)]
     pub(crate) fn along_null(&self, fp: &[T; ROTORS], lambda: T) -> [T; ROTORS] {
-        (T::X4::load(fp) + T::X4::splat(lambda) * T::X4::load(&self.null)).store()
+        self.along_null_lanes(T::X4::load(fp), T::X4::splat(lambda)).store()
+    }
+
+    /// [`Airframe::along_null`] in lanes, with λ in every lane (N).
+    #[inline(always)]
+    pub(crate) fn along_null_lanes(&self, fp: T::X4, lambda: T::X4) -> T::X4 {
+        fp + lambda * T::X4::load(&self.null)
     }
 
     /// The null vector n (the yaw direction of thrust space, roll, pitch and F unchanged).
@@ -181,11 +187,11 @@ impl<T: Real> Airframe<T> {
         &self.inv_thrust_direction
     }
 
-    /// `thrusts + shift P_F`: the thrusts with the collective thrust changed by `shift` N, roll and
-    /// pitch kept (N).
+    /// `thrusts + shift P_F`: the thrusts with the collective thrust changed by `shift` N (in every
+    /// lane), roll and pitch kept (N).
     #[inline(always)]
-    pub(crate) fn along_thrust(&self, thrusts: &[T; ROTORS], shift: T) -> [T; ROTORS] {
-        (T::X4::load(thrusts) + T::X4::splat(shift) * T::X4::load(&self.particular[2])).store()
+    pub(crate) fn along_thrust(&self, thrusts: T::X4, shift: T::X4) -> T::X4 {
+        thrusts + shift * T::X4::load(&self.particular[2])
     }
 
     /// The yaw row's weights on λ, s_i n_i (each > 0).

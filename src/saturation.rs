@@ -121,11 +121,14 @@ impl<T: Real> Saturation<T> {
     }
 }
 
+/// One rotor's lane ([`Lanes::Lane`]: an index, or with SIMD lanes a mask).
+type Lane<T> = <<T as Real>::X4 as Lanes<T>>::Lane;
+
 /// The limit violations of a set of thrusts, beyond rounding ([`RotorSet::limit_tolerance`]).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 struct Violations<T: Real> {
     /// The rotor that violates its limits the most (the first of equal ones), if `any`.
-    worst: usize,
+    worst: Lane<T>,
     /// Per rotor, the limit it violates or comes closest to violating (N).
     limit: T::X4,
     /// Some rotor violates a limit beyond rounding.
@@ -148,11 +151,11 @@ fn violations<T: Real>(rotors: &RotorSet<T>, f: T::X4) -> Violations<T> {
     let violation = above.select_gt(zero, above, below);
     // Violations beyond rounding, 0 elsewhere (the tolerance is positive).
     let beyond = violation.select_gt(tol, violation, zero);
-    let most = beyond.gt_bits(zero) & beyond.eq_bits(T::X4::splat(beyond.max_lane()));
+    let (worst, any) = beyond.first_max();
     Violations {
-        worst: (most.trailing_zeros() & 3) as usize,
+        worst,
         limit: above.select_gt(zero, hi, lo),
-        any: most != 0,
+        any,
         upper: above.gt_bits(tol) != 0,
         lower: below.gt_bits(tol) != 0,
     }
@@ -231,7 +234,8 @@ fn scan<T: Real>(rotors: &RotorSet<T>, f: &[T; ROTORS], at: impl Fn(usize, T) ->
 #[inline(always)]
 pub fn most_violating<T: Real>(rotors: &RotorSet<T>, thrusts: &[T; ROTORS]) -> Option<(usize, T)> {
     let v = violations(rotors, T::X4::load(thrusts));
-    v.any.then(|| (v.worst, v.limit.store()[v.worst]))
+    let worst = T::X4::index(v.worst);
+    v.any.then(|| (worst, v.limit.store()[worst]))
 }
 
 /// Stage 1, yaw-torque saturation (section V-A). Returns the new thrusts and whether the assured yaw
@@ -248,7 +252,7 @@ pub fn yaw_torque_saturation<T: Real>(
     if desired_yaw_torque.abs() <= assured_yaw_torque {
         return None;
     }
-    let l = T::X4::load;
+    let (l, s) = (T::X4::load, T::X4::splat);
     let fp = &mix.particular;
     // f_j = f_p,j + λ n_j = γ_j f_limit fixes λ; the yaw row then gives η_z.
     let (worst, limit, lambda) = if T::X4::SCALAR {
@@ -257,39 +261,38 @@ pub fn yaw_torque_saturation<T: Real>(
         if v.most <= T::zero() {
             return None;
         }
-        (v.worst, v.limit, v.value)
+        (T::X4::lane(v.worst), s(v.limit), s(v.value))
     } else {
         let v = violations(rotors, l(&mix.thrusts));
         if !v.any {
             return None;
         }
-        // λ computed for every rotor side by side, then rotor j's taken.
-        let lambda = ((v.limit - l(fp)) * l(frame.inv_null())).store()[v.worst];
-        return Some(yaw_given_way(frame, desired_yaw_torque, assured_yaw_torque, mix, lambda, v.worst, v.limit));
+        // λ computed for every rotor side by side, then rotor j's taken into every lane.
+        (v.worst, v.limit, ((v.limit - l(fp)) * l(frame.inv_null())).broadcast(v.worst))
     };
-    Some(yaw_given_way(frame, desired_yaw_torque, assured_yaw_torque, mix, lambda, worst, T::X4::splat(limit)))
+    Some(yaw_given_way(frame, desired_yaw_torque, assured_yaw_torque, mix, lambda, worst, limit))
 }
 
-/// The end of stage 1: the thrusts at the λ that puts rotor `worst` at its limit (lane `worst` of
-/// `limit`), or at the assured yaw torque if that λ falls short of it.
+/// The end of stage 1: the thrusts at the λ (in every lane of `lambda`) that puts rotor `worst` at
+/// its limit (lane `worst` of `limit`), or at the assured yaw torque if that λ falls short of it.
 #[inline(always)]
 fn yaw_given_way<T: Real>(
     frame: &Airframe<T>,
     desired_yaw_torque: T,
     assured_yaw_torque: T,
     mix: &Mix<T>,
-    lambda: T,
-    worst: usize,
+    lambda: T::X4,
+    worst: Lane<T>,
     limit: T::X4,
 ) -> ([T; ROTORS], bool) {
     let fp = &mix.particular;
     let (c0, d) = frame.yaw_line(fp, &mix.kappa);
     let s = sign(desired_yaw_torque);
-    if s * (c0 + lambda * d) < assured_yaw_torque {
+    if s * (c0 + lambda.store()[0] * d) < assured_yaw_torque {
         (frame.along_null(fp, (s * assured_yaw_torque - c0) / d), true)
     } else {
         // f_j = the limit exactly, not up to rounding (set as a lane, not stored into memory).
-        (T::X4::load(&frame.along_null(fp, lambda)).replace_lane(worst, limit).store(), false)
+        (frame.along_null_lanes(T::X4::load(fp), lambda).replace(worst, limit).store(), false)
     }
 }
 
@@ -301,27 +304,26 @@ pub fn collective_thrust_saturation<T: Real>(
     rotors: &RotorSet<T>,
     thrusts: &[T; ROTORS],
 ) -> Option<[T; ROTORS]> {
-    let l = T::X4::load;
-    // The shift that puts rotor j at its limit.
+    let (l, s) = (T::X4::load, T::X4::splat);
+    let f = l(thrusts);
+    // The shift that puts rotor j at its limit, in every lane.
     let (worst, limit, shift) = if T::X4::SCALAR {
         let inv_direction = frame.inv_thrust_direction();
         let v = scan(rotors, thrusts, |i, limit| (limit - thrusts[i]) * inv_direction[i]);
         if v.most <= T::zero() || (v.upper && v.lower) {
             return None;
         }
-        (v.worst, v.limit, v.value)
+        (T::X4::lane(v.worst), s(v.limit), s(v.value))
     } else {
-        let f = l(thrusts);
         let v = violations(rotors, f);
         if !v.any || (v.upper && v.lower) {
             return None;
         }
-        // Computed for every rotor side by side, then rotor j's taken.
-        let shift = ((v.limit - f) * l(frame.inv_thrust_direction())).store()[v.worst];
-        return Some(l(&frame.along_thrust(thrusts, shift)).replace_lane(v.worst, v.limit).store());
+        // Computed for every rotor side by side, then rotor j's taken into every lane.
+        (v.worst, v.limit, ((v.limit - f) * l(frame.inv_thrust_direction())).broadcast(v.worst))
     };
     // f_j exactly.
-    Some(l(&frame.along_thrust(thrusts, shift)).replace_lane(worst, T::X4::splat(limit)).store())
+    Some(frame.along_thrust(f, shift).replace(worst, limit).store())
 }
 
 /// Stage 3, thrust clipping (section V-C). Returns the clipped thrusts and whether the clipping

@@ -263,10 +263,11 @@ fn rotor_by_rotor_paths_are_the_lane_paths() {
             assert_eq!(s.most > 0.0, lanes.any, "{f:?}");
             assert_eq!((s.upper, s.lower), (lanes.upper, lanes.lower), "{f:?}");
             if lanes.any {
-                assert_eq!(s.worst, lanes.worst, "{f:?}");
-                assert_eq!(s.limit.to_bits(), lanes.limit.store()[lanes.worst].to_bits(), "{f:?}");
-                let lambda = ((lanes.limit - l(&fp)) * l(frame.inv_null())).store()[lanes.worst];
-                assert_eq!(s.value.to_bits(), lambda.to_bits(), "{f:?}");
+                let worst = <f32 as Real>::X4::index(lanes.worst);
+                assert_eq!(s.worst, worst, "{f:?}");
+                assert_eq!(s.limit.to_bits(), lanes.limit.store()[worst].to_bits(), "{f:?}");
+                let lambda = ((lanes.limit - l(&fp)) * l(frame.inv_null())).broadcast(lanes.worst);
+                assert_eq!([s.value.to_bits(); 4], lambda.store().map(f32::to_bits), "{f:?}");
             }
             let (clipped, acted) = clip_rotor_by_rotor(&rotors, &f);
             let clipped_lanes = l(&f).clamp(l(&lo), l(&hi)).store();

@@ -48,6 +48,21 @@ pub trait Lanes<T: Copy>:
     fn replace_lane(self, j: usize, other: Self) -> Self;
     /// Lane i is 1 where bit i of `bits` is set, else 0.
     fn from_bits(bits: u32) -> Self;
+    /// One of the four lanes: its index, or with SIMD lanes a mask of it, so that finding it
+    /// ([`Lanes::first_max`]) and using it ([`Lanes::broadcast`], [`Lanes::replace`]) need no
+    /// transfer out of the vector registers and no store into memory.
+    type Lane: Copy;
+    /// The lane with index `j & 3`.
+    fn lane(j: usize) -> Self::Lane;
+    /// The index of lane `j`.
+    fn index(j: Self::Lane) -> usize;
+    /// The first lane holding the largest value, if that value is positive, and whether it is
+    /// (lane 0 when it is not; a NaN lane is never the largest).
+    fn first_max(self) -> (Self::Lane, bool);
+    /// Lane `j` of `self` in every lane.
+    fn broadcast(self, j: Self::Lane) -> Self;
+    /// `self` with lane `j` taken from `other` ([`Lanes::replace_lane`]).
+    fn replace(self, j: Self::Lane, other: Self) -> Self;
     /// Lane-wise absolute value.
     fn abs(self) -> Self;
     /// The sum of the lanes, (x0 + x2) + (x1 + x3).
@@ -172,6 +187,28 @@ impl<T: Real> Lanes<T> for Arr4<T> {
     #[inline(always)]
     fn from_bits(bits: u32) -> Self {
         Self(core::array::from_fn(|i| if bits >> i & 1 != 0 { T::one() } else { T::zero() }))
+    }
+    type Lane = usize;
+    #[inline(always)]
+    fn lane(j: usize) -> usize {
+        j & 3
+    }
+    #[inline(always)]
+    fn index(j: usize) -> usize {
+        j
+    }
+    #[inline(always)]
+    fn first_max(self) -> (usize, bool) {
+        let most = self.gt_bits(Self::splat(T::zero())) & self.eq_bits(Self::splat(self.max_lane()));
+        ((most.trailing_zeros() & 3) as usize, most != 0)
+    }
+    #[inline(always)]
+    fn broadcast(self, j: usize) -> Self {
+        Self::splat(self.0[j & 3])
+    }
+    #[inline(always)]
+    fn replace(self, j: usize, other: Self) -> Self {
+        self.replace_lane(j, other)
     }
     #[inline(always)]
     fn sum(self) -> T {
@@ -338,6 +375,46 @@ mod sse {
                 Self(_mm_andnot_ps(clear, _mm_set1_ps(1.0)))
             }
         }
+        /// All bits set in the lane, clear in the other three.
+        type Lane = F32x4;
+        #[inline(always)]
+        fn lane(j: usize) -> F32x4 {
+            unsafe {
+                Self(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_set_epi32(3, 2, 1, 0), _mm_set1_epi32((j & 3) as i32))))
+            }
+        }
+        #[inline(always)]
+        fn index(j: F32x4) -> usize {
+            unsafe { (_mm_movemask_ps(j.0) as u32).trailing_zeros() as usize & 3 }
+        }
+        #[inline(always)]
+        fn first_max(self) -> (F32x4, bool) {
+            unsafe {
+                let largest = _mm_cmpeq_ps(self.0, _mm_set1_ps(self.max_lane()));
+                let most = _mm_castps_si128(_mm_and_ps(largest, _mm_cmpgt_ps(self.0, _mm_setzero_ps())));
+                // The first of those lanes: clear every lane above a set one (lanes shifted up by
+                // one, two and three).
+                let above = _mm_or_si128(
+                    _mm_slli_si128::<4>(most),
+                    _mm_or_si128(_mm_slli_si128::<8>(most), _mm_slli_si128::<12>(most)),
+                );
+                let first = Self(_mm_castsi128_ps(_mm_andnot_si128(above, most)));
+                (first, _mm_movemask_ps(_mm_castsi128_ps(most)) != 0)
+            }
+        }
+        #[inline(always)]
+        fn broadcast(self, j: F32x4) -> Self {
+            unsafe {
+                // The other lanes cleared, then the lanes or-ed across halves and pairs.
+                let x = _mm_and_ps(j.0, self.0);
+                let x = _mm_or_ps(x, _mm_shuffle_ps::<0b01_00_11_10>(x, x));
+                Self(_mm_or_ps(x, _mm_shuffle_ps::<0b10_11_00_01>(x, x)))
+            }
+        }
+        #[inline(always)]
+        fn replace(self, j: F32x4, other: Self) -> Self {
+            unsafe { Self(_mm_or_ps(_mm_and_ps(j.0, other.0), _mm_andnot_ps(j.0, self.0))) }
+        }
         #[inline(always)]
         fn rows6(rows: [&[f32; 6]; 4]) -> [Self; 6] {
             unsafe {
@@ -463,6 +540,14 @@ mod tests {
                 assert_eq!(x.all_finite(), p.all_finite());
                 assert_eq!(x.all_within(y, y + F32x4::splat(2.0)), p.all_within(q, q + Arr4::splat(2.0)));
                 assert_eq!(x.any_outside(y, y + F32x4::splat(2.0)), p.any_outside(q, q + Arr4::splat(2.0)));
+                let (first, any) = (x - y).first_max();
+                assert_eq!((F32x4::index(first), any), (p - q).first_max(), "{a:?} {b:?}");
+                for j in 0..4 {
+                    let (sj, pj) = (F32x4::lane(j), Arr4::<f32>::lane(j));
+                    assert_eq!(F32x4::index(sj), j);
+                    assert_eq!(bits(x.broadcast(sj).store()), bits(p.broadcast(pj).store()));
+                    assert_eq!(bits(x.replace(sj, y).store()), bits(p.replace(pj, q).store()));
+                }
                 for (u, v, w) in [(a[0], b[0], b[1]), (a[1], a[2], b[3]), (b[2], a[3], a[0])] {
                     assert_eq!(F32x4::in_range(u, v, w), Arr4::in_range(u, v, w), "{u} in [{v}, {w}]");
                     assert_eq!(F32x4::in_range(u, u, w), Arr4::in_range(u, u, w));
@@ -470,6 +555,11 @@ mod tests {
                 }
             }
         }
+        for ties in [[1.0, 2.0, 2.0, 0.0], [3.0, 1.0, 3.0, 3.0], [-1.0, 2.0, f32::NAN, 2.0], [0.0, -0.0, 0.0, -1.0]] {
+            let (first, any) = F32x4::load(&ties).first_max();
+            assert_eq!((F32x4::index(first), any), Arr4(ties).first_max(), "{ties:?}");
+        }
+        assert_eq!(Arr4([1.0_f32, 2.0, 2.0, 0.0]).first_max(), (1, true));
         for b in [0u32, 1, 2, 5, 8, 15, 16, 0xffff_fff0, 0xffff_ffff] {
             assert_eq!(bits(F32x4::from_bits(b).store()), bits(Arr4::<f32>::from_bits(b).store()), "{b:#x}");
         }
