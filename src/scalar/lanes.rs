@@ -56,8 +56,8 @@ pub trait Lanes<T: Copy>:
     fn lane(j: usize) -> Self::Lane;
     /// The index of lane `j`.
     fn index(j: Self::Lane) -> usize;
-    /// The first lane holding the largest value, if that value is positive, and whether it is
-    /// (lane 0 when it is not; a NaN lane is never the largest).
+    /// The first lane equal to [`Lanes::max_lane`] of `self`, if that is positive, and whether it
+    /// is (lane 0 when it is not).
     fn first_max(self) -> (Self::Lane, bool);
     /// Lane `j` of `self` in every lane.
     fn broadcast(self, j: Self::Lane) -> Self;
