@@ -205,7 +205,7 @@ pub struct Multirotor<T: Real> {
     authority: [T; 3],
     /// Derived: for each working rotor j, how far the desired roll and pitch torques must lie on
     /// either side of the roll/pitch zonotope's edges normal to rotor j's column to be clearly
-    /// outside them, in units of that column's length (see `Levels::outside_roll_pitch`).
+    /// outside them, in units of that column's length (see `active_set::nearest_edge`).
     edge_reach: PerRotor<T>,
     /// Derived: 1 for the working rotors, 0 for the others, and the same as bits.
     on: PerRotor<T>,
@@ -614,7 +614,6 @@ impl MultirotorAllocator {
         let Mix { thrusts, rows, partial, unreachable, iterations: mixer_iterations, within } =
             self.mix::<T, G>(frame, target);
         let kappa = rows.kappa();
-        let partial_thrusts = partial.store();
         let mut solved =
             Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations: 0, converged: true };
         // Roll and pitch are one level (least squares together): when one of them is dependent on
@@ -622,24 +621,51 @@ impl MultirotorAllocator {
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
         if self.prioritizing && (roll_pitch_dependent || !within) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
-            // The minimum-norm thrusts of roll, pitch and collective thrust alone (the mix without
-            // its yaw part), when those rows are independent. Within the limits, they are an
-            // optimum of levels 1 and 2 (both objectives met): the saturation starts at level 3
-            // there. Else level 1 starts from them clipped, which is nearer to its optimum than
-            // the clipped mix on the saturating hexa tables (not on every frame: see
-            // docs/performance.md).
-            let kept = unreachable.0 & !Axes::YAW == 0;
-            let mut levels =
-                Levels::new(frame, &rows, if kept { &partial_thrusts } else { &thrusts }, independent, self.budget);
-            let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
-            if kept && partial.all_within(lower, upper) {
-                levels.start_at_yaw(partial, V::load(&thrusts));
-            }
-            solved.converged = levels.run(target);
-            solved.thrusts = levels.thrusts();
-            solved.saturation_iterations = levels.iterations();
+            let saturated = self.saturate::<T, G>(frame, &rows, (partial, &thrusts), independent, target);
+            (solved.thrusts, solved.saturation_iterations, solved.converged) = saturated;
         }
         solved
+    }
+
+    /// Step 3, the prioritized saturation from the mixer's thrusts `mix` and the minimum-norm
+    /// thrusts `partial` of roll, pitch and collective thrust alone (the mix without its yaw part):
+    /// the thrusts, the iterations and whether they converged.
+    ///
+    /// When roll, pitch and collective thrust are independent and `partial` is within the limits,
+    /// it is an optimum of levels 1 and 2 (both objectives met): the saturation starts at level 3
+    /// there. Else, where the desired roll and pitch are clearly outside what the limits allow,
+    /// level 1 is the nearest edge of the roll/pitch zonotope, which on most airframes is also the
+    /// optimum of levels 2–4 (no active-set method runs then). Else level 1 starts from `partial`
+    /// clipped, which is nearer to its optimum than the clipped mix on the saturating hexa tables
+    /// (not on every frame: see docs/performance.md).
+    ///
+    /// (Out of line: the allocation without saturation stays small enough to be inlined.)
+    #[inline(never)]
+    fn saturate<T: Real, const G: usize>(
+        &self,
+        frame: &Multirotor<T>,
+        rows: &Rows<T, G>,
+        (partial, mix): (V<T, G>, &PerRotor<T>),
+        independent: [bool; 4],
+        target: &[T; 4],
+    ) -> (PerRotor<T>, u8, bool) {
+        let kept = independent[..3] == [true; 3];
+        let at_yaw = kept && partial.all_within(V::load(&frame.lower), V::load(&frame.upper));
+        let edge =
+            if at_yaw { None } else { active_set::nearest_edge(frame, rows, target, independent[0] && independent[1]) };
+        if let Some(edge) = edge.as_ref().filter(|edge| edge.free == 0) {
+            // The closed form counts as one iteration.
+            return (edge.thrusts(), 1, true);
+        }
+        let start = if kept { partial.store() } else { *mix };
+        let mut levels = Levels::new(frame, rows, &start, independent, self.budget);
+        if at_yaw {
+            levels.start_at_yaw(partial, V::load(mix));
+        } else if let Some(edge) = &edge {
+            levels.start_on_edge(edge);
+        }
+        let converged = levels.run(target);
+        (levels.thrusts(), levels.iterations(), converged)
     }
 
     /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve).

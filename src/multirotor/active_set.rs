@@ -313,7 +313,7 @@ enum Release {
 /// For every column j of the roll and pitch rows (A_j = (y_j, −x_j) on the working rotors, 0
 /// elsewhere): |A_j| times the support Σ_i |n_j·A_i| h_i of the roll/pitch zonotope along the unit
 /// normal n_j = A_j⊥ / |A_j| (h_i the half-width of rotor i's thrust range), plus |A_j| times the
-/// margin beyond which [`Levels::outside_roll_pitch`] takes the desired torques as clearly outside
+/// margin beyond which [`nearest_edge`] takes the desired torques as clearly outside
 /// (the rank tolerance times the roll and pitch authority). It depends on the airframe only, which
 /// keeps it.
 pub(super) fn edge_reach<T: Real>(rows: &Rows<T>, lower: V<T>, upper: V<T>, authority: &[T; 3]) -> V<T> {
@@ -327,6 +327,179 @@ pub(super) fn edge_reach<T: Real>(rows: &Rows<T>, lower: V<T>, upper: V<T>, auth
     let norms = roll.mul(roll).add(pitch.mul(pitch));
     let margin = super::rank_tolerance::<T>() * (authority[0] + authority[1]);
     support.add(norms.sqrt().scale(margin))
+}
+
+/// Level 1's optimum on an edge of the roll/pitch zonotope ([`nearest_edge`]).
+pub(super) struct Edge<T: Real, const G: usize> {
+    /// The thrusts, N.
+    f: V<T, G>,
+    /// The fixed rotors at their upper bound (the other fixed ones at their lower bound).
+    at_upper: u16,
+    /// The edge's group when it is left free for levels 2–4 ([`Levels::start_on_edge`]); 0 when
+    /// `f` is the only optimum of levels 1–4.
+    pub(super) free: u16,
+    /// The rotors fixed at their bounds.
+    fixed: u16,
+}
+
+impl<T: Real, const G: usize> Edge<T, G> {
+    /// The thrusts, N.
+    pub(super) fn thrusts(&self) -> PerRotor<T> {
+        self.f.store()
+    }
+}
+
+/// Level 1 in closed form when the desired roll and pitch torques lie clearly outside the set
+/// the thrust box can produce. That set is a zonotope: the centre c = Σ_i A_i m_i plus the
+/// segments A_i [−h_i, h_i] (A_i = (y_i, −x_i) rotor i's roll/pitch column, m_i and h_i the
+/// middle and half-width of its range). Its edges are normal to the columns: for the unit
+/// normal n of column j, the edge on side σ = ±1 is where n·(p − c) = σ Σ_i |n·A_i| h_i. The
+/// rotors whose column is not parallel to A_j are at the bound of sign σ n·A_i there, and those
+/// parallel to it (the edge's group) sweep the edge. The closest point of the zonotope to the
+/// desired torques is on the nearest edge whose side they violate.
+///
+/// On that edge every rotor outside the group is at its bound in every optimum of level 1 (its
+/// multiplier is |d − p| |n·A_i| > 0), so it is fixed for the levels below. The group rotors
+/// take the point at the same fraction of their ranges. At an end of the edge (a vertex of the
+/// zonotope) or for a group of one rotor, that point is the only optimum (the edge leaves no
+/// rotor free); for a group of two rotors, levels 2–4 on the segment they sweep are one clamp each
+/// ([`segment`]), which is again the only optimum.
+///
+/// `None` (the active-set method runs level 1) unless roll and pitch are independent on the
+/// working rotors (`roll_pitch_independent`) and the desired torques are outside every edge's line
+/// by more than the rank tolerance times the roll and pitch authority.
+pub(super) fn nearest_edge<T: Real, const G: usize>(
+    frame: &Multirotor<T>,
+    rows: &Rows<T, G>,
+    target: &[T; AXES],
+    roll_pitch_independent: bool,
+) -> Option<Edge<T, G>> {
+    if !roll_pitch_independent {
+        return None;
+    }
+    let tolerance = super::rank_tolerance::<T>();
+    let (roll, pitch) = (rows.r[0], rows.r[1]);
+    let (lower, upper, working) = (V::load(&frame.lower), V::load(&frame.upper), frame.on_bits);
+    let zero = V::zero();
+    let half = upper.sub(lower).scale(T::lit(0.5));
+    let middle = lower.add(half);
+    let d = [target[0] - roll.dot(middle), target[1] - pitch.dot(middle)];
+    // For every column j at once: |A_j| n_j·d (2-D cross products), against the airframe's
+    // |A_j| times the support of n_j plus the margin ([`edge_reach`]).
+    let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
+    // (A NaN offset violates nothing.)
+    let violated = offset.abs().gt(V::load(&frame.edge_reach)) & working;
+    if violated == 0 {
+        return None;
+    }
+    let norms = roll.mul(roll).add(pitch.mul(pitch));
+    // The nearest point is on the edge whose line the demand violates by the largest distance
+    // |n_j·d| − Σ_i |n_j·A_i| h_i: every edge's line bounds the distance from below, the
+    // nearest edge's attains it, and at a vertex of the zonotope the largest is that of one of
+    // its two edges (the directions from the vertex to the points it is nearest to lie between
+    // their normals). (The margin in the airframe's distances is the same for every column.)
+    let excess = offset.abs().sub(V::load(&frame.edge_reach)).div(norms.sqrt());
+    let excess = V::from_bits(violated).select_gt(zero, excess, V::splat(-T::max_value().unwrap_or(T::one())));
+    let j = excess.first_eq(excess.max_entry())? % MAX_ROTORS;
+    // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
+    // is parallel to A_j.
+    let (a0, a1) = (roll.get(j), pitch.get(j));
+    let w = pitch.scale(a0).sub(roll.scale(a1));
+    let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
+    let parallel = parallel & working;
+    let length = (a0 * a0 + a1 * a1).sqrt_hw();
+    let (u0, u1) = (a0 / length, a1 / length);
+    let sigma = if offset.get(j) > T::zero() { T::one() } else { -T::one() };
+    // The middle of the edge relative to c: Σ_{i outside the group} sign(σ n·A_i) h_i A_i.
+    let signs = w.scale(sigma).select_gt(zero, V::splat(T::one()), V::splat(-T::one()));
+    let sh = signs.mul(half).mul(V::from_bits(working & !parallel));
+    let e = [d[0] - roll.dot(sh), d[1] - pitch.dot(sh)];
+    let reach = roll.scale(u0).add(pitch.scale(u1)).mul(V::from_bits(parallel)).abs().dot(half);
+    let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
+    // The group at the same fraction τ of their ranges, from the end of the edge where
+    // a·A_i f_i is least.
+    let tau = if reach > T::zero() {
+        crate::scalar::clamp((t + reach) / (reach + reach), T::zero(), T::one())
+    } else {
+        T::lit(0.5)
+    };
+    let along = roll.scale(u0).add(pitch.scale(u1));
+    let width = upper.sub(lower).scale(tau);
+    let group = along.select_gt(zero, lower.add(width), upper.sub(width));
+    let others = working & !parallel;
+    let at_upper = w.scale(sigma).gt_bits(T::zero()) & others;
+    let fixed = V::from_bits(at_upper).select_gt(zero, upper, lower);
+    let f = V::from_bits(others).select_gt(zero, fixed, group).clamp(lower, upper);
+    let mut edge = Edge { f, at_upper, free: 0, fixed: others };
+    let end = tau <= T::zero() || tau >= T::one();
+    // (Bit tricks rather than counts: x86-64 has no population count in its baseline.)
+    let beyond_first = parallel & parallel.wrapping_sub(1);
+    if end || beyond_first == 0 {
+        return Some(edge);
+    }
+    if beyond_first & beyond_first.wrapping_sub(1) == 0 {
+        edge.f = segment(rows, target, f, (lower, upper), parallel, along);
+        return Some(edge);
+    }
+    edge.free = parallel;
+    Some(edge)
+}
+
+/// Levels 2–4 when level 1 left two rotors a, b free on an edge of the roll/pitch zonotope
+/// ([`nearest_edge`]) and fixed the others (thrusts `f`, limits `bounds`): the optimum of level 1 is then the
+/// segment f + t v, v = (β_b, −β_a) / |β| on rotors a and b (β_i = `along` at rotor i, their
+/// columns being β_i times the edge's direction), with t in the range the two rotors' limits
+/// allow. Each level is one-dimensional along it: the collective thrust, if its row is
+/// independent of the roll and pitch rows on a and b (its slope along v above the rank
+/// tolerance times the row's reference norm), decides t; else the yaw torque, if its row is;
+/// else the least thrust spread. Either way t is the level's optimum clamped to its range, a
+/// single point: the thrusts returned.
+fn segment<T: Real, const G: usize>(
+    rows: &Rows<T, G>,
+    target: &[T; AXES],
+    f: V<T, G>,
+    bounds: (V<T, G>, V<T, G>),
+    pair: u16,
+    along: V<T, G>,
+) -> V<T, G> {
+    let a = pair.trailing_zeros() as usize % MAX_ROTORS;
+    let b = (pair & pair.wrapping_sub(1)).trailing_zeros() as usize % MAX_ROTORS;
+    let betas = along.store();
+    let (beta_a, beta_b) = (betas[a], betas[b]);
+    let length = (beta_a * beta_a + beta_b * beta_b).sqrt_hw();
+    let v = [beta_b / length, -beta_a / length];
+    let (start, mut f) = (f, f.store());
+    let (lower, upper) = (bounds.0.store(), bounds.1.store());
+    let (mut first, mut last) = (-T::max_value().unwrap_or(T::one()), T::max_value().unwrap_or(T::one()));
+    for (vk, i) in v.into_iter().zip([a, b]) {
+        let i = i % MAX_ROTORS;
+        if vk != T::zero() {
+            let (p, q) = ((lower[i] - f[i]) / vk, (upper[i] - f[i]) / vk);
+            let (p, q) = if vk > T::zero() { (p, q) } else { (q, p) };
+            first = max(first, p);
+            last = crate::scalar::min(last, q);
+        }
+    }
+    let tolerance = super::rank_tolerance::<T>();
+    let slope = |k: usize| {
+        let row = rows.row(k).store();
+        row[a] * v[0] + row[b] * v[1]
+    };
+    let independent = |k: usize, s: T| s.abs() > tolerance * rows.reference[k % AXES].sqrt_hw();
+    let (thrust, yaw) = (slope(2), slope(3));
+    let t = if independent(2, thrust) {
+        (target[2] - rows.dot(2, start)) / thrust
+    } else if independent(3, yaw) {
+        (target[3] - rows.dot(3, start)) / yaw
+    } else {
+        -(f[a] * v[0] + f[b] * v[1])
+    };
+    let t = crate::scalar::clamp(t, first, last);
+    for (vk, i) in v.into_iter().zip([a, b]) {
+        let i = i % MAX_ROTORS;
+        f[i] = crate::scalar::clamp(f[i] + t * vk, lower[i], upper[i]);
+    }
+    V::load(&f)
 }
 
 /// The prioritized saturation: levels 1–4 by a primal active-set method. Rotors not free are at a
@@ -362,12 +535,9 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     /// dependent on every working rotor).
     rank: [usize; AXES + 1],
     ranked: bool,
-    /// The first level to run: 0, or 3 after [`Levels::start_at_yaw`].
+    /// The first level to run: 0, 2 after [`Levels::start_on_edge`], or 3 after
+    /// [`Levels::start_at_yaw`].
     first: usize,
-    /// Level 1 (and levels 2–4 on a segment) in closed form outside the roll/pitch zonotope
-    /// ([`Levels::outside_roll_pitch`]); off only in the tests that compare it with the
-    /// active-set method.
-    closed_form: bool,
 }
 
 /// Tolerances of the active-set method in units of rounding: a step below `PRECISION` ε times the
@@ -417,7 +587,6 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             rank,
             ranked: true,
             first: 0,
-            closed_form: true,
         }
     }
 
@@ -445,29 +614,32 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         }
     }
 
+    /// Starts at level 2 on the edge of the roll/pitch zonotope that [`nearest_edge`] found when
+    /// its optimum of level 1 is not a single point: the edge's thrusts, its group free and the
+    /// other rotors fixed at their bounds for the levels below. The closed form counts as one
+    /// iteration.
+    pub(super) fn start_on_edge(&mut self, edge: &Edge<T, G>) {
+        self.f = edge.f;
+        self.at_upper = edge.at_upper;
+        self.free = edge.free;
+        self.fix(edge.fixed);
+        self.current = false;
+        self.first = 2;
+        self.used += 1;
+    }
+
     /// Runs levels 1–4 for `target` (row order: η_x, η_y, F, η_z); `false` when the budget ran out.
-    /// (Out of line: the allocation without saturation stays small enough to be inlined.)
-    #[inline(never)]
     pub(super) fn run(&mut self, target: &[T; AXES]) -> bool {
         // Each level with its row indices as constants (no index check survives).
         let mut outcome = Outcome::Optimal;
-        let closed = if self.first == 0 && self.closed_form { self.outside_roll_pitch(target) } else { None };
-        // The closed form counts as one iteration (so that an allocation that ran the prioritized
-        // saturation reports at least one).
-        self.used += closed.is_some() as u8;
-        if closed == Some(Outcome::Unique) {
-            return true;
-        }
         // The scales of the active-set method's tolerances (not needed by the closed forms).
         self.authority = self.frame.authority(&self.rows.kappa);
         self.width = self.rows.r.map(|r| r.max_abs());
         if self.first == 0 {
-            if closed.is_none() {
-                outcome = self.level(0, Objective::Rows { first: 0, count: 2 }, target);
-            }
-            if outcome == Outcome::Optimal {
-                outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
-            }
+            outcome = self.level(0, Objective::Rows { first: 0, count: 2 }, target);
+        }
+        if self.first <= 2 && outcome == Outcome::Optimal {
+            outcome = self.level(2, Objective::Rows { first: 2, count: 1 }, target);
         }
         if outcome == Outcome::Optimal {
             outcome = self.level(3, Objective::Rows { first: 3, count: 1 }, target);
@@ -759,146 +931,6 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         Release::Released
     }
 
-    /// Level 1 in closed form when the desired roll and pitch torques lie clearly outside the set
-    /// the thrust box can produce. That set is a zonotope: the centre c = Σ_i A_i m_i plus the
-    /// segments A_i [−h_i, h_i] (A_i = (y_i, −x_i) rotor i's roll/pitch column, m_i and h_i the
-    /// middle and half-width of its range). Its edges are normal to the columns: for the unit
-    /// normal n of column j, the edge on side σ = ±1 is where n·(p − c) = σ Σ_i |n·A_i| h_i. The
-    /// rotors whose column is not parallel to A_j are at the bound of sign σ n·A_i there, and those
-    /// parallel to it (the edge's group) sweep the edge. The closest point of the zonotope to the
-    /// desired torques is on the nearest edge whose side they violate.
-    ///
-    /// On that edge every rotor outside the group is at its bound in every optimum of level 1 (its
-    /// multiplier is |d − p| |n·A_i| > 0), so it is fixed for the levels below. The group rotors
-    /// take the point at the same fraction of their ranges. At an end of the edge (a vertex of the
-    /// zonotope) or for a group of one rotor, that point is the only optimum ([`Outcome::Unique`]).
-    ///
-    /// `None` (the active-set method runs level 1) unless roll and pitch are independent and the
-    /// desired torques are outside every edge's line by more than the rank tolerance times the
-    /// roll and pitch authority.
-    fn outside_roll_pitch(&mut self, target: &[T; AXES]) -> Option<Outcome> {
-        if self.rank[2] < 2 {
-            return None;
-        }
-        let tolerance = super::rank_tolerance::<T>();
-        let (roll, pitch) = (self.rows.r[0], self.rows.r[1]);
-        let zero = V::zero();
-        let half = self.upper.sub(self.lower).scale(T::lit(0.5));
-        let middle = self.lower.add(half);
-        let d = [target[0] - roll.dot(middle), target[1] - pitch.dot(middle)];
-        // For every column j at once: |A_j| n_j·d (2-D cross products), against the airframe's
-        // |A_j| times the support of n_j plus the margin ([`edge_reach`]).
-        let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
-        // (A NaN offset violates nothing.)
-        let violated = offset.abs().gt(V::load(&self.frame.edge_reach)) & self.working;
-        if violated == 0 {
-            return None;
-        }
-        let norms = roll.mul(roll).add(pitch.mul(pitch));
-        // The nearest point is on the edge whose line the demand violates by the largest distance
-        // |n_j·d| − Σ_i |n_j·A_i| h_i: every edge's line bounds the distance from below, the
-        // nearest edge's attains it, and at a vertex of the zonotope the largest is that of one of
-        // its two edges (the directions from the vertex to the points it is nearest to lie between
-        // their normals). (The margin in the airframe's distances is the same for every column.)
-        let excess = offset.abs().sub(V::load(&self.frame.edge_reach)).div(norms.sqrt());
-        let excess = V::from_bits(violated).select_gt(zero, excess, V::splat(-T::max_value().unwrap_or(T::one())));
-        let j = excess.first_eq(excess.max_entry())? % MAX_ROTORS;
-        // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
-        // is parallel to A_j.
-        let (a0, a1) = (roll.get(j), pitch.get(j));
-        let w = pitch.scale(a0).sub(roll.scale(a1));
-        let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
-        let parallel = parallel & self.working;
-        let length = (a0 * a0 + a1 * a1).sqrt_hw();
-        let (u0, u1) = (a0 / length, a1 / length);
-        let sigma = if offset.get(j) > T::zero() { T::one() } else { -T::one() };
-        // The middle of the edge relative to c: Σ_{i outside the group} sign(σ n·A_i) h_i A_i.
-        let signs = w.scale(sigma).select_gt(zero, V::splat(T::one()), V::splat(-T::one()));
-        let sh = signs.mul(half).mul(V::from_bits(self.working & !parallel));
-        let e = [d[0] - roll.dot(sh), d[1] - pitch.dot(sh)];
-        let reach = roll.scale(u0).add(pitch.scale(u1)).mul(V::from_bits(parallel)).abs().dot(half);
-        let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
-        // The group at the same fraction τ of their ranges, from the end of the edge where
-        // a·A_i f_i is least.
-        let tau = if reach > T::zero() {
-            crate::scalar::clamp((t + reach) / (reach + reach), T::zero(), T::one())
-        } else {
-            T::lit(0.5)
-        };
-        let along = roll.scale(u0).add(pitch.scale(u1));
-        let width = self.upper.sub(self.lower).scale(tau);
-        let group = along.select_gt(zero, self.lower.add(width), self.upper.sub(width));
-        let others = self.working & !parallel;
-        let at_upper = w.scale(sigma).gt_bits(T::zero()) & others;
-        let fixed = V::from_bits(at_upper).select_gt(zero, self.upper, self.lower);
-        self.f = V::from_bits(others).select_gt(zero, fixed, group).clamp(self.lower, self.upper);
-        self.at_upper = at_upper;
-        self.current = false;
-        let end = tau <= T::zero() || tau >= T::one();
-        // (Bit tricks rather than counts: x86-64 has no population count in its baseline.)
-        let beyond_first = parallel & parallel.wrapping_sub(1);
-        if end || beyond_first == 0 {
-            return Some(Outcome::Unique);
-        }
-        if beyond_first & beyond_first.wrapping_sub(1) == 0 {
-            self.segment(target, parallel, along);
-            return Some(Outcome::Unique);
-        }
-        self.free = parallel;
-        self.fix(others);
-        Some(Outcome::Optimal)
-    }
-
-    /// Levels 2–4 when level 1 left two rotors a, b free on an edge of the roll/pitch zonotope
-    /// ([`Levels::outside_roll_pitch`]) and fixed the others: the optimum of level 1 is then the
-    /// segment f + t v, v = (β_b, −β_a) / |β| on rotors a and b (β_i = `along` at rotor i, their
-    /// columns being β_i times the edge's direction), with t in the range the two rotors' limits
-    /// allow. Each level is one-dimensional along it: the collective thrust, if its row is
-    /// independent of the roll and pitch rows on a and b (its slope along v above the rank
-    /// tolerance times the row's reference norm), decides t; else the yaw torque, if its row is;
-    /// else the least thrust spread. Either way t is the level's optimum clamped to its range, a
-    /// single point.
-    fn segment(&mut self, target: &[T; AXES], pair: u16, along: V<T, G>) {
-        let a = pair.trailing_zeros() as usize % MAX_ROTORS;
-        let b = (pair & pair.wrapping_sub(1)).trailing_zeros() as usize % MAX_ROTORS;
-        let betas = along.store();
-        let (beta_a, beta_b) = (betas[a], betas[b]);
-        let length = (beta_a * beta_a + beta_b * beta_b).sqrt_hw();
-        let v = [beta_b / length, -beta_a / length];
-        let mut f = self.f.store();
-        let (lower, upper) = (self.lower.store(), self.upper.store());
-        let (mut first, mut last) = (-T::max_value().unwrap_or(T::one()), T::max_value().unwrap_or(T::one()));
-        for (vk, i) in v.into_iter().zip([a, b]) {
-            let i = i % MAX_ROTORS;
-            if vk != T::zero() {
-                let (p, q) = ((lower[i] - f[i]) / vk, (upper[i] - f[i]) / vk);
-                let (p, q) = if vk > T::zero() { (p, q) } else { (q, p) };
-                first = max(first, p);
-                last = crate::scalar::min(last, q);
-            }
-        }
-        let tolerance = super::rank_tolerance::<T>();
-        let slope = |k: usize| {
-            let row = self.rows.row(k).store();
-            row[a] * v[0] + row[b] * v[1]
-        };
-        let independent = |k: usize, s: T| s.abs() > tolerance * self.rows.reference[k % AXES].sqrt_hw();
-        let (thrust, yaw) = (slope(2), slope(3));
-        let t = if independent(2, thrust) {
-            (target[2] - self.rows.dot(2, self.f)) / thrust
-        } else if independent(3, yaw) {
-            (target[3] - self.rows.dot(3, self.f)) / yaw
-        } else {
-            -(f[a] * v[0] + f[b] * v[1])
-        };
-        let t = crate::scalar::clamp(t, first, last);
-        for (vk, i) in v.into_iter().zip([a, b]) {
-            let i = i % MAX_ROTORS;
-            f[i] = crate::scalar::clamp(f[i] + t * vk, lower[i], upper[i]);
-        }
-        self.f = V::load(&f);
-    }
-
     /// Keeps the rotors of `clear` (at a bound) where they are for the levels below: they leave the
     /// working rotors, and the ranks of the rows are taken again on the rotors left.
     fn fix(&mut self, clear: u16) {
@@ -1011,7 +1043,13 @@ mod tests {
         let working = V::indicator(&frame.working);
         let basis = orthonormalize(&rows, AXES, working);
         let mut l = Levels::new(frame, &rows, start, basis.independent, 255);
-        l.closed_form = closed;
+        if closed {
+            match nearest_edge(frame, &rows, target, l.rank[2] == 2) {
+                Some(edge) if edge.free == 0 => return Some(edge.thrusts()),
+                Some(edge) => l.start_on_edge(&edge),
+                None => {}
+            }
+        }
         if at_yaw {
             let kept = orthonormalize(&rows, 3, working).solve(target);
             if !kept.all_within(V::load(&frame.lower), V::load(&frame.upper)) || l.rank[3] < 3 {
