@@ -70,16 +70,16 @@ impl<T: Real, const G: usize> Rows<T, G> {
 /// built row by row in priority order (modified Gram–Schmidt).
 ///
 /// Each basis vector is kept as the full-length linear combination of the rows (`q`, its value at
-/// every rotor); restricted to the mask (`qm`) these are orthonormal. `l[k][j]` is row k's
+/// every rotor); restricted to the mask these are orthonormal (their products with a vector on
+/// the mask are taken as `q · (v ∘ mask)`: no masked copy is kept). `l[k][j]` is row k's
 /// coordinate along basis vector j on the mask, so that row k = Σ_j l[k][j] q_j there (up to a
 /// dependent residual below the tolerance).
 #[derive(Clone, Copy)]
 pub(super) struct Basis<T: Real, const G: usize = GROUPS> {
     q: [V<T, G>; AXES],
-    qm: [V<T, G>; AXES],
     mask: V<T, G>,
     l: [[T; AXES]; AXES],
-    own: [usize; AXES],
+    own: [u8; AXES],
     pub(super) independent: [bool; AXES],
     count: usize,
     rows: usize,
@@ -199,7 +199,6 @@ impl<T: Real, const G: usize> Basis<T, G> {
     fn empty(mask: V<T, G>) -> Self {
         Basis {
             q: [V::zero(); AXES],
-            qm: [V::zero(); AXES],
             mask,
             l: [[T::zero(); AXES]; AXES],
             own: [0; AXES],
@@ -223,8 +222,8 @@ impl<T: Real, const G: usize> Basis<T, G> {
         debug_assert_eq!(k, self.rows);
         let k = k % AXES;
         let mut v = rows.row(k);
-        for ((q, qm), l) in self.q.iter().zip(&self.qm).zip(self.l[k].iter_mut()).take(self.count) {
-            let c = qm.dot(v);
+        for (q, l) in self.q.iter().zip(self.l[k].iter_mut()).take(self.count) {
+            let c = q.dot(v.mul(self.mask));
             *l = c;
             v = v.axpy(-c, *q);
         }
@@ -235,9 +234,8 @@ impl<T: Real, const G: usize> Basis<T, G> {
         if j < AXES && reference > T::zero() && norm > super::rank_tolerance::<T>() * reference {
             let q = v.scale(T::one() / norm);
             self.q[j] = q;
-            self.qm[j] = q.mul(self.mask);
             self.l[k][j] = norm;
-            self.own[k] = j;
+            self.own[k] = j as u8;
             self.independent[k] = true;
             self.count += 1;
         }
@@ -255,7 +253,7 @@ impl<T: Real, const G: usize> Basis<T, G> {
         let mut y = [T::zero(); AXES];
         for k in 0..self.rows.min(AXES) {
             if self.independent[k] {
-                let j = self.own[k] % AXES;
+                let j = self.own[k] as usize % AXES;
                 let known = self.l[k].iter().zip(&y).take(j).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
                 y[j] = (target[k] - known) / self.l[k][j];
             }
@@ -272,8 +270,9 @@ impl<T: Real, const G: usize> Basis<T, G> {
     /// Σ_{j < count} (q_j · v on the mask) q_j: the part of `v` in the span of the first `count`
     /// basis vectors, at every rotor.
     fn project(&self, v: V<T, G>, count: usize) -> V<T, G> {
-        let terms = self.q.iter().zip(&self.qm).take(count.min(self.count));
-        terms.fold(V::zero(), |p, (q, qm)| p.axpy(qm.dot(v), *q))
+        let masked = v.mul(self.mask);
+        let terms = self.q.iter().take(count.min(self.count));
+        terms.fold(V::zero(), |p, q| p.axpy(q.dot(masked), *q))
     }
 }
 
