@@ -281,7 +281,8 @@ pub struct FlightConfig {
     pub record_every: usize,
     /// The low-level controller computes a new command every this many ticks and the motors hold
     /// it in between (1, the default: every tick). With `record_every` equal to it, the recording
-    /// holds every command the motors saw.
+    /// holds every command the motors saw. The controller keeps the tick as its own period (it
+    /// is slowed, not retuned).
     pub command_every: usize,
     /// Arm hits.
     pub hits: Vec<Hit>,

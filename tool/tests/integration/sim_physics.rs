@@ -95,3 +95,22 @@ fn the_ground_is_solid_and_hard_landings_are_crashes() {
     let c = p.crash().expect("a 2 m fall is a crash");
     assert!(c.vertical_speed > 6.0 && c.t < 0.7);
 }
+
+#[test]
+fn a_slower_controller_holds_each_command_between_its_ticks() {
+    use rotormix_tool::sim::{fly, FlightConfig, Reference, Trajectory};
+    let mut cfg = FlightConfig::new(VehicleModel::paper_reference());
+    cfg.command_every = 4;
+    let tr = Trajectory::hover(Vector3::new(0.0, 0.0, 1.5), 0.0, 0.5);
+    let p = tr.sample(tr.duration()).position;
+    let tr = tr.move_to(p + Vector3::new(0.5, 0.0, 0.2), 0.5, 1.0);
+    let f = fly(&cfg, &tr).unwrap();
+    assert!(f.crash.is_none());
+    let u = &f.recording.u;
+    let rows = u[0].len();
+    let same = |k: usize| (0..u.len()).all(|i| u[i][k] == u[i][k - 1]);
+    // Every tick between two controller ticks repeats the command; the controller ticks change it.
+    assert!((1..rows).filter(|k| k % 4 != 0).all(same));
+    let changed = (4..rows).step_by(4).filter(|&k| !same(k)).count();
+    assert!(changed * 4 > rows * 9 / 10 - 4, "{changed} of {} controller ticks changed the command", rows / 4);
+}
