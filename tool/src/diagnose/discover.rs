@@ -153,12 +153,12 @@ fn feature_table(eng: &Engine<'_>, plant: &Plant, collective: &[f64]) -> Feature
     let rows = &eng.design.rows;
     let features = available(s, plant, rows);
     let c_dot = central_difference(&s.t, collective, &s.segments);
-    let inputs: Vec<FeatureInputs> = (0..s.len()).map(|k| inputs_at(s, plant, collective, &c_dot, k)).collect();
     // Each feature at every row only while its integral is taken: the table keeps the fit rows.
+    // The inputs are recomputed per feature rather than kept for every row (80 bytes a row).
     let (values, filtered) = features
         .iter()
         .map(|f| {
-            let v: Vec<f64> = inputs.iter().map(|x| f.value(x)).collect();
+            let v: Vec<f64> = (0..s.len()).map(|k| f.value(&inputs_at(s, plant, collective, &c_dot, k))).collect();
             let integral = integrate(s, &v);
             let at_rows = rows.iter().map(|&k| v[k]).collect();
             (at_rows, eng.runs.derivative(&integral))

@@ -5,6 +5,7 @@
 use super::hypotheses::Hypothesis;
 use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
 use super::predict::{predict_rows, DecayCache, Runs};
+use super::residuals::Measured;
 use super::samples::Samples;
 use crate::model::VehicleModel;
 use crate::physics::effects::Effect;
@@ -17,7 +18,9 @@ pub struct Engine<'a> {
     /// The nominal model (its own effect tables, if any, are kept: they are part of the nominal).
     pub nominal: &'a VehicleModel,
     /// Measured channels per row: acc_x..z, then the derivative of the gyro.
-    pub measured: &'a [Vec<f64>; CH],
+    pub measured: &'a Measured<'a>,
+    /// Measured channels at the fit rows (flattened `[fit_row * 6 + c]`).
+    measured_fit: Vec<f64>,
     /// Fit rows, folds, weights.
     pub design: Design,
     /// The rows a prediction at the fit rows evaluates ([`Runs::windows`]).
@@ -55,14 +58,21 @@ impl<'a> Engine<'a> {
     pub fn new(
         samples: &'a Samples,
         nominal: &'a VehicleModel,
-        measured: &'a [Vec<f64>; CH],
+        measured: &'a Measured<'a>,
         design: Design,
     ) -> Engine<'a> {
         let runs = Runs::windows(samples, &design.rows);
+        let mut measured_fit = Vec::with_capacity(design.len() * CH);
+        for &k in &design.rows {
+            for c in 0..CH {
+                measured_fit.push(measured.at(c, k));
+            }
+        }
         Engine {
             samples,
             nominal,
             measured,
+            measured_fit,
             design,
             runs,
             decays: DecayCache::default(),
@@ -94,14 +104,8 @@ impl Engine<'_> {
     }
 
     /// Measured channels at the fit rows.
-    pub fn measured_fit(&self) -> Vec<f64> {
-        let mut out = Vec::with_capacity(self.design.len() * CH);
-        for &k in &self.design.rows {
-            for c in 0..CH {
-                out.push(self.measured[c][k]);
-            }
-        }
-        out
+    pub fn measured_fit(&self) -> &[f64] {
+        &self.measured_fit
     }
 
     /// Whitened sum of squares of a fit-row residual.

@@ -7,6 +7,7 @@ use super::samples::Samples;
 use super::signal::{correlation_time, high_pass, power_correlation_time, robust_sd};
 use super::Options;
 use crate::physics::plant::Plant;
+use nalgebra::Vector3;
 
 /// Residuals of one model along a recording.
 #[derive(Clone, Debug)]
@@ -26,12 +27,30 @@ pub struct Residuals {
     pub collective: Vec<f64>,
 }
 
-/// Measured channels: accelerometer and the zero-phase derivative of the gyro.
-pub fn measured(s: &Samples) -> [Vec<f64>; CH] {
-    let acc = |c: usize| s.acc.iter().map(|a| a[c]).collect::<Vec<f64>>();
+/// Measured channels: accelerometer (read from the samples, not copied) and the zero-phase
+/// derivative of the gyro.
+pub struct Measured<'a> {
+    acc: &'a [Vector3<f64>],
+    dw: [Vec<f64>; 3],
+}
+
+impl Measured<'_> {
+    /// Channel `c` (acc_x..z, then dw_x..z) at row `k`.
+    #[inline]
+    pub fn at(&self, c: usize, k: usize) -> f64 {
+        if c < 3 {
+            self.acc[k][c]
+        } else {
+            self.dw[c - 3][k]
+        }
+    }
+}
+
+/// The measured channels of `s`.
+pub fn measured(s: &Samples) -> Measured<'_> {
     let gyro = |c: usize| s.gyro.iter().map(|g| g[c]).collect::<Vec<f64>>();
-    let [x, y, z] = s.derivative.apply_all([&gyro(0), &gyro(1), &gyro(2)]);
-    [acc(0), acc(1), acc(2), x, y, z]
+    let dw = s.derivative.apply_all([&gyro(0), &gyro(1), &gyro(2)]);
+    Measured { acc: &s.acc, dw }
 }
 
 /// Rows away from segment ends by the derivative half-window, and after each segment start by the
@@ -95,11 +114,11 @@ pub fn ground_contact(s: &Samples) -> Option<Vec<bool>> {
 }
 
 /// Residuals of `plant` along the recording.
-pub fn residuals(s: &Samples, plant: &Plant, meas: &[Vec<f64>; CH], valid: &[bool], opts: &Options) -> Residuals {
+pub fn residuals(s: &Samples, plant: &Plant, meas: &Measured<'_>, valid: &[bool], opts: &Options) -> Residuals {
     let p: Prediction = predict(plant, s);
     let residual: [Vec<f64>; CH] = core::array::from_fn(|c| {
         let predicted = p.channel(c);
-        (0..s.len()).map(|k| if valid[k] { meas[c][k] - predicted[k] } else { f64::NAN }).collect()
+        (0..s.len()).map(|k| if valid[k] { meas.at(c, k) - predicted[k] } else { f64::NAN }).collect()
     });
     let mut noise = [0.0; CH];
     let mut tau = [1.0; CH];
