@@ -610,9 +610,25 @@ impl MultirotorAllocator {
     }
 
     /// Steps 1–3 on G groups of four lanes (G = ⌈N / 4⌉).
+    ///
+    /// Where the prioritized saturation takes level 1 in closed form and that point is the only
+    /// optimum of levels 1–4 ([`active_set::nearest_edge`]), and the desired roll and pitch
+    /// torques are so far outside the zonotope that the mix cannot be within the limits, that
+    /// point is the allocation: the mixer's first solve would stop the mixer and start the
+    /// saturation, and of it only κ at the equal thrusts of eq. (13) and the yaw row's
+    /// independence (for the unreachable axes) are kept, so only those are computed.
     fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
-        let Mix { thrusts, rows, partial, unreachable, iterations: mixer_iterations, within } =
-            self.mix::<T, G>(frame, target);
+        let mut rows = Rows::new(frame, &frame.kappa_equal::<G>(equal_thrust(frame, target)));
+        let outside = self.prioritizing
+            && frame.fixed.roll_pitch_independent()
+            && active_set::outside(frame, &rows, target).violated != 0;
+        if outside {
+            if let Some(settled) = settled_on_edge(frame, &rows, target) {
+                return settled;
+            }
+        }
+        let Mix { thrusts, partial, unreachable, iterations: mixer_iterations, within } =
+            self.mix::<T, G>(frame, target, &mut rows);
         let kappa = rows.kappa();
         let mut solved =
             Solved { thrusts, kappa, unreachable, mixer_iterations, saturation_iterations: 0, converged: true };
@@ -621,7 +637,8 @@ impl MultirotorAllocator {
         let roll_pitch_dependent = unreachable.0 & (Axes::ROLL | Axes::PITCH) != 0;
         if self.prioritizing && (roll_pitch_dependent || !within) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
-            let saturated = self.saturate::<T, G>(frame, &rows, (partial, &thrusts), independent, target);
+            let mix = (partial, &thrusts);
+            let saturated = self.saturate::<T, G>(frame, &rows, mix, independent, outside, target);
             (solved.thrusts, solved.saturation_iterations, solved.converged) = saturated;
         }
         solved
@@ -639,6 +656,9 @@ impl MultirotorAllocator {
     /// clipped, which is nearer to its optimum than the clipped mix on the saturating hexa tables
     /// (not on every frame: see docs/performance.md).
     ///
+    /// `outside`: [`active_set::nearest_edge`] found the demand outside an edge (with the same roll
+    /// and pitch rows), so that it is taken again here only then.
+    ///
     /// (Out of line: the allocation without saturation stays small enough to be inlined.)
     #[inline(never)]
     fn saturate<T: Real, const G: usize>(
@@ -647,12 +667,16 @@ impl MultirotorAllocator {
         rows: &Rows<T, G>,
         (partial, mix): (V<T, G>, &PerRotor<T>),
         independent: [bool; 4],
+        outside: bool,
         target: &[T; 4],
     ) -> (PerRotor<T>, u8, bool) {
         let kept = independent[..3] == [true; 3];
         let at_yaw = kept && partial.all_within(V::load(&frame.lower), V::load(&frame.upper));
-        let edge =
-            if at_yaw { None } else { active_set::nearest_edge(frame, rows, target, independent[0] && independent[1]) };
+        let edge = if at_yaw || !outside {
+            None
+        } else {
+            active_set::nearest_edge(frame, rows, target, independent[0] && independent[1])
+        };
         if let Some(edge) = edge.as_ref().filter(|edge| edge.free == 0) {
             // The closed form counts as one iteration.
             return (edge.thrusts(), 1, true);
@@ -669,12 +693,9 @@ impl MultirotorAllocator {
     }
 
     /// Step 1: the iterative mixer for N rotors (eq. 13, then κ/solve).
-    fn mix<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Mix<T, G> {
-        let working = frame.on_bits.count_ones();
-        // Eq. (13): equal thrusts achieving the desired collective thrust, only used for κ.
-        let equal = if working > 0 { target[2] / T::lit(working as f64) } else { T::zero() };
+    /// `rows`: those of (1N) at κ of the equal thrusts of eq. (13), left at the κ of the last solve.
+    fn mix<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4], rows: &mut Rows<T, G>) -> Mix<T, G> {
         let mut thrusts = V::zero();
-        let mut rows = Rows::new(frame, &frame.kappa_equal::<G>(equal));
         // Roll, pitch and thrust rows do not depend on κ: their basis is the airframe's, and the
         // part of the minimum-norm solution along it is computed once per call.
         let basis = &frame.fixed;
@@ -685,7 +706,7 @@ impl MultirotorAllocator {
         let mut unreachable = 0;
         let mut within = false;
         while done < self.iterations {
-            let (solution, yaw) = basis.complete(&rows, mask, partial, &y, target);
+            let (solution, yaw) = basis.complete(rows, mask, partial, &y, target);
             thrusts = solution;
             unreachable = basis.dropped_axes(yaw);
             done += 1;
@@ -696,7 +717,40 @@ impl MultirotorAllocator {
             rows.set_yaw(frame, &frame.kappa_on(thrusts).store());
         }
         let thrusts = thrusts.store();
-        Mix { thrusts, rows, partial, unreachable: Axes(unreachable), iterations: done, within }
+        Mix { thrusts, partial, unreachable: Axes(unreachable), iterations: done, within }
+    }
+}
+
+/// The allocation when level 1's closed form is the only optimum of levels 1–4 and the mix cannot
+/// be within the limits ([`MultirotorAllocator::solve`]), else `None`. `rows`: those at κ of
+/// eq. (13), the mixer's first.
+///
+/// (Out of line, as the saturation.)
+#[inline(never)]
+fn settled_on_edge<T: Real, const G: usize>(
+    frame: &Multirotor<T>,
+    rows: &Rows<T, G>,
+    target: &[T; 4],
+) -> Option<Solved<T>> {
+    let edge = active_set::nearest_edge(frame, rows, target, true)?;
+    if edge.free != 0 || !edge.mix_outside {
+        return None;
+    }
+    let yaw = frame.fixed.yaw(rows, V::<T, G>::load(&frame.on)).independent;
+    let unreachable = Axes(frame.fixed.dropped_axes(yaw));
+    // One mixer solve; the closed form counts as one saturation iteration.
+    let (thrusts, kappa) = (edge.thrusts(), rows.kappa());
+    Some(Solved { thrusts, kappa, unreachable, mixer_iterations: 1, saturation_iterations: 1, converged: true })
+}
+
+/// Eq. (13): the equal thrusts of the working rotors that achieve the desired collective thrust
+/// (`target[2]`, N), only used for κ.
+fn equal_thrust<T: Real>(frame: &Multirotor<T>, target: &[T; 4]) -> T {
+    let working = frame.on_bits.count_ones();
+    if working > 0 {
+        target[2] / T::lit(working as f64)
+    } else {
+        T::zero()
     }
 }
 
@@ -704,8 +758,6 @@ impl MultirotorAllocator {
 struct Mix<T: Real, const G: usize> {
     /// The thrusts of the last solve, N.
     thrusts: PerRotor<T>,
-    /// The rows of (1N) at the κ of the last solve.
-    rows: Rows<T, G>,
     /// The minimum-norm thrusts of the roll, pitch and collective thrust rows alone, N.
     partial: V<T, G>,
     unreachable: Axes,

@@ -156,10 +156,23 @@ impl<T: Real> FixedBasis<T> {
         y: &[T; AXES],
         target: &[T; AXES],
     ) -> (V<T, G>, bool) {
-        let count = self.count();
+        let Yaw { v, l, norm, independent } = self.yaw(rows, mask);
+        let mut f = partial;
+        if independent {
+            let q = v.scale(T::one() / norm);
+            let known = l.iter().zip(y).take(self.count()).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
+            f = f.axpy((target[3] - known) / norm, q);
+        }
+        (f.mul(mask), independent)
+    }
+
+    /// The yaw row s_i κ_i orthogonalized against the basis on the working rotors (`mask`):
+    /// v = r_yaw − Σ_j l_j q_j with l_j = q_j · r_yaw, its norm |v| on the mask, and whether it
+    /// is independent (|v| above the rank tolerance times the row's reference norm).
+    pub(super) fn yaw<const G: usize>(&self, rows: &Rows<T, G>, mask: V<T, G>) -> Yaw<T, G> {
         let mut v = rows.row(3);
         let mut l = [T::zero(); 3];
-        for (q, l) in self.q.iter().zip(l.iter_mut()).take(count) {
+        for (q, l) in self.q.iter().zip(l.iter_mut()).take(self.count()) {
             let q = V::load(q);
             let c = q.dot(v);
             *l = c;
@@ -167,14 +180,13 @@ impl<T: Real> FixedBasis<T> {
         }
         let reference = rows.reference[3].sqrt_hw();
         let norm = v.mul(mask).dot(v).sqrt_hw();
-        let mut f = partial;
         let independent = reference > T::zero() && norm > super::rank_tolerance::<T>() * reference;
-        if independent {
-            let q = v.scale(T::one() / norm);
-            let known = l.iter().zip(y).take(count).fold(T::zero(), |acc, (&l, &y)| acc + l * y);
-            f = f.axpy((target[3] - known) / norm, q);
-        }
-        (f.mul(mask), independent)
+        Yaw { v, l, norm, independent }
+    }
+
+    /// `true` when the roll and pitch rows are independent on the working rotors.
+    pub(super) fn roll_pitch_independent(&self) -> bool {
+        self.independent[0] && self.independent[1]
     }
 
     /// The axes whose rows are dependent ([`super::Axes`] bits), the yaw row's as given.
@@ -183,6 +195,18 @@ impl<T: Real> FixedBasis<T> {
         let taken = independent.iter().zip(super::AXIS_FLAGS);
         taken.filter(|(&independent, _)| !independent).fold(0, |acc, (_, flag)| acc | flag)
     }
+}
+
+/// The yaw row's part orthogonal to the fixed basis ([`FixedBasis::yaw`]).
+pub(super) struct Yaw<T: Real, const G: usize> {
+    /// The residual v at every rotor.
+    v: V<T, G>,
+    /// Its coordinates l_j along the basis vectors.
+    l: [T; 3],
+    /// |v| on the working rotors.
+    norm: T,
+    /// The yaw row is independent of roll, pitch and thrust.
+    pub(super) independent: bool,
 }
 
 /// The basis of rows `0..count` on the rotors where `mask` is 1.
@@ -339,6 +363,24 @@ pub(super) struct Edge<T: Real, const G: usize> {
     pub(super) free: u16,
     /// The rotors fixed at their bounds.
     fixed: u16,
+    /// The desired roll and pitch torques are so far outside the zonotope that the mixer's
+    /// thrusts, which meet them, are outside the limits even up to their rounding tolerance
+    /// ([`mix_margin`]): the mixer stops after its first solve and the saturation runs.
+    pub(super) mix_outside: bool,
+}
+
+/// How far beyond [`nearest_edge`]'s margin the desired roll and pitch torques must lie (N m)
+/// for thrusts that meet them to violate the limits by more than their rounding tolerance
+/// (`within_limits` of [`super`]: [`crate::rotor::LIMIT_TOLERANCE`] times each upper limit).
+///
+/// Thrusts within f_i ∈ [f_min,i − t_i, f_max,i + t_i] reach at most Σ_i |n·A_i| t_i beyond the
+/// edge normal to n, and |n·A_i| t_i ≤ (|x_i| + |y_i|) LIMIT_TOLERANCE γ_i f_max,i, whose sum is at
+/// most LIMIT_TOLERANCE times the roll plus pitch authority. Twice that (for the rounding of the
+/// mix) minus the margin already in the edge distances: negative in `f32` (√ε = 3.5·10⁻⁴ ≫ 10⁻⁶),
+/// 2·10⁻⁶ − 1.5·10⁻⁸ times the authority in `f64`.
+fn mix_margin<T: Real>(frame: &Multirotor<T>) -> T {
+    let limit = T::lit(2.0 * crate::rotor::LIMIT_TOLERANCE) - super::rank_tolerance::<T>();
+    limit * (frame.authority[0] + frame.authority[1])
 }
 
 impl<T: Real, const G: usize> Edge<T, G> {
@@ -346,6 +388,34 @@ impl<T: Real, const G: usize> Edge<T, G> {
     pub(super) fn thrusts(&self) -> PerRotor<T> {
         self.f.store()
     }
+}
+
+/// The desired roll and pitch torques against the edges of the roll/pitch zonotope
+/// ([`nearest_edge`]).
+pub(super) struct Outside<T: Real, const G: usize> {
+    /// d = (η_x, η_y) − c, N m.
+    d: [T; 2],
+    /// For every column j, |A_j| n_j·d (N m²).
+    offset: V<T, G>,
+    /// The working rotors j whose edge pair the demand is clearly outside of.
+    pub(super) violated: u16,
+}
+
+/// For every column j at once: |A_j| n_j·d (2-D cross products of the columns with d), against
+/// the airframe's |A_j| times the support of n_j plus the margin ([`edge_reach`]).
+pub(super) fn outside<T: Real, const G: usize>(
+    frame: &Multirotor<T>,
+    rows: &Rows<T, G>,
+    target: &[T; AXES],
+) -> Outside<T, G> {
+    let (roll, pitch) = (rows.r[0], rows.r[1]);
+    let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
+    let middle = lower.add(upper.sub(lower).scale(T::lit(0.5)));
+    let d = [target[0] - roll.dot(middle), target[1] - pitch.dot(middle)];
+    let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
+    // (A NaN offset violates nothing.)
+    let violated = offset.abs().gt(V::load(&frame.edge_reach)) & frame.on_bits;
+    Outside { d, offset, violated }
 }
 
 /// Level 1 in closed form when the desired roll and pitch torques lie clearly outside the set
@@ -381,13 +451,7 @@ pub(super) fn nearest_edge<T: Real, const G: usize>(
     let (lower, upper, working) = (V::load(&frame.lower), V::load(&frame.upper), frame.on_bits);
     let zero = V::zero();
     let half = upper.sub(lower).scale(T::lit(0.5));
-    let middle = lower.add(half);
-    let d = [target[0] - roll.dot(middle), target[1] - pitch.dot(middle)];
-    // For every column j at once: |A_j| n_j·d (2-D cross products), against the airframe's
-    // |A_j| times the support of n_j plus the margin ([`edge_reach`]).
-    let offset = roll.scale(d[1]).sub(pitch.scale(d[0]));
-    // (A NaN offset violates nothing.)
-    let violated = offset.abs().gt(V::load(&frame.edge_reach)) & working;
+    let Outside { d, offset, violated } = outside(frame, rows, target);
     if violated == 0 {
         return None;
     }
@@ -399,7 +463,8 @@ pub(super) fn nearest_edge<T: Real, const G: usize>(
     // their normals). (The margin in the airframe's distances is the same for every column.)
     let excess = offset.abs().sub(V::load(&frame.edge_reach)).div(norms.sqrt());
     let excess = V::from_bits(violated).select_gt(zero, excess, V::splat(-T::max_value().unwrap_or(T::one())));
-    let j = excess.first_eq(excess.max_entry())? % MAX_ROTORS;
+    let largest = excess.max_entry();
+    let j = excess.first_eq(largest)? % MAX_ROTORS;
     // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
     // is parallel to A_j.
     let (a0, a1) = (roll.get(j), pitch.get(j));
@@ -429,7 +494,8 @@ pub(super) fn nearest_edge<T: Real, const G: usize>(
     let at_upper = w.scale(sigma).gt_bits(T::zero()) & others;
     let fixed = V::from_bits(at_upper).select_gt(zero, upper, lower);
     let f = V::from_bits(others).select_gt(zero, fixed, group).clamp(lower, upper);
-    let mut edge = Edge { f, at_upper, free: 0, fixed: others };
+    let mix_outside = largest > mix_margin(frame);
+    let mut edge = Edge { f, at_upper, free: 0, fixed: others, mix_outside };
     let end = tau <= T::zero() || tau >= T::one();
     // (Bit tricks rather than counts: x86-64 has no population count in its baseline.)
     let beyond_first = parallel & parallel.wrapping_sub(1);
