@@ -10,8 +10,8 @@
 //! (`acc_bias`) added to the specific force.
 
 use super::samples::Samples;
-use super::signal::RowWeights;
-use crate::physics::plant::{Disturbance, Plant, PlantState};
+use super::signal::{segment_of, RowWeights};
+use crate::physics::plant::{Disturbance, Plant, PlantOutput, PlantState};
 use nalgebra::{UnitQuaternion, Vector3};
 use rotormix::rate_control::LagDecay;
 use std::ops::Range;
@@ -53,7 +53,7 @@ impl Runs {
     /// window, and the row before the window (whose midpoint state gives the window's first
     /// lag-state rate), merged where they touch within a segment.
     pub fn windows(s: &Samples, rows: &[usize]) -> Runs {
-        let seg_of = |k: usize| s.segments.partition_point(|g| g.end <= k);
+        let seg_of = |k: usize| segment_of(&s.segments, k);
         let mut wanted: Vec<(usize, Range<usize>)> = rows
             .iter()
             .map(|&k| {
@@ -564,13 +564,7 @@ impl<'a> PlantAt<'a> {
 
     /// At position `p` of range `r` (its first row at position `p0`).
     fn row(&mut self, r: &Range<usize>, p0: usize, p: usize) -> RowOutput {
-        let (plant, s, nr) = (self.plant, self.s, self.plant.rotors());
-        let k = r.start + p - p0;
-        let b = &mut self.rotor;
-        rotor_speeds_at(s, k, None, &mut b.speeds, &mut b.accels);
-        thrust_rates_at(s, self.run, p, k, false, k == r.start, &mut b.rates);
-        let st = state_at(plant, s, k, self.rotor.state(s.w.is_some()));
-        let o = plant.evaluate(&st, &self.run.rows[p * nr..(p + 1) * nr], &Disturbance::default(), &mut self.thrusts);
+        let (plant, o) = (self.plant, self.evaluate(r, p0, p, false));
         let a = o.specific_force + plant.acc_offset();
         RowOutput {
             acc: [a[0], a[1], a[2]],
@@ -581,14 +575,24 @@ impl<'a> PlantAt<'a> {
 
     /// The angular acceleration halfway from position `p` of range `r` to the next row, rad/s².
     fn mid(&mut self, r: &Range<usize>, p0: usize, p: usize) -> [f64; 3] {
+        let o = self.evaluate(r, p0, p, true);
+        [o.angular_acceleration[0], o.angular_acceleration[1], o.angular_acceleration[2]]
+    }
+
+    /// The plant at position `p` of range `r`, or halfway to the next row (`at_mid`).
+    fn evaluate(&mut self, r: &Range<usize>, p0: usize, p: usize, at_mid: bool) -> PlantOutput {
         let (plant, s, nr) = (self.plant, self.s, self.plant.rotors());
         let k = r.start + p - p0;
         let b = &mut self.rotor;
-        rotor_speeds_at(s, k, Some(k + 1), &mut b.speeds, &mut b.accels);
-        thrust_rates_at(s, self.run, p, k, true, false, &mut b.rates);
-        let st = state_mid(plant, s, k, self.rotor.state(s.w.is_some()));
-        let o = plant.evaluate(&st, &self.run.mid[p * nr..(p + 1) * nr], &Disturbance::default(), &mut self.thrusts);
-        [o.angular_acceleration[0], o.angular_acceleration[1], o.angular_acceleration[2]]
+        rotor_speeds_at(s, k, at_mid.then_some(k + 1), &mut b.speeds, &mut b.accels);
+        thrust_rates_at(s, self.run, p, k, at_mid, !at_mid && k == r.start, &mut b.rates);
+        let rotors = self.rotor.state(s.w.is_some());
+        let (st, lag) = if at_mid {
+            (state_mid(plant, s, k, rotors), &self.run.mid[p * nr..(p + 1) * nr])
+        } else {
+            (state_at(plant, s, k, rotors), &self.run.rows[p * nr..(p + 1) * nr])
+        };
+        plant.evaluate(&st, lag, &Disturbance::default(), &mut self.thrusts)
     }
 
     /// raw + 4 mid at position `p` (not the last of its range), the first part of the next row's

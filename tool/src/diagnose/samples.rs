@@ -1,7 +1,7 @@
 //! The recording prepared for the diagnosis: typed per-row values, optional channels with their
 //! missing cells filled, logging gaps found, and the zero-phase derivative operator built once.
 
-use super::signal::{segments, RowFilter, Segment};
+use super::signal::{segment_of, segments, RowFilter, Segment};
 use super::{DiagnoseError, Options};
 use crate::recording::Recording;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -82,7 +82,7 @@ impl Samples {
     /// within its segment, [`central_difference`]), written to `out`; nothing without speeds.
     pub fn rotor_accelerations(&self, k: usize, out: &mut [f64]) {
         let Some(w) = &self.w else { return };
-        let seg = self.segments[self.segments.partition_point(|g| g.end <= k)];
+        let seg = self.segments[segment_of(&self.segments, k)];
         for (o, x) in out.iter_mut().zip(w) {
             *o = central_difference_at(&self.t, x, &seg, k);
         }

@@ -24,6 +24,11 @@ impl Segment {
     }
 }
 
+/// The index of the segment of `segments` (in row order, covering the rows) that holds row `k`.
+pub fn segment_of(segments: &[Segment], k: usize) -> usize {
+    segments.partition_point(|g| g.end <= k)
+}
+
 /// Median of the sample intervals, s (0 for fewer than two rows).
 pub fn median_interval(t: &[f64]) -> f64 {
     let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
@@ -52,7 +57,7 @@ pub fn segments(t: &[f64], gap_factor: f64) -> Vec<Segment> {
 /// The segments of a subset of rows: runs of `rows` (increasing row numbers) that lie in one of
 /// `segments`, as index ranges into `rows`.
 pub fn subset_segments(segments: &[Segment], rows: &[usize]) -> Vec<Segment> {
-    let seg_of = |k: usize| segments.partition_point(|g| g.end <= k);
+    let seg_of = |k: usize| segment_of(segments, k);
     let mut out = Vec::new();
     let mut start = 0;
     for i in 1..rows.len() {
@@ -133,7 +138,7 @@ impl RowFilter {
 
     /// The rows `[a, b)` the filtered value at row `k` reads.
     pub fn window(&self, k: usize) -> std::ops::Range<usize> {
-        let seg = &self.segs[self.segs.partition_point(|g| g.end <= k)];
+        let seg = &self.segs[segment_of(&self.segs, k)];
         let (a, b) = window(&self.t, seg, k, self.half_window, self.min_side);
         a..b
     }
