@@ -25,12 +25,23 @@
 //! the controller computing a command every `RECORD_EVERY` ticks (the motors hold it), so that
 //! the recording holds every command the motors saw, and the same figures are printed for it:
 //! what differs between the two flights is what the commands between rows do.
+//!
+//! Last, the case is flown once more and recorded at every 1 kHz tick. From that recording it
+//! takes the case's own rows (every `RECORD_EVERY`-th tick: the same flight as recorded) and
+//! prints ε per axis with three commands per row: the row's command (as recorded), the mean of
+//! the commands the motors saw until the next row, and the best linear estimate of that mean from
+//! the recorded commands (least squares on the row's and its three neighbours' commands on each
+//! side, fitted to the means: what any filter of the recorded commands could do at best). It also
+//! prints the least-squares slope of the prediction change that the means make on the measured
+//! angular acceleration: the part of the commands between rows that acts as an inertia.
 use rotormix_tool::conceal::{generate, read_answer, Case, ConcealSpec, Selection, RECORD_EVERY};
 use rotormix_tool::diagnose::predict::predict;
 use rotormix_tool::diagnose::residuals::{measured, residuals, valid_rows};
 use rotormix_tool::diagnose::samples::Samples;
 use rotormix_tool::diagnose::signal::{high_pass, median_interval};
 use rotormix_tool::diagnose::{Channel, Options};
+use rotormix_tool::physics::plant::Plant;
+use rotormix_tool::recording::Recording;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = std::path::PathBuf::from(std::env::args().nth(1).ok_or("usage: sampling_error CASE_DIR")?);
@@ -38,12 +49,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let kinds: Vec<_> = answer.effects.iter().map(|e| e.effect).collect();
     let effects = if kinds.is_empty() { Selection::Null } else { Selection::Effects(kinds) };
     let unmodelled = answer.unmodelled.iter().map(|u| u.effect).collect();
-    let spec = ConcealSpec { effects, seed: answer.seed, noise: answer.noise, unmodelled, command_every: 1 };
+    let spec = ConcealSpec {
+        effects,
+        seed: answer.seed,
+        noise: answer.noise,
+        unmodelled,
+        command_every: 1,
+        record_every: RECORD_EVERY,
+    };
     for (label, command_every) in [("as recorded", 1), ("commands held between rows", RECORD_EVERY)] {
         println!("\n{}, {label}:", dir.display());
         report(&generate(&ConcealSpec { command_every, ..spec.clone() })?)?;
     }
-    Ok(())
+    println!("\n{}, recorded at every tick:", dir.display());
+    interval_means(&generate(&ConcealSpec { record_every: 1, ..spec })?)
 }
 
 /// Prints the timing fractions, the binned mean squares and the apparent inertia change of one
@@ -110,4 +129,105 @@ fn report(case: &Case) -> Result<(), Box<dyn std::error::Error>> {
         show(|e| e.1)
     );
     Ok(())
+}
+
+/// ε per axis for a 1 kHz recording's rows with three choices of the row command, and the slope
+/// of the means' prediction change on the measured angular acceleration.
+fn interval_means(case: &Case) -> Result<(), Box<dyn std::error::Error>> {
+    let (fine, m) = (&case.recording, RECORD_EVERY);
+    let plant = case.truth.plant()?;
+    let rows: Vec<usize> = (0..fine.len()).step_by(m).filter(|&k| k + m <= fine.len()).collect();
+    let mean = |u: &[f64], k: usize| u[k..k + m].iter().sum::<f64>() / m as f64;
+    let filters: Vec<Vec<f64>> = fine.u.iter().map(|u| best_filter(u, &rows, m, &mean)).collect();
+    let sampled = rows_of(fine, &rows, |_, u, k| u[k]);
+    let means = rows_of(fine, &rows, |_, u, k| mean(u, k));
+    let filtered = rows_of(fine, &rows, |i, u, k| filtered_at(u, k, m, &filters[i]));
+    let opts = Options::default();
+    let prepared = |rec: &Recording| Samples::new(rec, case.truth.rotor_count(), &opts);
+    let (s, s_mean, s_filtered) = (prepared(&sampled)?, prepared(&means)?, prepared(&filtered)?);
+    let valid = valid_rows(&s, &plant, &opts);
+    let pct = |e: [f64; 3]| e.map(|v| format!("{:+.2} %", 100.0 * v)).join(", ");
+    println!("apparent inertia change (x, y, z), with each row's command: {}", pct(epsilon(&s, &plant, &valid)));
+    println!("  with the mean command until the next row: {}", pct(epsilon(&s_mean, &plant, &valid)));
+    println!(
+        "  with the best linear estimate of that mean from the recorded commands: {}",
+        pct(epsilon(&s_filtered, &plant, &valid))
+    );
+    let (p, p_mean, meas) = (predict(&plant, &s), predict(&plant, &s_mean), measured(&s));
+    let slopes: Vec<String> = (3..6)
+        .map(|c| {
+            let (mut dw, mut ww) = (0.0, 0.0);
+            for k in (0..s.len()).filter(|&k| valid[k]) {
+                let (d, w) = (p_mean.channel(c)[k] - p.channel(c)[k], meas.at(c, k));
+                if d.is_finite() && w.is_finite() {
+                    (dw, ww) = (dw + d * w, ww + w * w);
+                }
+            }
+            format!("{:+.4}", dw / ww)
+        })
+        .collect();
+    println!(
+        "slope of (prediction with the means − as recorded) on the measured angular acceleration: {}",
+        slopes.join(", ")
+    );
+    Ok(())
+}
+
+/// ε per body axis: the least-squares coefficient of the angular-acceleration residual on
+/// −(predicted angular acceleration) over the valid rows.
+fn epsilon(s: &Samples, plant: &Plant, valid: &[bool]) -> [f64; 3] {
+    let (meas, p) = (measured(s), predict(plant, s));
+    core::array::from_fn(|axis| {
+        let (c, (mut pp, mut rp)) = (axis + 3, (0.0, 0.0));
+        for k in (0..s.len()).filter(|&k| valid[k]) {
+            let (x, r) = (p.channel(c)[k], meas.at(c, k) - p.channel(c)[k]);
+            if r.is_finite() {
+                (pp, rp) = (pp + x * x, rp - r * x);
+            }
+        }
+        rp / pp
+    })
+}
+
+/// The recording's rows `rows`, each rotor's command replaced by `command(rotor, u, row)`.
+fn rows_of(rec: &Recording, rows: &[usize], command: impl Fn(usize, &[f64], usize) -> f64) -> Recording {
+    let pick = |x: &Vec<f64>| rows.iter().map(|&k| x[k]).collect::<Vec<f64>>();
+    Recording {
+        t: pick(&rec.t),
+        u: rec.u.iter().enumerate().map(|(i, u)| rows.iter().map(|&k| command(i, u, k)).collect()).collect(),
+        gyro: rec.gyro.each_ref().map(pick),
+        acc: rec.acc.each_ref().map(pick),
+        q: rec.q.each_ref().map(pick),
+        pos: rec.pos.as_ref().map(|p| p.each_ref().map(pick)),
+        vel: rec.vel.as_ref().map(|p| p.each_ref().map(pick)),
+        vbat: rec.vbat.as_ref().map(pick),
+        w: rec.w.as_ref().map(|w| w.iter().map(pick).collect()),
+        ..rec.clone()
+    }
+}
+
+/// Row lags of the linear estimate of the mean command: the row and three on each side.
+const LAGS: std::ops::RangeInclusive<isize> = -3..=3;
+
+/// The least-squares weights of the commands at the row lags [`LAGS`] (every `m`-th tick of
+/// `u`) that best give `mean(u, row)` over the rows `rows` away from the ends.
+fn best_filter(u: &[f64], rows: &[usize], m: usize, mean: &dyn Fn(&[f64], usize) -> f64) -> Vec<f64> {
+    let p = LAGS.count();
+    let (mut ata, mut atb) = (nalgebra::DMatrix::<f64>::zeros(p, p), nalgebra::DVector::<f64>::zeros(p));
+    for &k in rows.iter().filter(|&&k| k >= 3 * m && k + 4 * m <= u.len()) {
+        let x: Vec<f64> = LAGS.map(|l| u[(k as isize + l * m as isize) as usize]).collect();
+        for a in 0..p {
+            atb[a] += x[a] * mean(u, k);
+            for b in 0..p {
+                ata[(a, b)] += x[a] * x[b];
+            }
+        }
+    }
+    ata.lu().solve(&atb).map_or_else(|| vec![0.0; p], |w| w.iter().copied().collect())
+}
+
+/// The linear estimate of the mean command at tick `k` with weights `w` (rows clamped at the
+/// ends).
+fn filtered_at(u: &[f64], k: usize, m: usize, w: &[f64]) -> f64 {
+    LAGS.zip(w).map(|(l, w)| w * u[(k as isize + l * m as isize).clamp(0, u.len() as isize - 1) as usize]).sum()
 }

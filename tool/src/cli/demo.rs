@@ -3,7 +3,7 @@
 //! and compare; the HTML report is written next to the case.
 
 use crate::cli::diagnose::{run_and_keep, DiagnoseArgs};
-use crate::conceal::{generate, read_answer, write_case, ConcealSpec, Noise, Selection};
+use crate::conceal::{generate, read_answer, write_case, ConcealSpec, Noise, Selection, RECORD_EVERY};
 use crate::score::{case_line, compare};
 use std::path::Path;
 use std::time::Instant;
@@ -20,6 +20,7 @@ pub fn run(dir: &Path) -> Result<(), String> {
         noise: Noise::Vibrating,
         unmodelled: Vec::new(),
         command_every: 1,
+        record_every: RECORD_EVERY,
     };
     println!("rotormix demo: concealing one effect of the catalogue in a simulated flight (seed {DEMO_SEED}, vibrating airframe)...");
     let case = generate(&spec).map_err(|e| e.to_string())?;

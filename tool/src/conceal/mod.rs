@@ -172,6 +172,10 @@ pub struct ConcealSpec {
     /// recorded); [`RECORD_EVERY`] makes the recording hold every command the motors saw, the
     /// reference for what the commands between rows do to a diagnosis.
     pub command_every: usize,
+    /// Controller ticks per recorded row: [`RECORD_EVERY`] for every case `conceal` writes; 1
+    /// records every command the motors saw (a 1 kHz recording, from which the rows of a
+    /// [`RECORD_EVERY`] recording and the mean commands between them can be taken).
+    pub record_every: usize,
 }
 
 /// Why a case could not be generated or written.
@@ -480,10 +484,11 @@ fn attempt_case(
     let mean_z = settled.iter().sum::<f64>() / settled.len().max(1) as f64;
     opts.low_hover_offset = (CRUISE_HEIGHT - mean_z).clamp(-0.5, 0.5);
     let reference = excitation::plan(&opts);
-    cfg.record_every = RECORD_EVERY;
+    cfg.record_every = spec.record_every.max(1);
     cfg.command_every = spec.command_every;
     let flight = fly(&cfg, &reference)?;
-    let summary = summarize(&flight.log, &reference, &opts, attempt, flight.recording.vbat.as_deref());
+    let record_hz = cfg.timing.low_level_hz / cfg.record_every as f64;
+    let summary = summarize(&flight.log, &reference, &opts, attempt, record_hz, flight.recording.vbat.as_deref());
     if let Some(c) = flight.crash {
         return Ok(Err(format!("crashed at t = {:.2} s (vertical speed {:.2} m/s)", c.t, c.vertical_speed)));
     }
@@ -518,12 +523,13 @@ fn summarize(
     reference: &excitation::Excitation,
     opts: &PlanOptions,
     attempt: u64,
+    record_hz: f64,
     vbat: Option<&[f64]>,
 ) -> FlightSummary {
     let mut s = FlightSummary {
         duration: log.last().map_or(0.0, |r| r.t),
         rows: log.len(),
-        record_hz: 1000.0 / RECORD_EVERY as f64,
+        record_hz,
         segments: reference.segments().to_vec(),
         fast_dashes: opts.fast_dash_speed.is_some(),
         max_speed: 0.0,

@@ -168,7 +168,7 @@ pub fn locate(
 }
 
 /// Upper tail at `sigmas` of χ²_ν / ν (Wilson–Hilferty approximation); ν at least 1.
-fn chi2_upper(nu: f64, sigmas: f64) -> f64 {
+pub fn chi2_upper(nu: f64, sigmas: f64) -> f64 {
     let h = 2.0 / (9.0 * nu.max(1.0));
     (1.0 - h + sigmas * h.sqrt()).powi(3)
 }

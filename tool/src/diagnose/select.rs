@@ -275,21 +275,60 @@ pub fn explain(
     progress(0.6);
     let start = LinState { sel: Vec::new(), r: r0, cols: Vec::new() };
     let greedy = grow(eng, ctx, &cands, &features, start.clone(), None, opts, progress);
-    let Some(first) = greedy.alternative else {
-        return Some(greedy.selection);
+    let chosen = match greedy.alternative {
+        None => greedy.selection,
+        Some(first) => {
+            let route = Some((first, greedy.history.as_slice()));
+            let other = grow(eng, ctx, &cands, &features, start, route, opts, &mut |_| {});
+            better_path(eng, greedy.selection, other, opts)
+        }
     };
-    let route = Some((first, greedy.history.as_slice()));
-    let other = grow(eng, ctx, &cands, &features, start, route, opts, &mut |_| {});
+    Some(beyond_torque_gain_floor(eng, ctx, chosen, opts))
+}
+
+/// The better of the greedy path's selection and the other path's.
+fn better_path(eng: &Engine<'_>, greedy: Selection, other: Path, opts: &Options) -> Selection {
     // The same effects by another route: the first path's record (its confounded pairs) stands.
-    if other.merged || labels(&other.selection.state) == labels(&greedy.selection.state) {
-        return Some(greedy.selection);
+    if other.merged || labels(&other.selection.state) == labels(&greedy.state) {
+        return greedy;
     }
-    let (g, o) =
-        (eng.penalized_held_out(&greedy.selection.state, opts), eng.penalized_held_out(&other.selection.state, opts));
-    let folds_better = eng.folds_better(&other.selection.state, &greedy.selection.state);
+    let (g, o) = (eng.penalized_held_out(&greedy.state, opts), eng.penalized_held_out(&other.selection.state, opts));
+    let folds_better = eng.folds_better(&other.selection.state, &greedy.state);
     // Both paths end with backward elimination, so every entry of each is significant.
     let better = o < g && folds_better + opts.folds_allowed_worse >= eng.design.folds;
-    Some(if better { other.selection } else { greedy.selection })
+    if better {
+        other.selection
+    } else {
+        greedy
+    }
+}
+
+/// The selection without the entries that the recording's torque-gain floor
+/// ([`super::hypotheses::body::torque_gain_floor`]) explains as well: with the floor's roll and
+/// pitch inertia refitted beside the selection, every entry must stay significant
+/// ([`entry_margin`]); while the least significant does not, it leaves and the rest are refitted
+/// with the floor. A thrust scale that took the floor's torque gain, and the mass that then put
+/// acc_z back, leave so. A selection that holds an inertia already carries the floor; one from
+/// which nothing leaves is returned as it was.
+fn beyond_torque_gain_floor(eng: &Engine<'_>, ctx: &Context<'_>, sel: Selection, opts: &Options) -> Selection {
+    let st = &sel.state;
+    if st.sel.is_empty() || st.sel.iter().any(|s| s.hyp.kind == EffectKind::Inertia) {
+        return sel;
+    }
+    let floor = super::hypotheses::body::torque_gain_floor(ctx);
+    let mut with_floor = st.sel.clone();
+    with_floor.push(Selected { theta: floor.theta0.clone(), hyp: floor });
+    let Some(r) = eng.refine(with_floor, opts.refine_iterations, None) else { return sel };
+    let kept = without_redundant(eng, LinState { sel: r.sel, r: r.r, cols: r.cols }, 1, opts);
+    if kept.sel.len() == st.sel.len() + 1 {
+        return sel;
+    }
+    let (rest, _) = without(&kept.sel, &kept.cols, &[kept.sel.len() - 1]);
+    let state = match eng.refine(rest, opts.refine_iterations, None) {
+        Some(r) => LinState { sel: r.sel, r: r.r, cols: r.cols },
+        None => return sel,
+    };
+    Selection { state, ..sel }
 }
 
 /// Entry `i`'s significance margin against the rest of the selection: the held-out gain of the
@@ -308,10 +347,10 @@ fn entry_margin(eng: &Engine<'_>, st: &LinState, with: &Cv, i: usize, opts: &Opt
 /// the rest are refitted. An entry accepted early may have become redundant once later ones took
 /// what it explained (a catalogue effect that shared a feature's signature before the discovered
 /// term for that feature entered, or one effect of a pair that a third one covers).
-fn without_redundant(eng: &Engine<'_>, mut state: LinState, opts: &Options) -> LinState {
-    while state.sel.len() > 1 {
+fn without_redundant(eng: &Engine<'_>, mut state: LinState, kept_last: usize, opts: &Options) -> LinState {
+    while state.sel.len() > 1 + kept_last {
         let with = eng.cv_state(&state);
-        let margins: Vec<(usize, f64)> = (0..state.sel.len())
+        let margins: Vec<(usize, f64)> = (0..state.sel.len() - kept_last)
             .map(|i| (i, entry_margin(eng, &state, &with, i, opts).unwrap_or(f64::INFINITY)))
             .collect();
         let Some(&(worst, margin)) = margins.iter().min_by(|a, b| a.1.total_cmp(&b.1)) else { break };
@@ -400,7 +439,7 @@ fn grow(
             .filter(|c| !state.sel.iter().any(|s| s.hyp.kind == c.sel.hyp.kind))
             .map(Cow::Borrowed)
             .collect();
-        pool.extend(time_limited(eng, ctx, &state, cands).into_iter().map(Cow::Owned));
+        pool.extend(time_limited(eng, ctx, &state, cands, opts).into_iter().map(Cow::Owned));
         // Each candidate's joint linear fit is independent of the others'.
         let fits = par_map(&pool, |c| {
             let cv = eng.cv_with(&state, c);
@@ -467,7 +506,7 @@ fn grow(
             break;
         }
     }
-    let state = without_redundant(eng, without_indistinct(eng, state, opts), opts);
+    let state = without_redundant(eng, without_indistinct(eng, state, opts), 0, opts);
     Path { selection: Selection { state, screening, confounded }, alternative, history, merged }
 }
 
@@ -720,7 +759,13 @@ fn confounds(
 
 /// Time-limited candidates found on the current residual: a rotor fault (a step in one rotor's
 /// thrust) and an external force acting within windows.
-fn time_limited(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, cands: &[Candidate]) -> Vec<Candidate> {
+fn time_limited(
+    eng: &Engine<'_>,
+    ctx: &Context<'_>,
+    st: &LinState,
+    cands: &[Candidate],
+    opts: &Options,
+) -> Vec<Candidate> {
     let mut out = Vec::new();
     let selected = |kind: EffectKind| st.sel.iter().any(|s| s.hyp.kind == kind);
     if let Some(fit) = cands.iter().find(|c| c.sel.hyp.kind == EffectKind::RotorFitness) {
@@ -733,7 +778,7 @@ fn time_limited(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, cands: &[Can
         cands.iter().find(|c| c.sel.hyp.kind == EffectKind::ExternalForce && c.sel.hyp.windows.is_none())
     {
         if !selected(EffectKind::ExternalForce) {
-            out.extend(windowed_force(eng, ctx, st, force));
+            out.extend(windowed_force(eng, ctx, st, force, opts));
         }
     }
     out
@@ -798,7 +843,13 @@ fn shows_a_change(before: (f64, f64), after: (f64, f64)) -> bool {
     s0 <= b1.abs() / 3.0 && b0.abs() < 0.5 * b1.abs() && (b1 - b0).abs() >= 3.0 * s0.hypot(s1)
 }
 
-fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Candidate) -> Option<Candidate> {
+fn windowed_force(
+    eng: &Engine<'_>,
+    ctx: &Context<'_>,
+    st: &LinState,
+    force: &Candidate,
+    opts: &Options,
+) -> Option<Candidate> {
     let d = &eng.design;
     let s = ctx.samples;
     let times: Vec<f64> = d.rows.iter().map(|&k| s.t[k]).collect();
@@ -815,6 +866,9 @@ fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Ca
     let windows = force_windows(&times, &world, eng, ctx)?;
     let windows = refine_windows(eng, &times, &force.cols, &st.r, windows);
     let inside = |t: f64| windows.iter().any(|w| t >= w[0] && t <= w[1]);
+    if torque_departs_within(eng, &st.r, &times, &inside, opts.locate_sigmas) {
+        return None;
+    }
     let hyp = aero::external_force(ctx, Some(windows.clone()));
     let cols = force
         .cols
@@ -822,6 +876,39 @@ fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Ca
         .map(|c| (0..c.len()).map(|k| if inside(times[k / CH]) { c[k] } else { 0.0 }).collect())
         .collect();
     Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
+}
+
+/// Whether the angular-acceleration residual `r` (fit rows) is larger at the rows `inside` a
+/// windowed force's windows than at the others, beyond `sigmas` of the χ² spread of their mean
+/// square (the rows divided by each channel's correlation time). A force through the centre of
+/// mass moves only the accelerometer channels; when the torque channels depart within the same
+/// windows, the windows hold a transient of the manoeuvre (a step of the excitation whose
+/// prediction the recording's command sampling blurs), not wind or a tether.
+fn torque_departs_within(
+    eng: &Engine<'_>,
+    r: &[f64],
+    times: &[f64],
+    inside: &dyn Fn(f64) -> bool,
+    sigmas: f64,
+) -> bool {
+    let d = &eng.design;
+    let (mut sums, mut counts) = ([0.0f64; 2], [0usize; 2]);
+    for (row, &t) in times.iter().enumerate() {
+        let at = usize::from(inside(t));
+        for c in 3..CH {
+            let x = d.weight[c] * r[row * CH + c];
+            if x.is_finite() {
+                sums[at] += x * x / d.tau[c];
+                counts[at] += 1;
+            }
+        }
+    }
+    if counts[0] == 0 || counts[1] == 0 {
+        return false;
+    }
+    let tau = (3..CH).map(|c| d.tau[c]).sum::<f64>() / 3.0;
+    let (ms_in, ms_out) = (sums[1] / counts[1] as f64, sums[0] / counts[0] as f64);
+    ms_in > super::locate::chi2_upper(counts[1] as f64 / tau, sigmas) * ms_out
 }
 
 /// Windows where the world-frame residual acceleration, averaged over 0.5 s, stands out.

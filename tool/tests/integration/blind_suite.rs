@@ -30,6 +30,24 @@ fn an_entry_made_redundant_by_a_discovered_term_leaves() {
     full_suite_case_passes("outside-axial_inflow-vibrating");
 }
 
+/// A recording that keeps every 4th command of a faster controller makes the roll and pitch torque
+/// response look a few per cent weaker (an apparent inertia: the torque-gain floor). Before the
+/// final selection was checked against that floor, the thrust curve's scale took it (5 % low) and
+/// a mass and a drag-torque curve put acc_z and yaw back. The full suite's vibrating thrust-curve
+/// case, on its most agile vehicle (ε = 4.6 % on roll).
+#[test]
+fn a_thrust_scale_does_not_take_the_torque_gain_floor() {
+    full_suite_case_passes("thrust_curve-vibrating");
+}
+
+/// A force through the centre of mass moves only the accelerometer channels. On the clean
+/// accelerometer-bias case a windowed force of 0.4 % of the weight fitted four 0.3 s windows on the
+/// rate doublets' steps, where the torque channels depart too; such windows are now refused.
+#[test]
+fn a_windowed_force_is_not_fitted_to_the_manoeuvres_transients() {
+    full_suite_case_passes("acc_bias-clean");
+}
+
 /// Generates the full suite's case `name`, diagnoses it blind and scores it.
 fn full_suite_case_passes(name: &str) {
     use rotormix_tool::cli::score::suite_cases;
