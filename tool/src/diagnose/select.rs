@@ -346,7 +346,9 @@ fn entry_margin(eng: &Engine<'_>, st: &LinState, with: &Cv, i: usize, opts: &Opt
 /// significance test against the others ([`entry_margin`] ≤ 0), the least significant leaves and
 /// the rest are refitted. An entry accepted early may have become redundant once later ones took
 /// what it explained (a catalogue effect that shared a feature's signature before the discovered
-/// term for that feature entered, or one effect of a pair that a third one covers).
+/// term for that feature entered, or one effect of a pair that a third one covers). The last
+/// `kept_last` entries are never tested and never leave (the recording's floor in
+/// [`beyond_torque_gain_floor`]).
 fn without_redundant(eng: &Engine<'_>, mut state: LinState, kept_last: usize, opts: &Options) -> LinState {
     while state.sel.len() > 1 + kept_last {
         let with = eng.cv_state(&state);
