@@ -49,14 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let kinds: Vec<_> = answer.effects.iter().map(|e| e.effect).collect();
     let effects = if kinds.is_empty() { Selection::Null } else { Selection::Effects(kinds) };
     let unmodelled = answer.unmodelled.iter().map(|u| u.effect).collect();
-    let spec = ConcealSpec {
-        effects,
-        seed: answer.seed,
-        noise: answer.noise,
-        unmodelled,
-        command_every: 1,
-        record_every: RECORD_EVERY,
-    };
+    let spec = ConcealSpec { unmodelled, ..ConcealSpec::new(effects, answer.seed, answer.noise) };
     for (label, command_every) in [("as recorded", 1), ("commands held between rows", RECORD_EVERY)] {
         println!("\n{}, {label}:", dir.display());
         report(&generate(&ConcealSpec { command_every, ..spec.clone() })?)?;

@@ -2,7 +2,7 @@
 //! generates a blind case (see [`crate::conceal`] and `docs/conceal.md`). It prints what was written
 //! but never which effects were concealed: those are sealed in `DIR/answer.json`.
 
-use crate::conceal::{self, ConcealSpec, Noise, Selection, ANSWER_FILE, NOMINAL_FILE, RECORDING_FILE, RECORD_EVERY};
+use crate::conceal::{self, ConcealSpec, Noise, Selection, ANSWER_FILE, NOMINAL_FILE, RECORDING_FILE};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -33,7 +33,7 @@ pub fn spec(args: &ConcealArgs) -> Result<ConcealSpec, String> {
         let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
         (now.as_nanos() as u64) % 1_000_000_000
     });
-    Ok(ConcealSpec { effects, seed, noise, unmodelled, command_every: 1, record_every: RECORD_EVERY })
+    Ok(ConcealSpec { unmodelled, ..ConcealSpec::new(effects, seed, noise) })
 }
 
 /// `rotormix conceal`.

@@ -3,7 +3,7 @@
 //! and compare; the HTML report is written next to the case.
 
 use crate::cli::diagnose::{run_and_keep, DiagnoseArgs};
-use crate::conceal::{generate, read_answer, write_case, ConcealSpec, Noise, Selection, RECORD_EVERY};
+use crate::conceal::{generate, read_answer, write_case, ConcealSpec, Noise, Selection};
 use crate::score::{case_line, compare};
 use std::path::Path;
 use std::time::Instant;
@@ -14,14 +14,7 @@ pub const DEMO_SEED: u64 = 20_261_213;
 /// Runs the demo into `dir` (`dir/case/` holds the case, `dir/report/` the HTML report).
 pub fn run(dir: &Path) -> Result<(), String> {
     let case_dir = dir.join("case");
-    let spec = ConcealSpec {
-        effects: Selection::Random,
-        seed: DEMO_SEED,
-        noise: Noise::Vibrating,
-        unmodelled: Vec::new(),
-        command_every: 1,
-        record_every: RECORD_EVERY,
-    };
+    let spec = ConcealSpec::new(Selection::Random, DEMO_SEED, Noise::Vibrating);
     println!("rotormix demo: concealing one effect of the catalogue in a simulated flight (seed {DEMO_SEED}, vibrating airframe)...");
     let case = generate(&spec).map_err(|e| e.to_string())?;
     write_case(&case_dir, &case, true).map_err(|e| e.to_string())?;

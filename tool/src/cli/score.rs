@@ -1,7 +1,7 @@
 //! `rotormix score DIR...` (diagnose concealed cases blind, compare with their sealed answers) and
 //! `rotormix suite --out DIR [--full]` (generate the blind suite, then score it).
 
-use crate::conceal::{generate, producible, write_case, ConcealSpec, Noise, Selection, RECORD_EVERY};
+use crate::conceal::{generate, producible, write_case, ConcealSpec, Noise, Selection};
 use crate::physics::effects::EffectKind;
 use crate::score::{case_line, score_case, scoreboard, CaseScore};
 use crate::sim::unmodelled::UnmodelledKind;
@@ -57,17 +57,7 @@ pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
     let pairs = [[RotorDrag, MotorDelay], [Mass, ComOffset], [BatterySag, RotorFitness]];
     let mut cases = Vec::new();
     let mut push = |name: String, effects: Selection, seed: u64, noise: Noise| {
-        cases.push(SuiteCase {
-            name,
-            spec: ConcealSpec {
-                effects,
-                seed,
-                noise,
-                unmodelled: Vec::new(),
-                command_every: 1,
-                record_every: RECORD_EVERY,
-            },
-        });
+        cases.push(SuiteCase { name, spec: ConcealSpec::new(effects, seed, noise) });
     };
     if !full {
         push("rotor_drag-clean".into(), effects(&[RotorDrag]), SUITE_SEEDS[0], Noise::Clean);
@@ -94,14 +84,7 @@ pub fn suite_cases(full: bool) -> Vec<SuiteCase> {
     for (k, kind) in UnmodelledKind::ALL.into_iter().enumerate() {
         for (n, noise) in [Noise::Clean, Noise::Vibrating].into_iter().enumerate() {
             let seed = SUITE_SEEDS[(k + n + 5) % SUITE_SEEDS.len()] ^ ((k as u64 + 1) * 0xEF00_0EF1);
-            let spec = ConcealSpec {
-                effects: Selection::Null,
-                seed,
-                noise,
-                unmodelled: vec![kind],
-                command_every: 1,
-                record_every: RECORD_EVERY,
-            };
+            let spec = ConcealSpec { unmodelled: vec![kind], ..ConcealSpec::new(Selection::Null, seed, noise) };
             cases.push(SuiteCase { name: format!("outside-{kind}-{}", noise.name()), spec });
         }
     }

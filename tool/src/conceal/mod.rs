@@ -178,6 +178,14 @@ pub struct ConcealSpec {
     pub record_every: usize,
 }
 
+impl ConcealSpec {
+    /// The case `conceal` writes for these effects, seed and noise: nothing outside the catalogue,
+    /// a 1 kHz controller, every [`RECORD_EVERY`]-th command recorded.
+    pub fn new(effects: Selection, seed: u64, noise: Noise) -> ConcealSpec {
+        ConcealSpec { effects, seed, noise, unmodelled: Vec::new(), command_every: 1, record_every: RECORD_EVERY }
+    }
+}
+
 /// Why a case could not be generated or written.
 #[derive(Debug)]
 pub enum ConcealError {

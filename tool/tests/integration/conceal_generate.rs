@@ -5,22 +5,14 @@
 use rotormix::GRAVITY;
 use rotormix_tool::conceal::{
     generate, producible, read_answer, write_case, Case, ConcealError, ConcealSpec, Noise, Selection, ANSWER_FILE,
-    LONG_FLIGHT_SECONDS, NOMINAL_FILE, RECORDING_FILE, RECORD_EVERY,
+    LONG_FLIGHT_SECONDS, NOMINAL_FILE, RECORDING_FILE,
 };
 use rotormix_tool::model::{DragSpec, VehicleModel};
 use rotormix_tool::physics::effects::{Effect, EffectKind};
 use std::path::PathBuf;
 
 fn case(effects: Selection, seed: u64, noise: Noise) -> Case {
-    generate(&ConcealSpec {
-        effects,
-        seed,
-        noise,
-        unmodelled: Vec::new(),
-        command_every: 1,
-        record_every: RECORD_EVERY,
-    })
-    .unwrap()
+    generate(&ConcealSpec::new(effects, seed, noise)).unwrap()
 }
 
 fn one(kind: EffectKind, seed: u64) -> Case {
