@@ -619,11 +619,11 @@ impl MultirotorAllocator {
     /// independence (for the unreachable axes) are kept, so only those are computed.
     fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
         let mut rows = Rows::new(frame, &frame.kappa_equal::<G>(equal_thrust(frame, target)));
-        let outside = self.prioritizing
-            && frame.fixed.roll_pitch_independent()
-            && active_set::outside(frame, &rows, target).violated != 0;
-        if outside {
-            if let Some(settled) = settled_on_edge(frame, &rows, target) {
+        let tested = self.prioritizing && frame.fixed.roll_pitch_independent();
+        let outside = if tested { Some(active_set::outside(frame, &rows, target)) } else { None };
+        let outside = outside.filter(|outside| outside.violated != 0);
+        if let Some(outside) = &outside {
+            if let Some(settled) = settled_on_edge(frame, &rows, target, outside) {
                 return settled;
             }
         }
@@ -638,7 +638,7 @@ impl MultirotorAllocator {
         if self.prioritizing && (roll_pitch_dependent || !within) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
             let mix = (partial, &thrusts);
-            let saturated = self.saturate::<T, G>(frame, &rows, mix, independent, outside, target);
+            let saturated = self.saturate::<T, G>(frame, &rows, mix, independent, outside.as_ref(), target);
             (solved.thrusts, solved.saturation_iterations, solved.converged) = saturated;
         }
         solved
@@ -656,8 +656,9 @@ impl MultirotorAllocator {
     /// clipped, which is nearer to its optimum than the clipped mix on the saturating hexa tables
     /// (not on every frame: see docs/performance.md).
     ///
-    /// `outside`: [`active_set::nearest_edge`] found the demand outside an edge (with the same roll
-    /// and pitch rows), so that it is taken again here only then.
+    /// `outside`: the test of the demand against the zonotope's edges ([`active_set::outside`],
+    /// with the same roll and pitch rows) when it found the demand outside an edge, so that the
+    /// nearest edge is taken here only then, from that test.
     ///
     /// (Out of line: the allocation without saturation stays small enough to be inlined.)
     #[inline(never)]
@@ -667,15 +668,14 @@ impl MultirotorAllocator {
         rows: &Rows<T, G>,
         (partial, mix): (V<T, G>, &PerRotor<T>),
         independent: [bool; 4],
-        outside: bool,
+        outside: Option<&active_set::Outside<T, G>>,
         target: &[T; 4],
     ) -> (PerRotor<T>, u8, bool) {
         let kept = independent[..3] == [true; 3];
         let at_yaw = kept && partial.all_within(V::load(&frame.lower), V::load(&frame.upper));
-        let edge = if at_yaw || !outside {
-            None
-        } else {
-            active_set::nearest_edge(frame, rows, target, independent[0] && independent[1])
+        let edge = match outside {
+            Some(outside) if !at_yaw => active_set::edge_outside(frame, rows, target, outside),
+            _ => None,
         };
         if let Some(edge) = edge.as_ref().filter(|edge| edge.free == 0) {
             // The closed form counts as one iteration.
@@ -723,7 +723,8 @@ impl MultirotorAllocator {
 
 /// The allocation when level 1's closed form is the only optimum of levels 1–4 and the mix cannot
 /// be within the limits ([`MultirotorAllocator::solve`]), else `None`. `rows`: those at κ of
-/// eq. (13), the mixer's first.
+/// eq. (13), the mixer's first; `outside`: the test of the desired torques against the zonotope's
+/// edges on them.
 ///
 /// (Out of line, as the saturation.)
 #[inline(never)]
@@ -731,8 +732,9 @@ fn settled_on_edge<T: Real, const G: usize>(
     frame: &Multirotor<T>,
     rows: &Rows<T, G>,
     target: &[T; 4],
+    outside: &active_set::Outside<T, G>,
 ) -> Option<Solved<T>> {
-    let edge = active_set::nearest_edge(frame, rows, target, true)?;
+    let edge = active_set::edge_outside(frame, rows, target, outside)?;
     if edge.free != 0 || !edge.mix_outside {
         return None;
     }

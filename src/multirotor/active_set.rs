@@ -392,6 +392,7 @@ impl<T: Real, const G: usize> Edge<T, G> {
 
 /// The desired roll and pitch torques against the edges of the roll/pitch zonotope
 /// ([`nearest_edge`]).
+#[derive(Clone, Copy)]
 pub(super) struct Outside<T: Real, const G: usize> {
     /// d = (η_x, η_y) − c, N m.
     d: [T; 2],
@@ -437,6 +438,7 @@ pub(super) fn outside<T: Real, const G: usize>(
 /// `None` (the active-set method runs level 1) unless roll and pitch are independent on the
 /// working rotors (`roll_pitch_independent`) and the desired torques are outside every edge's line
 /// by more than the rank tolerance times the roll and pitch authority.
+#[cfg(test)]
 pub(super) fn nearest_edge<T: Real, const G: usize>(
     frame: &Multirotor<T>,
     rows: &Rows<T, G>,
@@ -446,12 +448,24 @@ pub(super) fn nearest_edge<T: Real, const G: usize>(
     if !roll_pitch_independent {
         return None;
     }
+    edge_outside(frame, rows, target, &outside(frame, rows, target))
+}
+
+/// [`nearest_edge`] from the test of the desired torques against the edges ([`outside`], with the
+/// same roll and pitch rows), taken once per allocation: `None` also when it found no violated
+/// edge.
+pub(super) fn edge_outside<T: Real, const G: usize>(
+    frame: &Multirotor<T>,
+    rows: &Rows<T, G>,
+    target: &[T; AXES],
+    outside: &Outside<T, G>,
+) -> Option<Edge<T, G>> {
     let tolerance = super::rank_tolerance::<T>();
     let (roll, pitch) = (rows.r[0], rows.r[1]);
     let (lower, upper, working) = (V::load(&frame.lower), V::load(&frame.upper), frame.on_bits);
     let zero = V::zero();
     let half = upper.sub(lower).scale(T::lit(0.5));
-    let Outside { d, offset, violated } = outside(frame, rows, target);
+    let Outside { d, offset, violated } = *outside;
     if violated == 0 {
         return None;
     }
