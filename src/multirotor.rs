@@ -212,6 +212,10 @@ pub struct Multirotor<T: Real> {
     on_bits: u16,
     /// Derived: every rotor has the same fitness γ_0 > 0 (κ at equal thrusts is one evaluation).
     shared_fitness: bool,
+    /// Derived: whether the yaw row at one κ on every working rotor is independent of the roll,
+    /// pitch and thrust rows there ([`active_set::FixedBasis::yaw_at_equal_kappa`]: 1 yes, 0 no, 2
+    /// too close to the rank tolerance to decide for every κ).
+    yaw_at_equal_kappa: u8,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -272,6 +276,7 @@ impl<T: Real> Multirotor<T> {
             on: [T::zero(); MAX_ROTORS],
             on_bits: 0,
             shared_fitness: false,
+            yaw_at_equal_kappa: 2,
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -316,6 +321,8 @@ impl<T: Real> Multirotor<T> {
         self.authority = authority;
         let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
         self.fixed = FixedBasis::new(&rows, W::indicator(&self.working));
+        let at_one = Rows::new(self, &[T::one(); MAX_ROTORS]);
+        self.yaw_at_equal_kappa = self.fixed.yaw_at_equal_kappa(&at_one, W::load(&self.on));
         self.edge_reach = active_set::edge_reach(&rows, W::load(&self.lower), W::load(&self.upper), &authority).store();
     }
 
@@ -738,10 +745,16 @@ fn settled_on_edge<T: Real, const G: usize>(
     if edge.free != 0 || !edge.mix_outside {
         return None;
     }
-    let yaw = frame.fixed.yaw(rows, V::<T, G>::load(&frame.on)).independent;
+    let kappa = rows.kappa();
+    // The working rotors' κ, equal when they share their fitness (eq. 13's equal thrusts).
+    let k = kappa[frame.on_bits.trailing_zeros() as usize % MAX_ROTORS];
+    let yaw = match frame.yaw_at_equal_kappa {
+        decided @ (0 | 1) if frame.shared_fitness && k >= T::lit(1e-6) && k <= T::lit(1e6) => decided == 1,
+        _ => frame.fixed.yaw(rows, V::<T, G>::load(&frame.on)).independent,
+    };
     let unreachable = Axes(frame.fixed.dropped_axes(yaw));
     // One mixer solve; the closed form counts as one saturation iteration.
-    let (thrusts, kappa) = (edge.thrusts(), rows.kappa());
+    let thrusts = edge.thrusts();
     Some(Solved { thrusts, kappa, unreachable, mixer_iterations: 1, saturation_iterations: 1, converged: true })
 }
 

@@ -184,6 +184,24 @@ impl<T: Real> FixedBasis<T> {
         Yaw { v, l, norm, independent }
     }
 
+    /// [`FixedBasis::yaw`]'s independence for `rows` at κ_i = 1 on every working rotor (`mask`), as
+    /// it holds for any one κ > 0 on every working rotor (the yaw row, its residual and its
+    /// reference norm all scale with κ): 1 when the residual's norm is above twice the rank
+    /// tolerance times the reference norm, 0 when it is below half of it, else 2 (too close to the
+    /// tolerance for the rounding at another κ to be sure to agree: taken per call then).
+    pub(super) fn yaw_at_equal_kappa(&self, rows: &Rows<T>, mask: V<T>) -> u8 {
+        let Yaw { norm, .. } = self.yaw(rows, mask);
+        let limit = super::rank_tolerance::<T>() * rows.reference[3].sqrt_hw();
+        let positive = limit > T::zero();
+        if positive && norm > limit + limit {
+            1
+        } else if positive && norm + norm < limit {
+            0
+        } else {
+            2
+        }
+    }
+
     /// `true` when the roll and pitch rows are independent on the working rotors.
     pub(super) fn roll_pitch_independent(&self) -> bool {
         self.independent[0] && self.independent[1]
