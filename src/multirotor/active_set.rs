@@ -925,26 +925,28 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
                 for k in objective_rows.clone() {
                     residual[k % AXES] = target[k % AXES] - self.rows.dot(k, self.f);
                 }
-                let mut y = [T::zero(); AXES];
                 let l = &basis.l;
                 let j = self.kept % AXES;
-                match basis.count - self.kept {
+                // The objective's basis vectors times their coordinates y_j (the terms of
+                // `Basis::combine` from the first objective vector on, one or two of them).
+                let step = match basis.count - self.kept {
                     0 => return V::zero(),
                     1 => {
                         let (num, den) = objective_rows.map(|k| k % AXES).fold((T::zero(), T::zero()), |(a, b), k| {
                             (a + l[k][j] * residual[k], b + l[k][j] * l[k][j])
                         });
-                        y[j] = num / den;
+                        basis.q[j].scale(num / den)
                     }
                     _ => {
                         // Two objective rows, both independent: the 2×2 lower-triangular system.
                         let (a, b, j1) =
                             (objective_rows.start % AXES, (objective_rows.start + 1) % AXES, (j + 1) % AXES);
-                        y[j] = residual[a] / l[a][j];
-                        y[j1] = (residual[b] - l[b][j] * y[j]) / l[b][j1];
+                        let y = residual[a] / l[a][j];
+                        let y1 = (residual[b] - l[b][j] * y) / l[b][j1];
+                        basis.q[j].scale(y).axpy(y1, basis.q[j1])
                     }
-                }
-                basis.combine(&y, self.kept).mul(basis.mask)
+                };
+                step.mul(basis.mask)
             }
             // −(f minus its part along the kept rows) on the free rotors.
             Objective::MinimumNorm => basis.project(self.f, self.kept).sub(self.f).mul(basis.mask),
