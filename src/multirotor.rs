@@ -191,9 +191,8 @@ pub struct Multirotor<T: Real> {
     limits: [[T; 2]; MAX_ROTORS],
     fitness: PerRotor<T>,
     failed: [bool; MAX_ROTORS],
-    /// Derived: working rotors (not failed, γ > 0), and their thrust ranges γ_i [f_min,i, f_max,i]
-    /// (0 for the others).
-    working: [bool; MAX_ROTORS],
+    /// Derived: the thrust ranges γ_i [f_min,i, f_max,i] of the working rotors (not failed, γ > 0;
+    /// 0 for the others).
     lower: PerRotor<T>,
     upper: PerRotor<T>,
     /// Derived: the orthonormal basis of the roll, pitch and collective thrust rows of (1N) on the
@@ -216,6 +215,9 @@ pub struct Multirotor<T: Real> {
     /// pitch and thrust rows there ([`active_set::FixedBasis::yaw_at_equal_kappa`]: 1 yes, 0 no, 2
     /// too close to the rank tolerance to decide for every κ).
     yaw_at_equal_kappa: u8,
+    /// Derived: the working rotors without which that yaw row stays clearly independent
+    /// ([`active_set::yaw_without`]).
+    yaw_without: u16,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -266,7 +268,6 @@ impl<T: Real> Multirotor<T> {
             limits: [[model.thrust_min(), model.thrust_max()]; MAX_ROTORS],
             fitness: [T::one(); MAX_ROTORS],
             failed: [false; MAX_ROTORS],
-            working: [false; MAX_ROTORS],
             lower: [T::zero(); MAX_ROTORS],
             upper: [T::zero(); MAX_ROTORS],
             fixed: FixedBasis::empty(),
@@ -277,6 +278,7 @@ impl<T: Real> Multirotor<T> {
             on_bits: 0,
             shared_fitness: false,
             yaw_at_equal_kappa: 2,
+            yaw_without: 0,
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -284,7 +286,7 @@ impl<T: Real> Multirotor<T> {
         }
         frame.derive();
         let rows = Rows::new(&frame, &[model.fitted_kappa(model.thrust_max() * T::lit(0.5)); MAX_ROTORS]);
-        let basis = orthonormalize(&rows, 4, W::indicator(&frame.working));
+        let basis = orthonormalize(&rows, 4, W::load(&frame.on));
         if basis.independent != [true; 4] {
             return Err(Error::InvalidGeometry);
         }
@@ -300,12 +302,12 @@ impl<T: Real> Multirotor<T> {
     fn derive(&mut self) {
         for i in 0..MAX_ROTORS {
             let g = self.fitness[i];
-            self.working[i] = i < self.count && !self.failed[i] && g > T::zero();
-            let on = if self.working[i] { g } else { T::zero() };
+            let working = i < self.count && !self.failed[i] && g > T::zero();
+            let on = if working { g } else { T::zero() };
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
-            self.on[i] = if self.working[i] { T::one() } else { T::zero() };
-            self.on_bits = (self.on_bits & !(1 << i)) | ((self.working[i] as u16) << i);
+            self.on[i] = if working { T::one() } else { T::zero() };
+            self.on_bits = (self.on_bits & !(1 << i)) | ((working as u16) << i);
         }
 
         let gamma = self.fitness[0];
@@ -320,9 +322,10 @@ impl<T: Real> Multirotor<T> {
         }
         self.authority = authority;
         let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
-        self.fixed = FixedBasis::new(&rows, W::indicator(&self.working));
+        self.fixed = FixedBasis::new(&rows, W::load(&self.on));
         let at_one = Rows::new(self, &[T::one(); MAX_ROTORS]);
         self.yaw_at_equal_kappa = self.fixed.yaw_at_equal_kappa(&at_one, W::load(&self.on));
+        self.yaw_without = active_set::yaw_without(&at_one, self.on_bits);
         self.edge_reach = active_set::edge_reach(&rows, W::load(&self.lower), W::load(&self.upper), &authority).store();
     }
 
@@ -412,7 +415,7 @@ impl<T: Real> Multirotor<T> {
     /// `true` for a rotor that takes part in the allocation (not failed, γ > 0; `false` for an
     /// index ≥ N).
     pub fn working(&self, rotor: usize) -> bool {
-        self.working.get(rotor).copied().unwrap_or(false)
+        rotor < MAX_ROTORS && self.on_bits >> rotor & 1 != 0
     }
 
     /// Lower thrust limits γ_i f_min,i, N (0 for failed rotors).
@@ -691,7 +694,7 @@ impl MultirotorAllocator {
         let start = if kept { partial.store() } else { *mix };
         let mut levels = Levels::new(frame, rows, &start, independent, self.budget);
         if at_yaw {
-            levels.start_at_yaw(partial, V::load(mix));
+            levels.start_at_yaw(partial, V::load(mix), target);
         } else if let Some(edge) = &edge {
             levels.start_on_edge(edge);
         }

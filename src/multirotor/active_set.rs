@@ -215,6 +215,20 @@ impl<T: Real> FixedBasis<T> {
     }
 }
 
+/// The working rotors b (`working`) without which the yaw row stays independent of the roll,
+/// pitch and thrust rows of `rows` (at one κ on every working rotor), with the margin of
+/// [`FixedBasis::yaw_at_equal_kappa`]: those where [`Levels::yaw_step_without`] is tried. (Only
+/// a guess of where it applies at the κ of an allocation: that function tests it again.)
+pub(super) fn yaw_without<T: Real>(rows: &Rows<T>, working: u16) -> u16 {
+    let tolerance = super::rank_tolerance::<T>();
+    let limit = (tolerance + tolerance) * rows.reference[3].sqrt_hw();
+    (0..MAX_ROTORS).filter(|&b| working >> b & 1 != 0).fold(0, |bits, b| {
+        let basis = orthonormalize(rows, AXES, V::from_bits(working & !(1 << b)));
+        let clear = basis.independent == [true; AXES] && basis.l[3][3] > limit;
+        bits | (clear as u16) << b
+    })
+}
+
 /// The yaw row's part orthogonal to the fixed basis ([`FixedBasis::yaw`]).
 pub(super) struct Yaw<T: Real, const G: usize> {
     /// The residual v at every rotor.
@@ -637,6 +651,10 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     first: usize,
 }
 
+/// The least p_b of [`Levels::yaw_step_without`] (1 minus the share of rotor b in the roll, pitch
+/// and thrust rows' basis), below which the face's basis is built instead.
+const MIN_PIVOT: f64 = 1.0 / 16.0;
+
 /// Tolerances of the active-set method in units of rounding: a step below `PRECISION` ε times the
 /// largest thrust limit is zero, and so is a Lagrange multiplier below `PRECISION` ε times its scale.
 const PRECISION: f64 = 1e3;
@@ -695,7 +713,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// `mix` is the minimum-norm solution of all four rows on the working rotors: `mix − kept` is
     /// level 3's first step (the least-squares step of the yaw row with the other three kept, on
     /// every working rotor), taken here as one iteration without building that face's basis.
-    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>, mix: V<T, G>) {
+    /// Where a rotor blocks it, the next step is taken the same way ([`Levels::yaw_step_without`]).
+    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>, mix: V<T, G>, target: &[T; AXES]) {
         if self.rank[3] < 3 {
             return;
         }
@@ -707,8 +726,74 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let step = mix.sub(kept).mul(V::from_bits(self.working));
         if step.max_abs() > self.step_tolerance {
             self.used += 1;
-            self.advance(step, T::one());
+            let free = self.free;
+            if self.advance(step, T::one()) {
+                let b = (free & !self.free).trailing_zeros() as usize % MAX_ROTORS;
+                if self.frame.yaw_without >> b & 1 != 0 {
+                    self.yaw_step_without(step, b, target);
+                }
+            }
         }
+    }
+
+    /// Level 3's step on the face with every working rotor free but `b` (at its bound), after the
+    /// first step `d0` (the mix minus the kept thrusts) blocked there, without that face's basis:
+    /// the step the level would take first (its least-squares step of the yaw row y with the
+    /// roll, pitch and thrust rows kept), taken as one iteration.
+    ///
+    /// With P the projector onto the thrust changes on the working rotors that keep those three
+    /// rows (from the airframe's orthonormal basis q_j of them, `FixedBasis`), d0 is a multiple of
+    /// P y, and fixing rotor b as well projects with P' = P − p pᵀ / p_b, p = P e_b
+    /// (= e_b − Σ_j q_j,b q_j, with p_b = 1 − Σ_j q_j,b²). So P' y is a multiple of
+    /// u = d0 − p d0_b / p_b, and the step is u (y_des − y·f) / (y·u).
+    ///
+    /// Nothing is done (the level then builds the face's basis as it would) unless the three rows
+    /// and the yaw row stay clearly independent on the face: p_b at least [`MIN_PIVOT`], every
+    /// row's coordinate along its own basis vector (at least √p_b times what it is on every
+    /// working rotor) above twice the rank tolerance times its reference norm, and
+    /// |P' y|² = (y·u)(y·d0) / |d0|² above four times the square of that for the yaw row.
+    ///
+    /// (Out of line: it runs on some of the allocations that start at level 3 only.)
+    #[inline(never)]
+    fn yaw_step_without(&mut self, d0: V<T, G>, b: usize, target: &[T; AXES]) {
+        if let Some(step) = self.yaw_step(d0, b, target) {
+            if step.max_abs() > self.step_tolerance {
+                self.used += 1;
+                self.advance(step, T::one());
+            }
+        }
+    }
+
+    /// The step of [`Levels::yaw_step_without`], `None` where it does not apply.
+    fn yaw_step(&self, d0: V<T, G>, b: usize, target: &[T; AXES]) -> Option<V<T, G>> {
+        let b = b % MAX_ROTORS;
+        let fixed = &self.frame.fixed;
+        let mut p = V::from_bits(1 << b);
+        let mut pivot = T::one();
+        for q in &fixed.q {
+            let q = V::<T, G>::load(q);
+            let at = q.get(b);
+            p = p.axpy(-at, q);
+            pivot -= at * at;
+        }
+        let tolerance = super::rank_tolerance::<T>();
+        let twice = tolerance + tolerance;
+        let floor = pivot.sqrt_hw();
+        let clear = (0..3).all(|k| fixed.l[k][k] * floor > twice * self.rows.reference[k].sqrt_hw());
+        let independent = pivot >= T::lit(MIN_PIVOT) && clear;
+        if !independent {
+            return None;
+        }
+        let u = d0.sub(p.scale(d0.get(b) / pivot)).mul(V::from_bits(self.free));
+        // (Where the yaw row is dependent on the face, u is rounding.)
+        let rounding = T::default_epsilon() * T::lit(PRECISION) * d0.max_abs() / pivot;
+        if u.max_abs() <= rounding {
+            return None;
+        }
+        let y = self.rows.row(3);
+        let (yu, yd, dd) = (y.dot(u), y.dot(d0), d0.dot(d0));
+        let yaw_independent = yu * yd > twice * twice * self.rows.reference[3] * dd;
+        yaw_independent.then(|| u.scale((target[3] - y.dot(self.f)) / yu))
     }
 
     /// Starts at level 2 on the edge of the roll/pitch zonotope that [`nearest_edge`] found when
@@ -1139,7 +1224,7 @@ mod tests {
         at_yaw: bool,
     ) -> Option<PerRotor<f64>> {
         let rows: Rows<f64> = Rows::new(frame, &frame.kappa(&[1.5; MAX_ROTORS]));
-        let working = V::indicator(&frame.working);
+        let working = V::load(&frame.on);
         let basis = orthonormalize(&rows, AXES, working);
         let mut l = Levels::new(frame, &rows, start, basis.independent, 255);
         if closed {
@@ -1154,7 +1239,7 @@ mod tests {
             if !kept.all_within(V::load(&frame.lower), V::load(&frame.upper)) || l.rank[3] < 3 {
                 return None;
             }
-            l.start_at_yaw(kept, orthonormalize(&rows, AXES, working).solve(target));
+            l.start_at_yaw(kept, orthonormalize(&rows, AXES, working).solve(target), target);
             assert_eq!(l.first, 3);
         }
         assert!(l.run(target));
@@ -1203,6 +1288,57 @@ mod tests {
         }
     }
 
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// Level 3's step after the first step of its start blocked, taken without the face's
+        /// basis (`Levels::yaw_step`), is the step the level takes from the rebuilt basis of that
+        /// face, at any κ (thrusts `at`), wherever it applies; and it applies wherever the yaw row
+        /// is clearly independent on that face.
+        #[test]
+        fn yaw_step_without_the_basis_is_the_levels_step(
+            roll in -0.3f64..0.3, pitch in -0.3f64..0.3, yaw in -3.0f64..3.0, thrust in 0.2f64..0.8,
+            at in proptest::collection::vec(0.6f64..2.8, MAX_ROTORS),
+        ) {
+            let at: PerRotor<f64> = core::array::from_fn(|i| at[i]);
+            for frame in frames() {
+                let target = demand(&frame, [roll, pitch, thrust, yaw]);
+                let rows: Rows<f64> = Rows::new(&frame, &frame.kappa(&at));
+                let working = V::load(&frame.on);
+                let basis = orthonormalize(&rows, AXES, working);
+                let kept = orthonormalize(&rows, 3, working).solve(&target);
+                let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
+                if basis.independent != [true; AXES] || !kept.all_within(lower, upper) {
+                    continue;
+                }
+                let mut l = Levels::new(&frame, &rows, &kept.store(), basis.independent, 255);
+                (l.f, l.free, l.at_upper) = (kept, l.working, 0);
+                let d0 = basis.solve(&target).sub(kept).mul(V::from_bits(l.working));
+                let free = l.free;
+                if d0.max_abs() <= l.step_tolerance || !l.advance(d0, 1.0) {
+                    continue;
+                }
+                let b = (free & !l.free).trailing_zeros() as usize;
+                let shortcut = l.yaw_step(d0, b, &target);
+                // Rotor b's share of the roll, pitch and thrust rows' basis on the working rotors.
+                let share: f64 = frame.fixed.q.iter().map(|q| q[b] * q[b]).sum();
+                l.refresh(3, 3..4);
+                let yaw_independent = l.basis.count == AXES;
+                let clearly = yaw_independent && l.basis.l[3][3] > 1e-3 * rows.reference[3].sqrt();
+                let applies = clearly && 1.0 - share >= 2.0 * MIN_PIVOT;
+                prop_assert!(shortcut.is_some() || !applies, "rotor {b}: not taken, {:?}", l.basis.l[3]);
+                if let Some(shortcut) = shortcut {
+                    prop_assert!(yaw_independent);
+                    // (Near a dependent yaw row both steps are long and lose digits alike.)
+                    let step = l.step(Objective::Rows { first: 3, count: 1 }, 3..4, &target);
+                    let tolerance = if clearly { 1e-9 } else { 1e-5 } * (1.0 + step.max_abs());
+                    let (a, b) = (shortcut.store(), step.store());
+                    prop_assert!(shortcut.sub(step).max_abs() <= tolerance, "{a:?} vs {b:?}");
+                }
+            }
+        }
+    }
+
     /// The demanded wrench (roll, pitch N m; thrust N; yaw N m) of scaled roll, pitch, thrust and
     /// yaw for a frame of N reference rotors (2.8 N full thrust, arm 0.17 m, κ 0.017 m).
     fn demand(frame: &Multirotor<f64>, [roll, pitch, thrust, yaw]: [f64; 4]) -> [f64; 4] {
@@ -1223,7 +1359,7 @@ mod tests {
             prop_assert!(
                 (other[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
                 "rotor {i}: {other:?} vs {active:?}, target {target:?}, working {:?}",
-                frame.working
+                frame.on_bits
             );
         }
         Ok(())

@@ -73,12 +73,6 @@ impl<T: Real, const G: usize> V<T, G> {
         Self(core::array::from_fn(|k| if k < groups { f(self.0[k]) } else { zero }))
     }
 
-    /// 1 where `mask` is set, 0 elsewhere.
-    #[inline(always)]
-    pub(super) fn indicator(mask: &[bool; MAX_ROTORS]) -> Self {
-        Self::load(&core::array::from_fn(|i| if mask[i] { T::one() } else { T::zero() }))
-    }
-
     /// 1 where bit i of `bits` is set, 0 elsewhere.
     #[inline(always)]
     pub(super) fn from_bits(bits: u16) -> Self {
