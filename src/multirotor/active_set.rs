@@ -636,10 +636,8 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     used: u8,
     /// Steps shorter than this (max norm, N) count as zero.
     step_tolerance: T,
+    /// Each axis' authority (set when the active-set method runs).
     authority: [T; AXES],
-    /// Each row's largest entry in magnitude (this and `authority` set when the active-set
-    /// method runs).
-    width: [T; AXES],
     /// `rank[k]`: how many of rows `0..k` are independent on all working rotors, when `ranked`
     /// (rotors fixed for the levels below leave the working ones and make it stale: it can then
     /// only be too high, and [`Levels::restore_rank`] lowers it where a kept row turns out to be
@@ -698,7 +696,6 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             used: 0,
             step_tolerance: eps * largest,
             authority: [T::zero(); AXES],
-            width: [T::zero(); AXES],
             rank,
             ranked: true,
             first: 0,
@@ -816,7 +813,6 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let mut outcome = Outcome::Optimal;
         // The scales of the active-set method's tolerances (not needed by the closed forms).
         self.authority = self.frame.authority(&self.rows.kappa);
-        self.width = self.rows.r.map(|r| r.max_abs());
         if self.first == 0 {
             outcome = self.level(0, Objective::Rows { first: 0, count: 2 }, target);
         }
@@ -1149,7 +1145,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
                 let mut scale = T::zero();
                 for k in objective_rows.map(|k| k % AXES) {
                     let r = self.rows.dot(k, self.f) - target[k];
-                    scale += self.width[k] * (r.abs() + self.authority[k]);
+                    // (The row's largest entry in magnitude, taken only here.)
+                    scale += self.rows.row(k).max_abs() * (r.abs() + self.authority[k]);
                     g = g.axpy(r, self.rows.row(k));
                 }
                 (g, scale)
