@@ -278,10 +278,13 @@ impl<T: Real, const G: usize> Basis<T, G> {
         debug_assert_eq!(k, self.rows);
         let k = k % AXES;
         let mut v = rows.row(k);
-        for (q, l) in self.q.iter().zip(self.l[k].iter_mut()).take(self.count) {
-            let c = q.dot(v.mul(self.mask));
-            *l = c;
-            v = v.axpy(-c, *q);
+        // (Over all AXES vectors with a test each, which unrolls, rather than a loop of `count`.)
+        for (j, (q, l)) in self.q.iter().zip(self.l[k].iter_mut()).enumerate() {
+            if j < self.count {
+                let c = q.dot(v.mul(self.mask));
+                *l = c;
+                v = v.axpy(-c, *q);
+            }
         }
         let reference = rows.reference[k].sqrt_hw();
         let norm = v.mul(self.mask).dot(v).sqrt_hw();
@@ -327,8 +330,15 @@ impl<T: Real, const G: usize> Basis<T, G> {
     /// basis vectors, at every rotor.
     fn project(&self, v: V<T, G>, count: usize) -> V<T, G> {
         let masked = v.mul(self.mask);
-        let terms = self.q.iter().take(count.min(self.count));
-        terms.fold(V::zero(), |p, q| p.axpy(q.dot(masked), *q))
+        let count = count.min(self.count);
+        // (Over all AXES vectors with a test each, which unrolls, rather than a loop of `count`.)
+        let mut p = V::zero();
+        for (j, q) in self.q.iter().enumerate() {
+            if j < count {
+                p = p.axpy(q.dot(masked), *q);
+            }
+        }
+        p
     }
 }
 
@@ -868,8 +878,13 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
 
     /// 1 + Σ_j q_j,i² for each rotor i, over the basis of the kept rows.
     fn share(&self) -> V<T, G> {
-        let qs = self.basis.q.iter().take(self.kept);
-        qs.fold(V::splat(T::one()), |s, q| s.add(q.mul(*q)))
+        let mut s = V::splat(T::one());
+        for (j, q) in self.basis.q.iter().enumerate() {
+            if j < self.kept {
+                s = s.add(q.mul(*q));
+            }
+        }
+        s
     }
 
     /// Makes the kept rows independent on the free rotors again when the previous level left them
