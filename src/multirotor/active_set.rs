@@ -517,24 +517,31 @@ pub(super) fn edge_outside<T: Real, const G: usize>(
     // nearest edge's attains it, and at a vertex of the zonotope the largest is that of one of
     // its two edges (the directions from the vertex to the points it is nearest to lie between
     // their normals). (The margin in the airframe's distances is the same for every column.)
-    let excess = offset.abs().sub(V::load(&frame.edge_reach)).div(norms.sqrt());
-    let excess = V::from_bits(violated).select_gt(zero, excess, V::splat(-T::max_value().unwrap_or(T::one())));
+    // (The violated edges as lanes: `violated` without its working-rotor mask, which the
+    // others do not need since their edge distance and offset are both 0.)
+    let reach_j = V::load(&frame.edge_reach);
+    let excess = offset.abs().sub(reach_j).div(norms.sqrt());
+    let excess = offset.abs().select_gt(reach_j, excess, V::splat(-T::max_value().unwrap_or(T::one())));
     let largest = excess.max_entry();
     let j = excess.first_eq(largest)? % MAX_ROTORS;
     // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
     // is parallel to A_j.
     let (a0, a1) = (roll.get(j), pitch.get(j));
     let w = pitch.scale(a0).sub(roll.scale(a1));
-    let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
-    let parallel = parallel & working;
+    let across = w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1)));
+    let parallel = !across.gt_bits(T::zero()) & working;
+    // The same as lanes: 1 on the working rotors outside the group, and on those in it.
+    let on = V::load(&frame.on);
+    let others_on = across.select_gt(zero, on, zero);
+    let parallel_on = on.sub(others_on);
     let length = (a0 * a0 + a1 * a1).sqrt_hw();
     let (u0, u1) = (a0 / length, a1 / length);
     let sigma = if offset.get(j) > T::zero() { T::one() } else { -T::one() };
     // The middle of the edge relative to c: Σ_{i outside the group} sign(σ n·A_i) h_i A_i.
     let signs = w.scale(sigma).select_gt(zero, V::splat(T::one()), V::splat(-T::one()));
-    let sh = signs.mul(half).mul(V::from_bits(working & !parallel));
+    let sh = signs.mul(half).mul(others_on);
     let e = [d[0] - roll.dot(sh), d[1] - pitch.dot(sh)];
-    let reach = roll.scale(u0).add(pitch.scale(u1)).mul(V::from_bits(parallel)).abs().dot(half);
+    let reach = roll.scale(u0).add(pitch.scale(u1)).mul(parallel_on).abs().dot(half);
     let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
     // The group at the same fraction τ of their ranges, from the end of the edge where
     // a·A_i f_i is least.
@@ -548,8 +555,10 @@ pub(super) fn edge_outside<T: Real, const G: usize>(
     let group = along.select_gt(zero, lower.add(width), upper.sub(width));
     let others = working & !parallel;
     let at_upper = w.scale(sigma).gt_bits(T::zero()) & others;
-    let fixed = V::from_bits(at_upper).select_gt(zero, upper, lower);
-    let f = V::from_bits(others).select_gt(zero, fixed, group).clamp(lower, upper);
+    // (On the rotors outside the group, which alone take it, `fixed` is at the bounds of
+    // `at_upper`.)
+    let fixed = w.scale(sigma).select_gt(zero, upper, lower);
+    let f = others_on.select_gt(zero, fixed, group).clamp(lower, upper);
     let mix_outside = largest > mix_margin(frame);
     let mut edge = Edge { f, at_upper, free: 0, fixed: others, mix_outside };
     let end = tau <= T::zero() || tau >= T::one();
