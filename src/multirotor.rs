@@ -481,9 +481,10 @@ impl<T: Real> Multirotor<T> {
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
     /// Σ f_max,i, Σ κ_i f_max,i over the healthy frame (roll, pitch, thrust, yaw order).
-    fn authority(&self, kappa: &PerRotor<T>) -> [T; 4] {
+    /// (On the first G groups of four lanes, which hold every rotor.)
+    fn authority<const G: usize>(&self, kappa: &PerRotor<T>) -> [T; 4] {
         let [a0, a1, a2] = self.authority;
-        [a0, a1, a2, W::load(kappa).dot(W::load(&self.reach))]
+        [a0, a1, a2, V::<T, G>::load(kappa).dot(V::load(&self.reach))]
     }
 }
 
@@ -601,7 +602,7 @@ impl MultirotorAllocator {
         let unallocated =
             Wrench::new(desired.torque - allocated.torque, desired.collective_thrust - allocated.collective_thrust);
         let missed = [unallocated.torque.x, unallocated.torque.y, unallocated.collective_thrust, unallocated.torque.z];
-        let authority = T::X4::load(&frame.authority(&kappa));
+        let authority = T::X4::load(&frame.authority::<G>(&kappa));
         // One lane per axis in row order, whose flags are the bits 1, 2, 4, 8 ([`AXIS_FLAGS`]).
         let limit = T::X4::splat(T::lit(GIVE_WAY_TOLERANCE)) * authority;
         let gave_way = T::X4::load(&missed).abs().gt_bits(limit) as u8;

@@ -831,7 +831,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         // Each level with its row indices as constants (no index check survives).
         let mut outcome = Outcome::Optimal;
         // The scales of the active-set method's tolerances (not needed by the closed forms).
-        self.authority = self.frame.authority(&self.rows.kappa);
+        self.authority = self.frame.authority::<G>(&self.rows.kappa);
         if self.first == 0 {
             outcome = self.level(0, Objective::Rows { first: 0, count: 2 }, target);
         }
