@@ -191,9 +191,8 @@ pub struct Multirotor<T: Real> {
     limits: [[T; 2]; MAX_ROTORS],
     fitness: PerRotor<T>,
     failed: [bool; MAX_ROTORS],
-    /// Derived: working rotors (not failed, γ > 0), and their thrust ranges γ_i [f_min,i, f_max,i]
-    /// (0 for the others).
-    working: [bool; MAX_ROTORS],
+    /// Derived: the thrust ranges γ_i [f_min,i, f_max,i] of the working rotors (not failed, γ > 0;
+    /// 0 for the others).
     lower: PerRotor<T>,
     upper: PerRotor<T>,
     /// Derived: the orthonormal basis of the roll, pitch and collective thrust rows of (1N) on the
@@ -212,6 +211,13 @@ pub struct Multirotor<T: Real> {
     on_bits: u16,
     /// Derived: every rotor has the same fitness γ_0 > 0 (κ at equal thrusts is one evaluation).
     shared_fitness: bool,
+    /// Derived: whether the yaw row at one κ on every working rotor is independent of the roll,
+    /// pitch and thrust rows there ([`active_set::FixedBasis::yaw_at_equal_kappa`]: 1 yes, 0 no, 2
+    /// too close to the rank tolerance to decide for every κ).
+    yaw_at_equal_kappa: u8,
+    /// Derived: the working rotors without which that yaw row stays clearly independent
+    /// ([`active_set::yaw_without`]).
+    yaw_without: u16,
 }
 
 impl<T: Real> Multirotor<T> {
@@ -262,7 +268,6 @@ impl<T: Real> Multirotor<T> {
             limits: [[model.thrust_min(), model.thrust_max()]; MAX_ROTORS],
             fitness: [T::one(); MAX_ROTORS],
             failed: [false; MAX_ROTORS],
-            working: [false; MAX_ROTORS],
             lower: [T::zero(); MAX_ROTORS],
             upper: [T::zero(); MAX_ROTORS],
             fixed: FixedBasis::empty(),
@@ -272,6 +277,8 @@ impl<T: Real> Multirotor<T> {
             on: [T::zero(); MAX_ROTORS],
             on_bits: 0,
             shared_fitness: false,
+            yaw_at_equal_kappa: 2,
+            yaw_without: 0,
         };
         let slots = frame.x.iter_mut().zip(frame.y.iter_mut()).zip(frame.directions.iter_mut());
         for (((x, y), d), (p, &s)) in slots.zip(positions.iter().zip(directions)) {
@@ -279,7 +286,7 @@ impl<T: Real> Multirotor<T> {
         }
         frame.derive();
         let rows = Rows::new(&frame, &[model.fitted_kappa(model.thrust_max() * T::lit(0.5)); MAX_ROTORS]);
-        let basis = orthonormalize(&rows, 4, W::indicator(&frame.working));
+        let basis = orthonormalize(&rows, 4, W::load(&frame.on));
         if basis.independent != [true; 4] {
             return Err(Error::InvalidGeometry);
         }
@@ -295,12 +302,12 @@ impl<T: Real> Multirotor<T> {
     fn derive(&mut self) {
         for i in 0..MAX_ROTORS {
             let g = self.fitness[i];
-            self.working[i] = i < self.count && !self.failed[i] && g > T::zero();
-            let on = if self.working[i] { g } else { T::zero() };
+            let working = i < self.count && !self.failed[i] && g > T::zero();
+            let on = if working { g } else { T::zero() };
             self.lower[i] = on * self.limits[i][0];
             self.upper[i] = on * self.limits[i][1];
-            self.on[i] = if self.working[i] { T::one() } else { T::zero() };
-            self.on_bits = (self.on_bits & !(1 << i)) | ((self.working[i] as u16) << i);
+            self.on[i] = if working { T::one() } else { T::zero() };
+            self.on_bits = (self.on_bits & !(1 << i)) | ((working as u16) << i);
         }
 
         let gamma = self.fitness[0];
@@ -315,7 +322,10 @@ impl<T: Real> Multirotor<T> {
         }
         self.authority = authority;
         let rows = Rows::new(self, &[T::zero(); MAX_ROTORS]);
-        self.fixed = FixedBasis::new(&rows, W::indicator(&self.working));
+        self.fixed = FixedBasis::new(&rows, W::load(&self.on));
+        let at_one = Rows::new(self, &[T::one(); MAX_ROTORS]);
+        self.yaw_at_equal_kappa = self.fixed.yaw_at_equal_kappa(&at_one, W::load(&self.on));
+        self.yaw_without = active_set::yaw_without(&at_one, self.on_bits);
         self.edge_reach = active_set::edge_reach(&rows, W::load(&self.lower), W::load(&self.upper), &authority).store();
     }
 
@@ -405,7 +415,7 @@ impl<T: Real> Multirotor<T> {
     /// `true` for a rotor that takes part in the allocation (not failed, γ > 0; `false` for an
     /// index ≥ N).
     pub fn working(&self, rotor: usize) -> bool {
-        self.working.get(rotor).copied().unwrap_or(false)
+        rotor < MAX_ROTORS && self.on_bits >> rotor & 1 != 0
     }
 
     /// Lower thrust limits γ_i f_min,i, N (0 for failed rotors).
@@ -471,9 +481,10 @@ impl<T: Real> Multirotor<T> {
 
     /// A scale of each axis' authority, used for the tolerances: Σ |y_i| f_max,i, Σ |x_i| f_max,i,
     /// Σ f_max,i, Σ κ_i f_max,i over the healthy frame (roll, pitch, thrust, yaw order).
-    fn authority(&self, kappa: &PerRotor<T>) -> [T; 4] {
+    /// (On the first G groups of four lanes, which hold every rotor.)
+    fn authority<const G: usize>(&self, kappa: &PerRotor<T>) -> [T; 4] {
         let [a0, a1, a2] = self.authority;
-        [a0, a1, a2, W::load(kappa).dot(W::load(&self.reach))]
+        [a0, a1, a2, V::<T, G>::load(kappa).dot(V::load(&self.reach))]
     }
 }
 
@@ -591,7 +602,7 @@ impl MultirotorAllocator {
         let unallocated =
             Wrench::new(desired.torque - allocated.torque, desired.collective_thrust - allocated.collective_thrust);
         let missed = [unallocated.torque.x, unallocated.torque.y, unallocated.collective_thrust, unallocated.torque.z];
-        let authority = T::X4::load(&frame.authority(&kappa));
+        let authority = T::X4::load(&frame.authority::<G>(&kappa));
         // One lane per axis in row order, whose flags are the bits 1, 2, 4, 8 ([`AXIS_FLAGS`]).
         let limit = T::X4::splat(T::lit(GIVE_WAY_TOLERANCE)) * authority;
         let gave_way = T::X4::load(&missed).abs().gt_bits(limit) as u8;
@@ -619,11 +630,11 @@ impl MultirotorAllocator {
     /// independence (for the unreachable axes) are kept, so only those are computed.
     fn solve<T: Real, const G: usize>(&self, frame: &Multirotor<T>, target: &[T; 4]) -> Solved<T> {
         let mut rows = Rows::new(frame, &frame.kappa_equal::<G>(equal_thrust(frame, target)));
-        let outside = self.prioritizing
-            && frame.fixed.roll_pitch_independent()
-            && active_set::outside(frame, &rows, target).violated != 0;
-        if outside {
-            if let Some(settled) = settled_on_edge(frame, &rows, target) {
+        let tested = self.prioritizing && frame.fixed.roll_pitch_independent();
+        let outside = if tested { Some(active_set::outside(frame, &rows, target)) } else { None };
+        let outside = outside.filter(|outside| outside.violated != 0);
+        if let Some(outside) = &outside {
+            if let Some(settled) = settled_on_edge(frame, &rows, target, outside) {
                 return settled;
             }
         }
@@ -638,7 +649,7 @@ impl MultirotorAllocator {
         if self.prioritizing && (roll_pitch_dependent || !within) {
             let independent = AXIS_FLAGS.map(|flag| !unreachable.has(flag));
             let mix = (partial, &thrusts);
-            let saturated = self.saturate::<T, G>(frame, &rows, mix, independent, outside, target);
+            let saturated = self.saturate::<T, G>(frame, &rows, mix, independent, outside.as_ref(), target);
             (solved.thrusts, solved.saturation_iterations, solved.converged) = saturated;
         }
         solved
@@ -656,8 +667,9 @@ impl MultirotorAllocator {
     /// clipped, which is nearer to its optimum than the clipped mix on the saturating hexa tables
     /// (not on every frame: see docs/performance.md).
     ///
-    /// `outside`: [`active_set::nearest_edge`] found the demand outside an edge (with the same roll
-    /// and pitch rows), so that it is taken again here only then.
+    /// `outside`: the test of the demand against the zonotope's edges ([`active_set::outside`],
+    /// with the same roll and pitch rows) when it found the demand outside an edge, so that the
+    /// nearest edge is taken here only then, from that test.
     ///
     /// (Out of line: the allocation without saturation stays small enough to be inlined.)
     #[inline(never)]
@@ -667,15 +679,14 @@ impl MultirotorAllocator {
         rows: &Rows<T, G>,
         (partial, mix): (V<T, G>, &PerRotor<T>),
         independent: [bool; 4],
-        outside: bool,
+        outside: Option<&active_set::Outside<T, G>>,
         target: &[T; 4],
     ) -> (PerRotor<T>, u8, bool) {
         let kept = independent[..3] == [true; 3];
         let at_yaw = kept && partial.all_within(V::load(&frame.lower), V::load(&frame.upper));
-        let edge = if at_yaw || !outside {
-            None
-        } else {
-            active_set::nearest_edge(frame, rows, target, independent[0] && independent[1])
+        let edge = match outside {
+            Some(outside) if !at_yaw => active_set::edge_outside(frame, rows, target, outside),
+            _ => None,
         };
         if let Some(edge) = edge.as_ref().filter(|edge| edge.free == 0) {
             // The closed form counts as one iteration.
@@ -684,7 +695,7 @@ impl MultirotorAllocator {
         let start = if kept { partial.store() } else { *mix };
         let mut levels = Levels::new(frame, rows, &start, independent, self.budget);
         if at_yaw {
-            levels.start_at_yaw(partial, V::load(mix));
+            levels.start_at_yaw(partial, V::load(mix), target);
         } else if let Some(edge) = &edge {
             levels.start_on_edge(edge);
         }
@@ -723,7 +734,8 @@ impl MultirotorAllocator {
 
 /// The allocation when level 1's closed form is the only optimum of levels 1–4 and the mix cannot
 /// be within the limits ([`MultirotorAllocator::solve`]), else `None`. `rows`: those at κ of
-/// eq. (13), the mixer's first.
+/// eq. (13), the mixer's first; `outside`: the test of the desired torques against the zonotope's
+/// edges on them.
 ///
 /// (Out of line, as the saturation.)
 #[inline(never)]
@@ -731,15 +743,22 @@ fn settled_on_edge<T: Real, const G: usize>(
     frame: &Multirotor<T>,
     rows: &Rows<T, G>,
     target: &[T; 4],
+    outside: &active_set::Outside<T, G>,
 ) -> Option<Solved<T>> {
-    let edge = active_set::nearest_edge(frame, rows, target, true)?;
+    let edge = active_set::edge_outside(frame, rows, target, outside)?;
     if edge.free != 0 || !edge.mix_outside {
         return None;
     }
-    let yaw = frame.fixed.yaw(rows, V::<T, G>::load(&frame.on)).independent;
+    let kappa = rows.kappa();
+    // The working rotors' κ, equal when they share their fitness (eq. 13's equal thrusts).
+    let k = kappa[frame.on_bits.trailing_zeros() as usize % MAX_ROTORS];
+    let yaw = match frame.yaw_at_equal_kappa {
+        decided @ (0 | 1) if frame.shared_fitness && k >= T::lit(1e-6) && k <= T::lit(1e6) => decided == 1,
+        _ => frame.fixed.yaw(rows, V::<T, G>::load(&frame.on)).independent,
+    };
     let unreachable = Axes(frame.fixed.dropped_axes(yaw));
     // One mixer solve; the closed form counts as one saturation iteration.
-    let (thrusts, kappa) = (edge.thrusts(), rows.kappa());
+    let thrusts = edge.thrusts();
     Some(Solved { thrusts, kappa, unreachable, mixer_iterations: 1, saturation_iterations: 1, converged: true })
 }
 

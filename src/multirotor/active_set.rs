@@ -184,6 +184,24 @@ impl<T: Real> FixedBasis<T> {
         Yaw { v, l, norm, independent }
     }
 
+    /// [`FixedBasis::yaw`]'s independence for `rows` at κ_i = 1 on every working rotor (`mask`), as
+    /// it holds for any one κ > 0 on every working rotor (the yaw row, its residual and its
+    /// reference norm all scale with κ): 1 when the residual's norm is above twice the rank
+    /// tolerance times the reference norm, 0 when it is below half of it, else 2 (too close to the
+    /// tolerance for the rounding at another κ to be sure to agree: taken per call then).
+    pub(super) fn yaw_at_equal_kappa(&self, rows: &Rows<T>, mask: V<T>) -> u8 {
+        let Yaw { norm, .. } = self.yaw(rows, mask);
+        let limit = super::rank_tolerance::<T>() * rows.reference[3].sqrt_hw();
+        let positive = limit > T::zero();
+        if positive && norm > limit + limit {
+            1
+        } else if positive && norm + norm < limit {
+            0
+        } else {
+            2
+        }
+    }
+
     /// `true` when the roll and pitch rows are independent on the working rotors.
     pub(super) fn roll_pitch_independent(&self) -> bool {
         self.independent[0] && self.independent[1]
@@ -195,6 +213,20 @@ impl<T: Real> FixedBasis<T> {
         let taken = independent.iter().zip(super::AXIS_FLAGS);
         taken.filter(|(&independent, _)| !independent).fold(0, |acc, (_, flag)| acc | flag)
     }
+}
+
+/// The working rotors b (`working`) without which the yaw row stays independent of the roll,
+/// pitch and thrust rows of `rows` (at one κ on every working rotor), with the margin of
+/// [`FixedBasis::yaw_at_equal_kappa`]: those where [`Levels::yaw_step_without`] is tried. (Only
+/// a guess of where it applies at the κ of an allocation: that function tests it again.)
+pub(super) fn yaw_without<T: Real>(rows: &Rows<T>, working: u16) -> u16 {
+    let tolerance = super::rank_tolerance::<T>();
+    let limit = (tolerance + tolerance) * rows.reference[3].sqrt_hw();
+    (0..MAX_ROTORS).filter(|&b| working >> b & 1 != 0).fold(0, |bits, b| {
+        let basis = orthonormalize(rows, AXES, V::from_bits(working & !(1 << b)));
+        let clear = basis.independent == [true; AXES] && basis.l[3][3] > limit;
+        bits | (clear as u16) << b
+    })
 }
 
 /// The yaw row's part orthogonal to the fixed basis ([`FixedBasis::yaw`]).
@@ -246,10 +278,13 @@ impl<T: Real, const G: usize> Basis<T, G> {
         debug_assert_eq!(k, self.rows);
         let k = k % AXES;
         let mut v = rows.row(k);
-        for (q, l) in self.q.iter().zip(self.l[k].iter_mut()).take(self.count) {
-            let c = q.dot(v.mul(self.mask));
-            *l = c;
-            v = v.axpy(-c, *q);
+        // (Over all AXES vectors with a test each, which unrolls, rather than a loop of `count`.)
+        for (j, (q, l)) in self.q.iter().zip(self.l[k].iter_mut()).enumerate() {
+            if j < self.count {
+                let c = q.dot(v.mul(self.mask));
+                *l = c;
+                v = v.axpy(-c, *q);
+            }
         }
         let reference = rows.reference[k].sqrt_hw();
         let norm = v.mul(self.mask).dot(v).sqrt_hw();
@@ -295,8 +330,15 @@ impl<T: Real, const G: usize> Basis<T, G> {
     /// basis vectors, at every rotor.
     fn project(&self, v: V<T, G>, count: usize) -> V<T, G> {
         let masked = v.mul(self.mask);
-        let terms = self.q.iter().take(count.min(self.count));
-        terms.fold(V::zero(), |p, q| p.axpy(q.dot(masked), *q))
+        let count = count.min(self.count);
+        // (Over all AXES vectors with a test each, which unrolls, rather than a loop of `count`.)
+        let mut p = V::zero();
+        for (j, q) in self.q.iter().enumerate() {
+            if j < count {
+                p = p.axpy(q.dot(masked), *q);
+            }
+        }
+        p
     }
 }
 
@@ -392,6 +434,7 @@ impl<T: Real, const G: usize> Edge<T, G> {
 
 /// The desired roll and pitch torques against the edges of the roll/pitch zonotope
 /// ([`nearest_edge`]).
+#[derive(Clone, Copy)]
 pub(super) struct Outside<T: Real, const G: usize> {
     /// d = (η_x, η_y) − c, N m.
     d: [T; 2],
@@ -437,6 +480,7 @@ pub(super) fn outside<T: Real, const G: usize>(
 /// `None` (the active-set method runs level 1) unless roll and pitch are independent on the
 /// working rotors (`roll_pitch_independent`) and the desired torques are outside every edge's line
 /// by more than the rank tolerance times the roll and pitch authority.
+#[cfg(test)]
 pub(super) fn nearest_edge<T: Real, const G: usize>(
     frame: &Multirotor<T>,
     rows: &Rows<T, G>,
@@ -446,12 +490,24 @@ pub(super) fn nearest_edge<T: Real, const G: usize>(
     if !roll_pitch_independent {
         return None;
     }
+    edge_outside(frame, rows, target, &outside(frame, rows, target))
+}
+
+/// [`nearest_edge`] from the test of the desired torques against the edges ([`outside`], with the
+/// same roll and pitch rows), taken once per allocation: `None` also when it found no violated
+/// edge.
+pub(super) fn edge_outside<T: Real, const G: usize>(
+    frame: &Multirotor<T>,
+    rows: &Rows<T, G>,
+    target: &[T; AXES],
+    outside: &Outside<T, G>,
+) -> Option<Edge<T, G>> {
     let tolerance = super::rank_tolerance::<T>();
     let (roll, pitch) = (rows.r[0], rows.r[1]);
     let (lower, upper, working) = (V::load(&frame.lower), V::load(&frame.upper), frame.on_bits);
     let zero = V::zero();
     let half = upper.sub(lower).scale(T::lit(0.5));
-    let Outside { d, offset, violated } = outside(frame, rows, target);
+    let Outside { d, offset, violated } = *outside;
     if violated == 0 {
         return None;
     }
@@ -461,24 +517,31 @@ pub(super) fn nearest_edge<T: Real, const G: usize>(
     // nearest edge's attains it, and at a vertex of the zonotope the largest is that of one of
     // its two edges (the directions from the vertex to the points it is nearest to lie between
     // their normals). (The margin in the airframe's distances is the same for every column.)
-    let excess = offset.abs().sub(V::load(&frame.edge_reach)).div(norms.sqrt());
-    let excess = V::from_bits(violated).select_gt(zero, excess, V::splat(-T::max_value().unwrap_or(T::one())));
+    // (The violated edges as lanes: `violated` without its working-rotor mask, which the
+    // others do not need since their edge distance and offset are both 0.)
+    let reach_j = V::load(&frame.edge_reach);
+    let excess = offset.abs().sub(reach_j).div(norms.sqrt());
+    let excess = offset.abs().select_gt(reach_j, excess, V::splat(-T::max_value().unwrap_or(T::one())));
     let largest = excess.max_entry();
     let j = excess.first_eq(largest)? % MAX_ROTORS;
     // Column j's unit direction a, |A_j| n_j·A_i for every rotor, and the rotors whose column
     // is parallel to A_j.
     let (a0, a1) = (roll.get(j), pitch.get(j));
     let w = pitch.scale(a0).sub(roll.scale(a1));
-    let parallel = !w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1))).gt_bits(T::zero());
-    let parallel = parallel & working;
+    let across = w.mul(w).sub(norms.scale(tolerance * tolerance * (a0 * a0 + a1 * a1)));
+    let parallel = !across.gt_bits(T::zero()) & working;
+    // The same as lanes: 1 on the working rotors outside the group, and on those in it.
+    let on = V::load(&frame.on);
+    let others_on = across.select_gt(zero, on, zero);
+    let parallel_on = on.sub(others_on);
     let length = (a0 * a0 + a1 * a1).sqrt_hw();
     let (u0, u1) = (a0 / length, a1 / length);
     let sigma = if offset.get(j) > T::zero() { T::one() } else { -T::one() };
     // The middle of the edge relative to c: Σ_{i outside the group} sign(σ n·A_i) h_i A_i.
     let signs = w.scale(sigma).select_gt(zero, V::splat(T::one()), V::splat(-T::one()));
-    let sh = signs.mul(half).mul(V::from_bits(working & !parallel));
+    let sh = signs.mul(half).mul(others_on);
     let e = [d[0] - roll.dot(sh), d[1] - pitch.dot(sh)];
-    let reach = roll.scale(u0).add(pitch.scale(u1)).mul(V::from_bits(parallel)).abs().dot(half);
+    let reach = roll.scale(u0).add(pitch.scale(u1)).mul(parallel_on).abs().dot(half);
     let t = crate::scalar::clamp(u0 * e[0] + u1 * e[1], -reach, reach);
     // The group at the same fraction τ of their ranges, from the end of the edge where
     // a·A_i f_i is least.
@@ -492,8 +555,10 @@ pub(super) fn nearest_edge<T: Real, const G: usize>(
     let group = along.select_gt(zero, lower.add(width), upper.sub(width));
     let others = working & !parallel;
     let at_upper = w.scale(sigma).gt_bits(T::zero()) & others;
-    let fixed = V::from_bits(at_upper).select_gt(zero, upper, lower);
-    let f = V::from_bits(others).select_gt(zero, fixed, group).clamp(lower, upper);
+    // (On the rotors outside the group, which alone take it, `fixed` is at the bounds of
+    // `at_upper`.)
+    let fixed = w.scale(sigma).select_gt(zero, upper, lower);
+    let f = others_on.select_gt(zero, fixed, group).clamp(lower, upper);
     let mix_outside = largest > mix_margin(frame);
     let mut edge = Edge { f, at_upper, free: 0, fixed: others, mix_outside };
     let end = tau <= T::zero() || tau >= T::one();
@@ -590,10 +655,8 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     used: u8,
     /// Steps shorter than this (max norm, N) count as zero.
     step_tolerance: T,
+    /// Each axis' authority (set when the active-set method runs).
     authority: [T; AXES],
-    /// Each row's largest entry in magnitude (this and `authority` set when the active-set
-    /// method runs).
-    width: [T; AXES],
     /// `rank[k]`: how many of rows `0..k` are independent on all working rotors, when `ranked`
     /// (rotors fixed for the levels below leave the working ones and make it stale: it can then
     /// only be too high, and [`Levels::restore_rank`] lowers it where a kept row turns out to be
@@ -604,6 +667,10 @@ pub(super) struct Levels<'a, T: Real, const G: usize> {
     /// [`Levels::start_at_yaw`].
     first: usize,
 }
+
+/// The least p_b of [`Levels::yaw_step_without`] (1 minus the share of rotor b in the roll, pitch
+/// and thrust rows' basis), below which the face's basis is built instead.
+const MIN_PIVOT: f64 = 1.0 / 16.0;
 
 /// Tolerances of the active-set method in units of rounding: a step below `PRECISION` ε times the
 /// largest thrust limit is zero, and so is a Lagrange multiplier below `PRECISION` ε times its scale.
@@ -648,7 +715,6 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
             used: 0,
             step_tolerance: eps * largest,
             authority: [T::zero(); AXES],
-            width: [T::zero(); AXES],
             rank,
             ranked: true,
             first: 0,
@@ -663,7 +729,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
     /// `mix` is the minimum-norm solution of all four rows on the working rotors: `mix − kept` is
     /// level 3's first step (the least-squares step of the yaw row with the other three kept, on
     /// every working rotor), taken here as one iteration without building that face's basis.
-    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>, mix: V<T, G>) {
+    /// Where a rotor blocks it, the next step is taken the same way ([`Levels::yaw_step_without`]).
+    pub(super) fn start_at_yaw(&mut self, kept: V<T, G>, mix: V<T, G>, target: &[T; AXES]) {
         if self.rank[3] < 3 {
             return;
         }
@@ -675,8 +742,74 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         let step = mix.sub(kept).mul(V::from_bits(self.working));
         if step.max_abs() > self.step_tolerance {
             self.used += 1;
-            self.advance(step, T::one());
+            let free = self.free;
+            if self.advance(step, T::one()) {
+                let b = (free & !self.free).trailing_zeros() as usize % MAX_ROTORS;
+                if self.frame.yaw_without >> b & 1 != 0 {
+                    self.yaw_step_without(step, b, target);
+                }
+            }
         }
+    }
+
+    /// Level 3's step on the face with every working rotor free but `b` (at its bound), after the
+    /// first step `d0` (the mix minus the kept thrusts) blocked there, without that face's basis:
+    /// the step the level would take first (its least-squares step of the yaw row y with the
+    /// roll, pitch and thrust rows kept), taken as one iteration.
+    ///
+    /// With P the projector onto the thrust changes on the working rotors that keep those three
+    /// rows (from the airframe's orthonormal basis q_j of them, `FixedBasis`), d0 is a multiple of
+    /// P y, and fixing rotor b as well projects with P' = P − p pᵀ / p_b, p = P e_b
+    /// (= e_b − Σ_j q_j,b q_j, with p_b = 1 − Σ_j q_j,b²). So P' y is a multiple of
+    /// u = d0 − p d0_b / p_b, and the step is u (y_des − y·f) / (y·u).
+    ///
+    /// Nothing is done (the level then builds the face's basis as it would) unless the three rows
+    /// and the yaw row stay clearly independent on the face: p_b at least [`MIN_PIVOT`], every
+    /// row's coordinate along its own basis vector (at least √p_b times what it is on every
+    /// working rotor) above twice the rank tolerance times its reference norm, and
+    /// |P' y|² = (y·u)(y·d0) / |d0|² above four times the square of that for the yaw row.
+    ///
+    /// (Out of line: it runs on some of the allocations that start at level 3 only.)
+    #[inline(never)]
+    fn yaw_step_without(&mut self, d0: V<T, G>, b: usize, target: &[T; AXES]) {
+        if let Some(step) = self.yaw_step(d0, b, target) {
+            if step.max_abs() > self.step_tolerance {
+                self.used += 1;
+                self.advance(step, T::one());
+            }
+        }
+    }
+
+    /// The step of [`Levels::yaw_step_without`], `None` where it does not apply.
+    fn yaw_step(&self, d0: V<T, G>, b: usize, target: &[T; AXES]) -> Option<V<T, G>> {
+        let b = b % MAX_ROTORS;
+        let fixed = &self.frame.fixed;
+        let mut p = V::from_bits(1 << b);
+        let mut pivot = T::one();
+        for q in &fixed.q {
+            let q = V::<T, G>::load(q);
+            let at = q.get(b);
+            p = p.axpy(-at, q);
+            pivot -= at * at;
+        }
+        let tolerance = super::rank_tolerance::<T>();
+        let twice = tolerance + tolerance;
+        let floor = pivot.sqrt_hw();
+        let clear = (0..3).all(|k| fixed.l[k][k] * floor > twice * self.rows.reference[k].sqrt_hw());
+        let independent = pivot >= T::lit(MIN_PIVOT) && clear;
+        if !independent {
+            return None;
+        }
+        let u = d0.sub(p.scale(d0.get(b) / pivot)).mul(V::from_bits(self.free));
+        // (Where the yaw row is dependent on the face, u is rounding.)
+        let rounding = T::default_epsilon() * T::lit(PRECISION) * d0.max_abs() / pivot;
+        if u.max_abs() <= rounding {
+            return None;
+        }
+        let y = self.rows.row(3);
+        let (yu, yd, dd) = (y.dot(u), y.dot(d0), d0.dot(d0));
+        let yaw_independent = yu * yd > twice * twice * self.rows.reference[3] * dd;
+        yaw_independent.then(|| u.scale((target[3] - y.dot(self.f)) / yu))
     }
 
     /// Starts at level 2 on the edge of the roll/pitch zonotope that [`nearest_edge`] found when
@@ -698,8 +831,7 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
         // Each level with its row indices as constants (no index check survives).
         let mut outcome = Outcome::Optimal;
         // The scales of the active-set method's tolerances (not needed by the closed forms).
-        self.authority = self.frame.authority(&self.rows.kappa);
-        self.width = self.rows.r.map(|r| r.max_abs());
+        self.authority = self.frame.authority::<G>(&self.rows.kappa);
         if self.first == 0 {
             outcome = self.level(0, Objective::Rows { first: 0, count: 2 }, target);
         }
@@ -755,8 +887,13 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
 
     /// 1 + Σ_j q_j,i² for each rotor i, over the basis of the kept rows.
     fn share(&self) -> V<T, G> {
-        let qs = self.basis.q.iter().take(self.kept);
-        qs.fold(V::splat(T::one()), |s, q| s.add(q.mul(*q)))
+        let mut s = V::splat(T::one());
+        for (j, q) in self.basis.q.iter().enumerate() {
+            if j < self.kept {
+                s = s.add(q.mul(*q));
+            }
+        }
+        s
     }
 
     /// Makes the kept rows independent on the free rotors again when the previous level left them
@@ -893,26 +1030,28 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
                 for k in objective_rows.clone() {
                     residual[k % AXES] = target[k % AXES] - self.rows.dot(k, self.f);
                 }
-                let mut y = [T::zero(); AXES];
                 let l = &basis.l;
                 let j = self.kept % AXES;
-                match basis.count - self.kept {
+                // The objective's basis vectors times their coordinates y_j (the terms of
+                // `Basis::combine` from the first objective vector on, one or two of them).
+                let step = match basis.count - self.kept {
                     0 => return V::zero(),
                     1 => {
                         let (num, den) = objective_rows.map(|k| k % AXES).fold((T::zero(), T::zero()), |(a, b), k| {
                             (a + l[k][j] * residual[k], b + l[k][j] * l[k][j])
                         });
-                        y[j] = num / den;
+                        basis.q[j].scale(num / den)
                     }
                     _ => {
                         // Two objective rows, both independent: the 2×2 lower-triangular system.
                         let (a, b, j1) =
                             (objective_rows.start % AXES, (objective_rows.start + 1) % AXES, (j + 1) % AXES);
-                        y[j] = residual[a] / l[a][j];
-                        y[j1] = (residual[b] - l[b][j] * y[j]) / l[b][j1];
+                        let y = residual[a] / l[a][j];
+                        let y1 = (residual[b] - l[b][j] * y) / l[b][j1];
+                        basis.q[j].scale(y).axpy(y1, basis.q[j1])
                     }
-                }
-                basis.combine(&y, self.kept).mul(basis.mask)
+                };
+                step.mul(basis.mask)
             }
             // −(f minus its part along the kept rows) on the free rotors.
             Objective::MinimumNorm => basis.project(self.f, self.kept).sub(self.f).mul(basis.mask),
@@ -1030,7 +1169,8 @@ impl<'a, T: Real, const G: usize> Levels<'a, T, G> {
                 let mut scale = T::zero();
                 for k in objective_rows.map(|k| k % AXES) {
                     let r = self.rows.dot(k, self.f) - target[k];
-                    scale += self.width[k] * (r.abs() + self.authority[k]);
+                    // (The row's largest entry in magnitude, taken only here.)
+                    scale += self.rows.row(k).max_abs() * (r.abs() + self.authority[k]);
                     g = g.axpy(r, self.rows.row(k));
                 }
                 (g, scale)
@@ -1105,7 +1245,7 @@ mod tests {
         at_yaw: bool,
     ) -> Option<PerRotor<f64>> {
         let rows: Rows<f64> = Rows::new(frame, &frame.kappa(&[1.5; MAX_ROTORS]));
-        let working = V::indicator(&frame.working);
+        let working = V::load(&frame.on);
         let basis = orthonormalize(&rows, AXES, working);
         let mut l = Levels::new(frame, &rows, start, basis.independent, 255);
         if closed {
@@ -1120,7 +1260,7 @@ mod tests {
             if !kept.all_within(V::load(&frame.lower), V::load(&frame.upper)) || l.rank[3] < 3 {
                 return None;
             }
-            l.start_at_yaw(kept, orthonormalize(&rows, AXES, working).solve(target));
+            l.start_at_yaw(kept, orthonormalize(&rows, AXES, working).solve(target), target);
             assert_eq!(l.first, 3);
         }
         assert!(l.run(target));
@@ -1169,6 +1309,57 @@ mod tests {
         }
     }
 
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// Level 3's step after the first step of its start blocked, taken without the face's
+        /// basis (`Levels::yaw_step`), is the step the level takes from the rebuilt basis of that
+        /// face, at any κ (thrusts `at`), wherever it applies; and it applies wherever the yaw row
+        /// is clearly independent on that face.
+        #[test]
+        fn yaw_step_without_the_basis_is_the_levels_step(
+            roll in -0.3f64..0.3, pitch in -0.3f64..0.3, yaw in -3.0f64..3.0, thrust in 0.2f64..0.8,
+            at in proptest::collection::vec(0.6f64..2.8, MAX_ROTORS),
+        ) {
+            let at: PerRotor<f64> = core::array::from_fn(|i| at[i]);
+            for frame in frames() {
+                let target = demand(&frame, [roll, pitch, thrust, yaw]);
+                let rows: Rows<f64> = Rows::new(&frame, &frame.kappa(&at));
+                let working = V::load(&frame.on);
+                let basis = orthonormalize(&rows, AXES, working);
+                let kept = orthonormalize(&rows, 3, working).solve(&target);
+                let (lower, upper) = (V::load(&frame.lower), V::load(&frame.upper));
+                if basis.independent != [true; AXES] || !kept.all_within(lower, upper) {
+                    continue;
+                }
+                let mut l = Levels::new(&frame, &rows, &kept.store(), basis.independent, 255);
+                (l.f, l.free, l.at_upper) = (kept, l.working, 0);
+                let d0 = basis.solve(&target).sub(kept).mul(V::from_bits(l.working));
+                let free = l.free;
+                if d0.max_abs() <= l.step_tolerance || !l.advance(d0, 1.0) {
+                    continue;
+                }
+                let b = (free & !l.free).trailing_zeros() as usize;
+                let shortcut = l.yaw_step(d0, b, &target);
+                // Rotor b's share of the roll, pitch and thrust rows' basis on the working rotors.
+                let share: f64 = frame.fixed.q.iter().map(|q| q[b] * q[b]).sum();
+                l.refresh(3, 3..4);
+                let yaw_independent = l.basis.count == AXES;
+                let clearly = yaw_independent && l.basis.l[3][3] > 1e-3 * rows.reference[3].sqrt();
+                let applies = clearly && 1.0 - share >= 2.0 * MIN_PIVOT;
+                prop_assert!(shortcut.is_some() || !applies, "rotor {b}: not taken, {:?}", l.basis.l[3]);
+                if let Some(shortcut) = shortcut {
+                    prop_assert!(yaw_independent);
+                    // (Near a dependent yaw row both steps are long and lose digits alike.)
+                    let step = l.step(Objective::Rows { first: 3, count: 1 }, 3..4, &target);
+                    let tolerance = if clearly { 1e-9 } else { 1e-5 } * (1.0 + step.max_abs());
+                    let (a, b) = (shortcut.store(), step.store());
+                    prop_assert!(shortcut.sub(step).max_abs() <= tolerance, "{a:?} vs {b:?}");
+                }
+            }
+        }
+    }
+
     /// The demanded wrench (roll, pitch N m; thrust N; yaw N m) of scaled roll, pitch, thrust and
     /// yaw for a frame of N reference rotors (2.8 N full thrust, arm 0.17 m, κ 0.017 m).
     fn demand(frame: &Multirotor<f64>, [roll, pitch, thrust, yaw]: [f64; 4]) -> [f64; 4] {
@@ -1189,7 +1380,7 @@ mod tests {
             prop_assert!(
                 (other[i] - active[i]).abs() <= 1e-7 * 2.8 * n,
                 "rotor {i}: {other:?} vs {active:?}, target {target:?}, working {:?}",
-                frame.working
+                frame.on_bits
             );
         }
         Ok(())
