@@ -54,9 +54,9 @@ fn report(case: &Case) -> Result<(), Box<dyn std::error::Error>> {
     let plant = case.truth.plant()?;
     let valid = valid_rows(&s, &plant, &opts);
     let res = residuals(&s, &plant, &measured(&s), &valid, &opts);
-    let dt = median_interval(&s.t);
+    let dt = median_interval(s.t);
     let (held, early) = (predict(&plant, &s), predict(&plant.clone().with_delay(plant.delay() - dt), &s));
-    let hp = |x: &[f64]| high_pass(&s.t, x, &s.segments, opts.noise_window_s);
+    let hp = |x: &[f64]| high_pass(s.t, x, &s.segments, opts.noise_window_s);
     println!("{} rows, row interval {:.2} ms", s.len(), 1e3 * dt);
     println!(
         "channel   phi ± se        mean r²/σ² by D²/σ² bin: <50 %, 50-90 %, 90-99 %, top 1 % (recorded -> phi D out)"

@@ -187,7 +187,7 @@ fn conclude(
         hypotheses: sel.screening.clone(),
         resim: None,
         series: Series {
-            t: ctx.samples.t.clone(),
+            t: ctx.samples.t.to_vec(),
             before: before.residual.clone(),
             after: after.residual,
             regressors: regs,
@@ -313,7 +313,7 @@ fn finding(
     let mut uncertainty = uncertainty(eng, st, i, cv_final)?;
     if let Effect::RotorFault { .. } = effect {
         // The onset is located to the half-interval of the recording.
-        let dt = super::signal::median_interval(&ctx.samples.t);
+        let dt = super::signal::median_interval(ctx.samples.t);
         uncertainty.insert("onset", ParamValue::Number(0.5 * dt));
     }
     let contribution: Vec<f64> = r_without.iter().zip(&st.r).map(|(w, r)| w - r).collect();

@@ -152,7 +152,7 @@ fn feature_table(eng: &Engine<'_>, plant: &Plant, collective: &[f64]) -> Feature
     let s = eng.samples;
     let rows = &eng.design.rows;
     let features = available(s, plant, rows);
-    let c_dot = central_difference(&s.t, collective, &s.segments);
+    let c_dot = central_difference(s.t, collective, &s.segments);
     // Each feature at every row only while its integral is taken: the table keeps the fit rows.
     // The inputs are recomputed per feature rather than kept for every row (80 bytes a row).
     let (values, filtered) = features
@@ -174,8 +174,8 @@ fn inputs_at(s: &Samples, plant: &Plant, collective: &[f64], c_dot: &[f64], k: u
         _ => 0.0,
     };
     FeatureInputs {
-        v_body: s.vel.as_ref().map_or(nalgebra::Vector3::zeros(), |v| s.q[k].inverse_transform_vector(&v[k])),
-        rate: s.gyro[k] - plant.gyro_offset(),
+        v_body: s.body_velocity(k),
+        rate: s.gyro_at(k) - plant.gyro_offset(),
         c: collective[k],
         c_dot: c_dot[k],
         height: s.height.as_ref().map_or(f64::INFINITY, |h| h[k]),

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// Everything a fit needs: the prepared recording, the measured channels, the fit design.
 pub struct Engine<'a> {
     /// The prepared recording.
-    pub samples: &'a Samples,
+    pub samples: &'a Samples<'a>,
     /// The nominal model (its own effect tables, if any, are kept: they are part of the nominal).
     pub nominal: &'a VehicleModel,
     /// Measured channels per row: acc_x..z, then the derivative of the gyro.
@@ -56,7 +56,7 @@ impl<'a> Engine<'a> {
     /// The engine on the prepared recording `samples` with its `measured` channels and fit
     /// `design`, for models built on `nominal`.
     pub fn new(
-        samples: &'a Samples,
+        samples: &'a Samples<'a>,
         nominal: &'a VehicleModel,
         measured: &'a Measured<'a>,
         design: Design,

@@ -90,16 +90,16 @@ pub fn regressors(s: &Samples, collective: &[f64], rotor_radius: f64) -> Vec<(&'
         out.push(("1/height²", h.iter().map(|h| 1.0 / h.max(0.02).powi(2)).collect()));
     }
     out.push(("thrust level", collective.to_vec()));
-    let dc = super::samples::central_difference(&s.t, collective, &s.segments);
-    let dc = moving_average(&s.t, &dc, &s.segments, 0.05);
+    let dc = super::samples::central_difference(s.t, collective, &s.segments);
+    let dc = moving_average(s.t, &dc, &s.segments, 0.05);
     out.push(("sign of the thrust change", dc.iter().map(|d| d.signum()).collect()));
     if let Some(v) = &s.vbat {
-        out.push(("battery voltage", v.clone()));
+        out.push(("battery voltage", v.to_vec()));
     }
     for (c, name) in ["body rate x", "body rate y", "body rate z"].into_iter().enumerate() {
-        out.push((name, s.gyro.iter().map(|g| g[c]).collect()));
+        out.push((name, s.gyro[c].clone()));
     }
-    out.push(("time", s.t.clone()));
+    out.push(("time", s.t.to_vec()));
     out
 }
 
@@ -134,9 +134,9 @@ pub fn locate(
     let mut structure = Vec::new();
     for c in 0..CH {
         // A departure in the mean (bias-like) or in the power (oscillations, transients).
-        let ma = moving_average(&s.t, &resid[c], &s.segments, opts.locate_window_s);
+        let ma = moving_average(s.t, &resid[c], &s.segments, opts.locate_window_s);
         let sq: Vec<f64> = resid[c].iter().map(|r| r * r).collect();
-        let ms = moving_average(&s.t, &sq, &s.segments, opts.locate_window_s);
+        let ms = moving_average(s.t, &sq, &s.segments, opts.locate_window_s);
         let var = noise[c] * noise[c];
         let sigma_s = noise[c] * (tau[c] / m).sqrt();
         let thr = (opts.locate_sigmas * sigma_s).max(opts.locate_floor * noise[c]);
@@ -144,7 +144,7 @@ pub fn locate(
             (chi2_upper(m / nm.tau_power[c], opts.locate_sigmas) * var).max((1.0 + opts.locate_floor.powi(2)) * var);
         let flags: Vec<bool> =
             (0..s.len()).map(|k| resid[c][k].is_finite() && (ma[k].abs() > thr || ms[k] > thr_p)).collect();
-        windows[c] = runs(&s.t, &flags, opts.merge_gap_s, opts.min_window_s);
+        windows[c] = runs(s.t, &flags, opts.merge_gap_s, opts.min_window_s);
         windows[c].retain(|w| {
             let (ms_w, rows) = mean_square(s, &resid[c], w);
             let floor = chi2_upper(rows as f64 / nm.tau_power[c], opts.locate_sigmas) * var;
@@ -154,7 +154,7 @@ pub fn locate(
         if windows[c].is_empty() {
             continue;
         }
-        let smooth = moving_average(&s.t, &resid[c], &s.segments, 0.1);
+        let smooth = moving_average(s.t, &resid[c], &s.segments, 0.1);
         let best = regs
             .iter()
             .map(|(name, x)| (*name, correlation(&smooth, x)))
@@ -318,9 +318,9 @@ mod tests {
     use crate::recording::Recording;
 
     /// A still hover recording of `n` rows at 100 Hz at height `h`, m.
-    fn hover(n: usize, h: f64) -> Samples {
+    fn hover(n: usize, h: f64) -> Recording {
         let col = |v: f64| vec![v; n];
-        let rec = Recording {
+        Recording {
             t: (0..n).map(|k| k as f64 * 0.01).collect(),
             u: vec![col(0.5); 4],
             gyro: [col(0.0), col(0.0), col(0.0)],
@@ -328,8 +328,11 @@ mod tests {
             q: [col(1.0), col(0.0), col(0.0), col(0.0)],
             pos: Some([col(0.0), col(0.0), col(h)]),
             ..Recording::default()
-        };
-        Samples::new(&rec, 4, &Options::default()).unwrap()
+        }
+    }
+
+    fn samples(rec: &Recording) -> Samples<'_> {
+        Samples::new(rec, 4, &Options::default()).unwrap()
     }
 
     /// Deterministic unit-variance noise (a linear congruential generator through Box–Muller).
@@ -344,14 +347,17 @@ mod tests {
 
     #[test]
     fn one_over_height_squared_only_within_five_rotor_radii() {
-        let names = |s: &Samples| regressors(s, &[0.5; 300], 0.0325).into_iter().map(|r| r.0).collect::<Vec<_>>();
+        let names = |rec: &Recording| {
+            regressors(&samples(rec), &[0.5; 300], 0.0325).into_iter().map(|r| r.0).collect::<Vec<_>>()
+        };
         assert!(!names(&hover(300, 0.3)).contains(&"1/height²"), "0.3 m is over 9 radii of 32.5 mm");
         assert!(names(&hover(300, 0.1)).contains(&"1/height²"));
     }
 
     #[test]
     fn fraction_is_over_covered_time_and_never_above_one() {
-        let s = hover(1000, 1.0);
+        let rec = hover(1000, 1.0);
+        let s = samples(&rec);
         let mut x = vec![1.0; 1000];
         x[..300].fill(f64::NAN);
         assert_eq!(covered_fraction(&s, &x, &[[0.0, 9.99]]), 1.0);
@@ -360,7 +366,8 @@ mod tests {
     }
 
     fn located(resid: Vec<f64>, min_excess: f64) -> Located {
-        let s = hover(resid.len(), 1.0);
+        let rec = hover(resid.len(), 1.0);
+        let s = samples(&rec);
         let zeros = vec![0.0; resid.len()];
         let r = [resid, zeros.clone(), zeros.clone(), zeros.clone(), zeros.clone(), zeros];
         let nm = NoiseModel { sigma: &[1.0; CH], tau: &[1.0; CH], tau_power: &[1.0; CH] };

@@ -12,7 +12,7 @@
 use super::samples::Samples;
 use super::signal::{segment_of, RowWeights};
 use crate::physics::plant::{Disturbance, Plant, PlantOutput, PlantState};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::UnitQuaternion;
 use rotormix::rate_control::LagDecay;
 use std::ops::Range;
 
@@ -216,7 +216,7 @@ impl DecayCache {
 /// The lag states of [`lag_run`] as they advance through the recorded commands.
 struct LagRunner<'a> {
     plant: &'a Plant,
-    s: &'a Samples,
+    s: &'a Samples<'a>,
     /// The row whose command is acting.
     cur: usize,
     /// The time the states are at, s.
@@ -231,7 +231,7 @@ struct LagRunner<'a> {
 
 impl<'a> LagRunner<'a> {
     /// At the first command's onset, in its steady state.
-    fn new(plant: &'a Plant, s: &'a Samples, steps: Steps<'a>) -> LagRunner<'a> {
+    fn new(plant: &'a Plant, s: &'a Samples<'a>, steps: Steps<'a>) -> LagRunner<'a> {
         let desired = vec![0.0; plant.rotors()];
         let mut r = LagRunner { plant, s, cur: 0, time: s.t[0] + plant.delay(), f: Vec::new(), desired, steps };
         r.command(0);
@@ -339,8 +339,8 @@ pub fn state_at<'a>(plant: &Plant, s: &Samples, k: usize, rotors: RotorState<'a>
     PlantState {
         t: s.t[k],
         attitude: s.q[k],
-        velocity: s.vel.as_ref().map_or(Vector3::zeros(), |v| v[k]),
-        rate: s.gyro[k] - plant.gyro_offset(),
+        velocity: s.velocity(k),
+        rate: s.gyro_at(k) - plant.gyro_offset(),
         height: s.height.as_ref().map_or(f64::INFINITY, |h| h[k]),
         vbat: s.vbat.as_ref().map(|v| v[k]),
         rotor_speeds: rotors.speeds,
@@ -356,8 +356,8 @@ fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, rotors: RotorState<'a>) -
     PlantState {
         t: avg(s.t[a], s.t[b]),
         attitude: nlerp(&s.q[a], &s.q[b]),
-        velocity: s.vel.as_ref().map_or(Vector3::zeros(), |v| 0.5 * (v[a] + v[b])),
-        rate: 0.5 * (s.gyro[a] + s.gyro[b]) - plant.gyro_offset(),
+        velocity: 0.5 * (s.velocity(a) + s.velocity(b)),
+        rate: 0.5 * (s.gyro_at(a) + s.gyro_at(b)) - plant.gyro_offset(),
         height: s.height.as_ref().map_or(f64::INFINITY, |h| avg(h[a], h[b])),
         vbat: s.vbat.as_ref().map(|v| avg(v[a], v[b])),
         rotor_speeds: rotors.speeds,
@@ -533,7 +533,7 @@ struct RowOutput {
 /// The plant evaluated at positions of a [`Runs`], with its buffers.
 struct PlantAt<'a> {
     plant: &'a Plant,
-    s: &'a Samples,
+    s: &'a Samples<'a>,
     run: &'a RotorRun,
     /// The plant's thrust buffer, N.
     thrusts: Vec<f64>,
@@ -556,7 +556,7 @@ impl RotorBuffers {
 }
 
 impl<'a> PlantAt<'a> {
-    fn new(plant: &'a Plant, s: &'a Samples, run: &'a RotorRun) -> PlantAt<'a> {
+    fn new(plant: &'a Plant, s: &'a Samples<'a>, run: &'a RotorRun) -> PlantAt<'a> {
         let z = vec![0.0; plant.rotors()];
         let rotor = RotorBuffers { speeds: z.clone(), accels: z.clone(), rates: z.clone() };
         PlantAt { plant, s, run, thrusts: z, rotor }
@@ -680,7 +680,8 @@ mod tests {
         m.effects.push(Effect::MotorDelay { delay: 0.005 });
         m.effects.push(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 });
         let plant = m.plant().unwrap();
-        let s = Samples::new(&recording(300), 4, &Options::default()).unwrap();
+        let rec = recording(300);
+        let s = Samples::new(&rec, 4, &Options::default()).unwrap();
         let runs = Runs::every_row(&s);
         let run = RotorRun::new(&plant, &s, &runs);
         let whole = evaluate_rows(&plant, &s, &run, &runs, 0..s.len());

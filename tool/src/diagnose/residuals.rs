@@ -7,7 +7,6 @@ use super::samples::Samples;
 use super::signal::{correlation_time, high_pass, power_correlation_time, robust_sd};
 use super::Options;
 use crate::physics::plant::Plant;
-use nalgebra::Vector3;
 
 /// Residuals of one model along a recording.
 #[derive(Clone, Debug)]
@@ -30,7 +29,7 @@ pub struct Residuals {
 /// Measured channels: accelerometer (read from the samples, not copied) and the zero-phase
 /// derivative of the gyro.
 pub struct Measured<'a> {
-    acc: &'a [Vector3<f64>],
+    acc: &'a [Vec<f64>; 3],
     dw: [Vec<f64>; 3],
 }
 
@@ -39,7 +38,7 @@ impl Measured<'_> {
     #[inline]
     pub fn at(&self, c: usize, k: usize) -> f64 {
         if c < 3 {
-            self.acc[k][c]
+            self.acc[c][k]
         } else {
             self.dw[c - 3][k]
         }
@@ -47,10 +46,9 @@ impl Measured<'_> {
 }
 
 /// The measured channels of `s`.
-pub fn measured(s: &Samples) -> Measured<'_> {
-    let gyro = |c: usize| s.gyro.iter().map(|g| g[c]).collect::<Vec<f64>>();
-    let dw = s.derivative.apply_all([&gyro(0), &gyro(1), &gyro(2)]);
-    Measured { acc: &s.acc, dw }
+pub fn measured<'a>(s: &Samples<'a>) -> Measured<'a> {
+    let dw = s.derivative.apply_all([&s.gyro[0], &s.gyro[1], &s.gyro[2]]);
+    Measured { acc: s.acc, dw }
 }
 
 /// Rows away from segment ends by the derivative half-window, and after each segment start by the
@@ -135,7 +133,7 @@ pub fn residuals(s: &Samples, plant: &Plant, meas: &Measured<'_>, valid: &[bool]
 /// structure confined to fewer than half of the blocks (transients, doublets) does not inflate it.
 /// The correlation time is measured on the quieter half of the blocks.
 pub fn noise_floor(s: &Samples, r: &[f64], opts: &Options) -> (f64, f64, f64) {
-    let hp = high_pass(&s.t, r, &s.segments, opts.noise_window_s);
+    let hp = high_pass(s.t, r, &s.segments, opts.noise_window_s);
     let blocks = blocks(s, 2.0 * opts.noise_window_s);
     let mut sds: Vec<(f64, usize)> = blocks
         .iter()
@@ -243,7 +241,8 @@ mod tests {
         let opts = Options { max_predicted_rows: 2_000, ..Options::default() };
         let model = VehicleModel::paper_reference();
         let plant = model.plant().unwrap();
-        let s = Samples::new(&hover(10_000), 4, &opts).unwrap();
+        let rec = hover(10_000);
+        let s = Samples::new(&rec, 4, &opts).unwrap();
         let valid = valid_rows(&s, &plant, &opts);
         let res = residuals(&s, &plant, &measured(&s), &valid, &opts);
         let d = design(&s, &res, &opts);

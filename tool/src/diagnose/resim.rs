@@ -139,8 +139,8 @@ fn state_errors(s: &Samples, p: &Resimulated, a: usize) -> StateErrors {
             diverged_after = s.t[k] - s.t[a];
         }
         ea += angle.powi(2);
-        er += (p.gyro[j] - s.gyro[k]).norm_squared();
-        ev += s.vel.as_ref().map_or(f64::NAN, |v| (p.velocity[j] - v[k]).norm_squared());
+        er += (p.gyro[j] - s.gyro_at(k)).norm_squared();
+        ev += if s.vel.is_some() { (p.velocity[j] - s.velocity(k)).norm_squared() } else { f64::NAN };
     }
     let n = (p.t.len() - 1).max(1) as f64;
     StateErrors { attitude: (ea / n).sqrt(), rate: (er / n).sqrt(), velocity: (ev / n).sqrt(), diverged_after }

@@ -5,29 +5,34 @@ use super::signal::{segment_of, segments, RowFilter, Segment};
 use super::{DiagnoseError, Options};
 use crate::recording::Recording;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use std::borrow::Cow;
 
 /// A recording in the form the diagnosis stages use. Frames as in the spec: body x forward, y
 /// left, z up; world z up; quaternions rotate body into world.
+///
+/// The columns the diagnosis reads as recorded are the recording's own (borrowed, not copied);
+/// only the attitude (normalised) and the optional channels with missing cells (filled) are new.
 #[derive(Clone, Debug)]
-pub struct Samples {
+pub struct Samples<'r> {
     /// Sample times, s.
-    pub t: Vec<f64>,
+    pub t: &'r [f64],
     /// Motor commands `u[rotor][row]`.
-    pub u: Vec<Vec<f64>>,
-    /// Gyro, rad/s, body.
-    pub gyro: Vec<Vector3<f64>>,
-    /// Accelerometer specific force, m/s², body.
-    pub acc: Vec<Vector3<f64>>,
+    pub u: &'r [Vec<f64>],
+    /// Gyro, rad/s, body: `gyro[axis][row]` ([`Samples::gyro_at`]).
+    pub gyro: &'r [Vec<f64>; 3],
+    /// Accelerometer specific force, m/s², body: `acc[axis][row]` ([`Samples::acc_at`]).
+    pub acc: &'r [Vec<f64>; 3],
     /// Attitude, body into world.
     pub q: Vec<UnitQuaternion<f64>>,
-    /// Velocity, m/s, world (missing cells interpolated), if recorded.
-    pub vel: Option<Vec<Vector3<f64>>>,
+    /// Velocity, m/s, world: `vel[axis][row]` (missing cells interpolated), if recorded
+    /// ([`Samples::velocity`]).
+    pub vel: Option<[Cow<'r, [f64]>; 3]>,
     /// Height above ground (pos_z), m, if recorded.
-    pub height: Option<Vec<f64>>,
+    pub height: Option<Cow<'r, [f64]>>,
     /// Battery voltage, V, if recorded.
-    pub vbat: Option<Vec<f64>>,
+    pub vbat: Option<Cow<'r, [f64]>>,
     /// Rotor speeds `w[rotor][row]`, rad/s, if recorded.
-    pub w: Option<Vec<Vec<f64>>>,
+    pub w: Option<Vec<Cow<'r, [f64]>>>,
     /// Runs of rows without logging gaps.
     pub segments: Vec<Segment>,
     /// The zero-phase derivative (local quadratic) operator.
@@ -39,7 +44,7 @@ pub struct Samples {
     pub notes: Vec<String>,
 }
 
-impl Samples {
+impl<'r> Samples<'r> {
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.t.len()
@@ -84,7 +89,7 @@ impl Samples {
         let Some(w) = &self.w else { return };
         let seg = self.segments[segment_of(&self.segments, k)];
         for (o, x) in out.iter_mut().zip(w) {
-            *o = central_difference_at(&self.t, x, &seg, k);
+            *o = central_difference_at(self.t, x, &seg, k);
         }
     }
 
@@ -94,10 +99,9 @@ impl Samples {
     }
 
     /// Prepares a recording for `rotors` rotors.
-    pub fn new(rec: &Recording, rotors: usize, opts: &Options) -> Result<Samples, DiagnoseError> {
+    pub fn new(rec: &'r Recording, rotors: usize, opts: &Options) -> Result<Samples<'r>, DiagnoseError> {
         check_shape(rec, rotors)?;
         let n = rec.len();
-        let v3 = |c: &[Vec<f64>; 3], k: usize| Vector3::new(c[0][k], c[1][k], c[2][k]);
         let q = (0..n)
             .map(|k| {
                 UnitQuaternion::from_quaternion(Quaternion::new(rec.q[0][k], rec.q[1][k], rec.q[2][k], rec.q[3][k]))
@@ -135,7 +139,7 @@ impl Samples {
                 if rec.glitches.len() > 5 { "; …" } else { "" }
             ));
         }
-        let mut optional = |name: &str, col: &[f64]| {
+        let mut optional = |name: &str, col: &'r [f64]| {
             let filled = fill_missing(col);
             if filled.is_none() {
                 notes.push(format!("`{name}` is missing on more than half of the rows: not used"));
@@ -144,24 +148,24 @@ impl Samples {
         };
         let vel = match &rec.vel {
             Some(c) => match (optional("vel_x", &c[0]), optional("vel_y", &c[1]), optional("vel_z", &c[2])) {
-                (Some(x), Some(y), Some(z)) => Some((0..n).map(|k| Vector3::new(x[k], y[k], z[k])).collect()),
+                (Some(x), Some(y), Some(z)) => Some([x, y, z]),
                 _ => None,
             },
             None => None,
         };
         let height = rec.pos.as_ref().and_then(|p| optional("pos_z", &p[2]));
         let vbat = rec.vbat.as_ref().and_then(|v| optional("vbat", v));
-        let w: Option<Vec<Vec<f64>>> = rec
+        let w: Option<Vec<Cow<'r, [f64]>>> = rec
             .w
             .as_ref()
             .and_then(|w| w.iter().enumerate().map(|(i, c)| optional(&format!("w{}", i + 1), c)).collect());
         let min_side = opts.derivative_min_side;
         let derivative = RowFilter::derivative(&rec.t, &segments, opts.derivative_half_window_s, min_side);
         Ok(Samples {
-            t: rec.t.clone(),
-            u: rec.u.clone(),
-            gyro: (0..n).map(|k| v3(&rec.gyro, k)).collect(),
-            acc: (0..n).map(|k| v3(&rec.acc, k)).collect(),
+            t: &rec.t,
+            u: &rec.u,
+            gyro: &rec.gyro,
+            acc: &rec.acc,
             q,
             vel,
             height,
@@ -190,13 +194,33 @@ impl Samples {
         (short, true)
     }
 
+    /// Gyro at row `k`, rad/s, body.
+    pub fn gyro_at(&self, k: usize) -> Vector3<f64> {
+        column_vector(self.gyro, k)
+    }
+
+    /// Accelerometer specific force at row `k`, m/s², body.
+    pub fn acc_at(&self, k: usize) -> Vector3<f64> {
+        column_vector(self.acc, k)
+    }
+
+    /// World-frame velocity at row `k`, m/s (zero without velocity).
+    pub fn velocity(&self, k: usize) -> Vector3<f64> {
+        self.vel.as_ref().map_or(Vector3::zeros(), |v| column_vector(v, k))
+    }
+
     /// Body-frame velocity at row `k`, m/s (zero without velocity).
     pub fn body_velocity(&self, k: usize) -> Vector3<f64> {
         match &self.vel {
-            Some(v) => self.q[k].inverse_transform_vector(&v[k]),
+            Some(v) => self.q[k].inverse_transform_vector(&column_vector(v, k)),
             None => Vector3::zeros(),
         }
     }
+}
+
+/// Row `k` of three columns as a vector.
+fn column_vector<C: AsRef<[f64]>>(c: &[C; 3], k: usize) -> Vector3<f64> {
+    Vector3::new(c[0].as_ref()[k], c[1].as_ref()[k], c[2].as_ref()[k])
 }
 
 fn check_shape(rec: &Recording, rotors: usize) -> Result<(), DiagnoseError> {
@@ -223,9 +247,12 @@ fn check_shape(rec: &Recording, rotors: usize) -> Result<(), DiagnoseError> {
     Ok(())
 }
 
-/// Linear interpolation over missing (non-finite) cells, holding the first and last values;
-/// `None` when more than half of the cells are missing.
-pub fn fill_missing(x: &[f64]) -> Option<Vec<f64>> {
+/// Linear interpolation over missing (non-finite) cells, holding the first and last values
+/// (`x` itself when none is missing); `None` when more than half of the cells are missing.
+pub fn fill_missing(x: &[f64]) -> Option<Cow<'_, [f64]>> {
+    if !x.is_empty() && x.iter().all(|v| v.is_finite()) {
+        return Some(Cow::Borrowed(x));
+    }
     let known: Vec<usize> = (0..x.len()).filter(|&k| x[k].is_finite()).collect();
     if known.len() * 2 < x.len() || known.is_empty() {
         return None;
@@ -246,7 +273,7 @@ pub fn fill_missing(x: &[f64]) -> Option<Vec<f64>> {
     let last = *known.last()?;
     let v = x[last];
     out[last..].fill(v);
-    Some(out)
+    Some(Cow::Owned(out))
 }
 
 /// Central differences within segments (one-sided at segment ends), per second.

@@ -112,7 +112,7 @@ fn window_drift(s: &Samples, a: usize, b: usize) -> (Matrix3<f64>, Vector3<f64>)
     let mut am = Matrix3::zeros();
     for k in a..b {
         let dt = s.t[k + 1] - s.t[k];
-        let w = 0.5 * (s.gyro[k] + s.gyro[k + 1]);
+        let w = 0.5 * (s.gyro_at(k) + s.gyro_at(k + 1));
         let rk = s.q[k].slerp(&s.q[k + 1], 0.5).to_rotation_matrix().into_inner();
         am -= rb * rk * dt;
         q *= UnitQuaternion::from_scaled_axis(w * dt);

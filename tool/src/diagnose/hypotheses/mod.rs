@@ -160,7 +160,7 @@ pub struct Context<'a> {
     /// The nominal model (parameter effects applied).
     pub model: &'a VehicleModel,
     /// The recording.
-    pub samples: &'a Samples,
+    pub samples: &'a Samples<'a>,
     /// Flown command range (1st and 99th percentile over all rotors).
     pub u_range: (f64, f64),
     /// Largest rotor distance from the centre of mass, m.
@@ -175,7 +175,7 @@ pub struct Context<'a> {
 
 impl<'a> Context<'a> {
     /// Gathers the context of a recording and its nominal model.
-    pub fn new(model: &'a VehicleModel, samples: &'a Samples, arm: f64) -> Context<'a> {
+    pub fn new(model: &'a VehicleModel, samples: &'a Samples<'a>, arm: f64) -> Context<'a> {
         let mut all_u: Vec<f64> = samples.u.iter().flatten().copied().collect();
         let pct = |v: &mut Vec<f64>, q: f64| {
             if v.is_empty() {
@@ -185,13 +185,17 @@ impl<'a> Context<'a> {
             *v.select_nth_unstable_by(k, f64::total_cmp).1
         };
         let u_range = (pct(&mut all_u, 0.01), pct(&mut all_u, 0.99));
-        let max_speed = samples.vel.as_ref().map_or(0.0, |v| v.iter().map(|v| v.norm()).fold(0.0, f64::max));
+        let max_speed = if samples.vel.is_some() {
+            (0..samples.len()).map(|k| samples.velocity(k).norm()).fold(0.0, f64::max)
+        } else {
+            0.0
+        };
         let min_height = samples.height.as_ref().map_or(f64::INFINITY, |h| {
-            let mut h = h.clone();
+            let mut h = h.to_vec();
             pct(&mut h, 0.005)
         });
         let vbat = samples.vbat.as_ref().map(|v| {
-            let mut v = v.clone();
+            let mut v = v.to_vec();
             (pct(&mut v, 0.01), pct(&mut v, 0.5), pct(&mut v, 0.99))
         });
         Context { model, samples, u_range, arm, max_speed, min_height, vbat }
