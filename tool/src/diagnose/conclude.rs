@@ -6,7 +6,7 @@ use super::discover::Discovery;
 use super::engine::{effects_of, Engine};
 use super::hypotheses::{catalogue, flatten, gyro_bias, Context};
 use super::locate::{locate, regressors, Located};
-use super::lsq::{FoldStats, CH};
+use super::lsq::CH;
 use super::residuals::{design, measured, residuals, valid_rows, Residuals};
 use super::samples::Samples;
 use super::select::{explain, LinState, Selection};
@@ -202,8 +202,7 @@ fn selected_discovery(eng: &Engine<'_>, st: &LinState, i: usize, cv_final: &sele
     let Effect::Discovered { terms } = st.sel[i].effect() else { return None };
     let c = terms.first()?.channel as usize;
     let a = st.param_range(i).start;
-    let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
-    let cov = FoldStats::new(&eng.design, &refs, &st.r).covariance(&eng.design, &vec![0.0; refs.len()])?;
+    let cov = st.stats(&eng.design).covariance(&eng.design, &vec![0.0; st.cols.len()])?;
     let (without, _) = eng.cv_without(st, i)?;
     let sse = |cv: &select::Cv| cv.sse.iter().map(|s| s[c]).sum::<f64>();
     Some(Discovery::new(eng, terms, vec![cov[(a, a)].max(0.0).sqrt()], sse(&without), sse(cv_final)))

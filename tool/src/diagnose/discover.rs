@@ -22,7 +22,7 @@
 
 use super::engine::{par_map, Engine};
 use super::hypotheses::Hypothesis;
-use super::lsq::{Bounds, FoldStats, CH};
+use super::lsq::{Bounds, Column, FoldStats, CH};
 use super::residuals::Residuals;
 use super::samples::{central_difference, Samples};
 use super::{Channel, Options};
@@ -98,7 +98,7 @@ pub fn best_term(
     table: &FeatureTable,
     r: &[f64],
     taken: &[(Channel, Feature)],
-) -> Option<(Channel, Feature, Vec<f64>, f64)> {
+) -> Option<(Channel, Feature, Column, f64)> {
     let d = &eng.design;
     // The channels are independent: each one's best feature (the first of equal gains), then the
     // best channel (the first of equal gains), as one loop over both would choose.
@@ -119,9 +119,9 @@ pub fn best_term(
     };
     let per_channel = par_map(&Channel::ALL, best_in);
     let (_, c, j) = per_channel.into_iter().flatten().reduce(|a, b| if b.0 > a.0 { b } else { a })?;
-    let col = column(eng, table, j, c);
-    let rms = (col.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
-    Some((c, table.features[j], col, rms))
+    let values = table.values_for(j, c);
+    let rms = (values.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+    Some((c, table.features[j], column(eng, table, j, c), rms))
 }
 
 /// The features this recording can evaluate: velocity features need recorded velocity, `inv_h2`
@@ -194,15 +194,10 @@ fn integrate(s: &Samples, x: &[f64]) -> Vec<f64> {
     out
 }
 
-/// The fit-row column of feature `j` in channel `c` (flattened `[row * 6 + channel]`, zero in the
-/// other channels).
-fn column(eng: &Engine<'_>, table: &FeatureTable, j: usize, c: Channel) -> Vec<f64> {
-    let n = eng.design.len();
-    let mut col = vec![0.0; n * CH];
-    for (i, &v) in table.values_for(j, c).iter().enumerate() {
-        col[i * CH + c as usize] = v;
-    }
-    col
+/// The fit-row column of feature `j` in channel `c` (kept in that channel only).
+fn column(eng: &Engine<'_>, table: &FeatureTable, j: usize, c: Channel) -> Column {
+    let values = table.values_for(j, c);
+    Column::from_fn(eng.design.len(), |row, ch| if ch == c as usize { values[row] } else { 0.0 })
 }
 
 impl FeatureTable {

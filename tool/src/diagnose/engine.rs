@@ -3,7 +3,7 @@
 //! hooks make of it), and a bounded Levenberg–Marquardt refinement shared by every hypothesis.
 
 use super::hypotheses::Hypothesis;
-use super::lsq::{solve_bounded, Bounds, Design, FoldStats, CH};
+use super::lsq::{solve_bounded, Bounds, Column, Design, FoldStats, CH};
 use super::predict::{predict_rows, DecayCache, Runs};
 use super::residuals::Measured;
 use super::samples::Samples;
@@ -116,13 +116,13 @@ impl Engine<'_> {
     /// Jacobian columns (∂ prediction / ∂ θ_j at the fit rows) of the hypotheses in `sel`
     /// (concatenated parameters), by one-sided finite differences, with `base` the prediction at
     /// the current parameters.
-    pub fn jacobian(&self, sel: &[Selected], base: &[f64]) -> Vec<Vec<f64>> {
+    pub fn jacobian(&self, sel: &[Selected], base: &[f64]) -> Vec<Column> {
         (0..sel.len()).flat_map(|h| self.jacobian_of(sel, h, base)).collect()
     }
 
     /// Jacobian columns of `sel` at prediction `base`, recomputing only the hypotheses that need
     /// re-linearising (nonlinear ones) when `reuse` holds columns from a nearby point.
-    pub fn jacobian_update(&self, sel: &[Selected], base: &[f64], reuse: Option<&[Vec<f64>]>) -> Vec<Vec<f64>> {
+    pub fn jacobian_update(&self, sel: &[Selected], base: &[f64], reuse: Option<&[Column]>) -> Vec<Column> {
         let Some(old) = reuse else { return self.jacobian(sel, base) };
         let mut cols = Vec::new();
         let mut k = 0;
@@ -140,7 +140,7 @@ impl Engine<'_> {
     }
 
     /// Jacobian columns of hypothesis `h` of the selection.
-    fn jacobian_of(&self, sel: &[Selected], h: usize, base: &[f64]) -> Vec<Vec<f64>> {
+    fn jacobian_of(&self, sel: &[Selected], h: usize, base: &[f64]) -> Vec<Column> {
         let s = &sel[h];
         let params: Vec<usize> = (0..s.theta.len()).collect();
         par_map(&params, |&j| {
@@ -148,8 +148,8 @@ impl Engine<'_> {
             let step = signed_step(&s.hyp, &s.theta, j);
             trial[h].theta[j] += step;
             match self.predict_fit(&effects_of(&trial)) {
-                Some(p) => p.iter().zip(base).map(|(a, b)| (a - b) / step).collect(),
-                None => vec![0.0; base.len()],
+                Some(p) => Column::from_fn(base.len() / CH, |row, c| (p[row * CH + c] - base[row * CH + c]) / step),
+                None => Column::default(),
             }
         })
     }
@@ -158,7 +158,7 @@ impl Engine<'_> {
     /// Jacobians; `cols`, when given, is the Jacobian at a nearby point and saves the first one).
     /// Returns the refined selection, its fit-row residual and a Jacobian there (linear
     /// hypotheses' columns reused from the last iteration).
-    pub fn refine(&self, mut sel: Vec<Selected>, iters: usize, cols: Option<Vec<Vec<f64>>>) -> Option<Refined> {
+    pub fn refine(&self, mut sel: Vec<Selected>, iters: usize, cols: Option<Vec<Column>>) -> Option<Refined> {
         let meas = self.measured_fit();
         let mut pred = self.predict_fit(&effects_of(&sel))?;
         let resid = |p: &[f64]| -> Vec<f64> { meas.iter().zip(p).map(|(m, p)| m - p).collect() };
@@ -172,8 +172,7 @@ impl Engine<'_> {
                 cols = self.jacobian_update(&sel, &pred, Some(&cols));
                 fresh = true;
             }
-            let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
-            let stats = FoldStats::new(&self.design, &refs, &r);
+            let stats = FoldStats::new(&self.design, &cols.iter().collect::<Vec<_>>(), &r);
             let (g, b) = stats.summed(&|_| true, &[1.0; CH]);
             let bounds = delta_bounds(&sel);
             let mut improved = false;
@@ -308,7 +307,7 @@ pub struct Refined {
     /// Fit-row residual.
     pub r: Vec<f64>,
     /// Jacobian columns at (or next to) the refined parameters.
-    pub cols: Vec<Vec<f64>>,
+    pub cols: Vec<Column>,
 }
 
 /// A finite-difference step for θ_j that stays within the hypothesis's bounds.

@@ -68,6 +68,52 @@ impl Design {
     }
 }
 
+/// A column over the fit rows (a Jacobian column, a regressor), standing for the flattened
+/// vector `[row * CH + channel]`: kept per channel, and only in the channels where it is not zero
+/// throughout (an effect acts in some channels only, a discovered term in one). The values of a
+/// channel kept are those of the vector, to the bit.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Column {
+    channels: [Option<Vec<f64>>; CH],
+}
+
+impl Column {
+    /// The column whose value at fit row `row` in channel `c` is `x(row, c)`, over `rows` rows.
+    pub fn from_fn(rows: usize, x: impl Fn(usize, usize) -> f64) -> Column {
+        Column { channels: core::array::from_fn(|c| kept((0..rows).map(|row| x(row, c)).collect())) }
+    }
+
+    /// The column with each value x at fit row `row` of a channel kept replaced by `f(row, x)`;
+    /// `f(row, 0)` must be 0 (the channels not kept stay so).
+    pub fn map(&self, f: impl Fn(usize, f64) -> f64) -> Column {
+        let channels = core::array::from_fn(|c| {
+            kept(self.channels[c].as_ref()?.iter().enumerate().map(|(row, &x)| f(row, x)).collect())
+        });
+        Column { channels }
+    }
+
+    /// The column of a flattened vector `[row * CH + channel]`.
+    pub fn from_flat(x: &[f64]) -> Column {
+        Column::from_fn(x.len() / CH, |row, c| x[row * CH + c])
+    }
+
+    /// The value at fit row `row` in channel `c` (0 in a channel not kept).
+    #[inline]
+    pub fn at(&self, row: usize, c: usize) -> f64 {
+        self.channels[c].as_ref().map_or(0.0, |v| v[row])
+    }
+
+    /// Channel `c`'s values per fit row, `None` when it is zero throughout.
+    pub fn channel(&self, c: usize) -> Option<&[f64]> {
+        self.channels[c].as_deref()
+    }
+}
+
+/// A channel's values, kept when not zero throughout.
+fn kept(values: Vec<f64>) -> Option<Vec<f64>> {
+    values.iter().any(|&x| x != 0.0).then_some(values)
+}
+
 /// Normal equations per fold and channel for a set of columns X and a target r:
 /// G = Xᵀ W X, b = Xᵀ W r, rr = rᵀ W r.
 #[derive(Clone, Debug)]
@@ -111,19 +157,18 @@ impl Bounds {
 }
 
 impl FoldStats {
-    /// Accumulates the statistics of columns `cols` (each flattened over fit rows) and target `r`
-    /// (entries where `r` is not finite are left out; a zero in column a adds nothing to row a).
+    /// Accumulates the statistics of columns `cols` and target `r` (flattened over fit rows;
+    /// entries where `r` is not finite are left out; a zero in column a adds nothing to row a).
     ///
-    /// Channel by channel, over the columns that are not zero throughout the channel (an effect
-    /// acts in some channels only, a discovered term in one): the others add nothing to its sums.
-    pub fn new(d: &Design, cols: &[&[f64]], r: &[f64]) -> FoldStats {
+    /// Channel by channel, over the columns kept in the channel ([`Column`]): the others are zero
+    /// throughout it and add nothing to its sums.
+    pub fn new(d: &Design, cols: &[&Column], r: &[f64]) -> FoldStats {
         let mut stats = FoldStats::zeros(d.folds, cols.len());
         // A channel without a finite target (a one-channel fit) adds nothing.
         for c in (0..CH).filter(|&c| r.iter().skip(c).step_by(CH).any(|y| y.is_finite())) {
-            let index: Vec<usize> =
-                (0..cols.len()).filter(|&j| cols[j].iter().skip(c).step_by(CH).any(|&v| v != 0.0)).collect();
-            let active: Vec<&[f64]> = index.iter().map(|&j| cols[j]).collect();
-            stats.accumulate(d, c, &index, |row| r[row * CH + c], |row, a| active[a][row * CH + c]);
+            let (index, active): (Vec<usize>, Vec<&[f64]>) =
+                cols.iter().enumerate().filter_map(|(j, col)| Some((j, col.channel(c)?))).unzip();
+            stats.accumulate(d, c, &index, |row| r[row * CH + c], |row, a| active[a][row]);
         }
         stats
     }
@@ -393,7 +438,12 @@ mod tests {
             cols[1][i * CH + 1] = wave(i, 0.9);
             cols[2][i * CH + 5] = if i % 4 == 0 { 0.0 } else { wave(i, 2.3) };
         }
-        let refs: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+        let kept: Vec<Column> = cols.iter().map(|c| Column::from_flat(c)).collect();
+        for (col, flat) in kept.iter().zip(&cols) {
+            assert_eq!(&(0..n * CH).map(|k| col.at(k / CH, k % CH)).collect::<Vec<f64>>(), flat);
+        }
+        assert!(kept[1].channel(0).is_none() && kept[1].channel(1).is_some(), "only the channels it acts in");
+        let refs: Vec<&Column> = kept.iter().collect();
         let stats = FoldStats::new(&d, &refs, &r);
         for f in 0..3 {
             let (g, b) = stats.summed(&|k| k == f, &[1.0; CH]);

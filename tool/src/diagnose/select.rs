@@ -6,7 +6,7 @@
 use super::discover::FeatureTable;
 use super::engine::{apply_step, delta_bounds, effects_of, par_map, Engine, Selected};
 use super::hypotheses::{aero, rotors, Context, Hypothesis};
-use super::lsq::{Bounds, FoldStats, CH};
+use super::lsq::{Bounds, Column, FoldStats, CH};
 use super::Options;
 use crate::physics::effects::{Effect, EffectKind, Window};
 use crate::physics::features::{Channel, Feature};
@@ -20,7 +20,7 @@ pub struct Candidate {
     /// Change of the prediction from θ0 to θ* at the fit rows (empty when θ* = θ0).
     pub offset: Vec<f64>,
     /// Jacobian columns at θ*.
-    pub cols: Vec<Vec<f64>>,
+    pub cols: Vec<Column>,
 }
 
 /// The selection at a fitted point, linearised for held-out scoring.
@@ -31,7 +31,7 @@ pub struct LinState {
     /// Fit-row residual at the selection's parameters.
     pub r: Vec<f64>,
     /// Jacobian columns of the selection's parameters.
-    pub cols: Vec<Vec<f64>>,
+    pub cols: Vec<Column>,
 }
 
 impl LinState {
@@ -39,6 +39,11 @@ impl LinState {
     pub fn param_range(&self, i: usize) -> std::ops::Range<usize> {
         let a: usize = self.sel[..i].iter().map(|s| s.theta.len()).sum();
         a..a + self.sel[i].theta.len()
+    }
+
+    /// The normal equations of the selection's columns for its residual.
+    pub fn stats(&self, d: &super::lsq::Design) -> FoldStats {
+        FoldStats::new(d, &self.cols.iter().collect::<Vec<_>>(), &self.r)
     }
 }
 
@@ -116,7 +121,7 @@ pub struct Selection {
 }
 
 impl Engine<'_> {
-    fn cv(&self, cols: &[&[f64]], target: &[f64], bounds: &Bounds) -> Cv {
+    fn cv(&self, cols: &[&Column], target: &[f64], bounds: &Bounds) -> Cv {
         let stats = FoldStats::new(&self.design, cols, target);
         let (sse, sols) = stats.cross_validate(bounds);
         let full = stats.fit(&|_| true, bounds).delta;
@@ -133,8 +138,7 @@ impl Engine<'_> {
         range: std::ops::Range<usize>,
         cv: &Cv,
     ) -> Option<nalgebra::DMatrix<f64>> {
-        let refs: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
-        let cov_ls = FoldStats::new(&self.design, &refs, &st.r).covariance(&self.design, &vec![0.0; refs.len()])?;
+        let cov_ls = st.stats(&self.design).covariance(&self.design, &vec![0.0; st.cols.len()])?;
         let a = range.start;
         let k = cv.delta.len() as f64;
         let mean: Vec<f64> = range.clone().map(|j| cv.delta.iter().map(|d| d[j]).sum::<f64>() / k).collect();
@@ -155,15 +159,14 @@ impl Engine<'_> {
 
     /// Held-out SSE of the selection alone.
     pub fn cv_state(&self, st: &LinState) -> Cv {
-        let cols: Vec<&[f64]> = st.cols.iter().map(|c| c.as_slice()).collect();
-        self.cv(&cols, &st.r, &delta_bounds(&st.sel))
+        self.cv(&st.cols.iter().collect::<Vec<_>>(), &st.r, &delta_bounds(&st.sel))
     }
 
     /// Held-out SSE of the selection plus a candidate (linearised).
     fn cv_with(&self, st: &LinState, c: &Candidate) -> Cv {
         let target: Vec<f64> =
             if c.offset.is_empty() { st.r.clone() } else { st.r.iter().zip(&c.offset).map(|(r, o)| r - o).collect() };
-        let cols: Vec<&[f64]> = st.cols.iter().chain(&c.cols).map(|c| c.as_slice()).collect();
+        let cols: Vec<&Column> = st.cols.iter().chain(&c.cols).collect();
         let bounds = delta_bounds(&st.sel).join(&delta_bounds(std::slice::from_ref(&c.sel)));
         let mut cv = self.cv(&cols, &target, &bounds);
         // A support chosen from the residual (windows) has no valid in-sample test: the search
@@ -173,13 +176,13 @@ impl Engine<'_> {
     }
 
     /// Whether columns `cols` put at least [`CONFINED_SHARE`] of their whitened energy in one fold.
-    pub fn signature_in_one_fold(&self, cols: &[Vec<f64>]) -> bool {
+    pub fn signature_in_one_fold(&self, cols: &[Column]) -> bool {
         let d = &self.design;
         let mut energy = vec![0.0; d.folds];
         for (row, &f) in d.fold.iter().enumerate() {
             for c in 0..CH {
                 let w2 = d.weight[c] * d.weight[c];
-                energy[f] += cols.iter().map(|col| w2 * col[row * CH + c].powi(2)).sum::<f64>();
+                energy[f] += cols.iter().map(|col| w2 * col.at(row, c).powi(2)).sum::<f64>();
             }
         }
         let total: f64 = energy.iter().sum();
@@ -577,7 +580,7 @@ fn try_add(
     if c.sel.hyp.kind == EffectKind::RotorFault {
         sel = refine_onset(eng, sel);
     }
-    let cols: Vec<Vec<f64>> = st.cols.iter().chain(&c.cols).cloned().collect();
+    let cols: Vec<Column> = st.cols.iter().chain(&c.cols).cloned().collect();
     let mut refined = eng.refine(sel, opts.refine_iterations, Some(cols))?;
     // Backward elimination: earlier effects the new one makes negligible or implausible leave.
     for _ in 0..2 {
@@ -601,7 +604,7 @@ fn try_add(
 }
 
 /// The selection and its Jacobian columns without the entries `drop`.
-fn without(sel: &[Selected], cols: &[Vec<f64>], drop: &[usize]) -> (Vec<Selected>, Vec<Vec<f64>>) {
+fn without(sel: &[Selected], cols: &[Column], drop: &[usize]) -> (Vec<Selected>, Vec<Column>) {
     let (mut s, mut c) = (Vec::new(), Vec::new());
     let mut k = 0;
     for (i, x) in sel.iter().enumerate() {
@@ -749,7 +752,7 @@ fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Can
             let (mut xr, mut xx) = (0.0, 0.0);
             for c in 0..CH {
                 let w2 = d.weight[c] * d.weight[c] / d.tau[c];
-                let (x, r) = (col[row * CH + c], st.r[row * CH + c]);
+                let (x, r) = (col.at(row, c), st.r[row * CH + c]);
                 if r.is_finite() {
                     xr += w2 * x * r;
                     xx += w2 * x * x;
@@ -777,9 +780,8 @@ fn fault_candidate(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, fit: &Can
     let onset = ctx.samples.t[d.rows[row]];
     let g0 = ctx.model.fitness()[i];
     let hyp = rotors::rotor_fault(i + 1, onset, t1);
-    let cols = vec![(0..d.len() * CH)
-        .map(|k| if ctx.samples.t[d.rows[k / CH]] >= onset { g0 * fit.cols[i][k] } else { 0.0 })
-        .collect()];
+    let after = |row: usize| ctx.samples.t[d.rows[row]] >= onset;
+    let cols = vec![fit.cols[i].map(|row, x| if after(row) { g0 * x } else { 0.0 })];
     Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
 }
 
@@ -816,11 +818,7 @@ fn windowed_force(eng: &Engine<'_>, ctx: &Context<'_>, st: &LinState, force: &Ca
     let windows = refine_windows(eng, &times, &force.cols, &st.r, windows);
     let inside = |t: f64| windows.iter().any(|w| t >= w[0] && t <= w[1]);
     let hyp = aero::external_force(ctx, Some(windows.clone()));
-    let cols = force
-        .cols
-        .iter()
-        .map(|c| (0..c.len()).map(|k| if inside(times[k / CH]) { c[k] } else { 0.0 }).collect())
-        .collect();
+    let cols = force.cols.iter().map(|c| c.map(|row, x| if inside(times[row]) { x } else { 0.0 })).collect();
     Some(Candidate { sel: Selected { theta: hyp.theta0.clone(), hyp }, offset: Vec::new(), cols })
 }
 
@@ -858,7 +856,7 @@ const FORCE_WINDOW_MIN_S: f64 = 0.3;
 /// Moves each window edge (within ±0.6 s, the window kept at least [`FORCE_WINDOW_MIN_S`] long)
 /// to where a constant force inside the window explains the residual best, using prefix sums of
 /// the per-row normal equations.
-fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Vec<f64>], r: &[f64], windows: Vec<Window>) -> Vec<Window> {
+fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Column], r: &[f64], windows: Vec<Window>) -> Vec<Window> {
     let d = &eng.design;
     let n = times.len();
     let mut pg = vec![[0.0f64; 9]; n + 1];
@@ -867,11 +865,11 @@ fn refine_windows(eng: &Engine<'_>, times: &[f64], cols: &[Vec<f64>], r: &[f64],
         let (mut g, mut b) = (pg[row], pb[row]);
         for c in 0..CH {
             let w2 = d.weight[c] * d.weight[c];
-            let i = row * CH + c;
+            let (x, y): ([f64; 3], f64) = (core::array::from_fn(|a| cols[a].at(row, c)), r[row * CH + c]);
             for a in 0..3 {
-                b[a] += w2 * cols[a][i] * r[i];
+                b[a] += w2 * x[a] * y;
                 for e in 0..3 {
-                    g[a * 3 + e] += w2 * cols[a][i] * cols[e][i];
+                    g[a * 3 + e] += w2 * x[a] * x[e];
                 }
             }
         }
