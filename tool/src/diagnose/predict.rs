@@ -179,37 +179,67 @@ impl Decays {
 }
 
 /// The [`Decays`] of the last few time constants and delays that the predictions along one set of
-/// rows used (the nominal ones, and those of a fitted delay), shared between threads.
+/// rows used twice (the nominal ones, and those of a fitted delay), shared between threads.
 #[derive(Debug, Default)]
-pub struct DecayCache(std::sync::Mutex<Vec<std::sync::Arc<Decays>>>);
+pub struct DecayCache(std::sync::Mutex<DecaySets>);
+
+/// The sets a [`DecayCache`] keeps, most recently used first, and the keys ([`Decays::key`]) of
+/// the last lag runs that found none and were not recorded.
+#[derive(Debug, Default)]
+struct DecaySets {
+    kept: Vec<std::sync::Arc<Decays>>,
+    seen: Vec<[u64; 3]>,
+}
 
 /// How many [`Decays`] a [`DecayCache`] keeps (each 16 B per step, a step per command event and
-/// per row queried: 3 MB on a 10-minute flight at 250 Hz). Of the 120 lag runs of
-/// `diagnose_timing 10`, 44 find their decays with four kept, 38 with two, 33 with one; the
+/// per row queried: 3.7 MB on a 10-minute flight at 250 Hz). Replayed on the keys of the 120 lag
+/// runs of `diagnose_timing 10` in the order they ran, 41 find their decays with four kept, 39
+/// with two, 33 with one (44, 38 and 33 when every miss recorded its decays, [`SEEN_KEYS`]); the
 /// misses cost no measurable time against the memory of the sets kept.
 const CACHED_DECAYS: usize = 2;
 
+/// How many keys of lag runs that found no decays a [`DecayCache`] remembers. A lag run records
+/// its decays only when its key is among them: most time constants and delays are tried once (a
+/// trial step of a fit, a finite difference), and recording theirs would only take memory and
+/// push out the sets used again. In the same replay, 9 lag runs record their decays instead of 82.
+const SEEN_KEYS: usize = 8;
+
 impl DecayCache {
-    /// The rotors of `plant` along `runs`, with cached decays when some fit, else computed and
-    /// cached (the least recently used ones leave).
+    /// The rotors of `plant` along `runs`, with cached decays when some fit, else computed, and
+    /// cached when its decays were looked for before (the least recently used ones leave).
     fn rotor_run(&self, plant: &Plant, s: &Samples, runs: &Runs) -> RotorRun {
-        let cached = self.0.lock().ok().and_then(|mut c| {
-            let i = c.iter().position(|d| d.fits(plant))?;
-            let d = c.remove(i);
-            c.insert(0, d.clone());
-            Some(d)
-        });
+        let (cached, record) = self.look_up(plant);
         // At most a step per command event and per row queried (twice: the row and its midpoint).
-        let steps = match &cached {
-            Some(d) => Steps::Known(&d.steps, 0),
-            None => Steps::Recorded(Vec::with_capacity(s.len() + 2 * runs.len())),
+        let steps = match (&cached, record) {
+            (Some(d), _) => Steps::Known(&d.steps, 0),
+            (None, true) => Steps::Recorded(Vec::with_capacity(s.len() + 2 * runs.len())),
+            (None, false) => Steps::Computed,
         };
         let (rows, mid, recorded) = lag_run_with(plant, s, runs, steps);
         if let (Some(d), Ok(mut c)) = (recorded, self.0.lock()) {
-            c.insert(0, std::sync::Arc::new(d));
-            c.truncate(CACHED_DECAYS);
+            c.kept.insert(0, std::sync::Arc::new(d));
+            c.kept.truncate(CACHED_DECAYS);
         }
         RotorRun { rows, mid }
+    }
+
+    /// The cached decays of `plant`, moved to the front, if some are kept; without them, whether
+    /// its lag run is to record them (its key was seen before; else it is remembered).
+    fn look_up(&self, plant: &Plant) -> (Option<std::sync::Arc<Decays>>, bool) {
+        let Ok(mut c) = self.0.lock() else { return (None, false) };
+        if let Some(i) = c.kept.iter().position(|d| d.fits(plant)) {
+            let d = c.kept.remove(i);
+            c.kept.insert(0, d.clone());
+            return (Some(d), false);
+        }
+        let key = Decays::key(plant);
+        if let Some(i) = c.seen.iter().position(|k| *k == key) {
+            c.seen.remove(i);
+            return (None, true);
+        }
+        c.seen.insert(0, key);
+        c.seen.truncate(SEEN_KEYS);
+        (None, false)
     }
 }
 
