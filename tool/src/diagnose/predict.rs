@@ -134,24 +134,10 @@ enum Steps<'a> {
 
 /// [`lag_run`] with the decay factors of its steps from `steps`; the recorded ones are returned.
 fn lag_run_with(plant: &Plant, s: &Samples, runs: &Runs, steps: Steps<'_>) -> (Vec<f64>, Vec<f64>, Option<Decays>) {
-    let (n, nr) = (s.len(), plant.rotors());
-    let mut rows = vec![0.0; runs.len() * nr];
-    let mut mid = vec![0.0; runs.len() * nr];
     let mut lag = LagRunner::new(plant, s, steps);
-    for (r, p0) in runs.iter() {
-        for k in r.clone() {
-            let at = (p0 + k - r.start) * nr..(p0 + k - r.start + 1) * nr;
-            lag.advance(s.t[k]);
-            rows[at.clone()].copy_from_slice(&lag.f);
-            lag.advance(if k + 1 < n { 0.5 * (s.t[k] + s.t[k + 1]) } else { s.t[k] });
-            mid[at].copy_from_slice(&lag.f);
-        }
-    }
-    let recorded = match lag.steps {
-        Steps::Recorded(steps) => Some(Decays { key: Decays::key(plant), steps }),
-        _ => None,
-    };
-    (rows, mid, recorded)
+    let mut run = RotorRun::starting_at(0, plant.rotors(), runs.len());
+    lag.run_positions(runs, runs.len(), &mut run);
+    (run.rows, run.mid, lag.recorded())
 }
 
 /// The decay factors of eq. (7) of every step a lag run takes, in order. They depend on the
@@ -205,22 +191,12 @@ const CACHED_DECAYS: usize = 2;
 const SEEN_KEYS: usize = 8;
 
 impl DecayCache {
-    /// The rotors of `plant` along `runs`, with cached decays when some fit, else computed, and
-    /// cached when its decays were looked for before (the least recently used ones leave).
-    fn rotor_run(&self, plant: &Plant, s: &Samples, runs: &Runs) -> RotorRun {
-        let (cached, record) = self.look_up(plant);
-        // At most a step per command event and per row queried (twice: the row and its midpoint).
-        let steps = match (&cached, record) {
-            (Some(d), _) => Steps::Known(&d.steps, 0),
-            (None, true) => Steps::Recorded(Vec::with_capacity(s.len() + 2 * runs.len())),
-            (None, false) => Steps::Computed,
-        };
-        let (rows, mid, recorded) = lag_run_with(plant, s, runs, steps);
-        if let (Some(d), Ok(mut c)) = (recorded, self.0.lock()) {
+    /// Keeps the decays a lag run recorded (the least recently used ones leave).
+    fn keep(&self, d: Decays) {
+        if let Ok(mut c) = self.0.lock() {
             c.kept.insert(0, std::sync::Arc::new(d));
             c.kept.truncate(CACHED_DECAYS);
         }
-        RotorRun { rows, mid }
     }
 
     /// The cached decays of `plant`, moved to the front, if some are kept; without them, whether
@@ -277,6 +253,29 @@ impl<'a> LagRunner<'a> {
         self.cur = k;
     }
 
+    /// Runs the positions of `runs` after those `run` holds, up to `end`: each row's lag states
+    /// and its midpoint's (the last row's midpoint is the row itself) are appended to `run`.
+    fn run_positions(&mut self, runs: &Runs, end: usize, run: &mut RotorRun) {
+        let (s, from) = (self.s, run.end());
+        for (r, p0) in runs.iter() {
+            for p in from.max(p0)..end.min(p0 + r.len()) {
+                let k = r.start + p - p0;
+                self.advance(s.t[k]);
+                run.rows.extend_from_slice(&self.f);
+                self.advance(if k + 1 < s.len() { 0.5 * (s.t[k] + s.t[k + 1]) } else { s.t[k] });
+                run.mid.extend_from_slice(&self.f);
+            }
+        }
+    }
+
+    /// The decay factors recorded, if they were.
+    fn recorded(self) -> Option<Decays> {
+        match self.steps {
+            Steps::Recorded(steps) => Some(Decays { key: Decays::key(self.plant), steps }),
+            _ => None,
+        }
+    }
+
     /// Advances the states to time `tq` (s), taking every command that acts before it.
     fn advance(&mut self, tq: f64) {
         let (n, delay, motor) = (self.s.len(), self.plant.delay(), self.plant.vehicle().motor());
@@ -311,11 +310,13 @@ impl<'a> LagRunner<'a> {
     }
 }
 
-/// The rotors' lag states at the rows of a [`Runs`] and at their midpoints ([`lag_run`]): the
-/// one sequential part of a prediction, computed before the plant evaluations (which are
-/// independent of each other once it is known).
+/// The rotors' lag states at the rows of a [`Runs`] and at their midpoints ([`lag_run`]), from
+/// position `first` on: the one sequential part of a prediction, computed before the plant
+/// evaluations (which are independent of each other once it is known).
 #[derive(Clone, Debug)]
 pub struct RotorRun {
+    first: usize,
+    rotors: usize,
     rows: Vec<f64>,
     mid: Vec<f64>,
 }
@@ -324,7 +325,38 @@ impl RotorRun {
     /// The rotors of `plant` along `s`, at the rows of `runs`.
     pub fn new(plant: &Plant, s: &Samples, runs: &Runs) -> RotorRun {
         let (rows, mid) = lag_run(plant, s, runs);
-        RotorRun { rows, mid }
+        RotorRun { first: 0, rotors: plant.rotors(), rows, mid }
+    }
+
+    /// No positions yet, the first to come being `first`, with room for `positions`.
+    fn starting_at(first: usize, rotors: usize, positions: usize) -> RotorRun {
+        let room = || Vec::with_capacity(positions * rotors);
+        RotorRun { first, rotors, rows: room(), mid: room() }
+    }
+
+    /// The position after the last one held.
+    fn end(&self) -> usize {
+        self.first + self.rows.len() / self.rotors.max(1)
+    }
+
+    /// The lag states at the row of position `p`, N.
+    fn at_row(&self, p: usize) -> &[f64] {
+        let i = (p - self.first) * self.rotors;
+        &self.rows[i..i + self.rotors]
+    }
+
+    /// The lag states at the midpoint after the row of position `p`, N.
+    fn at_mid(&self, p: usize) -> &[f64] {
+        let i = (p - self.first) * self.rotors;
+        &self.mid[i..i + self.rotors]
+    }
+
+    /// Forgets the positions before `first`.
+    fn forget_before(&mut self, first: usize) {
+        let n = (first.max(self.first) - self.first) * self.rotors;
+        self.rows.drain(..n);
+        self.mid.drain(..n);
+        self.first = first.max(self.first);
     }
 }
 
@@ -401,16 +433,15 @@ fn state_mid<'a>(plant: &Plant, s: &Samples, k: usize, rotors: RotorState<'a>) -
 /// states), written to `out`; zero at the first row of a range (`first`). `p` is row `k`'s
 /// position in the [`RotorRun`].
 fn thrust_rates_at(s: &Samples, run: &RotorRun, p: usize, k: usize, at_mid: bool, first: bool, out: &mut [f64]) {
-    let nr = out.len();
     let (a, b, dt) = if at_mid {
-        (&run.rows[p * nr..(p + 1) * nr], &run.rows[(p + 1) * nr..(p + 2) * nr], s.t[k + 1] - s.t[k])
+        (run.at_row(p), run.at_row(p + 1), s.t[k + 1] - s.t[k])
     } else if first {
         out.fill(0.0);
         return;
     } else {
         // The midpoint state after row j is at (t_j + t_{j+1}) / 2 (the last row's at t_j).
         let t_mid = |j: usize| if j + 1 < s.len() { 0.5 * (s.t[j] + s.t[j + 1]) } else { s.t[j] };
-        (&run.mid[(p - 1) * nr..p * nr], &run.mid[p * nr..(p + 1) * nr], t_mid(k) - t_mid(k - 1))
+        (run.at_mid(p - 1), run.at_mid(p), t_mid(k) - t_mid(k - 1))
     };
     for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
         *o = if dt > 0.0 { (b - a) / dt } else { 0.0 };
@@ -469,15 +500,47 @@ pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, decays: &DecayCache
 /// two halves of the positions at once when a core is free, each giving the Simpson increments of
 /// its rows; the integral then sums them in row order.
 fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>) -> RowOutputs {
-    let run = match decays {
-        Some(cache) => cache.rotor_run(plant, s, runs),
-        None => RotorRun::new(plant, s, runs),
+    evaluate_in_blocks(plant, s, runs, decays, BLOCK)
+}
+
+/// The positions of a [`Runs`] whose lag states an evaluation keeps at a time (with the two
+/// before and the one after, which their Simpson increments and lag-state rates read): 2 MB for
+/// four rotors, against 9.6 MB for every row of a 10-minute flight at 250 Hz.
+const BLOCK: usize = 32_768;
+
+/// [`evaluate`] with the lag run advanced `block` positions at a time, each block's plant
+/// evaluations done before the lag run goes on; the decays come from `decays` when they are
+/// cached there, and are recorded into it when it asks for them ([`DecayCache::look_up`]).
+fn evaluate_in_blocks(
+    plant: &Plant,
+    s: &Samples,
+    runs: &Runs,
+    decays: Option<&DecayCache>,
+    block: usize,
+) -> RowOutputs {
+    let (cached, record) = decays.map_or((None, false), |c| c.look_up(plant));
+    // At most a step per command event and per row queried (twice: the row and its midpoint).
+    let steps = match (&cached, record) {
+        (Some(d), _) => Steps::Known(&d.steps, 0),
+        (None, true) => Steps::Recorded(Vec::with_capacity(s.len() + 2 * runs.len())),
+        (None, false) => Steps::Computed,
     };
-    let mut parts =
-        super::engine::par_ranges(runs.len(), |range| evaluate_rows(plant, s, &run, runs, range)).into_iter();
-    let mut at = parts.next().unwrap_or_else(|| RowOutputs::zeros(0));
-    for part in parts {
-        at.append(part);
+    let (mut lag, n) = (LagRunner::new(plant, s, steps), runs.len());
+    let mut run = RotorRun::starting_at(0, plant.rotors(), n.min(block.saturating_add(3)));
+    let mut at = RowOutputs::with_capacity(n);
+    for first in (0..n).step_by(block.max(1)) {
+        let end = first.saturating_add(block).min(n);
+        run.forget_before(first.saturating_sub(2));
+        lag.run_positions(runs, (end + 1).min(n), &mut run);
+        let parts = super::engine::par_ranges(end - first, |r| {
+            evaluate_rows(plant, s, &run, runs, first + r.start..first + r.end)
+        });
+        for part in parts {
+            at.append(part);
+        }
+    }
+    if let (Some(cache), Some(d)) = (decays, lag.recorded()) {
+        cache.keep(d);
     }
     for (r, p0) in runs.iter() {
         for p in p0 + 1..p0 + r.len() {
@@ -505,6 +568,12 @@ impl RowOutputs {
     fn zeros(len: usize) -> RowOutputs {
         let z = || [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
         RowOutputs { acc: z(), collective: vec![0.0; len], integral: z() }
+    }
+
+    /// No positions yet, with room for `len`.
+    fn with_capacity(len: usize) -> RowOutputs {
+        let room = || Vec::with_capacity(len);
+        RowOutputs { acc: [room(), room(), room()], collective: room(), integral: [room(), room(), room()] }
     }
 
     /// The positions of `next` after these.
@@ -611,16 +680,16 @@ impl<'a> PlantAt<'a> {
 
     /// The plant at position `p` of range `r`, or halfway to the next row (`at_mid`).
     fn evaluate(&mut self, r: &Range<usize>, p0: usize, p: usize, at_mid: bool) -> PlantOutput {
-        let (plant, s, nr) = (self.plant, self.s, self.plant.rotors());
+        let (plant, s) = (self.plant, self.s);
         let k = r.start + p - p0;
         let b = &mut self.rotor;
         rotor_speeds_at(s, k, at_mid.then_some(k + 1), &mut b.speeds, &mut b.accels);
         thrust_rates_at(s, self.run, p, k, at_mid, !at_mid && k == r.start, &mut b.rates);
         let rotors = self.rotor.state(s.w.is_some());
         let (st, lag) = if at_mid {
-            (state_mid(plant, s, k, rotors), &self.run.mid[p * nr..(p + 1) * nr])
+            (state_mid(plant, s, k, rotors), self.run.at_mid(p))
         } else {
-            (state_at(plant, s, k, rotors), &self.run.rows[p * nr..(p + 1) * nr])
+            (state_at(plant, s, k, rotors), self.run.at_row(p))
         };
         plant.evaluate(&st, lag, &Disturbance::default(), &mut self.thrusts)
     }
@@ -724,6 +793,26 @@ mod tests {
     }
 
     #[test]
+    fn rows_evaluated_in_blocks_are_those_of_one_block() {
+        let mut m = VehicleModel::paper_reference();
+        m.effects.push(Effect::MotorDelay { delay: 0.005 });
+        m.effects.push(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 });
+        let plant = m.plant().unwrap();
+        let rec = recording(300);
+        let s = Samples::new(&rec, 4, &Options::default()).unwrap();
+        let rows: Vec<usize> = (20..280).filter(|k| k % 23 == 0 || (100..140).contains(k)).collect();
+        for runs in [Runs::every_row(&s), Runs::windows(&s, &rows)] {
+            let one = evaluate_in_blocks(&plant, &s, &runs, None, usize::MAX);
+            for block in [1, 2, 7, 64] {
+                // Each block reads the lag states of the two positions before it and the one after.
+                let b = evaluate_in_blocks(&plant, &s, &runs, None, block);
+                let outputs = |o: &RowOutputs| (o.acc.clone(), o.collective.clone(), o.integral.clone());
+                assert_eq!(outputs(&b), outputs(&one), "blocks of {block}");
+            }
+        }
+    }
+
+    #[test]
     fn rows_predicted_from_their_windows_are_those_of_the_whole_prediction() {
         let mut m = VehicleModel::paper_reference();
         m.effects.push(Effect::MotorDelay { delay: 0.006 });
@@ -746,13 +835,18 @@ mod tests {
         assert!(runs.len() < s.len() && runs.ranges.len() > 3, "{runs:?}");
         let cache = DecayCache::default();
         let got = predict_rows(&plant, &s, &runs, &cache);
-        // Again with the decays cached, and another delay (which must not take them): the same
-        // as without a cache, to the bit.
-        assert_eq!(predict_rows(&plant, &s, &runs, &cache), got);
+        // Again, recording the decays (their key was looked up before) and then with them cached,
+        // and another delay (which must not take them): the same as without a cache, to the bit.
+        for _ in 0..2 {
+            assert_eq!(predict_rows(&plant, &s, &runs, &cache), got);
+        }
+        assert_eq!(cache.0.lock().unwrap().kept.len(), 1, "recorded on the second look-up");
         m.effects[0] = Effect::MotorDelay { delay: 0.009 };
         let other = m.plant().unwrap();
         let fresh = predict_rows(&other, &s, &runs, &DecayCache::default());
-        assert_eq!(predict_rows(&other, &s, &runs, &cache), fresh);
+        for _ in 0..3 {
+            assert_eq!(predict_rows(&other, &s, &runs, &cache), fresh);
+        }
         assert_ne!(fresh, got);
         for (i, &k) in rows.iter().enumerate() {
             // Equal to rounding: the lag run takes other steps between queried rows, and each
