@@ -311,8 +311,8 @@ impl<'a> LagRunner<'a> {
 }
 
 /// The rotors' lag states at the rows of a [`Runs`] and at their midpoints ([`lag_run`]), from
-/// position `first` on: the one sequential part of a prediction, computed before the plant
-/// evaluations (which are independent of each other once it is known).
+/// position `first` on: the one sequential part of a prediction, computed ahead of the plant
+/// evaluations of a block (which are independent of each other once it is known).
 #[derive(Clone, Debug)]
 pub struct RotorRun {
     first: usize,
@@ -496,9 +496,9 @@ pub fn predict_rows(plant: &Plant, s: &Samples, runs: &Runs, decays: &DecayCache
 /// The plant's outputs at the rows of `runs` (by position), and the Simpson integral of the
 /// angular acceleration within each range.
 ///
-/// The plant evaluations are independent once the rotors' [`RotorRun`] is known, so they run on
-/// two halves of the positions at once when a core is free, each giving the Simpson increments of
-/// its rows; the integral then sums them in row order.
+/// The plant evaluations are independent once the rotors' [`RotorRun`] is known, so those of a
+/// block ([`BLOCK`]) run on two halves of its positions at once when a core is free, each giving
+/// the Simpson increments of its rows; the integral then sums them in row order.
 fn evaluate(plant: &Plant, s: &Samples, runs: &Runs, decays: Option<&DecayCache>) -> RowOutputs {
     evaluate_in_blocks(plant, s, runs, decays, BLOCK)
 }
