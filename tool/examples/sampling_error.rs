@@ -136,8 +136,12 @@ fn interval_means(case: &Case) -> Result<(), Box<dyn std::error::Error>> {
     let means = rows_of(fine, &rows, |_, u, k| mean(u, k));
     let filtered = rows_of(fine, &rows, |i, u, k| filtered_at(u, k, m, &filters[i]));
     let opts = Options::default();
-    let prepared = |rec: &Recording| Samples::new(rec, case.truth.rotor_count(), &opts);
-    let (s, s_mean, s_filtered) = (prepared(&sampled)?, prepared(&means)?, prepared(&filtered)?);
+    let rotors = case.truth.rotor_count();
+    let (s, s_mean, s_filtered) = (
+        Samples::new(&sampled, rotors, &opts)?,
+        Samples::new(&means, rotors, &opts)?,
+        Samples::new(&filtered, rotors, &opts)?,
+    );
     let valid = valid_rows(&s, &plant, &opts);
     let pct = |e: [f64; 3]| e.map(|v| format!("{:+.2} %", 100.0 * v)).join(", ");
     println!("apparent inertia change (x, y, z), with each row's command: {}", pct(epsilon(&s, &plant, &valid)));
