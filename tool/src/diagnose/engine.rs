@@ -120,6 +120,13 @@ impl Engine<'_> {
         (0..sel.len()).flat_map(|h| self.jacobian_of(sel, h, base)).collect()
     }
 
+    /// Jacobian columns of the entries of `sel` from `from` on, at prediction `base` (that of the
+    /// whole selection): the columns to append when entries join a selection whose own columns
+    /// are known.
+    pub fn jacobian_from(&self, sel: &[Selected], from: usize, base: &[f64]) -> Vec<Column> {
+        (from..sel.len()).flat_map(|h| self.jacobian_of(sel, h, base)).collect()
+    }
+
     /// Jacobian columns of `sel` at prediction `base`, recomputing only the hypotheses that need
     /// re-linearising (nonlinear ones) when `reuse` holds columns from a nearby point.
     pub fn jacobian_update(&self, sel: &[Selected], base: &[f64], reuse: Option<&[Column]>) -> Vec<Column> {

@@ -307,12 +307,13 @@ fn better_path(eng: &Engine<'_>, greedy: Selection, other: Path, opts: &Options)
 }
 
 /// The selection without the entries that the recording's torque-gain floor
-/// ([`super::hypotheses::body::torque_gain_floor`]) explains as well: with the floor's roll and
-/// pitch inertia refitted beside the selection, every entry must stay significant
-/// ([`entry_margin`]); while the least significant does not, it leaves and the rest are refitted
-/// with the floor. A thrust scale that took the floor's torque gain, and the mass that then put
-/// acc_z back, leave so. A selection that holds an inertia already carries the floor; one from
-/// which nothing leaves is returned as it was.
+/// ([`super::hypotheses::body::torque_gain_floor`]) explains as well: with the floor's apparent
+/// inertia (three axes, within its ±6 % band) fitted beside the selection, every entry must stay
+/// significant ([`entry_margin`]); while the least significant does not, it leaves and the rest
+/// are refitted with the floor. A thrust scale that took the floor's torque gain, and the mass
+/// that then put acc_z back, leave so. A selection that holds an inertia already carries the
+/// floor; one from which nothing leaves is returned as it was, otherwise the rest is refitted
+/// without the floor.
 fn beyond_torque_gain_floor(eng: &Engine<'_>, ctx: &Context<'_>, sel: Selection, opts: &Options) -> Selection {
     let st = &sel.state;
     if st.sel.is_empty() || st.sel.iter().any(|s| s.hyp.kind == EffectKind::Inertia) {
@@ -321,8 +322,12 @@ fn beyond_torque_gain_floor(eng: &Engine<'_>, ctx: &Context<'_>, sel: Selection,
     let floor = super::hypotheses::body::torque_gain_floor(ctx);
     let mut with_floor = st.sel.clone();
     with_floor.push(Selected { theta: floor.theta0.clone(), hyp: floor });
-    let Some(r) = eng.refine(with_floor, opts.refine_iterations, None) else { return sel };
-    let kept = without_redundant(eng, LinState { sel: r.sel, r: r.r, cols: r.cols }, 1, opts);
+    // The floor enters linearly at the nominal inertia (its columns beside the selection's): the
+    // held-out tests fit it within its bounds, and only what leaves is refitted.
+    let Some(pred) = eng.predict_fit(&effects_of(&with_floor)) else { return sel };
+    let mut cols = st.cols.clone();
+    cols.extend(eng.jacobian_from(&with_floor, st.sel.len(), &pred));
+    let kept = without_redundant(eng, LinState { sel: with_floor, r: st.r.clone(), cols }, 1, opts);
     if kept.sel.len() == st.sel.len() + 1 {
         return sel;
     }
