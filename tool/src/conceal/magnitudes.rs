@@ -125,7 +125,9 @@ fn valid_with(nominal: &VehicleModel, e: &Effect) -> bool {
 }
 
 /// A thrust map that departs from the nominal one by ±5–15 % at 20 % and at 100 % of the command
-/// range (independent signs: U or S shapes) and by at most ±2 % at 55 %.
+/// range (independent signs: U or S shapes) and by at most ±2 % at 55 %, and that increases over
+/// the whole command range, as a rotor's thrust does (a quadratic's least slope is at an end of
+/// the range).
 fn thrust_curve(nominal: &VehicleModel, rng: &mut Rng) -> Effect {
     let f = Quadratic::from_array(nominal.motor.thrust);
     let u = shape_points([nominal.motor.u_min, nominal.motor.u_max]);
@@ -134,7 +136,8 @@ fn thrust_curve(nominal: &VehicleModel, rng: &mut Rng) -> Effect {
         let thrust = quadratic_through([0, 1, 2].map(|i| (u[i], f.eval(u[i]) * (1.0 + e[i]))));
         let effect = Effect::ThrustCurve { thrust };
         let t = Quadratic::from_array(thrust);
-        if t.eval(nominal.motor.u_min) >= 0.0 && valid_with(nominal, &effect) {
+        let increasing = t.slope(nominal.motor.u_min) > 0.0 && t.slope(nominal.motor.u_max) > 0.0;
+        if t.eval(nominal.motor.u_min) >= 0.0 && increasing && valid_with(nominal, &effect) {
             return effect;
         }
     }

@@ -32,9 +32,9 @@ fn an_entry_made_redundant_by_a_discovered_term_leaves() {
 
 /// A recording that keeps every 4th command of a faster controller makes the roll and pitch torque
 /// response look a few per cent weaker (an apparent inertia: the torque-gain floor). Before the
-/// final selection was checked against that floor, the thrust curve's scale took it (5 % low) and
-/// a mass and a drag-torque curve put acc_z and yaw back. The full suite's vibrating thrust-curve
-/// case, on its most agile vehicle (ε = 4.6 % on roll).
+/// final selection was checked against that floor, the thrust curve's scale took it and a mass
+/// (2.5 % light) put acc_z back. The full suite's vibrating thrust-curve case, on its most agile
+/// vehicle (ε = 3.2 % on roll).
 #[test]
 fn a_thrust_scale_does_not_take_the_torque_gain_floor() {
     full_suite_case_passes("thrust_curve-vibrating");
