@@ -1350,9 +1350,11 @@ mod tests {
                 prop_assert!(shortcut.is_some() || !applies, "rotor {b}: not taken, {:?}", l.basis.l[3]);
                 if let Some(shortcut) = shortcut {
                     prop_assert!(yaw_independent);
-                    // (Near a dependent yaw row both steps are long and lose digits alike.)
+                    // Near a dependent yaw row both solve the same nearly singular system: the
+                    // step is long and their rounding grows with the system's condition, which
+                    // the step's length measures (an error of about ε κ |step|, κ ∝ |step|).
                     let step = l.step(Objective::Rows { first: 3, count: 1 }, 3..4, &target);
-                    let tolerance = if clearly { 1e-9 } else { 1e-5 } * (1.0 + step.max_abs());
+                    let tolerance = if clearly { 1e-9 } else { 1e-5 } * (1.0 + step.max_abs()).powi(2);
                     let (a, b) = (shortcut.store(), step.store());
                     prop_assert!(shortcut.sub(step).max_abs() <= tolerance, "{a:?} vs {b:?}");
                 }
