@@ -117,7 +117,7 @@ impl Engine<'_> {
     /// (concatenated parameters), by one-sided finite differences, with `base` the prediction at
     /// the current parameters.
     pub fn jacobian(&self, sel: &[Selected], base: &[f64]) -> Vec<Column> {
-        (0..sel.len()).flat_map(|h| self.jacobian_of(sel, h, base)).collect()
+        self.jacobian_from(sel, 0, base)
     }
 
     /// Jacobian columns of the entries of `sel` from `from` on, at prediction `base` (that of the

@@ -773,12 +773,18 @@ mod tests {
         }
     }
 
-    #[test]
-    fn rows_evaluated_in_two_ranges_are_those_of_one_range() {
+    /// The paper's reference vehicle with a 5 ms command delay and rotor drag: a plant whose lag
+    /// run and evaluations read every kind of state.
+    fn delayed_plant_with_drag() -> Plant {
         let mut m = VehicleModel::paper_reference();
         m.effects.push(Effect::MotorDelay { delay: 0.005 });
         m.effects.push(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 });
-        let plant = m.plant().unwrap();
+        m.plant().unwrap()
+    }
+
+    #[test]
+    fn rows_evaluated_in_two_ranges_are_those_of_one_range() {
+        let plant = delayed_plant_with_drag();
         let rec = recording(300);
         let s = Samples::new(&rec, 4, &Options::default()).unwrap();
         let runs = Runs::every_row(&s);
@@ -794,10 +800,7 @@ mod tests {
 
     #[test]
     fn rows_evaluated_in_blocks_are_those_of_one_block() {
-        let mut m = VehicleModel::paper_reference();
-        m.effects.push(Effect::MotorDelay { delay: 0.005 });
-        m.effects.push(Effect::RotorDrag { dx: 0.3, dy: 0.2, dz: 0.1 });
-        let plant = m.plant().unwrap();
+        let plant = delayed_plant_with_drag();
         let rec = recording(300);
         let s = Samples::new(&rec, 4, &Options::default()).unwrap();
         let rows: Vec<usize> = (20..280).filter(|k| k % 23 == 0 || (100..140).contains(k)).collect();
